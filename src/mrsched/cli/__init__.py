@@ -1,0 +1,52 @@
+"""The ``mrsched`` command line: one thin command per job; each lives in its own module.
+
+Every command module exposes ``register(app)``. Bad input raises ``InputError``; ``main`` prints it as one
+line on stderr and exits with code 2 (no traceback).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import typer
+
+from mrsched.errors import InputError
+
+COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study")
+
+app = typer.Typer(
+    name="mrsched",
+    help="Human-on-the-loop, demand-aware multi-robot task scheduling.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _register_all() -> None:
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"mrsched.cli.{name}").register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script and of ``python -m mrsched``."""
+    _register_all()
+    try:
+        app(args=argv, standalone_mode=False)
+    except InputError as e:
+        print(f"mrsched: error: {e}", file=sys.stderr)
+        return 2
+    except typer.Exit as e:
+        return e.exit_code
+    except typer.Abort:
+        print("mrsched: aborted", file=sys.stderr)
+        return 1
+    except Exception as e:  # click usage errors
+        import click
+
+        if isinstance(e, click.exceptions.ClickException):
+            e.show()
+            return 2
+        raise
+    return 0

@@ -1,0 +1,49 @@
+"""The LifelongPlanner interface the simulator calls whenever robots get new goals (DESIGN.md §3)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+from mrsched.types import Cell, Deadline, Status
+from mrsched.world.grid import Grid
+
+
+@dataclass
+class PlanRequest:
+    """Plan the moving robots from where they are now.
+
+    ``starts``/``goals`` cover every moving robot; ``changed`` are those whose goal is new (or who must
+    replan, e.g. to break a deadlock); ``current`` holds the other moving robots' remaining paths
+    (``current[r][0] == starts[r]``). ``obstacles`` are cells of stationary robots: blocked for all time.
+    """
+
+    grid: Grid
+    t: int
+    starts: dict[int, Cell]
+    goals: dict[int, Cell]
+    changed: set[int]
+    current: dict[int, list[Cell]]
+    obstacles: frozenset[Cell]
+    deadline: Deadline = field(default_factory=Deadline)
+
+
+@dataclass
+class PlanResult:
+    """New paths (``path[0]`` is the start; the robot stays at ``path[-1]`` afterwards)."""
+
+    paths: dict[int, list[Cell]]
+    status: Status = Status.SOLVED
+    fallback: bool = False  # True when the deadline or budget forced the documented fallback
+    expanded: int = 0
+
+
+class LifelongPlanner(ABC):
+    """A planner for lifelong use in the simulator; implementations are registered by name."""
+
+    name: str = "base"
+    coordinated: bool = True  # False: robots plan alone and conflicts are resolved at execution
+
+    @abstractmethod
+    def plan(self, req: PlanRequest) -> PlanResult:
+        """Return paths for (at least) every robot in ``req.changed``; coordinated planners return all."""

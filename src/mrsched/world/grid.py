@@ -1,0 +1,112 @@
+"""A 4-connected occupancy grid with flat integer cells and cached BFS distance tables."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from mrsched.types import Cell
+
+UNREACHABLE = np.iinfo(np.int32).max
+
+
+class Grid:
+    """Free/blocked cells of a ``height × width`` map; cell = row * width + col.
+
+    ``neighbors[c]`` lists the free 4-neighbours of free cell ``c`` (empty for blocked cells).
+    ``dist(goal)`` is a BFS table (int32, ``UNREACHABLE`` where unreachable), computed once per goal.
+    """
+
+    __slots__ = ("width", "height", "free", "neighbors", "_dist")
+
+    def __init__(self, free: np.ndarray) -> None:
+        free = np.asarray(free, dtype=bool)
+        if free.ndim != 2 or free.size == 0:
+            raise ValueError("grid must be a non-empty 2-D array")
+        self.height, self.width = free.shape
+        self.free = free.reshape(-1).copy()
+        w, h = self.width, self.height
+        nbrs: list[tuple[int, ...]] = []
+        fr = self.free
+        for c in range(w * h):
+            if not fr[c]:
+                nbrs.append(())
+                continue
+            r, q = divmod(c, w)
+            out = []
+            if r > 0 and fr[c - w]:
+                out.append(c - w)
+            if q + 1 < w and fr[c + 1]:
+                out.append(c + 1)
+            if r + 1 < h and fr[c + w]:
+                out.append(c + w)
+            if q > 0 and fr[c - 1]:
+                out.append(c - 1)
+            nbrs.append(tuple(out))
+        self.neighbors: list[tuple[int, ...]] = nbrs
+        self._dist: dict[Cell, np.ndarray] = {}
+
+    # --- construction -------------------------------------------------------------------------
+    @classmethod
+    def from_lines(cls, lines: list[str], blocked: str = "@OTW") -> Grid:
+        """Build from text rows; characters in ``blocked`` are obstacles, anything else is free."""
+        if not lines:
+            raise ValueError("map has no rows")
+        width = len(lines[0])
+        if any(len(row) != width for row in lines):
+            raise ValueError("map rows have different lengths")
+        arr = np.array([[ch not in blocked for ch in row] for row in lines], dtype=bool)
+        return cls(arr)
+
+    # --- coordinates ----------------------------------------------------------------------------
+    @property
+    def size(self) -> int:
+        return self.width * self.height
+
+    def cell(self, row: int, col: int) -> Cell:
+        return row * self.width + col
+
+    def rc(self, cell: Cell) -> tuple[int, int]:
+        return divmod(cell, self.width)
+
+    def xy(self, cell: Cell) -> tuple[int, int]:
+        """MovingAI/visualiser coordinates ``(x, y) = (col, row)``."""
+        r, c = divmod(cell, self.width)
+        return c, r
+
+    def in_bounds(self, row: int, col: int) -> bool:
+        return 0 <= row < self.height and 0 <= col < self.width
+
+    def is_free(self, cell: Cell) -> bool:
+        return 0 <= cell < self.size and bool(self.free[cell])
+
+    def adjacent(self, a: Cell, b: Cell) -> bool:
+        return b in self.neighbors[a]
+
+    # --- distances ------------------------------------------------------------------------------
+    def dist(self, goal: Cell) -> np.ndarray:
+        """Shortest 4-connected distance from every cell to ``goal`` (cached)."""
+        table = self._dist.get(goal)
+        if table is None:
+            table = np.full(self.size, UNREACHABLE, dtype=np.int32)
+            if self.free[goal]:
+                table[goal] = 0
+                dq = deque([goal])
+                nb = self.neighbors
+                while dq:
+                    c = dq.popleft()
+                    d = table[c] + 1
+                    for n in nb[c]:
+                        if table[n] == UNREACHABLE:
+                            table[n] = d
+                            dq.append(n)
+            table.setflags(write=False)
+            self._dist[goal] = table
+        return table
+
+    def distance(self, a: Cell, b: Cell) -> int:
+        return int(self.dist(b)[a])
+
+    def reachable(self, a: Cell, b: Cell) -> bool:
+        return self.dist(b)[a] != UNREACHABLE

@@ -1,0 +1,7 @@
+"""`mrsched scenario` (in progress)."""
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Not yet registered."""

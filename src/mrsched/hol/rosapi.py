@@ -1,0 +1,111 @@
+"""The rosapi services rosbridge clients call on connect (roslibjs, roslibpy, ROS#), served from the hub.
+
+Params hold JSON strings on the wire, as in rosapi: ``set_param`` takes ``value`` as a JSON text and
+``get_param`` answers one (``default`` too is a JSON text; a missing param with no default is ``"null"``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Any
+
+from mrsched.hol.hub import CallContext, Hub, JsonDict, ServiceError, norm_name
+
+ROSOUT = ("/rosout", "rosgraph_msgs/Log")
+NODES = ["/rosapi", "/rosbridge_websocket", "/mrsched"]
+
+
+def _name(args: JsonDict, field: str = "name") -> str:
+    try:
+        return norm_name(args.get(field), field)
+    except Exception as e:
+        raise ServiceError(str(e)) from None
+
+
+def _json_arg(args: JsonDict, field: str) -> Any:
+    raw = args.get(field, "")
+    if raw is None or raw == "":
+        return None
+    if not isinstance(raw, str):
+        raise ServiceError(f"{field} must be a JSON string")
+    try:
+        return json.loads(raw)
+    except json.JSONDecodeError as e:
+        raise ServiceError(f"{field} is not valid JSON: {e}") from None
+
+
+def install_rosapi(hub: Hub) -> None:
+    """Register ``/rosapi/*`` services on ``hub``."""
+
+    def topics(args: JsonDict, ctx: CallContext) -> JsonDict:
+        pairs = dict(hub.topic_names())
+        pairs.setdefault(*ROSOUT)
+        names = sorted(pairs)
+        return {"topics": names, "types": [pairs[n] for n in names]}
+
+    def topics_for_type(args: JsonDict, ctx: CallContext) -> JsonDict:
+        from mrsched.hol.hub import norm_type
+
+        want = norm_type(args.get("type"))
+        pairs = dict(hub.topic_names())
+        pairs.setdefault(*ROSOUT)
+        return {"topics": [n for n, t in sorted(pairs.items()) if norm_type(t) == want]}
+
+    def services(args: JsonDict, ctx: CallContext) -> JsonDict:
+        return {"services": [n for n, _ in hub.service_names()]}
+
+    def topic_type(args: JsonDict, ctx: CallContext) -> JsonDict:
+        name = _name(args, "topic")
+        return {"type": ROSOUT[1] if name == ROSOUT[0] else hub.topic_type(name)}
+
+    def service_type(args: JsonDict, ctx: CallContext) -> JsonDict:
+        return {"type": hub.service_type(_name(args, "service"))}
+
+    def nodes(args: JsonDict, ctx: CallContext) -> JsonDict:
+        return {"nodes": list(NODES)}
+
+    def get_time(args: JsonDict, ctx: CallContext) -> JsonDict:
+        ns = time.time_ns()
+        secs, nsecs = divmod(ns, 1_000_000_000)
+        return {"time": {"secs": secs, "nsecs": nsecs, "sec": secs, "nanosec": nsecs}}
+
+    def get_param(args: JsonDict, ctx: CallContext) -> JsonDict:
+        name = _name(args)
+        if name in hub.params:
+            return {"value": json.dumps(hub.params[name])}
+        return {"value": json.dumps(_json_arg(args, "default"))}
+
+    def set_param(args: JsonDict, ctx: CallContext) -> JsonDict:
+        name = _name(args)
+        if "value" not in args:
+            raise ServiceError("value (a JSON string) is required")
+        hub.params[name] = _json_arg(args, "value")
+        return {}
+
+    def delete_param(args: JsonDict, ctx: CallContext) -> JsonDict:
+        hub.params.pop(_name(args), None)
+        return {}
+
+    def has_param(args: JsonDict, ctx: CallContext) -> JsonDict:
+        return {"exists": _name(args) in hub.params}
+
+    def get_param_names(args: JsonDict, ctx: CallContext) -> JsonDict:
+        return {"names": sorted(hub.params)}
+
+    table = {
+        "topics": (topics, "rosapi/Topics"),
+        "topics_for_type": (topics_for_type, "rosapi/TopicsForType"),
+        "services": (services, "rosapi/Services"),
+        "topic_type": (topic_type, "rosapi/TopicType"),
+        "service_type": (service_type, "rosapi/ServiceType"),
+        "nodes": (nodes, "rosapi/Nodes"),
+        "get_time": (get_time, "rosapi/GetTime"),
+        "get_param": (get_param, "rosapi/GetParam"),
+        "set_param": (set_param, "rosapi/SetParam"),
+        "delete_param": (delete_param, "rosapi/DeleteParam"),
+        "has_param": (has_param, "rosapi/HasParam"),
+        "get_param_names": (get_param_names, "rosapi/GetParamNames"),
+    }
+    for short, (fn, type_) in table.items():
+        hub.advertise_service(f"/rosapi/{short}", type_, fn)

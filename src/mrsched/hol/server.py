@@ -1,0 +1,177 @@
+"""The HTTP + rosbridge WebSocket server: a starlette app around one :class:`~mrsched.hol.hub.Hub`.
+
+``create_app(hub)`` serves the WebSocket on ``/`` (where rosbridge clients connect by default, as
+``ws://host:9090``) and the pages of ``mrsched/web`` over HTTP. Apps plug in with ``on_startup``
+callbacks, which run on the server's event loop after the hub is bound to it. ``ServerThread`` runs
+the whole thing with uvicorn in a background thread (tests, ``mrsched study simulate``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import socket
+import threading
+from collections.abc import Awaitable, Callable, Iterable
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from starlette.applications import Starlette
+from starlette.responses import RedirectResponse
+from starlette.routing import Mount, Route, WebSocketRoute
+from starlette.staticfiles import StaticFiles
+from starlette.websockets import WebSocket, WebSocketDisconnect
+
+from mrsched.hol.hub import Hub
+
+log = logging.getLogger(__name__)
+
+StartupHook = Callable[[], Any | Awaitable[Any]]
+
+
+def web_dir() -> Path:
+    """The packaged static pages (``mrsched/web``)."""
+    return Path(str(resources.files("mrsched") / "web"))
+
+
+async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
+    """Pump one WebSocket: frames in to the hub, the connection's queue out to the socket."""
+    await websocket.accept()
+    conn = hub.connect()
+
+    async def writer() -> None:
+        while True:
+            text = await conn.next_message()
+            if text is None:
+                break
+            await websocket.send_text(text)
+        with contextlib.suppress(Exception):
+            await websocket.close()
+
+    wtask = asyncio.create_task(writer())
+    try:
+        while True:
+            event = await websocket.receive()
+            if event["type"] == "websocket.disconnect":
+                break
+            data = event.get("text")
+            if data is None:
+                data = event.get("bytes")
+            if data is not None:
+                await hub.receive(conn, data)
+            if conn.closed:
+                break
+    except (WebSocketDisconnect, RuntimeError):
+        pass
+    finally:
+        hub.disconnect(conn)
+        wtask.cancel()
+        with contextlib.suppress(asyncio.CancelledError, Exception):
+            await wtask
+
+
+def create_app(
+    hub: Hub, *, on_startup: Iterable[StartupHook] = (), static_dir: Path | None = None
+) -> Starlette:
+    """The ASGI app: rosbridge on ``ws://HOST:PORT/``, pages under ``/`` (``/`` redirects to the index)."""
+    hooks = list(on_startup)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: Starlette):
+        hub.attach_loop(asyncio.get_running_loop())
+        for hook in hooks:
+            res = hook()
+            if asyncio.iscoroutine(res):
+                await res
+        yield
+
+    async def ws(websocket: WebSocket) -> None:
+        await serve_connection(hub, websocket)
+
+    async def index(request: Any) -> RedirectResponse:
+        return RedirectResponse("/index.html")
+
+    routes = [
+        WebSocketRoute("/", ws),
+        Route("/", index),
+        Mount("/", StaticFiles(directory=str(static_dir or web_dir()), html=True)),
+    ]
+    return Starlette(routes=routes, lifespan=lifespan)
+
+
+def bind_socket(host: str, port: int) -> socket.socket:
+    """A listening TCP socket (``port=0`` picks a free one); raises OSError if the address is taken."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.bind((host, port))
+    sock.listen(128)
+    sock.set_inheritable(True)
+    return sock
+
+
+def uvicorn_config(app: Starlette, hub: Hub, **kw: Any):
+    import uvicorn
+
+    return uvicorn.Config(
+        app,
+        log_config=None,
+        ws_max_size=max(16 * 1024 * 1024, 2 * hub.max_message_bytes),
+        ws_per_message_deflate=False,
+        lifespan="on",
+        **kw,
+    )
+
+
+class ServerThread:
+    """Run an app with uvicorn on a background thread: ``start()`` returns once it accepts connections."""
+
+    def __init__(self, app: Starlette, hub: Hub, host: str = "127.0.0.1", port: int = 0) -> None:
+        import uvicorn
+
+        self.sock = bind_socket(host, port)
+        self.host = host
+        self.port = self.sock.getsockname()[1]
+        self.server = uvicorn.Server(uvicorn_config(app, hub))
+        self.thread = threading.Thread(target=self._run, name=f"mrsched-serve-{self.port}", daemon=True)
+        self.error: BaseException | None = None
+
+    @property
+    def url(self) -> str:
+        return f"ws://{self.host}:{self.port}/"
+
+    @property
+    def http_url(self) -> str:
+        return f"http://{self.host}:{self.port}"
+
+    def _run(self) -> None:
+        try:
+            asyncio.run(self.server.serve(sockets=[self.sock]))
+        except BaseException as e:  # reported by start()/stop()
+            self.error = e
+
+    def start(self, timeout: float = 10.0) -> ServerThread:
+        self.thread.start()
+        waited = 0.0
+        while not self.server.started:
+            if self.error is not None or not self.thread.is_alive():
+                raise RuntimeError(f"server failed to start: {self.error!r}")
+            if waited > timeout:
+                raise TimeoutError("server did not start in time")
+            threading.Event().wait(0.02)
+            waited += 0.02
+        return self
+
+    def stop(self, timeout: float = 10.0) -> None:
+        self.server.should_exit = True
+        self.thread.join(timeout)
+        with contextlib.suppress(OSError):
+            self.sock.close()
+
+    def __enter__(self) -> ServerThread:
+        return self.start()
+
+    def __exit__(self, *exc: Any) -> None:
+        self.stop()

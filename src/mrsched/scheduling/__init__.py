@@ -1,0 +1,87 @@
+"""Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle (DESIGN §5)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from mrsched.errors import InputError
+from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
+from mrsched.scheduling.darts import DartsFullScheduler, DartsScheduler, OracleScheduler, darts_order
+from mrsched.scheduling.fcfs import FCFSScheduler
+from mrsched.scheduling.min_interference import MinInterferenceScheduler, min_interference_key
+from mrsched.scheduling.override import OverrideScheduler
+from mrsched.scheduling.rate_monotonic import RateMonotonicScheduler
+
+#: Canonical name → scheduler class; ``oracle`` is built with ``true_p``.
+SCHEDULERS: dict[str, Callable[..., Scheduler]] = {
+    "fcfs": FCFSScheduler,
+    "rm": RateMonotonicScheduler,
+    "mi": MinInterferenceScheduler,
+    "darts": DartsScheduler,
+    "darts-full": DartsFullScheduler,
+    "oracle": OracleScheduler,
+}
+
+#: Other accepted spellings.
+ALIASES: dict[str, str] = {
+    "rate-monotonic": "rm",
+    "min-interference": "mi",
+    "first-come-first-served": "fcfs",
+    "darts-full-info": "darts-full",
+}
+
+# Options each scheduler accepts through make_scheduler (the CLI passes them as strings).
+_OPTIONS: dict[str, tuple[str, ...]] = {
+    "fcfs": (),
+    "rm": (),
+    "mi": (),
+    "darts": ("agents", "epsilon", "prior", "discount", "shared", "history"),
+    "darts-full": ("prior", "discount", "history"),
+    "oracle": ("history",),
+}
+
+
+def canonical_name(name: str) -> str:
+    """The registry key for ``name`` (case, ``_`` and aliases forgiven); InputError listing valid names."""
+    key = str(name).strip().lower().replace("_", "-")
+    key = ALIASES.get(key, key)
+    if key not in SCHEDULERS:
+        valid = ", ".join(sorted(SCHEDULERS)) + " (aliases: " + ", ".join(sorted(ALIASES)) + ")"
+        raise InputError(f"unknown scheduler {name!r}; valid names: {valid}")
+    return key
+
+
+def make_scheduler(name: str, *, true_p: Sequence[float] | None = None, **options: Any) -> Scheduler:
+    """Build the scheduler called ``name`` with ``options``; ``true_p`` is used by ``oracle`` only."""
+    key = canonical_name(name)
+    unknown = sorted(set(options) - set(_OPTIONS[key]))
+    if unknown:
+        accepted = ", ".join(_OPTIONS[key]) or "none"
+        raise InputError(
+            f"scheduler {key!r} does not take option(s) {', '.join(unknown)}; accepted: {accepted}"
+        )
+    if key == "oracle":
+        return OracleScheduler(true_p, **options)  # type: ignore[arg-type]
+    return SCHEDULERS[key](**options)
+
+
+__all__ = [
+    "ALIASES",
+    "SCHEDULERS",
+    "DartsFullScheduler",
+    "DartsScheduler",
+    "FCFSScheduler",
+    "MinInterferenceScheduler",
+    "OracleScheduler",
+    "OverrideScheduler",
+    "RateMonotonicScheduler",
+    "Scheduler",
+    "SchedulerContext",
+    "WaitingRobot",
+    "canonical_name",
+    "darts_order",
+    "fcfs_key",
+    "make_scheduler",
+    "min_interference_key",
+]

@@ -1,0 +1,25 @@
+"""Multi-robot path planning: space-time A*, CBS and ECBS, one-shot and lifelong (DESIGN.md §3)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mrsched.errors import InputError
+from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
+from mrsched.planning.planners import AStarPlanner
+
+PLANNERS: dict[str, type[LifelongPlanner]] = {"astar": AStarPlanner}
+
+
+def make_planner(name: str, **options: Any) -> LifelongPlanner:
+    """Build the lifelong planner registered as ``name``; unknown names raise ``InputError``."""
+    cls = PLANNERS.get(name)
+    if cls is None:
+        raise InputError(f"unknown planner {name!r}; valid: {', '.join(sorted(PLANNERS))}")
+    try:
+        return cls(**options)
+    except TypeError as e:
+        raise InputError(f"bad options for planner {name!r}: {e}") from None
+
+
+__all__ = ["PLANNERS", "LifelongPlanner", "PlanRequest", "PlanResult", "make_planner"]

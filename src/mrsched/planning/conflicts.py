@@ -1,0 +1,193 @@
+"""Conflicts between agents' paths (shared by CBS, ECBS, the lifelong planners) and the plan validator.
+
+Semantics: paths are lists of cells, one per time step; after its last entry an agent stays at its last cell
+for ever (it blocks it). Two agents conflict at a *vertex* (same cell, same time) or on an *edge* (they swap
+cells between ``t - 1`` and ``t``). Following (moving into a cell that is being vacated) is allowed.
+A vertex conflict where one agent has already finished is a *target* conflict (Li et al. 2021).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+
+from mrsched.types import Cell
+from mrsched.world.grid import Grid
+
+VERTEX, EDGE, TARGET = 0, 1, 2
+
+# A conflict is a tuple (kind, a, b, t, u, v):
+#   VERTEX: a and b both at cell u at time t (v == u);
+#   EDGE:   a moves u -> v and b moves v -> u, arriving at time t;
+#   TARGET: a rests at its final cell u since before or at t, and b is at u at time t (v == u).
+Conflict = tuple[int, int, int, int, int, int]
+
+
+def pair_conflicts(
+    a: int, pa: Sequence[Cell], b: int, pb: Sequence[Cell], first: bool = False
+) -> list[Conflict]:
+    """All (or the first) conflicts between agent ``a``'s and agent ``b``'s paths."""
+    la, lb = len(pa), len(pb)
+    out: list[Conflict] = []
+    if pa[0] == pb[0]:
+        out.append((VERTEX, a, b, 0, pa[0], pa[0]))
+        if first:
+            return out
+    ea, eb = la - 1, lb - 1
+    if ea == 0 and eb == 0:
+        return out
+    ga, gb = pa[ea], pb[eb]
+    # quick reject: after both finish nothing changes, so only t < max(la, lb) matters
+    prev_a, prev_b = pa[0], pb[0]
+    for t in range(1, max(la, lb)):
+        x = pa[t] if t < la else ga
+        y = pb[t] if t < lb else gb
+        if x == y:
+            if t >= ea:
+                out.append((TARGET, a, b, t, x, x))
+            elif t >= eb:
+                out.append((TARGET, b, a, t, x, x))
+            else:
+                out.append((VERTEX, a, b, t, x, x))
+            if first:
+                return out
+        elif x == prev_b and y == prev_a:
+            out.append((EDGE, a, b, t, prev_a, x))
+            if first:
+                return out
+        prev_a, prev_b = x, y
+    return out
+
+
+def all_conflicts(paths: Sequence[Sequence[Cell]], n: int) -> list[Conflict]:
+    """Conflicts among all paths (``n`` = number of grid cells), found with space-time hash tables.
+
+    At most one conflict is reported per (vertex, time) and per pair at a resting cell, which is all that
+    CBS/ECBS need; use :func:`pair_conflicts` for a complete per-pair list.
+    """
+    occ: dict[int, int] = {}  # t * n + cell -> first agent there (while moving)
+    visits: dict[Cell, list[tuple[int, int]]] = {}  # cell -> [(t, agent)] while moving
+    hold: dict[Cell, tuple[int, int]] = {}  # cell -> (agent, time it rests there from)
+    moves: dict[int, int] = {}
+    out: list[Conflict] = []
+    for i, p in enumerate(paths):
+        last = len(p) - 1
+        seen_hold: set[int] = set()
+        for t in range(last + 1):
+            c = p[t]
+            if t > 0:
+                u = p[t - 1]
+                if u != c:
+                    j = moves.get((t * n + c) * n + u)
+                    if j is not None:
+                        out.append((EDGE, j, i, t, c, u))
+                    moves[(t * n + u) * n + c] = i
+            h = hold.get(c)
+            if h is not None and h[1] <= t and h[0] not in seen_hold:
+                seen_hold.add(h[0])
+                out.append((TARGET, h[0], i, t, c, c))
+            if t < last:
+                k = t * n + c
+                j = occ.get(k)
+                if j is not None:
+                    out.append((VERTEX, j, i, t, c, c))
+                else:
+                    occ[k] = i
+                visits.setdefault(c, []).append((t, i))
+        c = p[last]
+        reported: set[int] = set()
+        for t, j in visits.get(c, ()):
+            if t >= last and j not in reported:
+                reported.add(j)
+                out.append((TARGET, i, j, t, c, c))
+        h = hold.get(c)
+        if h is not None:
+            out.append((VERTEX, h[0], i, max(h[1], last), c, c))  # both rest on one cell: unsolvable pair
+        else:
+            hold[c] = (i, last)
+    return out
+
+
+def validate(
+    grid: Grid,
+    starts: Sequence[Cell] | Mapping[int, Cell],
+    goals: Sequence[Cell] | Mapping[int, Cell] | None,
+    paths: Sequence[Sequence[Cell]] | Mapping[int, Sequence[Cell]],
+    obstacles: Iterable[Cell] = (),
+) -> list[str]:
+    """Every reason ``paths`` is not a valid joint plan (empty list = valid); the oracle for tests and CLI.
+
+    Checks: non-empty paths, the right start and goal, free cells, moves to a 4-neighbour or waits, no
+    obstacle cell, no vertex conflict and no swap conflict (agents stay at their last cell afterwards).
+    ``goals=None`` skips the goal check (lifelong fallbacks may stop short).
+    """
+    if isinstance(paths, Mapping):
+        ids = sorted(paths)
+        plist = [list(paths[i]) for i in ids]
+        slist = [starts[i] for i in ids]  # type: ignore[index]
+        glist = [goals[i] for i in ids] if goals is not None else None  # type: ignore[index]
+    else:
+        ids = list(range(len(paths)))
+        plist = [list(p) for p in paths]
+        slist = list(starts)  # type: ignore[arg-type]
+        glist = list(goals) if goals is not None else None  # type: ignore[arg-type]
+    errors: list[str] = []
+    if len(slist) != len(plist) or (glist is not None and len(glist) != len(plist)):
+        return [f"{len(plist)} paths for {len(slist)} starts"]
+    obs = frozenset(obstacles)
+    for k, p in enumerate(plist):
+        a = ids[k]
+        if not p:
+            errors.append(f"agent {a}: empty path")
+            continue
+        if p[0] != slist[k]:
+            errors.append(f"agent {a}: starts at {grid.xy(p[0])}, expected {grid.xy(slist[k])}")
+        if glist is not None and p[-1] != glist[k]:
+            errors.append(f"agent {a}: ends at {grid.xy(p[-1])}, expected goal {grid.xy(glist[k])}")
+        for t, c in enumerate(p):
+            if not grid.is_free(c):
+                errors.append(f"agent {a}: t={t} cell {c} is not a free cell")
+                break
+            if c in obs:
+                errors.append(f"agent {a}: t={t} enters obstacle {grid.xy(c)}")
+                break
+            if t and c != p[t - 1] and not grid.adjacent(p[t - 1], c):
+                errors.append(f"agent {a}: t={t} jumps from {grid.xy(p[t - 1])} to {grid.xy(c)}")
+                break
+    if errors:
+        return errors
+    horizon = max(len(p) for p in plist) if plist else 0
+    for t in range(horizon + 1):
+        at: dict[Cell, int] = {}
+        for k, p in enumerate(plist):
+            c = p[min(t, len(p) - 1)]
+            if c in at:
+                errors.append(f"vertex conflict: agents {ids[at[c]]} and {ids[k]} at {grid.xy(c)} at t={t}")
+            else:
+                at[c] = k
+        if t == 0:
+            continue
+        moved: dict[tuple[Cell, Cell], int] = {}
+        for k, p in enumerate(plist):
+            u, v = p[min(t - 1, len(p) - 1)], p[min(t, len(p) - 1)]
+            if u != v:
+                j = moved.get((v, u))
+                if j is not None:
+                    errors.append(
+                        f"swap conflict: agents {ids[j]} and {ids[k]} swap "
+                        f"{grid.xy(u)}<->{grid.xy(v)} at t={t}"
+                    )
+                moved[(u, v)] = k
+    return errors
+
+
+def trim(path: list[Cell]) -> list[Cell]:
+    """Drop trailing waits: the agent stays at its last cell anyway."""
+    end = len(path)
+    while end > 1 and path[end - 1] == path[end - 2]:
+        end -= 1
+    return path[:end] if end != len(path) else path
+
+
+def sum_of_costs(paths: Iterable[Sequence[Cell]]) -> int:
+    """Sum over agents of the time of their last arrival at their final cell."""
+    return sum(len(trim(list(p))) - 1 for p in paths)

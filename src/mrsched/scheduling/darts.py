@@ -89,9 +89,10 @@ class DartsScheduler(Scheduler):
         shared: bool = True,
         history: bool = True,
     ) -> None:
-        self.agents = None if agents is None else int(_opt_float(agents, "agents") or 0)
-        if self.agents is not None and self.agents < 1:
+        n_agents = _opt_float(agents, "agents")
+        if n_agents is not None and (n_agents != int(n_agents) or n_agents < 1):
             raise InputError(f"agents must be a positive integer, got {agents!r}")
+        self.agents = None if n_agents is None else int(n_agents)
         self.epsilon = _opt_float(epsilon, "epsilon")
         if self.epsilon is None:
             raise InputError("epsilon must be a number in [0, 1]")

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 Cell = int
 Path = list[Cell]
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """Outcome of a planner call: never an empty list in place of a reason."""
 
     SOLVED = "solved"

@@ -1,7 +1,78 @@
-"""`mrsched scenario` (in progress)."""
+"""``mrsched scenario show|check|export``: inspect and validate warehouse scenarios."""
+
+from __future__ import annotations
+
+from pathlib import Path
 
 import typer
+from rich.console import Console
+from rich.table import Table
+
+
+def _ascii_map(sc) -> str:
+    """The map with stations marked: 1..5 loading cells, a/b/c bays, D fixed-base robots, p parking."""
+    g = sc.grid
+    rows = [["." if g.free[r * g.width + c] else "@" for c in range(g.width)] for r in range(g.height)]
+
+    def mark(cells, ch):
+        for cell in cells:
+            r, c = g.rc(cell)
+            rows[r][c] = ch
+
+    for i, pk in enumerate(sc.pickups):
+        mark(pk.cells, str(i + 1) if i < 9 else "P")
+    for j, d in enumerate(sc.drops):
+        mark(d.bay, "abcdefghij"[j] if j < 10 else "b")
+        mark(d.base, "D")
+    for grp in sc.groups:
+        mark(grp.parking, "p")
+    return "\n".join("".join(r) for r in rows)
 
 
 def register(app: typer.Typer) -> None:
-    """Not yet registered."""
+    sub = typer.Typer(help="Inspect and validate scenarios.", no_args_is_help=True)
+    app.add_typer(sub, name="scenario")
+
+    @sub.command("show")
+    def show(name: str = typer.Argument("paper", help="Built-in name or .toml file.")) -> None:
+        """Print a scenario: map, stations, groups, probabilities, arrival rate."""
+        from mrsched.world.builtin import load_scenario
+
+        sc = load_scenario(name)
+        con = Console()
+        con.print(f"[bold]{sc.name}[/bold] — {sc.description}")
+        con.print(f"map {sc.grid.width}×{sc.grid.height}, {int(sc.grid.free.sum())} free cells; "
+                  f"{sc.n_robots} robots; arrival rate {sc.arrival_rate_per_s} tasks/s "
+                  f"({sc.arrival_rate_per_s * 3600:.1f}/h); transfer {sc.service_time_s} s; load {sc.load_time_s} s")
+        t = Table(title="pickup points, groups and the drop table (Table I)")
+        for col in ["pickup", "p", "group", "robots", *[d.name for d in sc.drops]]:
+            t.add_column(col, justify="right")
+        k = 0
+        for i, (pk, grp) in enumerate(zip(sc.pickups, sc.groups, strict=True)):
+            robots = f"M{k + 1}–M{k + grp.size}"
+            k += grp.size
+            t.add_row(pk.name, f"{sc.p[i]:.3f}", grp.name, robots, *[f"{q:.3f}" for q in sc.drop_table[i]])
+        con.print(t)
+        if sc.shift is not None:
+            con.print(f"demand shift after task {sc.shift.after_tasks}: p = {list(sc.shift.p)}")
+        con.print("legend: 1-5 loading cells of P1-P5, a/b/c waiting bays, D fixed-base robots, p parking, @ wall")
+        typer.echo(_ascii_map(sc))
+
+    @sub.command("check")
+    def check(file: Path = typer.Argument(..., help="Scenario .toml file.")) -> None:
+        """Validate a scenario file; prints 'ok' or one line naming the problem (exit 2)."""
+        from mrsched.world.scenario import load_scenario_file
+
+        sc = load_scenario_file(file)
+        typer.echo(f"ok: {file}: {sc.name}, {sc.grid.width}x{sc.grid.height} map, {sc.n_robots} robots, "
+                   f"{len(sc.pickups)} pickup points, {len(sc.drops)} drop points")
+
+    @sub.command("export")
+    def export(name: str = typer.Argument("paper"), out: Path = typer.Option(..., help="Output .toml file.")) -> None:
+        """Write a scenario as a TOML file, a starting point for your own warehouse."""
+        from mrsched.world.builtin import load_scenario
+        from mrsched.world.scenario import scenario_to_toml
+
+        sc = load_scenario(name)
+        out.write_text(scenario_to_toml(sc))
+        typer.echo(f"wrote {out}")

@@ -1,0 +1,455 @@
+"""The warehouse simulator: 1 s steps, robots, fixed-base robots at the drop points, invariants (DESIGN.md §2).
+
+Data flows one way each step: new tasks → auction → robot state updates → drop-point scheduling → planning
+→ move execution → invariant check. Robots keep their state in flat per-robot lists (ints for cells) so the
+step loop stays lean; per-task timestamps go into ``TaskRecord``s.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from mrsched.planning import make_planner
+from mrsched.planning.lifelong import LifelongPlanner, PlanRequest
+from mrsched.scheduling import make_scheduler
+from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot
+from mrsched.sim.config import SimConfig, run_streams
+from mrsched.sim.metrics import RunResult, summarize
+from mrsched.tasks.allocation import Bidder, SequentialAuction
+from mrsched.tasks.stream import generate_tasks, true_pickup_probability
+from mrsched.types import Deadline, Status, TaskRecord
+from mrsched.world.builtin import load_scenario
+from mrsched.world.scenario import Scenario
+
+log = logging.getLogger(__name__)
+
+# Robot states.
+IDLE, RETURN, TO_PICKUP, LOADING, HOLD, TO_DROP, IN_BAY, SERVING = range(8)
+STATE_NAMES = ("idle", "returning", "to_pickup", "loading", "holding", "to_drop", "in_bay", "serving")
+DEADLOCK_STEPS = 3  # a robot blocked this many steps in a row replans around the robots in its way
+
+
+class SimulationError(RuntimeError):
+    """An invariant broke (shared cell, swap, jump, a task never done): the simulator stops at once."""
+
+
+class Simulation:
+    """One run of the warehouse; ``step()`` advances one second, ``run()`` until every task is done."""
+
+    def __init__(self, cfg: SimConfig, scheduler: Scheduler | None = None,
+                 planner: LifelongPlanner | None = None) -> None:
+        cfg.check()
+        self.cfg = cfg
+        sc = cfg.scenario if isinstance(cfg.scenario, Scenario) else load_scenario(cfg.scenario)
+        self.scenario = sc
+        self.grid = g = sc.grid
+        rng_tasks, rng_sched, self.rng = run_streams(cfg.seed)
+        self.tasks = generate_tasks(sc, cfg.tasks, rng_tasks)
+        self.planner = planner or make_planner(cfg.planner, **cfg.planner_options)
+        self.scheduler = scheduler or make_scheduler(cfg.scheduler, true_p=sc.p, **cfg.scheduler_options)
+
+        # Robots, numbered group by group; robot k of group i loads at cell k of P_i and parks at its own cell.
+        self.robot_group = sc.robot_groups()
+        n = self.n = len(self.robot_group)
+        self.parking: list[int] = [c for grp in sc.groups for c in grp.parking]
+        rank = [0] * n
+        seen = [0] * len(sc.groups)
+        for r, gi in enumerate(self.robot_group):
+            rank[r], seen[gi] = seen[gi], seen[gi] + 1
+        self.load_cell = [sc.pickups[gi].cells[rank[r]] for r, gi in enumerate(self.robot_group)]
+        self.group_robots = [[r for r in range(n) if self.robot_group[r] == gi] for gi in range(len(sc.groups))]
+        self.pos: list[int] = list(self.parking)
+        self.goal: list[int] = list(self.parking)
+        self.path: list[list[int]] = [[c] for c in self.pos]
+        self.pidx = [0] * n  # index of the robot's current cell in its path
+        self.state = [IDLE] * n
+        self.timer = [0] * n
+        self.queue: list[deque[int]] = [deque() for _ in range(n)]
+        self.cur_task = [-1] * n
+        self.slot = [-1] * n  # reserved bay cell
+        self.blocked = [0] * n
+        self.occ = [-1] * g.size
+        for r, c in enumerate(self.pos):
+            self.occ[c] = r
+
+        # Drop points.
+        nd = len(sc.drops)
+        self.bay_free: list[list[int]] = [list(d.bay) for d in sc.drops]
+        self.waiting: list[list[WaitingRobot]] = [[] for _ in range(nd)]
+        self.serving = [-1] * nd
+        self.serve_end = [0] * nd
+
+        # Nominal figures from grid distances: the drop point's "anchor" is its first bay cell.
+        self.anchor = [d.bay[0] for d in sc.drops]
+        self._dist_to_load = [g.dist(c) for c in self.load_cell]
+        self._dist_to_drop = [g.dist(c) for c in self.anchor]
+        cycle = []
+        for r, gi in enumerate(self.robot_group):
+            home, load = self.parking[r], self.load_cell[r]
+            q = sc.drop_table[gi]
+            to_drop = sum(q[j] * int(self._dist_to_drop[j][load]) for j in range(nd))
+            back = sum(q[j] * int(g.dist(home)[self.anchor[j]]) for j in range(nd))
+            cycle.append(float(int(self._dist_to_load[r][home]) + sc.load_time_s + to_drop + sc.service_time_s + back))
+        self.backlog = [0] * n
+        self.ctx = SchedulerContext(n_groups=len(sc.groups), n_drops=nd, robot_group=list(self.robot_group),
+                                    cycle_time_s=cycle, backlog=self.backlog)
+        self.scheduler.reset(self.ctx, rng_sched)
+        self.auction = SequentialAuction(self._travel, sc.load_time_s, sc.service_time_s)
+
+        self.records = [
+            TaskRecord(id=tk.id, created_s=tk.created_s, pickup=tk.pickup, drop=tk.drop, group=tk.pickup,
+                       p_pickup=true_pickup_probability(sc, tk),
+                       p_task=true_pickup_probability(sc, tk) * sc.drop_table[tk.pickup][tk.drop])
+            for tk in self.tasks
+        ]
+        self.next_task = 0
+        self.done = 0
+        self.t = 0
+        self.estimates: list[dict[str, Any]] = []
+        self.stats = {"replans": 0, "fallbacks": 0, "blocked_moves": 0, "deadlock_replans": 0,
+                      "planner_time_s": 0.0, "planner_calls": 0, "collisions": 0, "moves": 0}
+        self._changed: set[int] = set()
+        self._stuck: set[int] = set()
+        last = self.tasks[-1].created_s if self.tasks else 0.0
+        self.max_time_s = cfg.max_time_s or int(last + 200 * (len(self.tasks) + 50) + 10_000)
+
+    # --- auction helpers -----------------------------------------------------------------------------
+    def _travel(self, robot: int, cell: int, pickup: int, drop: int) -> tuple[int, int]:
+        return int(self._dist_to_load[robot][cell]), int(self._dist_to_drop[drop][self.load_cell[robot]])
+
+    def _bidder(self, r: int) -> Bidder:
+        """Estimate when robot ``r`` finishes all its allocated tasks, and where it will be then."""
+        sc, t = self.scenario, self.t
+        load, service = sc.load_time_s, sc.service_time_s
+        st, cell, free_at = self.state[r], self.pos[r], float(t)
+        if st in (TO_PICKUP, LOADING, HOLD, TO_DROP, IN_BAY, SERVING):
+            task = self.tasks[self.cur_task[r]]
+            if st == TO_PICKUP:
+                free_at += self._dist_to_load[r][cell] + load + self._dist_to_drop[task.drop][self.load_cell[r]]
+                free_at += service
+            elif st in (LOADING, HOLD):
+                free_at += max(0, self.timer[r] - t) + self._dist_to_drop[task.drop][self.load_cell[r]] + service
+            elif st == TO_DROP:
+                free_at += self._dist_to_drop[task.drop][cell] + service
+            elif st == IN_BAY:
+                free_at += service
+            else:
+                free_at += max(0, self.serve_end[task.drop] - t)
+            cell = self.anchor[task.drop]
+        for k in self.queue[r]:
+            task = self.tasks[k]
+            free_at += self._dist_to_load[r][cell] + load + self._dist_to_drop[task.drop][self.load_cell[r]]
+            free_at += service
+            cell = self.anchor[task.drop]
+        return Bidder(robot=r, group=self.robot_group[r], free_at_s=float(free_at), free_cell=int(cell),
+                      load=self.backlog[r])
+
+    # --- robot transitions -----------------------------------------------------------------------------
+    def _set_goal(self, r: int, cell: int) -> None:
+        if self.goal[r] != cell:
+            self.goal[r] = cell
+            self._changed.add(r)
+
+    def _start_next(self, r: int) -> None:
+        """Begin the next allocated task, or drive home when the queue is empty."""
+        if self.queue[r]:
+            k = self.queue[r].popleft()
+            self.cur_task[r] = k
+            self.records[k].start_s = float(self.t)
+            self.state[r] = TO_PICKUP
+            self._set_goal(r, self.load_cell[r])
+        else:
+            self.cur_task[r] = -1
+            self.state[r] = RETURN
+            self._set_goal(r, self.parking[r])
+
+    def _try_reserve_bay(self, r: int) -> None:
+        task = self.tasks[self.cur_task[r]]
+        free = self.bay_free[task.drop]
+        if free:
+            self.slot[r] = free.pop(0)
+            self.state[r] = TO_DROP
+            self._set_goal(r, self.slot[r])
+        else:
+            self.state[r] = HOLD
+
+    def _release_tasks(self) -> None:
+        t = self.t
+        while self.next_task < len(self.tasks) and self.tasks[self.next_task].created_s <= t:
+            task = self.tasks[self.next_task]
+            self.next_task += 1
+            bidders = [self._bidder(r) for r in self.group_robots[task.pickup]]
+            robot, _bid = self.auction.allocate(task, bidders, float(t))
+            rec = self.records[task.id]
+            rec.robot, rec.allocated_s = robot, float(t)
+            self.queue[robot].append(task.id)
+            self.backlog[robot] += 1
+            self.scheduler.on_task_allocated(task, self.robot_group[robot], float(t))
+            snap = self.scheduler.snapshot()
+            if snap:
+                self.estimates.append({"t": float(t), "task": task.id, **snap})
+
+    def _update_robots(self) -> None:
+        t = self.t
+        for r in range(self.n):
+            st = self.state[r]
+            if st in (IDLE, RETURN):
+                if self.queue[r]:
+                    self._start_next(r)
+                    st = self.state[r]
+                elif st == RETURN and self.pos[r] == self.goal[r]:
+                    self.state[r] = IDLE
+                    continue
+            if st == TO_PICKUP and self.pos[r] == self.goal[r]:
+                self.records[self.cur_task[r]].pickup_arrival_s = float(t)
+                self.state[r] = LOADING
+                self.timer[r] = t + self.scenario.load_time_s
+                st = LOADING
+            if st == LOADING and t >= self.timer[r]:
+                self.records[self.cur_task[r]].loaded_s = float(t)
+                self._try_reserve_bay(r)
+                st = self.state[r]
+            elif st == HOLD:
+                self._try_reserve_bay(r)
+                st = self.state[r]
+            if st == TO_DROP and self.pos[r] == self.goal[r]:
+                k = self.cur_task[r]
+                self.records[k].drop_arrival_s = float(t)
+                self.state[r] = IN_BAY
+                self.waiting[self.tasks[k].drop].append(
+                    WaitingRobot(robot=r, group=self.robot_group[r], arrival_s=float(t), task=k))
+
+    def _update_drops(self) -> None:
+        t = self.t
+        for j in range(len(self.waiting)):
+            r = self.serving[j]
+            if r >= 0 and t >= self.serve_end[j]:
+                k = self.cur_task[r]
+                self.records[k].transfer_end_s = float(t)
+                self.done += 1
+                self.backlog[r] -= 1
+                self.bay_free[j].append(self.slot[r])
+                self.bay_free[j].sort()
+                self.slot[r] = -1
+                self.serving[j] = -1
+                self._start_next(r)
+            if self.serving[j] < 0 and self.waiting[j]:
+                w = self.choose(j)
+                self.waiting[j].remove(w)
+                self.serving[j] = w.robot
+                self.serve_end[j] = t + self.scenario.service_time_s
+                self.state[w.robot] = SERVING
+                self.records[w.task].transfer_start_s = float(t)
+
+    def choose(self, j: int) -> WaitingRobot:
+        """Ask the scheduler which waiting robot drop point ``j`` serves next, and check the answer."""
+        w = self.scheduler.choose(j, list(self.waiting[j]), float(self.t))
+        if w not in self.waiting[j]:
+            raise SimulationError(f"scheduler {self.scheduler.name!r} chose robot {getattr(w, 'robot', w)} "
+                                  f"which is not waiting at drop point {j + 1}")
+        return w
+
+    # --- planning ------------------------------------------------------------------------------------
+    def _plan(self) -> None:
+        """Replan the moving robots whose goal changed; in ``astar`` mode also re-route deadlocked robots."""
+        moving = [r for r in range(self.n) if self.pos[r] != self.goal[r]]
+        moving_set = set(moving)
+        changed, stuck = self._changed & moving_set, self._stuck & moving_set
+        self._changed, self._stuck = set(), set()
+        if not changed and not stuck:
+            return
+        for r in range(self.n):  # robots that arrived or stand still: their path is just their cell
+            if r not in moving_set:
+                self.path[r], self.pidx[r] = [self.pos[r]], 0
+        stationary = frozenset(self.pos[r] for r in range(self.n) if r not in moving_set)
+        if self.planner.coordinated:
+            changed |= stuck  # a coordinated planner re-plans everyone from where they stand
+            stuck = set()
+        if changed:
+            current = {r: self.path[r][self.pidx[r]:] for r in moving if r not in changed}
+            self._call_planner(moving, changed, current, stationary)
+        for r in sorted(stuck - changed):
+            # Deadlock recovery: route around every other robot where it stands now.
+            self.stats["deadlock_replans"] += 1
+            others = frozenset(self.pos[o] for o in range(self.n) if o != r)
+            self._call_planner([r], {r}, {}, others)
+            if len(self.path[r]) == 1:
+                self._sidestep(r)
+
+    def _call_planner(self, moving: list[int], changed: set[int], current: dict[int, list[int]],
+                      obstacles: frozenset[int]) -> None:
+        req = PlanRequest(grid=self.grid, t=self.t, starts={r: self.pos[r] for r in moving},
+                          goals={r: self.goal[r] for r in moving}, changed=set(changed), current=current,
+                          obstacles=obstacles,
+                          deadline=Deadline(self.cfg.planner_options.get("time_limit_s", 1.0)))
+        t0 = time.perf_counter()
+        res = self.planner.plan(req)
+        self.stats["planner_time_s"] += time.perf_counter() - t0
+        self.stats["planner_calls"] += 1
+        self.stats["replans"] += len(changed)
+        if res.fallback:
+            self.stats["fallbacks"] += 1
+        for r, p in res.paths.items():
+            if not p or p[0] != self.pos[r]:
+                raise SimulationError(f"planner {self.planner.name!r} returned a path for robot {r} that does not "
+                                      f"start at its cell {self.grid.xy(self.pos[r])}")
+            self.path[r], self.pidx[r] = p, 0
+        if res.status != Status.SOLVED and not self.planner.coordinated:
+            for r in changed:
+                if len(self.path[r]) == 1:
+                    self._stuck.add(r)  # try again next step
+
+    def _sidestep(self, r: int) -> None:
+        """A boxed-in robot steps to a random free neighbouring cell and re-plans next step."""
+        free = [c for c in self.grid.neighbors[self.pos[r]] if self.occ[c] < 0]
+        if free:
+            c = free[int(self.rng.integers(len(free)))]
+            self.path[r], self.pidx[r] = [self.pos[r], c], 0
+        self._changed.add(r)
+
+    # --- execution ------------------------------------------------------------------------------------
+    def _move(self) -> None:
+        """Move every robot one step along its path; refuse moves into occupied cells and swaps."""
+        n, pos, occ = self.n, self.pos, self.occ
+        want = [-1] * n
+        claimed: dict[int, int] = {}
+        for r in range(n):
+            i = self.pidx[r]
+            p = self.path[r]
+            if i + 1 < len(p) and p[i + 1] != pos[r]:
+                c = p[i + 1]
+                if c in claimed:  # vertex conflict on the same target: the lower robot id goes first
+                    self._refuse(r)
+                    continue
+                claimed[c] = r
+                want[r] = c
+            elif i + 1 < len(p):
+                self.pidx[r] = i + 1  # a planned wait
+        # Resolve chains and cycles: move if the target is empty or its occupant moves on (no swaps).
+        ok = [0] * n  # 0 unknown, 1 moves, -1 stays
+        for r in range(n):
+            if want[r] < 0 or ok[r]:
+                continue
+            chain, on_chain, x, verdict = [], {}, r, 0
+            while True:
+                on_chain[x] = len(chain)
+                chain.append(x)
+                o = occ[want[x]]
+                if o < 0:
+                    verdict = 1
+                    break
+                if want[o] < 0 or ok[o] == -1:
+                    verdict = -1
+                    break
+                if ok[o] == 1:
+                    verdict = 1
+                    break
+                if o in on_chain:
+                    cyc = len(chain) - on_chain[o]
+                    verdict = 1 if cyc >= 3 else -1
+                    break
+                x = o
+            for x in chain:
+                ok[x] = verdict
+        moved = []
+        for r in range(n):
+            if want[r] < 0:
+                continue
+            if ok[r] == 1:
+                moved.append(r)
+            else:
+                self._refuse(r)
+        src = {r: pos[r] for r in moved}
+        for r in moved:
+            if occ[pos[r]] == r:
+                occ[pos[r]] = -1
+        for r in moved:
+            c = want[r]
+            if c not in self.grid.neighbors[pos[r]]:
+                raise SimulationError(f"t={self.t}: robot {r} would jump from {self.grid.xy(pos[r])} "
+                                      f"to {self.grid.xy(c)}")
+            if occ[c] >= 0:
+                raise SimulationError(f"t={self.t}: robots {occ[c]} and {r} in one cell {self.grid.xy(c)}")
+            occ[c] = r
+            pos[r] = c
+            self.pidx[r] += 1
+            self.blocked[r] = 0
+        self.stats["moves"] += len(moved)
+        if len(moved) > 1:
+            edges = {(src[r], want[r]) for r in moved}
+            for r in moved:
+                if (want[r], src[r]) in edges:
+                    raise SimulationError(f"t={self.t}: robot {r} swapped cells with another robot")
+
+    def _refuse(self, r: int) -> None:
+        self.stats["blocked_moves"] += 1
+        self.blocked[r] += 1
+        if self.blocked[r] >= DEADLOCK_STEPS:
+            self.blocked[r] = 0
+            self._stuck.add(r)
+
+    def check_invariants(self) -> None:
+        """No two robots share a cell and the occupancy table agrees with the positions."""
+        if len(set(self.pos)) != self.n:
+            self.stats["collisions"] += 1
+            raise SimulationError(f"t={self.t}: two robots share a cell")
+        for r, c in enumerate(self.pos):
+            if self.occ[c] != r or not self.grid.free[c]:
+                raise SimulationError(f"t={self.t}: robot {r} at {self.grid.xy(c)} is inconsistent")
+
+    # --- main loop -----------------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        return self.done == len(self.tasks)
+
+    def step(self) -> bool:
+        """Advance one second; returns ``False`` once every task is done."""
+        if self.finished:
+            return False
+        self._release_tasks()
+        self._update_robots()
+        self._update_drops()
+        if self.finished:
+            return False
+        self._plan()
+        self._move()
+        self.check_invariants()
+        self.t += 1
+        if self.t > self.max_time_s:
+            raise SimulationError(f"{len(self.tasks) - self.done} tasks not done after {self.max_time_s} s")
+        return True
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> RunResult:
+        """Step until every task is done; ``progress(done, total)`` is called as tasks complete."""
+        wall = time.perf_counter()
+        last = -1
+        while self.step():
+            if progress is not None and self.done != last:
+                last = self.done
+                progress(self.done, len(self.tasks))
+        if progress is not None:
+            progress(self.done, len(self.tasks))
+        return self.result(wall_s=time.perf_counter() - wall)
+
+    def result(self, wall_s: float = 0.0) -> RunResult:
+        """Records and summary of the run so far."""
+        return RunResult(records=list(self.records), summary=summarize(self, wall_s), estimates=list(self.estimates))
+
+    def robot_states(self) -> list[dict[str, Any]]:
+        """A JSON-able view of every robot (for the supervisor console and debugging)."""
+        out = []
+        for r in range(self.n):
+            x, y = self.grid.xy(self.pos[r])
+            out.append({"id": r, "group": self.robot_group[r], "x": x, "y": y, "state": STATE_NAMES[self.state[r]],
+                        "task": self.cur_task[r]})
+        return out
+
+
+def run(cfg: SimConfig, progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """Run one simulation to the end."""
+    return Simulation(cfg).run(progress)
+

@@ -1,0 +1,330 @@
+"""Scenarios: a warehouse map with stations, robot groups and the task-generation parameters (DESIGN.md §1).
+
+A scenario file is TOML; coordinates are MovingAI ``[x, y]`` = ``[col, row]``. See docs/scenarios.md.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mrsched.errors import InputError
+from mrsched.types import Cell
+from mrsched.world.grid import Grid
+from mrsched.world.movingai import parse_map, read_map
+
+
+@dataclass
+class PickupPoint:
+    """Pickup point P_i: its loading cells, one per robot of group Ψ_i (robot k of the group loads at cell k)."""
+
+    name: str
+    cells: list[Cell]
+    shelf: list[Cell] = field(default_factory=list)  # blocked cells drawn as the station itself
+
+
+@dataclass
+class DropPoint:
+    """Drop point D_j: the fixed-base robot's cells and the waiting-bay cells within its reach."""
+
+    name: str
+    base: list[Cell]
+    bay: list[Cell]
+
+
+@dataclass
+class Group:
+    """Group Ψ_i of homogeneous mobile robots; only it carries loads from P_i. One parking cell per robot."""
+
+    name: str
+    parking: list[Cell]
+
+    @property
+    def size(self) -> int:
+        return len(self.parking)
+
+
+@dataclass
+class DemandShift:
+    """Non-stationary demand: from task index ``after_tasks`` on, pickup points are drawn with ``p``."""
+
+    after_tasks: int
+    p: tuple[float, ...]
+
+
+@dataclass
+class Scenario:
+    """Everything the simulator needs to build the world and the task stream."""
+
+    name: str
+    grid: Grid
+    pickups: list[PickupPoint]
+    drops: list[DropPoint]
+    groups: list[Group]
+    p: tuple[float, ...]
+    drop_table: tuple[tuple[float, ...], ...]
+    arrival_rate_per_s: float
+    service_time_s: int = 55
+    load_time_s: int = 5
+    shift: DemandShift | None = None
+    description: str = ""
+
+    @property
+    def n_robots(self) -> int:
+        return sum(g.size for g in self.groups)
+
+    def robot_groups(self) -> list[int]:
+        """Group index of each robot, robots numbered group by group (M1.. in the paper)."""
+        return [gi for gi, g in enumerate(self.groups) for _ in range(g.size)]
+
+    def validate(self, source: str = "scenario") -> None:
+        """Raise ``InputError`` naming the first inconsistency (probabilities, cells, reachability)."""
+        validate_scenario(self, source)
+
+
+# --- validation ---------------------------------------------------------------------------------------
+def _check_probs(values: tuple[float, ...], where: str) -> None:
+    if any((not math.isfinite(v)) or v < 0 for v in values):
+        raise InputError(f"probabilities must be finite and non-negative, got {list(values)}", where=where)
+    s = sum(values)
+    if abs(s - 1.0) > 1e-6:
+        raise InputError(f"probabilities sum to {s:.6g}, not 1: {list(values)}", where=where)
+
+
+def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
+    """Check a scenario; every message names the field and value at fault."""
+    g = sc.grid
+    k = len(sc.groups)
+    if k == 0:
+        raise InputError("no groups", where=f"{source}: groups")
+    if len(sc.pickups) != k:
+        raise InputError(f"{len(sc.pickups)} pickup points for {k} groups (group Ψ_i serves P_i)",
+                         where=f"{source}: pickups")
+    if not sc.drops:
+        raise InputError("no drop points", where=f"{source}: drops")
+    if len(sc.p) != k:
+        raise InputError(f"{len(sc.p)} probabilities for {k} pickup points", where=f"{source}: task.p")
+    _check_probs(sc.p, f"{source}: task.p")
+    if len(sc.drop_table) != k:
+        raise InputError(f"drop table has {len(sc.drop_table)} rows, expected {k}", where=f"{source}: task.drop_table")
+    for i, row in enumerate(sc.drop_table):
+        if len(row) != len(sc.drops):
+            raise InputError(f"row {i} has {len(row)} entries for {len(sc.drops)} drop points",
+                             where=f"{source}: task.drop_table[{i}]")
+        _check_probs(row, f"{source}: task.drop_table[{i}]")
+    if sc.shift is not None:
+        if len(sc.shift.p) != k:
+            raise InputError(f"{len(sc.shift.p)} probabilities for {k} pickup points", where=f"{source}: task.shift.p")
+        _check_probs(sc.shift.p, f"{source}: task.shift.p")
+        if sc.shift.after_tasks < 0:
+            raise InputError(f"after_tasks must be >= 0, got {sc.shift.after_tasks}",
+                             where=f"{source}: task.shift.after_tasks")
+    if not (math.isfinite(sc.arrival_rate_per_s) and sc.arrival_rate_per_s > 0):
+        raise InputError(f"must be > 0, got {sc.arrival_rate_per_s}", where=f"{source}: task.arrival_rate_per_s")
+    if sc.service_time_s < 1:
+        raise InputError(f"must be >= 1, got {sc.service_time_s}", where=f"{source}: task.service_time_s")
+    if sc.load_time_s < 0:
+        raise InputError(f"must be >= 0, got {sc.load_time_s}", where=f"{source}: task.load_time_s")
+
+    def where_cell(kind: str, c: Cell) -> str:
+        x, y = g.xy(c)
+        return f"{source}: {kind} [{x}, {y}]"
+
+    seen: dict[Cell, str] = {}
+
+    def claim(kind: str, c: Cell) -> None:
+        if not (0 <= c < g.size) or not g.free[c]:
+            raise InputError("cell is an obstacle or off the map", where=where_cell(kind, c))
+        if c in seen:
+            raise InputError(f"cell already used by {seen[c]}", where=where_cell(kind, c))
+        seen[c] = kind
+
+    for gi, grp in enumerate(sc.groups):
+        if grp.size == 0:
+            raise InputError("group has no robots", where=f"{source}: groups[{gi}] ({grp.name})")
+        for c in grp.parking:
+            claim(f"groups[{gi}].parking", c)
+        pk = sc.pickups[gi]
+        if len(pk.cells) < grp.size:
+            raise InputError(f"{len(pk.cells)} loading cells for the {grp.size} robots of {grp.name}",
+                             where=f"{source}: pickups[{gi}] ({pk.name})")
+        for c in pk.cells:
+            claim(f"pickups[{gi}].cells", c)
+    for dj, d in enumerate(sc.drops):
+        if not d.bay:
+            raise InputError("drop point has no waiting-bay cells", where=f"{source}: drops[{dj}] ({d.name})")
+        for c in d.bay:
+            claim(f"drops[{dj}].bay", c)
+    # Reachability: every parking cell must reach its loading cells, every bay, and back.
+    bays = [c for d in sc.drops for c in d.bay]
+    for gi, grp in enumerate(sc.groups):
+        home = grp.parking[0]
+        dist_home = g.dist(home)
+        targets = [(f"pickups[{gi}].cells", c) for c in sc.pickups[gi].cells[: grp.size]]
+        targets += [(f"groups[{gi}].parking", c) for c in grp.parking]
+        targets += [("drops.bay", c) for c in bays]
+        for kind, c in targets:
+            if dist_home[c] == np.iinfo(np.int32).max:
+                x, y = g.xy(home)
+                raise InputError(f"unreachable from parking [{x}, {y}] of {grp.name}", where=where_cell(kind, c))
+
+
+# --- TOML ---------------------------------------------------------------------------------------------
+def _cells(grid: Grid, raw: Any, where: str) -> list[Cell]:
+    if not isinstance(raw, list):
+        raise InputError(f"expected a list of [x, y], got {raw!r}", where=where)
+    out = []
+    for item in raw:
+        if not (isinstance(item, list) and len(item) == 2 and all(isinstance(v, int) for v in item)):
+            raise InputError(f"expected [x, y] integers, got {item!r}", where=where)
+        x, y = item
+        if not grid.in_bounds(y, x):
+            raise InputError(f"[{x}, {y}] is off the {grid.width}x{grid.height} map", where=where)
+        out.append(grid.cell(y, x))
+    return out
+
+
+def _need(d: dict, key: str, where: str) -> Any:
+    if key not in d:
+        raise InputError(f"missing field {key!r}", where=where)
+    return d[key]
+
+
+def _floats(raw: Any, where: str) -> tuple[float, ...]:
+    if not isinstance(raw, list) or not all(isinstance(v, (int, float)) for v in raw):
+        raise InputError(f"expected a list of numbers, got {raw!r}", where=where)
+    return tuple(float(v) for v in raw)
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir: Path | None = None) -> Scenario:
+    """Build and validate a scenario from parsed TOML (see docs/scenarios.md for the fields)."""
+    mp = _need(data, "map", source)
+    if not isinstance(mp, dict):
+        raise InputError("expected a table", where=f"{source}: map")
+    if "file" in mp:
+        path = Path(mp["file"])
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        grid = read_map(path)
+    elif "rows" in mp:
+        rows = mp["rows"]
+        if not isinstance(rows, list) or not rows or not all(isinstance(r, str) for r in rows):
+            raise InputError("expected a non-empty list of strings", where=f"{source}: map.rows")
+        text = f"type octile\nheight {len(rows)}\nwidth {len(rows[0])}\nmap\n" + "\n".join(rows)
+        grid = parse_map(text, source=f"{source}: map.rows")
+    else:
+        raise InputError("needs 'file' (a MovingAI .map) or 'rows' (inline)", where=f"{source}: map")
+
+    drops_raw = _need(data, "drops", source)
+    # Fixed-base robots stand on their base cells: block them before anything else is checked.
+    free = grid.free.reshape(grid.height, grid.width).copy()
+    drops = []
+    for j, d in enumerate(drops_raw):
+        w = f"{source}: drops[{j}]"
+        base = _cells(grid, d.get("base", []), w + ".base")
+        for c in base:
+            free.flat[c] = False
+        drops.append((str(d.get("name", f"D{j + 1}")), base, d, w))
+    grid = Grid(free)
+    drop_points = [DropPoint(name, base, _cells(grid, _need(d, "bay", w), w + ".bay")) for name, base, d, w in drops]
+
+    pickups = []
+    for i, pk in enumerate(_need(data, "pickups", source)):
+        w = f"{source}: pickups[{i}]"
+        pickups.append(PickupPoint(str(pk.get("name", f"P{i + 1}")), _cells(grid, _need(pk, "cells", w), w + ".cells"),
+                                   _cells(grid, pk.get("shelf", []), w + ".shelf")))
+    groups = []
+    for i, gr in enumerate(_need(data, "groups", source)):
+        w = f"{source}: groups[{i}]"
+        groups.append(Group(str(gr.get("name", f"Ψ{i + 1}")), _cells(grid, _need(gr, "parking", w), w + ".parking")))
+
+    task = _need(data, "task", source)
+    tw = f"{source}: task"
+    p = _floats(_need(task, "p", tw), tw + ".p")
+    table_raw = _need(task, "drop_table", tw)
+    if not isinstance(table_raw, list):
+        raise InputError("expected a list of rows", where=tw + ".drop_table")
+    table = tuple(_floats(row, f"{tw}.drop_table[{i}]") for i, row in enumerate(table_raw))
+    shift = None
+    if "shift" in task:
+        sh = task["shift"]
+        shift = DemandShift(int(_need(sh, "after_tasks", tw + ".shift")),
+                            _floats(_need(sh, "p", tw + ".shift"), tw + ".shift.p"))
+    try:
+        rate = float(_need(task, "arrival_rate_per_s", tw))
+        service = int(task.get("service_time_s", 55))
+        load = int(task.get("load_time_s", 5))
+    except (TypeError, ValueError) as e:
+        raise InputError(f"bad number: {e}", where=tw) from None
+    sc = Scenario(
+        name=str(data.get("name", source)),
+        grid=grid,
+        pickups=pickups,
+        drops=drop_points,
+        groups=groups,
+        p=p,
+        drop_table=table,
+        arrival_rate_per_s=rate,
+        service_time_s=service,
+        load_time_s=load,
+        shift=shift,
+        description=str(data.get("description", "")),
+    )
+    sc.validate(source)
+    return sc
+
+
+def load_scenario_file(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise InputError(f"cannot read scenario: {e.strerror}", where=str(p)) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise InputError(f"not valid TOML: {e}", where=str(p)) from None
+    return scenario_from_dict(data, source=str(p), base_dir=p.parent)
+
+
+def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
+    """The TOML-shaped dict of a scenario (inline map); ``scenario_from_dict`` reads it back."""
+    g = sc.grid
+
+    def xy(cells: list[Cell]) -> list[list[int]]:
+        return [list(g.xy(c)) for c in cells]
+
+    base = {c for d in sc.drops for c in d.base}
+    rows = ["".join("." if g.free[r * g.width + q] or (r * g.width + q) in base else "@" for q in range(g.width))
+            for r in range(g.height)]
+    task: dict[str, Any] = {
+        "arrival_rate_per_s": sc.arrival_rate_per_s,
+        "service_time_s": sc.service_time_s,
+        "load_time_s": sc.load_time_s,
+        "p": list(sc.p),
+        "drop_table": [list(r) for r in sc.drop_table],
+    }
+    if sc.shift is not None:
+        task["shift"] = {"after_tasks": sc.shift.after_tasks, "p": list(sc.shift.p)}
+    return {
+        "name": sc.name,
+        "description": sc.description,
+        "map": {"rows": rows},
+        "task": task,
+        "pickups": [{"name": pk.name, "cells": xy(pk.cells), "shelf": xy(pk.shelf)} for pk in sc.pickups],
+        "drops": [{"name": d.name, "base": xy(d.base), "bay": xy(d.bay)} for d in sc.drops],
+        "groups": [{"name": gr.name, "parking": xy(gr.parking)} for gr in sc.groups],
+    }
+
+
+def scenario_to_toml(sc: Scenario) -> str:
+    """A scenario as TOML text that ``load_scenario_file`` reads back."""
+    import tomli_w
+
+    return tomli_w.dumps(scenario_to_dict(sc))

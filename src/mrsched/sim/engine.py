@@ -437,7 +437,11 @@ class Simulation:
 
     def result(self, wall_s: float = 0.0) -> RunResult:
         """Records and summary of the run so far."""
-        return RunResult(records=list(self.records), summary=summarize(self, wall_s), estimates=list(self.estimates))
+        overrides = list(getattr(self.scheduler, "log", []))  # a human-override wrapper logs what it applied
+        summary = summarize(self, wall_s)
+        summary["overrides"] = len(overrides)
+        return RunResult(records=list(self.records), summary=summary, estimates=list(self.estimates),
+                         overrides=overrides)
 
     def robot_states(self) -> list[dict[str, Any]]:
         """A JSON-able view of every robot (for the supervisor console and debugging)."""

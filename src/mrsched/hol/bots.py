@@ -1,0 +1,183 @@
+"""Scripted participants: bandit players that take part in the study through the rosbridge protocol.
+
+Each bot joins with its participant key, plays its sessions in its case order (start, then one
+``/study/press`` per trial, waiting on its state topic for the trial to end) and learns from the rewards it
+sees — in case 2 also from the autonomous agent's (yellow) rewards, as the paper's participants could.
+
+Strategies: ``greedy`` (try every station once, then always the best mean), ``epsilon`` (ε-greedy, ε=0.2)
+and ``thompson`` (Gaussian Thompson sampling with a weak Normal prior). ``simulate_study`` runs a whole
+study: an in-process server on a free port, participants created through the admin service, bots in
+parallel threads.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mrsched.errors import InputError
+from mrsched.hol.auth import TokenGuard, new_token
+from mrsched.hol.client import RosbridgeClient, RosbridgeError
+from mrsched.hol.hub import Hub
+from mrsched.hol.rosapi import install_rosapi
+from mrsched.hol.server import ServerThread, create_app
+from mrsched.hol.storage import StudyStore
+from mrsched.hol.study import StudyApp
+from mrsched.hol.study_config import StudyConfig
+
+STRATEGIES = ("greedy", "epsilon", "thompson")
+
+
+@dataclass
+class Estimates:
+    """Running per-station reward means from everything the bot has seen."""
+
+    n_arms: int
+    sums: np.ndarray = field(init=False)
+    counts: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.sums = np.zeros(self.n_arms)
+        self.counts = np.zeros(self.n_arms)
+
+    def add(self, arm: int, reward: float) -> None:
+        self.sums[arm] += reward
+        self.counts[arm] += 1
+
+    def means(self) -> np.ndarray:
+        return np.where(self.counts > 0, self.sums / np.maximum(self.counts, 1), 0.0)
+
+
+def choose(strategy: str, est: Estimates, rng: np.random.Generator, prior_mean: float, prior_sd: float) -> int:
+    """The next station for a bot playing ``strategy``."""
+    unseen = np.flatnonzero(est.counts == 0)
+    if strategy == "greedy":
+        if unseen.size:
+            return int(rng.choice(unseen))
+        return int(np.argmax(est.means()))
+    if strategy == "epsilon":
+        if unseen.size:
+            return int(rng.choice(unseen))
+        if rng.random() < 0.2:
+            return int(rng.integers(est.n_arms))
+        return int(np.argmax(est.means()))
+    if strategy == "thompson":
+        # Normal prior N(prior_mean, prior_sd²) per arm, observation sd = prior_sd / 2
+        obs_var = (prior_sd / 2) ** 2
+        prec = 1 / prior_sd**2 + est.counts / obs_var
+        mean = (prior_mean / prior_sd**2 + est.sums / obs_var) / prec
+        return int(np.argmax(rng.normal(mean, 1 / np.sqrt(prec))))
+    raise InputError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+
+
+class Bot:
+    """One scripted participant."""
+
+    def __init__(self, url: str, key: str, strategy: str, rng: np.random.Generator,
+                 think: tuple[float, float] = (0.0, 0.0), timeout: float = 60.0) -> None:
+        if strategy not in STRATEGIES:
+            raise InputError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+        self.url, self.key, self.strategy, self.rng = url, key, strategy, rng
+        self.think, self.timeout = think, timeout
+
+    def run(self) -> dict[str, Any]:
+        with RosbridgeClient(self.url) as c:
+            info = c.call("/study/join", {"key": self.key})
+            for s in info["sessions"]:
+                if s["trials_done"] < s["trials"]:
+                    self._play(c, s["session"])
+            return c.call("/study/join", {"key": self.key})
+
+    def _play(self, c: RosbridgeClient, sid: int) -> None:
+        start = c.call("/study/start", {"key": self.key, "session": sid})
+        lo, hi = start["scene"]["reward_range"]
+        est = Estimates(len(start["scene"]["stations"]))
+        cond = threading.Condition()
+        latest: dict[str, Any] = {}
+
+        def on_state(msg: dict[str, Any]) -> None:
+            with cond:
+                latest.clear()
+                latest.update(msg)
+                cond.notify_all()
+
+        c.subscribe(start["topic"], on_state)
+        try:
+            for trial in range(start["trials_done"] + 1, start["trials"] + 1):
+                if self.think[1] > 0:
+                    threading.Event().wait(self.rng.uniform(*self.think))
+                station = choose(self.strategy, est, self.rng, (lo + hi) / 2, (hi - lo) / 4)
+                c.call("/study/press", {"key": self.key, "session": sid, "station": station})
+                with cond:
+                    ok = cond.wait_for(
+                        lambda t=trial: latest.get("trials_done", 0) >= t and not latest.get("busy"),
+                        self.timeout)
+                    state = dict(latest)
+                if not ok:
+                    raise RosbridgeError(f"session {sid}: trial {trial} did not end in {self.timeout} s")
+                last = state.get("last_trial") or {}
+                est.add(int(last["station"]), float(last["reward"]))
+                if last.get("agent_station") is not None:
+                    est.add(int(last["agent_station"]), float(last["agent_reward"]))
+        finally:
+            c.unsubscribe(start["topic"])
+
+
+def simulate_study(
+    db: str | Path,
+    participants: int = 8,
+    *,
+    seed: int = 0,
+    pace: float = 400.0,
+    config: StudyConfig | None = None,
+    order: str = "full",
+    strategies: Sequence[str] = STRATEGIES,
+    think: tuple[float, float] = (0.0, 0.0),
+    timeout: float = 120.0,
+) -> list[dict[str, Any]]:
+    """Fill ``db`` with ``participants`` bots' complete sessions; returns each bot's final join info."""
+    if int(participants) != participants or not 1 <= participants <= 500:
+        raise InputError(f"participants must be an integer in [1, 500], got {participants!r}")
+    for s in strategies:
+        if s not in STRATEGIES:
+            raise InputError(f"unknown strategy {s!r}; choose from {', '.join(STRATEGIES)}")
+    cfg = config or StudyConfig()
+    store = StudyStore(db)
+    hub = Hub()
+    install_rosapi(hub)
+    token = new_token()
+    StudyApp(hub, store, cfg, TokenGuard(token)).install()
+    results: list[dict[str, Any] | None] = [None] * participants
+    errors: list[BaseException] = []
+    with ServerThread(create_app(hub), hub) as srv:
+        keys = []
+        with RosbridgeClient(srv.url) as admin:
+            for i in range(participants):
+                p = admin.call("/study/admin/create_participant", {
+                    "token": token, "label": f"bot{i + 1}-{strategies[i % len(strategies)]}",
+                    "order": order, "pace": pace, "seed": seed * 100_000 + i})
+                keys.append(p["key"])
+
+        def play(i: int) -> None:
+            try:
+                rng = np.random.default_rng([seed, i])
+                results[i] = Bot(srv.url, keys[i], strategies[i % len(strategies)], rng, think, timeout).run()
+            except BaseException as e:  # reported below
+                errors.append(e)
+
+        threads = [threading.Thread(target=play, args=(i,), daemon=True) for i in range(participants)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout)
+    store.close()
+    if errors:
+        raise errors[0]
+    if any(r is None for r in results):
+        raise RosbridgeError("some bots did not finish in time")
+    return [r for r in results if r is not None]

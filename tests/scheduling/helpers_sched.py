@@ -22,7 +22,4 @@ def paper_context(cycle=None, backlog=None) -> SchedulerContext:
 
 def waiting(ctx: SchedulerContext, *robots_and_arrivals: tuple[int, float]) -> list[WaitingRobot]:
     """Waiting robots (robot id, arrival) with their true group; task id = 100 + robot."""
-    return [
-        WaitingRobot(robot=r, group=ctx.robot_group[r], arrival_s=a, task=100 + r)
-        for r, a in robots_and_arrivals
-    ]
+    return [WaitingRobot(robot=r, group=ctx.robot_group[r], arrival_s=a, task=100 + r) for r, a in robots_and_arrivals]

@@ -76,6 +76,15 @@ def test_mi_serves_the_largest_own_backlog():
     assert s.choose(0, waiting(ctx, (0, 0.0), (9, 1.0), (16, 5.0)), 6.0).robot == 16
 
 
+def test_mi_own_backlog_outranks_group_backlog():
+    backlog = [0] * 20
+    backlog[16] = 3  # Ψ5 total 3
+    backlog[0], backlog[1], backlog[2] = 2, 4, 4  # Ψ1 total 10, but robot 0's own is only 2
+    ctx = paper_context(backlog=backlog)
+    s = ready(MinInterferenceScheduler(), ctx)
+    assert s.choose(0, waiting(ctx, (0, 0.0), (16, 9.0)), 10.0).robot == 16
+
+
 def test_mi_equal_own_backlog_goes_to_the_busier_group():
     backlog = [0] * 20
     backlog[0] = backlog[16] = 2  # robot 0 in Ψ1, robot 16 in Ψ5

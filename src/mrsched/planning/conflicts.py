@@ -61,13 +61,13 @@ def pair_conflicts(
 def all_conflicts(paths: Sequence[Sequence[Cell]], n: int) -> list[Conflict]:
     """Conflicts among all paths (``n`` = number of grid cells), found with space-time hash tables.
 
-    At most one conflict is reported per (vertex, time) and per pair at a resting cell, which is all that
-    CBS/ECBS need; use :func:`pair_conflicts` for a complete per-pair list.
+    Every conflicting pair appears at least once (at a resting cell, once per pair), which is what CBS/ECBS
+    need to seed their conflict lists; use :func:`pair_conflicts` for a complete per-pair list.
     """
-    occ: dict[int, int] = {}  # t * n + cell -> first agent there (while moving)
+    occ: dict[int, list[int]] = {}  # t * n + cell -> agents there (while moving)
     visits: dict[Cell, list[tuple[int, int]]] = {}  # cell -> [(t, agent)] while moving
-    hold: dict[Cell, tuple[int, int]] = {}  # cell -> (agent, time it rests there from)
-    moves: dict[int, int] = {}
+    hold: dict[Cell, list[tuple[int, int]]] = {}  # cell -> [(agent, time it rests there from)]
+    moves: dict[int, list[int]] = {}
     out: list[Conflict] = []
     for i, p in enumerate(paths):
         last = len(p) - 1
@@ -77,21 +77,19 @@ def all_conflicts(paths: Sequence[Sequence[Cell]], n: int) -> list[Conflict]:
             if t > 0:
                 u = p[t - 1]
                 if u != c:
-                    j = moves.get((t * n + c) * n + u)
-                    if j is not None:
+                    for j in moves.get((t * n + c) * n + u, ()):
                         out.append((EDGE, j, i, t, c, u))
-                    moves[(t * n + u) * n + c] = i
-            h = hold.get(c)
-            if h is not None and h[1] <= t and h[0] not in seen_hold:
-                seen_hold.add(h[0])
-                out.append((TARGET, h[0], i, t, c, c))
+                    moves.setdefault((t * n + u) * n + c, []).append(i)
+            for j, T in hold.get(c, ()):
+                if T <= t and j not in seen_hold:
+                    seen_hold.add(j)
+                    out.append((TARGET, j, i, t, c, c))
             if t < last:
                 k = t * n + c
-                j = occ.get(k)
-                if j is not None:
+                lst = occ.setdefault(k, [])
+                for j in lst:
                     out.append((VERTEX, j, i, t, c, c))
-                else:
-                    occ[k] = i
+                lst.append(i)
                 visits.setdefault(c, []).append((t, i))
         c = p[last]
         reported: set[int] = set()
@@ -99,11 +97,10 @@ def all_conflicts(paths: Sequence[Sequence[Cell]], n: int) -> list[Conflict]:
             if t >= last and j not in reported:
                 reported.add(j)
                 out.append((TARGET, i, j, t, c, c))
-        h = hold.get(c)
-        if h is not None:
-            out.append((VERTEX, h[0], i, max(h[1], last), c, c))  # both rest on one cell: unsolvable pair
-        else:
-            hold[c] = (i, last)
+        for j, T in hold.get(c, ()):
+            if j not in seen_hold:
+                out.append((VERTEX, j, i, max(T, last), c, c))  # both rest on one cell: unsolvable pair
+        hold.setdefault(c, []).append((i, last))
     return out
 
 

@@ -21,13 +21,9 @@ from typing import Any
 import numpy as np
 
 from mrsched.errors import InputError
-from mrsched.hol.auth import TokenGuard, new_token
+from mrsched.hol.assemble import build_study_server
 from mrsched.hol.client import RosbridgeClient, RosbridgeError
-from mrsched.hol.hub import Hub
-from mrsched.hol.rosapi import install_rosapi
-from mrsched.hol.server import ServerThread, create_app
-from mrsched.hol.storage import StudyStore
-from mrsched.hol.study import StudyApp
+from mrsched.hol.server import ServerThread
 from mrsched.hol.study_config import StudyConfig
 
 STRATEGIES = ("greedy", "epsilon", "thompson")
@@ -146,15 +142,11 @@ def simulate_study(
     for s in strategies:
         if s not in STRATEGIES:
             raise InputError(f"unknown strategy {s!r}; choose from {', '.join(STRATEGIES)}")
-    cfg = config or StudyConfig()
-    store = StudyStore(db)
-    hub = Hub()
-    install_rosapi(hub)
-    token = new_token()
-    StudyApp(hub, store, cfg, TokenGuard(token)).install()
+    built = build_study_server(db, config or StudyConfig())
+    hub, token = built.hub, built.token
     results: list[dict[str, Any] | None] = [None] * participants
     errors: list[BaseException] = []
-    with ServerThread(create_app(hub), hub) as srv:
+    with ServerThread(built.app, hub) as srv:
         keys = []
         with RosbridgeClient(srv.url) as admin:
             for i in range(participants):
@@ -175,7 +167,7 @@ def simulate_study(
             t.start()
         for t in threads:
             t.join(timeout)
-    store.close()
+    built.store.close()
     if errors:
         raise errors[0]
     if any(r is None for r in results):

@@ -1,0 +1,42 @@
+"""Assemble the study server: hub + rosapi + operator token + study app + starlette app, in one call."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from starlette.applications import Starlette
+
+from mrsched.hol.auth import TokenGuard, new_token
+from mrsched.hol.hub import Hub
+from mrsched.hol.rosapi import install_rosapi
+from mrsched.hol.server import create_app
+from mrsched.hol.storage import StudyStore
+from mrsched.hol.study import StudyApp
+from mrsched.hol.study_config import StudyConfig
+
+
+@dataclass
+class StudyServer:
+    app: Starlette
+    hub: Hub
+    store: StudyStore
+    study: StudyApp
+    guard: TokenGuard
+
+    @property
+    def token(self) -> str:
+        return self.guard.token
+
+
+def build_study_server(
+    db: str | Path, config: StudyConfig | None = None, token: str | None = None, *,
+    max_queue: int = 256, max_message_bytes: int = 4 * 1024 * 1024,
+) -> StudyServer:
+    """Everything ``mrsched serve`` runs; other apps (issue #6) can plug into the same ``hub``."""
+    hub = Hub(max_queue=max_queue, max_message_bytes=max_message_bytes)
+    install_rosapi(hub)
+    guard = TokenGuard(token or new_token())
+    store = StudyStore(db)
+    study = StudyApp(hub, store, config or StudyConfig(), guard).install()
+    return StudyServer(create_app(hub), hub, store, study, guard)

@@ -6,9 +6,9 @@ from typing import Any
 
 from mrsched.errors import InputError
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
-from mrsched.planning.planners import AStarPlanner
+from mrsched.planning.planners import AStarPlanner, CBSPlanner, ECBSPlanner
 
-PLANNERS: dict[str, type[LifelongPlanner]] = {"astar": AStarPlanner}
+PLANNERS: dict[str, type[LifelongPlanner]] = {"astar": AStarPlanner, "cbs": CBSPlanner, "ecbs": ECBSPlanner}
 
 
 def make_planner(name: str, **options: Any) -> LifelongPlanner:

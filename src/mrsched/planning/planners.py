@@ -11,10 +11,12 @@ from __future__ import annotations
 import logging
 from collections import OrderedDict
 
+from mrsched.planning.cbs import ConflictSearch, MAPFResult
+from mrsched.planning.conflicts import pair_conflicts, validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
-from mrsched.planning.lowlevel import astar
-from mrsched.planning.space import AgentSpace, Domain
-from mrsched.types import Deadline, Status
+from mrsched.planning.lowlevel import SearchResult, astar
+from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
+from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import Grid
 
 log = logging.getLogger(__name__)
@@ -68,3 +70,173 @@ class AStarPlanner(LifelongPlanner):
             else:
                 paths[r] = res.path
         return PlanResult(paths=paths, status=status, fallback=False, expanded=expanded)
+
+
+def prioritized_fallback(
+    dom: Domain,
+    starts: dict[int, Cell],
+    goals: dict[int, Cell],
+    keep: dict[int, list[Cell]],
+    deadline: Deadline | None = None,
+    max_expansions: int = 100_000,
+) -> tuple[dict[int, list[Cell]], list[int]]:
+    """Prioritized planning (Silver 2005) with a reservation table; conflict-free by construction.
+
+    ``keep`` are still-valid paths (mutually conflict-free, avoiding every other robot's start); they are
+    reserved first. The others are planned one at a time with space-time A* against the reservations, and
+    each avoids, for all time, the start cells of the robots not planned yet, so a robot that cannot be
+    routed can wait where it is without being run into. Passes repeat while some robot gets routed.
+    Returns the paths and the robots left waiting in place.
+    """
+    n = dom.n
+    vertex: set[int] = set()
+    edge: set[int] = set()
+    hold: dict[Cell, int] = {}
+
+    def reserve(p: list[Cell]) -> None:
+        last = len(p) - 1
+        for t in range(last):
+            vertex.add(t * n + p[t])
+            if t and p[t] != p[t - 1]:
+                edge.add((t * n + p[t]) * n + p[t - 1])
+        if last and p[last] != p[last - 1]:
+            edge.add((last * n + p[last]) * n + p[last - 1])
+        hold[p[last]] = min(last, hold.get(p[last], INF))
+
+    paths: dict[int, list[Cell]] = {}
+    for r, p in keep.items():
+        paths[r] = p
+        reserve(p)
+    todo = sorted(
+        (r for r in starts if r not in paths), key=lambda r: dom.dist(goals[r])[starts[r]]
+    )
+    progress = True
+    while todo and progress:
+        progress = False
+        for r in list(todo):
+            blocked = dict(hold)
+            for o in todo:
+                if o != r:
+                    blocked[starts[o]] = 0
+            cons = Constraints(vertex, edge, blocked)  # type: ignore[arg-type]
+            res = SearchResult(Status.TIMEOUT, None, -1, 0, 0)
+            if deadline is None or not deadline.expired():
+                res = astar(AgentSpace(dom, starts[r], goals[r], cons), None, max_expansions, deadline)
+            if res.path is not None:
+                paths[r] = res.path
+                reserve(res.path)
+                todo.remove(r)
+                progress = True
+    for r in todo:
+        paths[r] = [starts[r]]
+    return paths, todo
+
+
+class ConflictBasedPlanner(LifelongPlanner):
+    """Lifelong CBS (``w=None``) or ECBS(w): a conflict-free joint plan for every moving robot.
+
+    Each call re-plans all moving robots from where they stand, with a share of the per-call deadline
+    (``search_share``); if the search does not finish, :func:`prioritized_fallback` keeps the still-valid
+    ``current`` paths and routes the others, and the result says ``fallback=True``.
+    """
+
+    name = "cbs"
+    coordinated = True
+
+    def __init__(
+        self,
+        time_limit_s: float = 1.0,
+        w: float | None = None,
+        max_nodes: int = 50_000,
+        max_expansions: int = 5_000_000,
+        search_share: float = 0.75,
+    ) -> None:
+        if w is not None and w < 1.0:
+            raise ValueError(f"w must be >= 1, got {w}")
+        self.time_limit_s = time_limit_s
+        self.w = w
+        self.max_nodes = max_nodes
+        self.max_expansions = max_expansions
+        self.search_share = search_share
+        self._domains = _DomainCache()
+        self.last_result: MAPFResult | None = None
+
+    def plan(self, req: PlanRequest) -> PlanResult:
+        deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
+        if deadline.seconds is not None and deadline.seconds > self.time_limit_s:
+            deadline = Deadline(self.time_limit_s)
+        dom = self._domains.get(req.grid, frozenset(req.obstacles))
+        robots = sorted(req.starts)
+        starts = [req.starts[r] for r in robots]
+        goals = [req.goals[r] for r in robots]
+        search = ConflictSearch(
+            dom, starts, goals, w=self.w, deadline=Deadline(deadline.remaining() * self.search_share),
+            max_nodes=self.max_nodes, max_expansions=self.max_expansions,
+        )
+        res = search.solve()
+        self.last_result = res
+        if res.status is Status.SOLVED and res.paths is not None:
+            paths = dict(zip(robots, res.paths, strict=True))
+            errors = validate(req.grid, req.starts, req.goals, paths, req.obstacles)
+            if not errors:
+                return PlanResult(paths=paths, status=Status.SOLVED, expanded=res.low_level_expanded)
+            log.error("%s returned an invalid joint plan (%s); using the fallback", self.name, errors[0])
+        log.info("%s: %s after %.3fs (%s); prioritized fallback", self.name, res.status.value,
+                 res.runtime_s, res.reason)
+        keep = self._valid_current(req, dom)
+        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, keep, deadline)
+        errors = validate(req.grid, req.starts, None, paths, req.obstacles)
+        if errors:  # cannot happen by construction; stay safe: everyone waits where it is
+            log.error("fallback plan invalid (%s); all robots wait", errors[0])
+            paths = {r: [req.starts[r]] for r in robots}
+        status = res.status if res.status is not Status.SOLVED else Status.TIMEOUT
+        if waiting:
+            log.info("%s fallback: robots %s wait in place", self.name, waiting)
+        return PlanResult(paths=paths, status=status, fallback=True, expanded=res.low_level_expanded)
+
+    @staticmethod
+    def _valid_current(req: PlanRequest, dom: Domain) -> dict[int, list[Cell]]:
+        """The ``current`` paths that can be kept: still valid, mutually conflict-free, clear of new starts."""
+        cand: dict[int, list[Cell]] = {}
+        for r in sorted(req.current):
+            p = req.current[r]
+            if r in req.changed or r not in req.starts or not p or p[0] != req.starts[r]:
+                continue
+            if p[-1] != req.goals[r] or any(not dom.is_free(c) for c in p):
+                continue
+            if any(p[t] != p[t - 1] and p[t] not in dom.neighbors[p[t - 1]] for t in range(1, len(p))):
+                continue
+            cand[r] = p
+        keep: dict[int, list[Cell]] = {}
+        while True:
+            others = {c for r, c in req.starts.items() if r not in cand}
+            keep = {}
+            for r, p in cand.items():
+                if any(c in others for c in p[1:]):
+                    continue  # it would run into a robot that may have to wait where it stands
+                if any(pair_conflicts(r, p, o, q, first=True) for o, q in keep.items()):
+                    continue
+                keep[r] = p
+            if len(keep) == len(cand):
+                break
+            cand = keep
+        return keep
+
+
+class CBSPlanner(ConflictBasedPlanner):
+    """Lifelong optimal CBS (per call) with the prioritized fallback."""
+
+    name = "cbs"
+
+    def __init__(self, time_limit_s: float = 1.0, **options: object) -> None:
+        options.pop("w", None)
+        super().__init__(time_limit_s=time_limit_s, w=None, **options)  # type: ignore[arg-type]
+
+
+class ECBSPlanner(ConflictBasedPlanner):
+    """Lifelong ECBS(w) (per call, cost <= w * optimal) with the prioritized fallback."""
+
+    name = "ecbs"
+
+    def __init__(self, time_limit_s: float = 1.0, w: float = 1.5, **options: object) -> None:
+        super().__init__(time_limit_s=time_limit_s, w=w, **options)  # type: ignore[arg-type]

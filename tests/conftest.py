@@ -1,0 +1,18 @@
+"""Shared fixtures: paths to the public MovingAI data in ../shared (present locally and in CI)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+MOVINGAI = SHARED / "data" / "movingai"
+
+
+@pytest.fixture
+def movingai() -> Path:
+    if not MOVINGAI.is_dir():
+        pytest.fail(f"MovingAI data not found at {MOVINGAI} (CI copies ../shared beside the repo)")
+    return MOVINGAI

@@ -1,0 +1,136 @@
+"""The simulator: invariants across seeds, timestamps, auction groups, determinism, invariant checker."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
+from mrsched.sim import SimConfig, Simulation, SimulationError, run, tasks_csv
+
+
+def _check_records(res, service_s=55):
+    assert res.summary["tasks_done"] == res.summary["tasks"]
+    for r in res.records:
+        assert r.done
+        seq = [r.created_s, r.allocated_s, r.start_s, r.pickup_arrival_s, r.loaded_s, r.drop_arrival_s,
+               r.transfer_start_s, r.transfer_end_s]
+        assert all(a <= b for a, b in zip(seq, seq[1:], strict=False)), seq
+        assert r.transfer_end_s - r.transfer_start_s == service_s
+        assert r.waiting_s >= 0
+        assert r.allocated_s - r.created_s < 1.0  # auctioned at the first step after creation
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+def test_paper_run_completes_with_invariants(seed):
+    res = run(SimConfig(tasks=200, seed=seed))
+    _check_records(res)
+    assert res.summary["collisions"] == 0
+    s = res.summary
+    assert s["waiting_s"] == pytest.approx(sum(r.waiting_s for r in res.records))
+    assert s["dapi"] == pytest.approx(sum(r.waiting_s * r.p_pickup for r in res.records), abs=0.01)
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 10_000), tasks=st.integers(1, 40),
+       scheduler=st.sampled_from(["fcfs", "rm", "mi", "darts", "oracle"]))
+def test_invariants_hold_for_random_runs(seed, tasks, scheduler):
+    res = run(SimConfig(tasks=tasks, seed=seed, scheduler=scheduler))
+    _check_records(res)
+
+
+def test_auction_gives_every_task_to_its_group():
+    sim = Simulation(SimConfig(tasks=120, seed=7))
+    res = sim.run()
+    for rec in res.records:
+        assert sim.robot_group[rec.robot] == rec.pickup == rec.group
+
+
+def test_same_seed_same_tasks_for_every_planner_and_scheduler():
+    base = Simulation(SimConfig(tasks=50, seed=3)).tasks
+    for sched in ("fcfs", "darts", "rm"):
+        assert Simulation(SimConfig(tasks=50, seed=3, scheduler=sched)).tasks == base
+    assert Simulation(SimConfig(tasks=50, seed=4)).tasks != base
+
+
+def test_rerun_is_byte_identical():
+    a = tasks_csv(run(SimConfig(tasks=60, seed=11, scheduler="darts")).records)
+    b = tasks_csv(run(SimConfig(tasks=60, seed=11, scheduler="darts")).records)
+    assert a == b
+
+
+def test_invariant_checker_catches_a_shared_cell():
+    sim = Simulation(SimConfig(tasks=5, seed=0))
+    sim.pos[1] = sim.pos[0]
+    with pytest.raises(SimulationError, match="share a cell"):
+        sim.check_invariants()
+
+
+class _Jumper(LifelongPlanner):
+    """A broken planner whose paths skip cells: the simulator must refuse to execute them."""
+
+    name = "jumper"
+    coordinated = False
+
+    def plan(self, req: PlanRequest) -> PlanResult:
+        g = req.grid
+        out = {}
+        for r in req.changed:
+            far = next(c for c in range(g.size) if g.free[c] and g.distance(c, req.starts[r]) == 2)
+            out[r] = [req.starts[r], far]
+        return PlanResult(out)
+
+
+def test_simulator_raises_on_a_jump():
+    sim = Simulation(SimConfig(tasks=3, seed=0), planner=_Jumper())
+    with pytest.raises(SimulationError, match="jump"):
+        for _ in range(500):
+            sim.step()
+
+
+def test_swap_is_refused_not_executed():
+    """Two robots told to swap cells in a corridor wait instead; the executor never swaps them."""
+    sim = Simulation(SimConfig(tasks=1, seed=0))
+    g = sim.grid
+    a, b = 0, 1
+    ca = g.cell(1, 5)
+    cb = g.cell(1, 6)
+    _place(sim, [ca, cb])
+    sim.path[a], sim.pidx[a] = [ca, cb], 0
+    sim.path[b], sim.pidx[b] = [cb, ca], 0
+    sim._move()
+    assert (sim.pos[a], sim.pos[b]) == (ca, cb)
+    assert sim.stats["blocked_moves"] == 2
+
+
+def _place(sim, cells):
+    for r, c in enumerate(cells):
+        sim.occ[sim.pos[r]] = -1
+    for r, c in enumerate(cells):
+        sim.pos[r] = c
+        sim.occ[c] = r
+
+
+def test_followers_move_into_cells_being_vacated():
+    sim = Simulation(SimConfig(tasks=1, seed=0))
+    g = sim.grid
+    line = [g.cell(1, 5), g.cell(1, 6), g.cell(1, 7), g.cell(1, 8)]
+    _place(sim, line[:3])
+    for r in range(3):  # 0 -> 1's cell, 1 -> 2's cell, 2 -> the free cell: all move
+        sim.path[r], sim.pidx[r] = [line[r], line[r + 1]], 0
+    sim._move()
+    assert sim.pos[:3] == line[1:]
+    sim.check_invariants()
+
+
+def test_rotation_of_four_is_allowed():
+    sim = Simulation(SimConfig(tasks=1, seed=0))
+    g = sim.grid
+    ring = [g.cell(1, 5), g.cell(1, 6), g.cell(2, 6), g.cell(2, 5)]
+    _place(sim, ring)
+    for r in range(4):
+        sim.path[r], sim.pidx[r] = [ring[r], ring[(r + 1) % 4]], 0
+    sim._move()
+    assert sim.pos[:4] == ring[1:] + ring[:1]
+    sim.check_invariants()

@@ -79,6 +79,7 @@ def prioritized_fallback(
     keep: dict[int, list[Cell]],
     deadline: Deadline | None = None,
     max_expansions: int = 100_000,
+    protect_waiting: bool = True,
 ) -> tuple[dict[int, list[Cell]], list[int]]:
     """Prioritized planning (Silver 2005) with a reservation table; conflict-free by construction.
 
@@ -86,7 +87,8 @@ def prioritized_fallback(
     reserved first. The others are planned one at a time with space-time A* against the reservations, and
     each avoids, for all time, the start cells of the robots not planned yet, so a robot that cannot be
     routed can wait where it is without being run into. Passes repeat while some robot gets routed.
-    Returns the paths and the robots left waiting in place.
+    Returns the paths and the robots left waiting in place. ``protect_waiting=False`` is plain one-shot
+    prioritized planning (agents in the order given, one pass; a later agent may be unroutable).
     """
     n = dom.n
     vertex: set[int] = set()
@@ -107,17 +109,18 @@ def prioritized_fallback(
     for r, p in keep.items():
         paths[r] = p
         reserve(p)
-    todo = sorted(
-        (r for r in starts if r not in paths), key=lambda r: dom.dist(goals[r])[starts[r]]
-    )
+    todo = [r for r in starts if r not in paths]
+    if protect_waiting:
+        todo.sort(key=lambda r: dom.dist(goals[r])[starts[r]])
     progress = True
     while todo and progress:
         progress = False
         for r in list(todo):
             blocked = dict(hold)
-            for o in todo:
-                if o != r:
-                    blocked[starts[o]] = 0
+            if protect_waiting:
+                for o in todo:
+                    if o != r:
+                        blocked[starts[o]] = 0
             cons = Constraints(vertex, edge, blocked)  # type: ignore[arg-type]
             res = SearchResult(Status.TIMEOUT, None, -1, 0, 0)
             if deadline is None or not deadline.expired():
@@ -126,7 +129,7 @@ def prioritized_fallback(
                 paths[r] = res.path
                 reserve(res.path)
                 todo.remove(r)
-                progress = True
+                progress = protect_waiting
     for r in todo:
         paths[r] = [starts[r]]
     return paths, todo

@@ -1,0 +1,73 @@
+"""One entry point for one-shot MAPF instances (used by the CLI and the benchmark)."""
+
+from __future__ import annotations
+
+import time
+
+from mrsched.planning.cbs import MAPFResult, cbs, ecbs, precheck
+from mrsched.planning.conflicts import validate
+from mrsched.planning.planners import prioritized_fallback
+from mrsched.planning.space import Domain
+from mrsched.types import Cell, Deadline, Status
+from mrsched.world.grid import Grid
+
+ONE_SHOT = ("astar", "cbs", "ecbs")
+
+
+def prioritized(dom: Domain, starts: list[Cell], goals: list[Cell], deadline: Deadline | None = None) -> MAPFResult:
+    """Prioritized space-time A* (Silver 2005): agents in order, each avoiding those before it.
+
+    Incomplete: when an agent cannot be routed the status is ``BUDGET`` (no proof of infeasibility).
+    ``lower_bound`` is the sum of the agents' individual shortest distances.
+    """
+    t0 = time.perf_counter()
+    lb = float(sum(dom.dist(g)[s] for s, g in zip(starts, goals, strict=True))) if starts else 0.0
+    reason = precheck(dom, starts, goals)
+    if reason is not None:
+        return MAPFResult(Status.INFEASIBLE, None, reason=reason, runtime_s=time.perf_counter() - t0)
+    paths, waiting = prioritized_fallback(
+        dom, dict(enumerate(starts)), dict(enumerate(goals)), {}, deadline, protect_waiting=False
+    )
+    rt = time.perf_counter() - t0
+    if waiting:
+        timed_out = deadline is not None and deadline.expired()
+        return MAPFResult(
+            Status.TIMEOUT if timed_out else Status.BUDGET, None, lower_bound=lb, runtime_s=rt,
+            reason=f"prioritized planning could not route agents {waiting[:10]} (it is incomplete)",
+        )
+    plist = [paths[i] for i in range(len(starts))]
+    return MAPFResult(
+        Status.SOLVED, plist, sum(len(p) - 1 for p in plist), max((len(p) - 1 for p in plist), default=0),
+        lb, rt,
+    )
+
+
+def solve(
+    grid: Grid,
+    starts: list[Cell],
+    goals: list[Cell],
+    planner: str = "cbs",
+    *,
+    w: float = 1.5,
+    time_limit_s: float | None = 60.0,
+    max_nodes: int = 1_000_000,
+    max_expansions: int = 200_000_000,
+) -> MAPFResult:
+    """Solve one instance with ``astar`` (prioritized), ``cbs`` or ``ecbs``; solutions are validated."""
+    dom = Domain(grid)
+    deadline = Deadline(time_limit_s)
+    if planner == "astar":
+        res = prioritized(dom, starts, goals, deadline)
+    elif planner == "cbs":
+        res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions)
+    elif planner == "ecbs":
+        res = ecbs(dom, starts, goals, w=w, deadline=deadline, max_nodes=max_nodes,
+                   max_expansions=max_expansions)
+    else:
+        raise ValueError(f"unknown one-shot planner {planner!r}; valid: {', '.join(ONE_SHOT)}")
+    if res.paths is not None:
+        errors = validate(grid, starts, goals, res.paths)
+        res.stats["valid"] = not errors
+        if errors:
+            res.stats["errors"] = errors[:10]
+    return res

@@ -73,8 +73,8 @@ def install_rosapi(hub: Hub) -> None:
     def get_param(args: JsonDict, ctx: CallContext) -> JsonDict:
         name = _name(args)
         if name in hub.params:
-            return {"value": json.dumps(hub.params[name])}
-        return {"value": json.dumps(_json_arg(args, "default"))}
+            return {"value": json.dumps(hub.params[name]), "successful": True, "reason": ""}
+        return {"value": json.dumps(_json_arg(args, "default")), "successful": True, "reason": ""}
 
     def set_param(args: JsonDict, ctx: CallContext) -> JsonDict:
         name = _name(args)

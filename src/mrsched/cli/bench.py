@@ -1,7 +1,71 @@
-"""`mrsched bench` (in progress)."""
+"""``mrsched bench``: the paper's benchmark grid (planners × schedulers × seeds) with tables, statistics, plots."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
 
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+DEFAULT_OUT = Path("runs/bench")
 
 
 def register(app: typer.Typer) -> None:
-    """Not yet registered."""
+    @app.command("bench")
+    def bench_cmd(
+        scenario: str = typer.Option("paper", help="Built-in scenario (paper, paper-shift) or a .toml file."),
+        planners: str = typer.Option(None, help="Comma-separated planners [default: astar,cbs,ecbs if registered]."),
+        schedulers: str = typer.Option(
+            "fcfs,rm,mi,darts",
+            help="Comma-separated schedulers; options as name:key=value, e.g. darts:discount=0.95.",
+        ),
+        seeds: str = typer.Option("0-9", help="Seeds: a range 0-9, a list 0,3,5, or both."),
+        tasks: int = typer.Option(200, help="Tasks per run."),
+        out: Path = typer.Option(DEFAULT_OUT, help="Output directory (created; files in it are replaced)."),
+        executor: str = typer.Option("local", help="local (worker processes) or ray."),
+        workers: int = typer.Option(None, help="Parallel runs [default: the cores available]."),
+        address: str = typer.Option(None, help="Ray cluster to join (ray executor); a local one otherwise."),
+        time_limit: float = typer.Option(1.0, "--time-limit", help="Planner deadline per call (s)."),
+        w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
+    ) -> None:
+        """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""
+        from mrsched.bench import make_grid, run_grid, write_outputs
+        from mrsched.bench.executors import check_executor
+        from mrsched.bench.tables import markdown
+
+        grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
+                         time_limit_s=time_limit, w=w)
+        n_workers = check_executor(executor, workers, address)
+        specs = grid.runs()
+        console = Console(stderr=True)
+        console.print(f"{len(specs)} runs: planners {','.join(grid.planners)} × schedulers "
+                      f"{','.join(s.label for s in grid.schedulers)} × {len(grid.seeds)} seeds, {grid.tasks} tasks, "
+                      f"{executor} executor, {n_workers} workers → {out}")
+        t0 = time.perf_counter()
+        with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
+                      TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.description}"),
+                      console=console) as bar:
+            job = bar.add_task("", total=len(specs))
+
+            def done(spec, _result) -> None:
+                bar.update(job, advance=1, description=f"{spec.planner} {spec.scheduler.label} seed {spec.seed}")
+
+            res = run_grid(grid, executor, n_workers, address, done)
+        meta = {"command": "mrsched bench " + _args_text(scenario, planners, schedulers, seeds, tasks, executor,
+                                                          n_workers),
+                "executor": f"{executor}, {n_workers} workers"}
+        write_outputs(res, grid, out, meta)
+        typer.echo(markdown(res.summary, None, with_paper=grid.scenario == "paper"))
+        console.print(f"{len(specs)} runs in {time.perf_counter() - t0:.1f} s; wrote summary.csv, tasks.parquet, "
+                      f"tables.md/.csv/.tex and plots to {out}")
+
+
+def _args_text(scenario, planners, schedulers, seeds, tasks, executor, workers) -> str:
+    parts = [f"--scenario {scenario}"]
+    if planners:
+        parts.append(f"--planners {planners}")
+    parts += [f"--schedulers {schedulers}", f"--seeds {seeds}", f"--tasks {tasks}", f"--executor {executor}",
+              f"--workers {workers}"]
+    return " ".join(parts)

@@ -1,0 +1,105 @@
+"""Executors that run a grid's cells: local worker processes, or tasks on a Ray cluster (DESIGN.md §7)."""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any
+
+from mrsched.bench.grid import RunSpec, run_one
+from mrsched.errors import InputError
+
+log = logging.getLogger(__name__)
+
+EXECUTORS = ("local", "ray")
+
+Done = Callable[[RunSpec, dict[str, Any]], None]
+
+
+def default_workers() -> int:
+    """One worker per core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def check_executor(executor: str, workers: int | None, address: str | None) -> int:
+    """Validate executor name, worker count and address before any run; returns the worker count to use."""
+    if executor not in EXECUTORS:
+        raise InputError(f"unknown executor {executor!r}; valid: {', '.join(EXECUTORS)}", where="--executor")
+    if workers is None:
+        workers = default_workers()
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InputError(f"must be a positive integer, got {workers!r}", where="--workers")
+    if address is not None and executor != "ray":
+        raise InputError("--address only applies to --executor ray", where="--address")
+    return workers
+
+
+def run_local(specs: list[RunSpec], workers: int, on_done: Done | None = None) -> list[dict[str, Any]]:
+    """Run ``specs`` in ``workers`` local processes (in this process when 1); results in ``specs`` order."""
+    results: dict[int, dict[str, Any]] = {}
+    if workers == 1 or len(specs) <= 1:
+        for i, spec in enumerate(specs):
+            results[i] = run_one(spec)
+            if on_done:
+                on_done(spec, results[i])
+        return [results[i] for i in range(len(specs))]
+    with ProcessPoolExecutor(max_workers=min(workers, len(specs))) as pool:
+        pending = {pool.submit(run_one, spec): i for i, spec in enumerate(specs)}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                i = pending.pop(fut)
+                results[i] = fut.result()
+                if on_done:
+                    on_done(specs[i], results[i])
+    return [results[i] for i in range(len(specs))]
+
+
+def run_ray(
+    specs: list[RunSpec], workers: int, address: str | None = None, on_done: Done | None = None
+) -> list[dict[str, Any]]:
+    """Run ``specs`` as Ray tasks: on the cluster at ``address``, else on a local one of ``workers`` CPUs."""
+    try:
+        import ray
+    except ImportError:  # pragma: no cover - ray is an optional dependency
+        raise InputError("ray is not installed; pip install 'mrsched[ray]'", where="--executor") from None
+    started = False
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(run_one)
+        refs = {remote.remote(spec): i for i, spec in enumerate(specs)}
+        results: dict[int, dict[str, Any]] = {}
+        waiting = list(refs)
+        while waiting:
+            ready, waiting = ray.wait(waiting, num_returns=1)
+            for ref in ready:
+                i = refs[ref]
+                results[i] = ray.get(ref)
+                if on_done:
+                    on_done(specs[i], results[i])
+        return [results[i] for i in range(len(specs))]
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def execute(
+    specs: list[RunSpec], executor: str = "local", workers: int | None = None, address: str | None = None,
+    on_done: Done | None = None,
+) -> list[dict[str, Any]]:
+    """Run ``specs`` on the named executor; the results' order is ``specs``' order whatever finishes first."""
+    n = check_executor(executor, workers, address)
+    log.info("running %d runs on %s with %d workers", len(specs), executor, n)
+    if executor == "ray":
+        return run_ray(specs, n, address, on_done)
+    return run_local(specs, n, on_done)

@@ -1,0 +1,215 @@
+"""The benchmark grid (DESIGN.md §7): parse and validate planners × schedulers × seeds, and run one cell of it."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+from mrsched.errors import InputError
+
+#: Columns of summary.csv that do not depend on timing (identical across executors for astar).
+DETERMINISTIC_COLUMNS = (
+    "planner", "scheduler", "seed", "scenario", "tasks", "tasks_done", "completion_s", "waiting_s", "dapi",
+    "dapi_task", "mean_completion_s", "mean_waiting_s", "mean_dapi", "makespan_s", "throughput_per_h",
+    "collisions", "blocked_moves", "replans", "deadlock_replans", "fallbacks", "planner_calls", "sim_time_s",
+)
+
+#: summary.csv column order: identification, the paper's sums, then everything else the run reports.
+SUMMARY_COLUMNS = (
+    "planner", "scheduler", "seed", "scenario", "tasks", "tasks_done", "completion_s", "waiting_s", "dapi",
+    "dapi_task", "mean_completion_s", "mean_waiting_s", "mean_dapi", "makespan_s", "throughput_per_h",
+    "mean_allocation_delay_s", "mean_travel_s", "mean_loading_s", "mean_transfer_s", "collisions",
+    "blocked_moves", "replans", "deadlock_replans", "fallbacks", "planner_calls", "planner_time_s", "sim_time_s",
+    "wall_s",
+)
+
+DEFAULT_PLANNERS = ("astar", "cbs", "ecbs")
+DEFAULT_SCHEDULERS = ("fcfs", "rm", "mi", "darts")
+
+
+@dataclass(frozen=True)
+class SchedulerSpec:
+    """A scheduler as named in the grid: its label (``darts:discount=0.95``), registry name and options."""
+
+    label: str
+    name: str
+    options: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def options_dict(self) -> dict[str, str]:
+        return dict(self.options)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One cell of the grid: everything a worker process needs to simulate it."""
+
+    scenario: str
+    planner: str
+    scheduler: SchedulerSpec
+    seed: int
+    tasks: int
+    planner_options: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass
+class Grid:
+    """A validated benchmark grid: the runs in a fixed order (planner, scheduler, seed)."""
+
+    scenario: str
+    planners: list[str]
+    schedulers: list[SchedulerSpec]
+    seeds: list[int]
+    tasks: int
+    planner_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def runs(self) -> list[RunSpec]:
+        return [
+            RunSpec(self.scenario, p, s, seed, self.tasks, tuple(sorted(self.planner_options.get(p, {}).items())))
+            for p in self.planners for s in self.schedulers for seed in self.seeds
+        ]
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-9"``, ``"3"`` or ``"0,2,5-7"`` → sorted distinct non-negative seeds; InputError otherwise."""
+    seeds: set[int] = set()
+    parts = [p.strip() for p in str(text).split(",")]
+    if not any(parts):
+        raise InputError("no seeds given; use e.g. 0-9 or 0,3,5", where="--seeds")
+    for part in parts:
+        m = re.fullmatch(r"(\d+)(?:\s*-\s*(\d+))?", part)
+        if m is None:
+            raise InputError(f"bad seed or range {part!r}; use e.g. 0-9 or 0,3,5", where="--seeds")
+        lo = int(m.group(1))
+        hi = int(m.group(2)) if m.group(2) is not None else lo
+        if hi < lo:
+            raise InputError(f"empty range {part!r} (end before start)", where="--seeds")
+        seeds.update(range(lo, hi + 1))
+    return sorted(seeds)
+
+
+def _split_names(text: str) -> list[str]:
+    items = [p.strip() for p in str(text).split(",")]
+    if not any(items):
+        return []
+    out: list[str] = []
+    for item in items:
+        # A piece starting with a digit continues the previous option value (e.g. ``darts:prior=2,3``).
+        if out and item and (item[0].isdigit() or item[0] in ".-"):
+            out[-1] = f"{out[-1]},{item}"
+        elif item:
+            out.append(item)
+        else:
+            raise InputError(f"empty name in {text!r}")
+    return out
+
+
+def parse_scheduler(text: str) -> SchedulerSpec:
+    """``"darts"`` or ``"darts:discount=0.95:epsilon=0.05"`` → SchedulerSpec (name checked, options not yet)."""
+    from mrsched.scheduling import canonical_name
+
+    head, *opts = [p.strip() for p in text.split(":")]
+    name = canonical_name(head)
+    options: list[tuple[str, str]] = []
+    for opt in opts:
+        key, eq, value = opt.partition("=")
+        if not eq or not key.strip() or not value.strip():
+            raise InputError(f"bad scheduler option {opt!r} in {text!r}; use name:key=value")
+        options.append((key.strip(), value.strip()))
+    label = name + "".join(f":{k}={v}" for k, v in options)
+    return SchedulerSpec(label=label, name=name, options=tuple(options))
+
+
+def default_planners() -> list[str]:
+    """The paper's planners that are registered in this install (astar always; cbs, ecbs once they exist)."""
+    from mrsched.planning import PLANNERS
+
+    return [p for p in DEFAULT_PLANNERS if p in PLANNERS]
+
+
+def default_planner_options(planner: str, time_limit_s: float = 1.0, w: float = 1.5) -> dict[str, Any]:
+    """Planner options as ``mrsched run`` passes them: a per-call deadline, and ECBS' bound w."""
+    opts: dict[str, Any] = {"time_limit_s": time_limit_s}
+    if planner == "ecbs":
+        opts["w"] = w
+    return opts
+
+
+def make_grid(
+    *,
+    scenario: str = "paper",
+    planners: str | list[str] | None = None,
+    schedulers: str | list[str] | None = None,
+    seeds: str | list[int] = "0-9",
+    tasks: int = 200,
+    time_limit_s: float = 1.0,
+    w: float = 1.5,
+) -> Grid:
+    """Parse and validate every name and value of a grid before anything runs; InputError on the first problem."""
+    from mrsched.planning import PLANNERS, make_planner
+    from mrsched.scheduling import make_scheduler
+    from mrsched.world.builtin import load_scenario
+
+    if not isinstance(tasks, int) or isinstance(tasks, bool) or tasks < 1:
+        raise InputError(f"must be a positive integer, got {tasks!r}", where="--tasks")
+    if not time_limit_s > 0:
+        raise InputError(f"must be positive, got {time_limit_s!r}", where="--time-limit")
+    sc = load_scenario(scenario)
+    if planners is None:
+        plist = default_planners()
+    else:
+        plist = _split_names(planners) if isinstance(planners, str) else list(planners)
+    if not plist:
+        raise InputError("no planners given", where="--planners")
+    unknown = [p for p in plist if p not in PLANNERS]
+    if unknown:
+        raise InputError(f"unknown planner(s) {', '.join(unknown)}; registered: {', '.join(sorted(PLANNERS))}",
+                         where="--planners")
+    popts = {p: default_planner_options(p, time_limit_s, w) for p in plist}
+    for p in plist:
+        make_planner(p, **popts[p])
+    slist = _split_names(schedulers) if isinstance(schedulers, str) else list(schedulers or DEFAULT_SCHEDULERS)
+    if not slist:
+        raise InputError("no schedulers given", where="--schedulers")
+    specs: list[SchedulerSpec] = []
+    for text in slist:
+        try:
+            spec = parse_scheduler(text)
+            make_scheduler(spec.name, true_p=sc.p, **spec.options_dict)  # options checked here
+        except InputError as e:
+            raise InputError(str(e), where="--schedulers") from None
+        specs.append(spec)
+    seed_list = parse_seeds(seeds) if isinstance(seeds, str) else sorted(set(seeds))
+    if not seed_list or any(not isinstance(s, int) or s < 0 for s in seed_list):
+        raise InputError(f"seeds must be non-negative integers, got {seeds!r}", where="--seeds")
+    return Grid(scenario=scenario, planners=_dedup(plist), schedulers=_dedup(specs), seeds=seed_list,
+                tasks=tasks, planner_options=popts)
+
+
+def _dedup(items: list) -> list:
+    seen: list = []
+    for x in items:
+        if x not in seen:
+            seen.append(x)
+    return seen
+
+
+def run_one(spec: RunSpec) -> dict[str, Any]:
+    """Simulate one grid cell; returns its summary row, its task rows and the bandit's estimates (picklable)."""
+    from mrsched.sim import SimConfig, run
+    from mrsched.sim.metrics import task_row
+
+    cfg = SimConfig(scenario=spec.scenario, planner=spec.planner, scheduler=spec.scheduler.name, tasks=spec.tasks,
+                    seed=spec.seed, planner_options=dict(spec.planner_options),
+                    scheduler_options=spec.scheduler.options_dict)
+    res = run(cfg)
+    ident = {"planner": spec.planner, "scheduler": spec.scheduler.label, "seed": spec.seed,
+             "scenario": spec.scenario}
+    summary = {**res.summary, **ident}
+    rows = [{**ident, **task_row(rec)} for rec in res.records]
+    estimates = [
+        {**ident, "t": e["t"], "task": e["task"], "group": g + 1, "estimate": float(v)}
+        for e in res.estimates for g, v in enumerate(e.get("estimates", []))
+    ]
+    return {"summary": summary, "tasks": rows, "estimates": estimates}

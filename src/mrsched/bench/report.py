@@ -1,0 +1,127 @@
+"""Run a grid and write its outputs (summary.csv, tasks.parquet, tables, plots) all at once into a directory."""
+
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from mrsched.bench import plots, tables
+from mrsched.bench.executors import Done, execute
+from mrsched.bench.grid import SUMMARY_COLUMNS, Grid
+
+
+@dataclass
+class BenchResult:
+    """What a benchmark leaves in memory: the summary rows, every task row, the bandits' estimates."""
+
+    summary: pd.DataFrame
+    tasks: pd.DataFrame
+    estimates: pd.DataFrame
+    wall_s: float
+
+
+def collect(results: list[dict[str, Any]], wall_s: float) -> BenchResult:
+    """Frames from the executors' per-run dicts, summary columns in the documented order."""
+    summary = pd.DataFrame([r["summary"] for r in results])
+    cols = [c for c in SUMMARY_COLUMNS if c in summary] + [c for c in summary if c not in SUMMARY_COLUMNS]
+    summary = summary[cols]
+    tasks = pd.DataFrame([row for r in results for row in r["tasks"]])
+    est = pd.DataFrame([row for r in results for row in r["estimates"]],
+                       columns=["planner", "scheduler", "seed", "scenario", "t", "task", "group", "estimate"])
+    return BenchResult(summary, tasks, est, wall_s)
+
+
+def run_grid(grid: Grid, executor: str = "local", workers: int | None = None, address: str | None = None,
+             on_done: Done | None = None) -> BenchResult:
+    """Execute every run of ``grid`` and gather the results in grid order."""
+    t0 = time.perf_counter()
+    results = execute(grid.runs(), executor, workers, address, on_done)
+    return collect(results, time.perf_counter() - t0)
+
+
+def truth_frame(scenario: str, n_tasks: int) -> pd.DataFrame:
+    """The generator's pickup probability per task index and group (after a demand shift where there is one)."""
+    from mrsched.world.builtin import load_scenario
+
+    sc = load_scenario(scenario)
+    rows = []
+    for k in range(n_tasks):
+        p = sc.shift.p if (sc.shift is not None and k >= sc.shift.after_tasks) else sc.p
+        rows += [{"task": k, "group": g + 1, "p": float(v)} for g, v in enumerate(p)]
+    return pd.DataFrame(rows)
+
+
+def _git_rev() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, timeout=5, cwd=Path(__file__).resolve().parent)
+        rev = out.stdout.strip()
+        return (rev + (" (uncommitted changes in tree)" if dirty.stdout.strip() else "")) if rev else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> dict[str, str]:
+    """Where a benchmark ran: CPU model, cores, Python, OS, git revision."""
+    return {"CPU": _cpu_model(), "cores": str(os.cpu_count()), "Python": platform.python_version(),
+            "OS": f"{platform.system()} {platform.release()}", "git": _git_rev()}
+
+
+def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] | None = None) -> list[Path]:
+    """Write everything into a temp dir next to ``out``, then move the files in; returns the files written."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".mrsched-bench-", dir=out.parent))
+    try:
+        with_paper = grid.scenario == "paper"
+        res.summary.to_csv(tmp / "summary.csv", index=False)
+        res.tasks.to_parquet(tmp / "tasks.parquet", index=False)
+        if not res.estimates.empty:
+            res.estimates.to_parquet(tmp / "estimates.parquet", index=False)
+        info = {**(meta or {}), **machine(), "wall time": f"{res.wall_s:.1f} s for {len(res.summary)} runs"}
+        info.setdefault("scenario", grid.scenario)
+        info.setdefault("tasks per run", str(grid.tasks))
+        info.setdefault("seeds", _seed_text(grid.seeds))
+        (tmp / "tables.md").write_text(tables.markdown(res.summary, info, with_paper=with_paper) + "\n")
+        tables.cells_frame(res.summary, with_paper=with_paper).to_csv(tmp / "tables.csv", index=False)
+        tables.comparisons_frame(res.summary).to_csv(tmp / "comparisons.csv", index=False)
+        (tmp / "tables.tex").write_text(tables.latex(res.summary, with_paper=with_paper) + "\n")
+        plots.plot_tables(res.summary, tmp, with_paper=with_paper)
+        if not res.tasks.empty:
+            plots.plot_waiting_by_group(res.tasks, tmp)
+        plots.plot_estimates(res.estimates, truth_frame(grid.scenario, grid.tasks), tmp)
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        for f in sorted(tmp.iterdir()):
+            shutil.move(str(f), out / f.name)
+            written.append(out / f.name)
+        return written
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _seed_text(seeds: list[int]) -> str:
+    if seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 1:
+        return f"{seeds[0]}-{seeds[-1]} ({len(seeds)})"
+    return ",".join(map(str, seeds))

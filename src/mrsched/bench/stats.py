@@ -1,0 +1,67 @@
+"""Statistics across seeds: mean with a t-interval, and paired comparisons (t-test, Wilcoxon) of two schedulers."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A mean over seeds with its two-sided confidence interval (t distribution, n − 1 degrees of freedom)."""
+
+    mean: float
+    low: float
+    high: float
+    n: int
+
+    @property
+    def half_width(self) -> float:
+        return (self.high - self.low) / 2.0
+
+
+def t_interval(values: Sequence[float], confidence: float = 0.95) -> Interval:
+    """Mean of ``values`` and its t confidence interval; the interval is NaN with fewer than two values."""
+    x = np.asarray(values, dtype=float)
+    n = int(x.size)
+    if n == 0:
+        return Interval(math.nan, math.nan, math.nan, 0)
+    m = float(x.mean())
+    if n < 2:
+        return Interval(m, math.nan, math.nan, n)
+    se = float(x.std(ddof=1)) / math.sqrt(n)
+    h = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * se
+    return Interval(m, m - h, m + h, n)
+
+
+@dataclass(frozen=True)
+class Paired:
+    """``a − b`` paired by seed: mean difference, its t-interval, paired t-test and Wilcoxon signed-rank p-values."""
+
+    diff: Interval
+    t: float
+    p_t: float
+    p_wilcoxon: float
+    wins: int  # seeds where a < b (a better, lower is better for every metric here)
+
+
+def paired(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> Paired:
+    """Compare ``a`` and ``b`` measured on the same seeds (same order); NaN where a test is undefined."""
+    x = np.asarray(a, dtype=float)
+    y = np.asarray(b, dtype=float)
+    if x.shape != y.shape:
+        raise ValueError(f"paired samples differ in length: {x.size} vs {y.size}")
+    d = x - y
+    ci = t_interval(d, confidence)
+    t_stat, p_t = math.nan, math.nan
+    p_w = math.nan
+    if d.size >= 2 and float(np.std(d, ddof=1)) > 0:
+        res = stats.ttest_rel(x, y)
+        t_stat, p_t = float(res.statistic), float(res.pvalue)
+    if d.size >= 2 and np.any(d != 0):
+        p_w = float(stats.wilcoxon(x, y).pvalue)
+    return Paired(ci, t_stat, p_t, p_w, int(np.sum(d < 0)))

@@ -1,0 +1,229 @@
+"""The paper's Tables II–IV from a grid's summary rows: mean ± 95 % CI per cell, the paper's figure, paired tests."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import pandas as pd
+
+from mrsched.bench.paper_facts import PAPER_TABLES
+from mrsched.bench.stats import Interval, Paired, paired, t_interval
+
+#: (table number, summary column, title, paper_facts key)
+TABLES = (
+    ("II", "completion_s", "Overall task completion time (s), sum over the tasks", "table_II_completion"),
+    ("III", "waiting_s", "Overall robot waiting time (s), sum over the tasks", "table_III_waiting"),
+    ("IV", "dapi", "Demand-aware performance index DAPI (s), Σ waiting × p_pickup", "table_IV_dapi"),
+)
+
+#: Our scheduler names → the paper's row names (and their order in the paper's tables).
+PAPER_NAMES = {"mi": "min-interference", "rm": "rate-monotonic", "darts": "darts", "fcfs": "fcfs"}
+PAPER_ROWS = {"mi": "Min-Interference", "rm": "Rate-monotonic", "darts": "DARTS", "fcfs": "FCFS"}
+PAPER_PLANNERS = ("astar", "cbs", "ecbs")
+
+def paper_value(table_key: str, scheduler: str, planner: str) -> float | None:
+    """The paper's figure for a cell, or None for schedulers and planners the paper has not run."""
+    name = PAPER_NAMES.get(scheduler)
+    if name is None:
+        return None
+    return PAPER_TABLES[table_key].get(name, {}).get(planner)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One table cell: scheduler × planner, its interval across seeds and the paper's figure."""
+
+    table: str
+    metric: str
+    scheduler: str
+    planner: str
+    interval: Interval | None
+    paper: float | None
+
+
+def _row_order(schedulers: list[str]) -> list[str]:
+    paper = [s for s in PAPER_ROWS if s in schedulers]
+    return paper + [s for s in schedulers if s not in PAPER_ROWS]
+
+
+def build_cells(summary: pd.DataFrame, *, with_paper: bool = True) -> list[Cell]:
+    """Every cell of Tables II–IV: each run scheduler × planner, plus the paper's cells even where not run."""
+    schedulers = _row_order(list(dict.fromkeys(summary["scheduler"])))
+    planners = list(dict.fromkeys(summary["planner"]))
+    if with_paper:
+        schedulers = _row_order(list(dict.fromkeys([*schedulers, *PAPER_ROWS])))
+        planners = list(dict.fromkeys([*planners, *PAPER_PLANNERS]))
+    cells = []
+    for num, col, _title, key in TABLES:
+        for s in schedulers:
+            for p in planners:
+                vals = summary.loc[(summary["scheduler"] == s) & (summary["planner"] == p), col]
+                iv = t_interval(vals.to_numpy()) if len(vals) else None
+                pv = paper_value(key, s, p) if with_paper else None
+                if iv is None and pv is None:
+                    continue
+                cells.append(Cell(num, col, s, p, iv, pv))
+    return cells
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """DARTS (or another reference) minus one other scheduler on one metric and planner, paired by seed."""
+
+    planner: str
+    metric: str
+    reference: str
+    other: str
+    result: Paired
+
+
+def build_comparisons(summary: pd.DataFrame, reference: str = "darts") -> list[Comparison]:
+    """For each planner and metric, ``reference`` against every other scheduler, paired on the common seeds."""
+    out = []
+    if reference not in set(summary["scheduler"]):
+        return out
+    others = [s for s in _row_order(list(dict.fromkeys(summary["scheduler"]))) if s != reference]
+    for p in dict.fromkeys(summary["planner"]):
+        sub = summary[summary["planner"] == p]
+        for _num, col, _title, _key in TABLES:
+            wide = sub.pivot_table(index="seed", columns="scheduler", values=col, aggfunc="first")
+            for o in others:
+                if o not in wide or reference not in wide:
+                    continue
+                both = wide[[reference, o]].dropna()
+                out.append(Comparison(p, col, reference, o, paired(both[reference], both[o])))
+    return out
+
+
+def _fmt(x: float | None, digits: int = 2) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "—"
+    return f"{x:.{digits}f}"
+
+
+def _fmt_p(p: float) -> str:
+    if math.isnan(p):
+        return "—"
+    return f"{p:.2g}" if p >= 0.001 else f"{p:.1e}"
+
+
+def _cell_text(iv: Interval | None) -> str:
+    if iv is None:
+        return "not run"
+    if math.isnan(iv.low):
+        return _fmt(iv.mean)
+    return f"{_fmt(iv.mean)} ± {_fmt(iv.half_width)}"
+
+
+def _layout(cells: list[Cell], table: str) -> tuple[list[str], list[str], dict[tuple[str, str], Cell]]:
+    sub = [c for c in cells if c.table == table]
+    rows = list(dict.fromkeys(c.scheduler for c in sub))
+    cols = list(dict.fromkeys(c.planner for c in sub))
+    return rows, cols, {(c.scheduler, c.planner): c for c in sub}
+
+
+def _row_name(s: str) -> str:
+    return PAPER_ROWS.get(s, s)
+
+
+def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_paper: bool = True) -> str:
+    """tables.md: run metadata, Tables II–IV (ours ± 95 % CI next to the paper's), paired comparisons."""
+    cells = build_cells(summary, with_paper=with_paper)
+    n_seeds = summary.groupby(["planner", "scheduler"])["seed"].nunique()
+    lines = ["# Benchmark: the paper's Tables II–IV", ""]
+    if meta:
+        for k, v in meta.items():
+            lines.append(f"- **{k}**: {v}")
+        lines.append("")
+    lines += [
+        f"Cells: mean over {int(n_seeds.min())}–{int(n_seeds.max())} seeds of the sum over the tasks of a run, "
+        "± half-width of the 95 % t-interval across seeds. *paper*: the paper's single run (no interval).",
+        "",
+    ]
+    for num, _col, title, _key in TABLES:
+        rows, cols, by = _layout(cells, num)
+        lines += [f"## Table {num}: {title}", ""]
+        head = ["scheduler ↓ planner →"]
+        for p in cols:
+            head += [p] + ([f"{p} (paper)"] if with_paper else [])
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|" + "|".join(["---"] + ["---:"] * (len(head) - 1)) + "|")
+        for s in rows:
+            row = [_row_name(s)]
+            for p in cols:
+                c = by.get((s, p))
+                row.append(_cell_text(c.interval if c else None))
+                if with_paper:
+                    row.append(_fmt(c.paper if c else None))
+            lines.append("| " + " | ".join(row) + " |")
+        lines.append("")
+    comps = build_comparisons(summary)
+    if comps:
+        lines += ["## Paired comparisons: DARTS − other scheduler, per planner (negative = DARTS lower = better)", "",
+                  "Paired by seed (identical task streams). CI: 95 % t-interval of the mean difference; p: paired "
+                  "t-test and Wilcoxon signed-rank test (two-sided); wins: seeds where DARTS is lower.", ""]
+        for p in dict.fromkeys(c.planner for c in comps):
+            lines += [f"### {p}", "", "| metric | vs | mean diff | 95 % CI | t | p (t-test) | p (Wilcoxon) | wins |",
+                      "|---|---|---:|---:|---:|---:|---:|---:|"]
+            for c in comps:
+                if c.planner != p:
+                    continue
+                r = c.result
+                ci = f"[{_fmt(r.diff.low)}, {_fmt(r.diff.high)}]"
+                lines.append(f"| {c.metric} | {_row_name(c.other)} | {_fmt(r.diff.mean)} | {ci} | {_fmt(r.t)} | "
+                             f"{_fmt_p(r.p_t)} | {_fmt_p(r.p_wilcoxon)} | {r.wins}/{r.diff.n} |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def cells_frame(summary: pd.DataFrame, *, with_paper: bool = True) -> pd.DataFrame:
+    """tables.csv: one row per cell (table, metric, scheduler, planner, mean, CI, n, paper)."""
+    rows = []
+    for c in build_cells(summary, with_paper=with_paper):
+        iv = c.interval
+        rows.append({"table": c.table, "metric": c.metric, "scheduler": c.scheduler, "planner": c.planner,
+                     "mean": iv.mean if iv else None, "ci_low": iv.low if iv else None,
+                     "ci_high": iv.high if iv else None, "n": iv.n if iv else 0, "paper": c.paper})
+    return pd.DataFrame(rows)
+
+
+def comparisons_frame(summary: pd.DataFrame) -> pd.DataFrame:
+    """comparisons.csv: one row per (planner, metric, other scheduler) paired comparison with DARTS."""
+    rows = []
+    for c in build_comparisons(summary):
+        r = c.result
+        rows.append({"planner": c.planner, "metric": c.metric, "reference": c.reference, "other": c.other,
+                     "mean_diff": r.diff.mean, "ci_low": r.diff.low, "ci_high": r.diff.high, "n": r.diff.n,
+                     "t": r.t, "p_ttest": r.p_t, "p_wilcoxon": r.p_wilcoxon, "wins": r.wins})
+    return pd.DataFrame(rows)
+
+
+def _tex_escape(s: str) -> str:
+    return s.replace("_", r"\_").replace("%", r"\%").replace("&", r"\&")
+
+
+def latex(summary: pd.DataFrame, *, with_paper: bool = True) -> str:
+    """tables.tex: Tables II–IV as booktabs tabulars, mean ± CI with the paper's figure in parentheses."""
+    cells = build_cells(summary, with_paper=with_paper)
+    out = ["% generated by mrsched bench; needs \\usepackage{booktabs}"]
+    for num, _col, title, _key in TABLES:
+        rows, cols, by = _layout(cells, num)
+        out += [r"\begin{table}[t]", r"\centering", f"\\caption{{{_tex_escape(title)}; mean $\\pm$ 95\\% CI"
+                + (" (paper)" if with_paper else "") + "}", f"\\label{{tab:bench-{num}}}",
+                r"\begin{tabular}{l" + "r" * len(cols) + "}", r"\toprule",
+                "Scheduler & " + " & ".join(cols) + r" \\", r"\midrule"]
+        for s in rows:
+            parts = []
+            for p in cols:
+                c = by.get((s, p))
+                iv = c.interval if c else None
+                txt = "--" if iv is None else (_fmt(iv.mean) if math.isnan(iv.low)
+                                              else f"{_fmt(iv.mean)} $\\pm$ {_fmt(iv.half_width)}")
+                if with_paper and c is not None and c.paper is not None:
+                    txt += f" ({_fmt(c.paper)})"
+                parts.append(txt)
+            out.append(_tex_escape(_row_name(s)) + " & " + " & ".join(parts) + r" \\")
+        out += [r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
+    return "\n".join(out)

@@ -1,0 +1,304 @@
+// The supervisor console: the live warehouse over the rosbridge protocol (topics and services in docs/supervisor.md).
+// Plain script, no build step; uses the shared Rosbridge client (rosbridge.js).
+"use strict";
+
+const P = "/mrsched";
+const GROUP_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
+const colour = (g) => GROUP_COLOURS[g % GROUP_COLOURS.length];
+const $ = (id) => document.getElementById(id);
+
+// Everything the page knows; exposed for tests and the browser console.
+const S = (window.supervisor = {
+  ros: null, map: null, robots: [], drops: null, scheduler: null, metrics: null, overrides: null,
+  frames: 0, messages: 0, anim: { prev: new Map(), cur: new Map(), at: 0, dur: 100 },
+});
+
+function el(tag, attrs = {}, ...kids) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "class") e.className = v;
+    else if (k.startsWith("on")) e.addEventListener(k.slice(2), v);
+    else e.setAttribute(k, v);
+  }
+  for (const k of kids) e.append(k instanceof Node ? k : document.createTextNode(String(k)));
+  return e;
+}
+const fmt = (x, d = 1) => (x === null || x === undefined ? "–" : Number(x).toFixed(d));
+const gname = (g) => (S.map && S.map.groups[g] ? S.map.groups[g].name : `Ψ${g + 1}`);
+
+// ---------------------------------------------------------------- commands
+function say(text, ok = true) {
+  const m = $("cmd-msg");
+  m.textContent = text;
+  m.className = ok ? "msg ok" : "msg err";
+}
+
+async function command(name, args = {}) {
+  const token = $("token").value;
+  try {
+    const res = await S.ros.call(`${P}/${name}`, { ...args, token, who: $("who").value || "operator" });
+    say(`${name}: ok`);
+    return res;
+  } catch (e) {
+    say(`${name}: ${e.message}`, false);
+    return null;
+  }
+}
+
+function speedFromSlider() { return Math.round(Math.pow(10, Number($("speed").value)) * 10) / 10; }
+function sliderFromSpeed(s) { return Math.log10(Math.max(1, Math.min(100, s))); }
+
+$("pause").addEventListener("click", () => command("pause"));
+$("resume").addEventListener("click", () => command("resume"));
+$("speed").addEventListener("input", () => { $("speed-val").textContent = `${speedFromSlider()}×`; });
+$("speed").addEventListener("change", () => command("set_speed", { speed: speedFromSlider() }));
+
+// ---------------------------------------------------------------- map
+let cell = 24;
+function drawMap() {
+  const cv = $("map"), ctx = cv.getContext("2d"), m = S.map;
+  if (!m) return;
+  ctx.clearRect(0, 0, cv.width, cv.height);
+  for (let y = 0; y < m.height; y++) {
+    const row = m.rows[y];
+    for (let x = 0; x < m.width; x++) {
+      ctx.fillStyle = row[x] === "@" ? "#444" : "#f4f4f4";
+      ctx.fillRect(x * cell, y * cell, cell - 1, cell - 1);
+    }
+  }
+  const fillCells = (cells, style, alpha = 1) => {
+    ctx.globalAlpha = alpha;
+    ctx.fillStyle = style;
+    for (const [x, y] of cells) ctx.fillRect(x * cell, y * cell, cell - 1, cell - 1);
+    ctx.globalAlpha = 1;
+  };
+  const label = (txt, x, y, style = "#000") => {
+    ctx.fillStyle = style;
+    ctx.font = `bold ${Math.max(9, cell * 0.45)}px sans-serif`;
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.fillText(txt, x * cell + cell / 2, y * cell + cell / 2);
+  };
+  for (const g of m.groups) fillCells(g.parking, colour(g.id), 0.15);
+  for (const p of m.pickups) {
+    fillCells(p.shelf, colour(p.id), 0.8);
+    fillCells(p.cells, colour(p.id), 0.35);
+    const [x, y] = p.shelf.length ? p.shelf[0] : p.cells[0];
+    label(p.name, x, y, "#fff");
+  }
+  const drops = S.drops ? S.drops.drops : m.drops;
+  for (const d of drops) {
+    fillCells(d.base, "#222");
+    fillCells(d.bay, "#ffe9a8");
+    const [bx, by] = d.base[0];
+    label(d.name, bx, by, "#fff");
+    const sv = d.serving;
+    if (sv) {  // the fixed-base robot's transfer: a progress bar along the base column
+      const top = d.base[0][1] * cell, h = d.base.length * cell - 1, x = d.base[0][0] * cell;
+      ctx.fillStyle = colour(sv.group);
+      ctx.fillRect(x + cell * 0.7, top + h * (1 - sv.progress), cell * 0.25, h * sv.progress);
+    }
+  }
+  // Robots, interpolated between the last two states.
+  const a = S.anim, k = Math.min(1, (performance.now() - a.at) / a.dur);
+  for (const r of S.robots) {
+    const cur = a.cur.get(r.id), prev = a.prev.get(r.id) || cur;
+    if (!cur) continue;
+    const x = prev[0] + (cur[0] - prev[0]) * k, y = prev[1] + (cur[1] - prev[1]) * k;
+    ctx.beginPath();
+    ctx.arc(x * cell + cell / 2, y * cell + cell / 2, cell * 0.42, 0, 2 * Math.PI);
+    ctx.fillStyle = colour(r.group);
+    ctx.fill();
+    if (r.state === "serving" || r.state === "in_bay") {
+      ctx.lineWidth = 2;
+      ctx.strokeStyle = r.state === "serving" ? "#000" : "#c90";
+      ctx.stroke();
+    }
+    ctx.fillStyle = "#fff";
+    ctx.font = `${Math.max(8, cell * 0.38)}px sans-serif`;
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.fillText(String(r.id + 1), x * cell + cell / 2, y * cell + cell / 2);
+  }
+  S.frames++;
+}
+
+function loop() { drawMap(); requestAnimationFrame(loop); }
+
+function onMap(m) {
+  S.map = m;
+  const cv = $("map");
+  cell = Math.max(8, Math.floor(Math.min(780 / m.width, 840 / m.height)));
+  cv.width = m.width * cell;
+  cv.height = m.height * cell;
+  const lg = $("legend");
+  lg.replaceChildren(...m.groups.map((g) => el("span", { class: "chip" },
+    el("i", { style: `background:${colour(g.id)}` }), `${g.name}: ${g.robots.map((r) => "M" + (r + 1)).join(" ")}`)));
+  $("run-info").textContent = `${m.scenario} · ${m.tasks} tasks`;
+}
+
+function onRobots(msg) {
+  const a = S.anim, now = performance.now();
+  if (a.at) a.dur = Math.max(30, Math.min(1000, 0.8 * a.dur + 0.2 * (now - a.at)));
+  a.prev = new Map();
+  for (const [id, p] of a.cur) a.prev.set(id, p);
+  a.cur = new Map(msg.robots.map((r) => [r.id, [r.x, r.y]]));
+  a.at = now;
+  S.robots = msg.robots;
+  S.messages++;
+}
+
+// ---------------------------------------------------------------- drop points
+function dropPanel(d) {
+  const kappa = d.kappa ? d.kappa.map(gname).join(" ≻ ") : "–";
+  const pend = d.pending || { pins: [], order: null };
+  const pendTxt = [
+    ...pend.pins.map((r) => `pin M${r + 1}`),
+    ...(pend.order ? [`order ${pend.order.kappa.map(gname).join(" ≻ ")} (${pend.order.remaining ?? "until cleared"})`] : []),
+  ].join(", ") || "none";
+  const sv = d.serving;
+  const serving = sv
+    ? el("div", { class: "serving" }, `transfer: M${sv.robot + 1} (${gname(sv.group)}) task ${sv.task} `,
+      el("progress", { max: "1", value: String(sv.progress), "data-testid": `drop-${d.id}-progress` }),
+      ` ${Math.round(sv.progress * 100)}%`)
+    : el("div", { class: "serving idle" }, "fixed-base robot idle");
+  const rows = d.queue.map((w) => el("tr", {},
+    el("td", {}, el("i", { class: "dot", style: `background:${colour(w.group)}` }), `M${w.robot + 1}`),
+    el("td", {}, gname(w.group)), el("td", {}, fmt(w.waited_s, 0) + " s"),
+    el("td", {}, el("button", { class: "pin", "data-drop": d.id, "data-robot": w.robot,
+      onclick: () => command("override/pin", { drop: d.id, robot: w.robot }) }, "serve next"))));
+  const pinIn = el("input", { size: "4", placeholder: "M#", "data-testid": `drop-${d.id}-pin-robot` });
+  const orderIn = el("input", { size: "10", placeholder: "e.g. 5,1,2", "data-testid": `drop-${d.id}-order` });
+  const nIn = el("input", { size: "3", placeholder: "K", "data-testid": `drop-${d.id}-order-k` });
+  return el("div", { class: "panel drop", id: `drop-${d.id}` },
+    el("h2", {}, `${d.name} `, el("small", {}, `κ: ${kappa}`)),
+    serving,
+    el("div", {}, `pending: `, el("span", { "data-testid": `drop-${d.id}-pending` }, pendTxt)),
+    el("table", { class: "queue", "data-testid": `drop-${d.id}-queue` },
+      el("tr", {}, el("th", {}, "waiting"), el("th", {}, "group"), el("th", {}, "waited"), el("th", {}, "")), ...rows),
+    el("div", { class: "row" }, "serve robot ", pinIn,
+      el("button", { onclick: () => {
+        const r = parseInt(String(pinIn.value).replace(/^M/i, ""), 10) - 1;
+        if (Number.isInteger(r)) command("override/pin", { drop: d.id, robot: r }); else say("robot: a number like 7 or M7", false);
+      } }, "next")),
+    el("div", { class: "row" }, "order ", orderIn, " for ", nIn, " services ",
+      el("button", { onclick: () => {
+        const kappa = String(orderIn.value).split(/[ ,≻>]+/).filter(Boolean).map((g) => parseInt(g.replace(/^\D+/, ""), 10) - 1);
+        const k = parseInt(nIn.value, 10);
+        command("override/set_order", { drop: d.id, kappa, services: Number.isInteger(k) ? k : 0 });
+      } }, "set"),
+      el("button", { onclick: () => command("override/clear", { drop: d.id }) }, "clear")));
+}
+
+// Rebuilding the drop panels on every message would eat clicks and typing: only when what they show changes.
+let dropsKey = "";
+function onDrops(msg) {
+  S.drops = msg;
+  const key = JSON.stringify(msg.drops.map((d) => [d.queue.map((w) => [w.robot, Math.round(w.waited_s / 5)]),
+    d.serving && [d.serving.robot, Math.round(d.serving.progress * 20)], d.pending, d.kappa]));
+  if (key === dropsKey) return;
+  dropsKey = key;
+  const box = $("drops");
+  const focused = document.activeElement && box.contains(document.activeElement) ? document.activeElement : null;
+  if (focused && focused.tagName === "INPUT") return;  // the operator is typing: refresh on the next change
+  box.replaceChildren(...msg.drops.map(dropPanel));
+}
+
+// ---------------------------------------------------------------- scheduler, metrics, overrides
+function onScheduler(s) {
+  S.scheduler = s;
+  $("sched-name").textContent = s.name;
+  const n = (S.map ? S.map.groups.length : (s.estimates || s.true_p || []).length);
+  const rows = [el("tr", {}, el("th", {}, "group"), el("th", {}, "estimate"), el("th", {}, s.hidden ? "true p (hidden)" : "true p"), el("th", {}, "rank in κ"))];
+  for (let g = 0; g < n; g++) {
+    const est = s.estimates ? s.estimates[g] : null;
+    const tru = s.true_p ? s.true_p[g] : null;
+    const rank = s.kappa ? s.kappa.indexOf(g) + 1 : null;
+    rows.push(el("tr", {},
+      el("td", {}, el("i", { class: "dot", style: `background:${colour(g)}` }), gname(g)),
+      el("td", {}, bar(est, "#555"), fmt(est, 3)),
+      el("td", { class: s.hidden ? "hidden-truth" : "" }, ...(s.hidden ? ["hidden"] : [bar(tru, "#2a2"), fmt(tru, 2)])),
+      el("td", {}, rank || "–")));
+  }
+  $("estimates").replaceChildren(...rows);
+}
+function bar(v, c) {
+  const w = v === null || v === undefined ? 0 : Math.round(Math.max(0, Math.min(1, v)) * 80);
+  return el("span", { class: "bar", style: `width:${w}px;background:${c}` });
+}
+
+function onMetrics(m) {
+  S.metrics = m;
+  $("simtime").textContent = Math.floor(m.t);
+  $("status").textContent = m.status + (m.error ? `: ${m.error}` : "");
+  $("status").className = m.status;
+  if (document.activeElement !== $("speed")) {
+    $("speed").value = sliderFromSpeed(m.speed);
+    $("speed-val").textContent = `${m.speed}×`;
+  }
+  const rows = [
+    ["tasks done", `${m.tasks_done} / ${m.tasks} (released ${m.released})`],
+    ["mean completion", `${fmt(m.mean_completion_s)} s`], ["mean waiting", `${fmt(m.mean_waiting_s)} s`],
+    ["Σ DAPI", `${fmt(m.dapi)} s`], ["waiting now", m.waiting_now], ["throughput", `${fmt(m.throughput_per_h)} /h`],
+    ["collisions", m.collisions], ["lag", `${fmt(m.lag_s)} s`], ["saved", m.saved_to || "–"],
+  ];
+  $("metrics").replaceChildren(...rows.map(([k, v]) => el("tr", {}, el("th", {}, k), el("td", {}, String(v)))));
+  const h = m.history ? m.history.rows : [];
+  chart("chart-done", h, 1); chart("chart-comp", h, 2); chart("chart-wait", h, 3); chart("chart-dapi", h, 4);
+}
+
+function chart(id, rows, col) {
+  const cv = $(id), ctx = cv.getContext("2d"), W = cv.width, H = cv.height;
+  ctx.clearRect(0, 0, W, H);
+  ctx.strokeStyle = "#ccc";
+  ctx.strokeRect(0.5, 0.5, W - 1, H - 1);
+  if (rows.length < 2) return;
+  const t0 = rows[0][0], t1 = rows[rows.length - 1][0] || 1;
+  let lo = Infinity, hi = -Infinity;
+  for (const r of rows) { lo = Math.min(lo, r[col]); hi = Math.max(hi, r[col]); }
+  if (hi === lo) hi = lo + 1;
+  ctx.beginPath();
+  rows.forEach((r, i) => {
+    const x = 2 + ((r[0] - t0) / Math.max(1e-9, t1 - t0)) * (W - 4), y = H - 2 - ((r[col] - lo) / (hi - lo)) * (H - 14);
+    if (i === 0) ctx.moveTo(x, y); else ctx.lineTo(x, y);
+  });
+  ctx.strokeStyle = "#1f77b4";
+  ctx.lineWidth = 1.5;
+  ctx.stroke();
+  ctx.fillStyle = "#333";
+  ctx.font = "10px sans-serif";
+  ctx.textAlign = "right";
+  ctx.fillText(fmt(rows[rows.length - 1][col], col === 1 ? 0 : 1), W - 3, 10);
+}
+
+function onOverrides(o) {
+  S.overrides = o;
+  const items = o.applied.slice(-12).reverse().map((e) => el("li", { class: e.overrode ? "overrode" : "" },
+    `t=${e.t} ${e.who}: ${e.what} at D${e.drop + 1} → served M${e.robot + 1}`,
+    e.overrode ? ` (scheduler would have served M${e.base_robot + 1})` : " (same as the scheduler)"));
+  $("override-log").replaceChildren(...items);
+}
+
+// ---------------------------------------------------------------- wiring
+async function main() {
+  const params = new URLSearchParams(location.search);
+  if (params.get("token")) $("token").value = params.get("token");
+  try {
+    S.ros = await Rosbridge.connect(params.get("ws") || Rosbridge.defaultUrl());
+  } catch (e) {
+    $("conn").textContent = e.message;
+    $("conn").className = "badge err";
+    return;
+  }
+  $("conn").textContent = "connected";
+  $("conn").className = "badge ok";
+  S.ros.onclose = () => { $("conn").textContent = "disconnected"; $("conn").className = "badge err"; };
+  S.ros.subscribe(`${P}/map`, onMap, "mrsched_msgs/WarehouseMap");
+  S.ros.subscribe(`${P}/robots`, onRobots, "mrsched_msgs/FleetState");
+  S.ros.subscribe(`${P}/drops`, onDrops, "mrsched_msgs/DropState");
+  S.ros.subscribe(`${P}/scheduler`, onScheduler, "mrsched_msgs/SchedulerState");
+  S.ros.subscribe(`${P}/metrics`, onMetrics, "mrsched_msgs/RunMetrics");
+  S.ros.subscribe(`${P}/overrides`, onOverrides, "mrsched_msgs/OverrideLog");
+  requestAnimationFrame(loop);
+}
+main();

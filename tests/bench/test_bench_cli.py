@@ -1,0 +1,69 @@
+"""``mrsched bench`` end to end on a tiny grid, and bad input → one line, exit 2, nothing written."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from mrsched.bench.grid import SUMMARY_COLUMNS
+from mrsched.cli import main
+
+
+@pytest.mark.parametrize("args", [
+    ["--seeds", "5-2"], ["--seeds", "x"], ["--planners", "astar,nope"], ["--schedulers", "fcfs,nope"],
+    ["--schedulers", "darts:bogus=1"], ["--workers", "0"], ["--tasks", "0"], ["--executor", "dask"],
+    ["--address", "127.0.0.1:6379"],
+])
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "mrsched", "bench", "--planners", "astar", "--out", str(out),
+                           *args], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert proc.stderr.startswith("mrsched: error:")
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bench_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "bench"
+    rc = main(["bench", "--planners", "astar", "--schedulers", "fcfs,darts", "--seeds", "0-1", "--tasks", "20",
+               "--workers", "2", "--out", str(out)])
+    assert rc == 0
+    names = {f.name for f in out.iterdir()}
+    assert {"summary.csv", "tasks.parquet", "tables.md", "tables.csv", "tables.tex", "comparisons.csv",
+            "tables.png", "waiting_by_group.png", "estimates.png", "estimates.parquet"} <= names
+    assert not [f for f in tmp_path.iterdir() if f.name.startswith(".")]  # temp dir cleaned up
+    summary = pd.read_csv(out / "summary.csv")
+    assert list(summary.columns[:len(SUMMARY_COLUMNS)]) == list(SUMMARY_COLUMNS)
+    assert sorted(zip(summary.scheduler, summary.seed, strict=True)) == [
+        ("darts", 0), ("darts", 1), ("fcfs", 0), ("fcfs", 1)]
+    assert (summary.tasks_done == 20).all()
+    tasks = pd.read_parquet(out / "tasks.parquet")
+    assert len(tasks) == 4 * 20
+    assert {"planner", "scheduler", "seed", "scenario", "waiting_s", "p_pickup"} <= set(tasks.columns)
+    # Within a seed every scheduler sees the identical task stream.
+    for seed in (0, 1):
+        a, b = (tasks[(tasks.seed == seed) & (tasks.scheduler == s)].sort_values("id") for s in ("fcfs", "darts"))
+        for col in ("created_s", "pickup", "drop"):
+            assert a[col].tolist() == b[col].tolist()
+    # The summary's sums are the sums of the task rows.
+    for (sched, seed), g in tasks.groupby(["scheduler", "seed"]):
+        row = summary[(summary.scheduler == sched) & (summary.seed == seed)].iloc[0]
+        assert row.waiting_s == pytest.approx(g.waiting_s.sum(), abs=0.01)
+        assert row.dapi == pytest.approx((g.waiting_s * g.p_pickup).sum(), abs=0.01)
+    printed = capsys.readouterr().out
+    assert "Table IV" in printed and "4657.79" in printed
+
+
+def test_discounted_darts_is_its_own_row(tmp_path):
+    out = tmp_path / "shift"
+    rc = main(["bench", "--scenario", "paper-shift", "--planners", "astar", "--schedulers",
+               "darts,darts:discount=0.9", "--seeds", "0", "--tasks", "20", "--workers", "1", "--out", str(out)])
+    assert rc == 0
+    summary = pd.read_csv(out / "summary.csv")
+    assert summary.scheduler.tolist() == ["darts", "darts:discount=0.9"]
+    assert "(paper)" not in (out / "tables.md").read_text()

@@ -272,8 +272,15 @@ class Simulation:
         if changed:
             current = {r: self.path[r][self.pidx[r]:] for r in moving if r not in changed}
             self._call_planner(moving, changed, current, stationary)
+        rerouted: set[int] = set()
         for r in sorted(stuck - changed):
-            # Deadlock recovery: route around every other robot where it stands now.
+            # Deadlock recovery: route around every other robot where it stands now. Of two robots blocking
+            # each other only the lower id re-routes; the other keeps its path and follows once the cell frees
+            # (both re-routing at once can mirror each other forever).
+            i = self.pidx[r]
+            if i + 1 < len(self.path[r]) and self.occ[self.path[r][i + 1]] in rerouted:
+                continue
+            rerouted.add(r)
             self.stats["deadlock_replans"] += 1
             others = frozenset(self.pos[o] for o in range(self.n) if o != r)
             self._call_planner([r], {r}, {}, others)

@@ -1,0 +1,116 @@
+"""The supervisor console in a real browser (Playwright + Debian chromium): robots move, "serve robot X next"
+takes effect at that drop point's next service, and the override lands in the saved run."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pytest
+
+from mrsched.hol.auth import TokenGuard
+from mrsched.hol.hub import Hub
+from mrsched.hol.server import ServerThread, create_app
+from mrsched.hol.supervisor import LiveRun
+from mrsched.sim import SimConfig
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+TOKEN = "supervisor-test-token"
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+
+
+def wait_for(pred, timeout: float, what: str, step: float = 0.05):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(step)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.fixture
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.skip("Debian chromium not installed")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+def test_page_shows_moving_robots_and_pin_takes_effect_and_is_saved(browser, tmp_path):
+    hub = Hub()
+    out = tmp_path / "run"
+    run = LiveRun(hub, SimConfig(scheduler="fcfs", tasks=20, seed=1), TokenGuard(TOKEN), speed=100, run_out=out)
+    srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
+    try:
+        page = browser.new_page(viewport={"width": 1400, "height": 950})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(f"{srv.http_url}/supervisor.html?token={TOKEN}")
+        page.wait_for_function("window.supervisor && window.supervisor.map && window.supervisor.messages > 2",
+                               timeout=10_000)
+        pos = "JSON.stringify(window.supervisor.robots.map(r => [r.x, r.y]))"
+        first = page.evaluate(pos)
+        page.wait_for_function(f"{pos} !== {json.dumps(first)}", timeout=10_000)  # robots move
+        frames = page.evaluate("window.supervisor.frames")
+        page.wait_for_function(f"window.supervisor.frames > {frames + 5}", timeout=5_000)  # and are drawn
+
+        # Find a drop point that is serving with at least two robots waiting; pause there (page button).
+        find = """() => { const d = window.supervisor.drops; if (!d) return null;
+            for (const x of d.drops) if (x.serving && x.queue.length >= 2) return x.id; return null; }"""
+        for _ in range(40):
+            wait_for(lambda: page.evaluate(find) is not None, 20, "a drop point with a queue of two")
+            page.click("#pause")
+            page.wait_for_function("window.supervisor.metrics.status === 'paused'", timeout=5_000)
+            time.sleep(0.3)  # let the paused state reach the page
+            j = page.evaluate(find)
+            if j is not None:
+                break
+            page.click("#resume")
+        else:
+            pytest.fail("never paused with a queue of two at a busy drop point")
+        drop = page.evaluate(f"window.supervisor.drops.drops[{j}]")
+        served_before = drop["serving"]["robot"]
+        fcfs_choice = drop["queue"][0]["robot"]
+        pinned = drop["queue"][-1]["robot"]  # the latest arrival: FCFS would serve it last
+        assert pinned != fcfs_choice
+        page.click(f"#drop-{j} button.pin[data-robot='{pinned}']")
+        page.wait_for_function(
+            f"document.querySelector(\"[data-testid='drop-{j}-pending']\").textContent.includes('pin M{pinned + 1}')",
+            timeout=5_000)
+        assert "pin: ok" in page.text_content("#cmd-msg") or "override/pin: ok" in page.text_content("#cmd-msg")
+        page.click("#resume")
+        next_served = wait_for(
+            lambda: (lambda s: s is not None and s["robot"] != served_before and s["robot"])(
+                page.evaluate(f"window.supervisor.drops.drops[{j}].serving")) or None,
+            30, "the next service at the drop point", step=0.02)
+        assert next_served == pinned  # the pin decided the very next service, not FCFS
+        page.wait_for_function("document.querySelector('#override-log li.overrode') !== null", timeout=5_000)
+        ARTIFACTS.mkdir(exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "supervisor.png"), full_page=True)
+
+        run.set_speed(1000)
+        assert run.join(30), "the run did not finish"
+        page.wait_for_function("window.supervisor.metrics.status === 'finished'", timeout=5_000)
+        assert errors == []
+    finally:
+        srv.stop()
+        run.stop()
+    applied = json.loads((out / "overrides.json").read_text())
+    assert [(e["what"], e["drop"], e["robot"], e["overrode"]) for e in applied] == [("pin", j, pinned, True)]
+    assert applied[0]["base_robot"] == fcfs_choice and applied[0]["who"].startswith("operator@")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["overrides"] == 1 and summary["tasks_done"] == 20
+    rows = (out / "tasks.csv").read_text().splitlines()
+    task = applied[0]["task"]
+    row = dict(zip(rows[0].split(","), rows[1 + task].split(","), strict=True))
+    assert row["robot"] == str(pinned) and float(row["transfer_start_s"]) == applied[0]["t"]

@@ -134,3 +134,15 @@ def test_rotation_of_four_is_allowed():
     sim._move()
     assert sim.pos[:4] == ring[1:] + ring[:1]
     sim.check_invariants()
+
+
+def test_oracle_learns_the_shifted_demand_at_the_shift():
+    res = run(SimConfig(scenario="paper-shift", scheduler="oracle", tasks=120, seed=1))
+    before = [e for e in res.estimates if e["task"] < 100]
+    after = [e for e in res.estimates if e["task"] >= 100]
+    from mrsched.world.builtin import PAPER_P, SHIFT_P
+
+    assert before and after
+    assert all(e["estimates"] == list(PAPER_P) for e in before)
+    assert all(e["estimates"] == list(SHIFT_P) for e in after)
+    assert {r.p_pickup for r in res.records if r.id >= 100} <= set(SHIFT_P)

@@ -177,3 +177,7 @@ class OracleScheduler(DartsScheduler):
         if true_p is None:
             raise InputError("the oracle scheduler needs the true pickup probabilities (true_p)")
         super().__init__(estimator=KnownDemand(true_p), history=history)
+
+    def set_true_p(self, true_p: Sequence[float]) -> None:
+        """The generator's demand changed (a non-stationary scenario): the oracle knows at once."""
+        self.estimator = KnownDemand(true_p)

@@ -182,6 +182,9 @@ class Simulation:
         while self.next_task < len(self.tasks) and self.tasks[self.next_task].created_s <= t:
             task = self.tasks[self.next_task]
             self.next_task += 1
+            shift = self.scenario.shift
+            if shift is not None and task.id == shift.after_tasks and hasattr(self.scheduler, "set_true_p"):
+                self.scheduler.set_true_p(shift.p)  # only the oracle is told the true demand
             bidders = [self._bidder(r) for r in self.group_robots[task.pickup]]
             robot, _bid = self.auction.allocate(task, bidders, float(t))
             rec = self.records[task.id]

@@ -105,7 +105,7 @@ def test_swap_is_refused_not_executed():
 
 
 def _place(sim, cells):
-    for r, c in enumerate(cells):
+    for r in range(len(cells)):
         sim.occ[sim.pos[r]] = -1
     for r, c in enumerate(cells):
         sim.pos[r] = c

@@ -154,8 +154,8 @@ def test_every_cbs_improvement_keeps_optimality(inst, prio, byp, heur, target):
 
 
 # --- ECBS on a real map -------------------------------------------------------------------------------
-def test_ecbs_bounds_against_cbs_on_random_map(movingai):
-    grid, entries = movingai("random-32-32-20", 1, 15)
+def test_ecbs_bounds_against_cbs_on_random_map(mapf_instance):
+    grid, entries = mapf_instance("random-32-32-20", 1, 15)
     starts = [e.start for e in entries]
     goals = [e.goal for e in entries]
     opt = cbs(Domain(grid), starts, goals, deadline=Deadline(30))
@@ -192,8 +192,8 @@ def test_infeasible_by_search_exhaustion():
     assert res.status is not Status.SOLVED
 
 
-def test_deadline_and_node_budget(movingai):
-    grid, entries = movingai("random-32-32-20", 1, 60)
+def test_deadline_and_node_budget(mapf_instance):
+    grid, entries = mapf_instance("random-32-32-20", 1, 60)
     starts = [e.start for e in entries]
     goals = [e.goal for e in entries]
     r = cbs(Domain(grid), starts, goals, deadline=Deadline(0.3))

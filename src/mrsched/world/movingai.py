@@ -77,6 +77,8 @@ class ScenarioEntry:
 def read_scen(path: str | Path, grid: Grid, agents: int | None = None) -> list[ScenarioEntry]:
     """Read the first ``agents`` rows of a MovingAI ``.scen`` file (all rows if ``None``)."""
     p = Path(path)
+    if agents is not None and agents < 1:
+        raise InputError(f"the number of agents must be at least 1, got {agents}", where=str(p))
     try:
         lines = p.read_text().splitlines()
     except OSError as e:

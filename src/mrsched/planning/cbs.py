@@ -198,12 +198,17 @@ class ConflictSearch:
         self.stats_bypass = 0
 
     # --- low level ------------------------------------------------------------------------------
-    def _low(self, i: int, cons: Constraints, paths: list[list[Cell]]) -> SearchResult:
-        space = AgentSpace(self.dom, self.starts[i], self.goals[i], cons)
+    def _cat(self, paths: list[list[Cell]]) -> ConflictTable:
+        """The conflict table of a node's paths, built once per expansion and shared by its children."""
         cat = ConflictTable(self.dom.n)
-        for j, p in enumerate(paths):
-            if j != i and p:
+        for p in paths:
+            if p:
                 cat.add(p)
+        return cat
+
+    def _low(self, i: int, cons: Constraints, cat: ConflictTable) -> SearchResult:
+        """Plan agent ``i`` under ``cons``; ``cat`` holds the other agents' paths (not agent ``i``'s)."""
+        space = AgentSpace(self.dom, self.starts[i], self.goals[i], cons)
         budget = max(1, self.max_expansions - self.ll_expanded)
         if self.w is None:
             res = astar(space, cat, budget, self.deadline)
@@ -283,7 +288,7 @@ class ConflictSearch:
             return [(a, "v", t * n + u, 0), (b, "b", u, t)]
         return [(a, "v", t * n + u, 0), (b, "v", t * n + u, 0)]
 
-    def _child(self, node: _Node, branch: tuple[int, str, int, int]) -> _Node | None:
+    def _child(self, node: _Node, branch: tuple[int, str, int, int], cat: ConflictTable) -> _Node | None:
         i, kind, key, extra = branch
         cons = node.cons[i]
         if kind == "v":
@@ -292,7 +297,11 @@ class ConflictSearch:
             new = cons.with_edge(key)
         else:
             new = cons.with_block(key, extra)
-        res = self._low(i, new, node.paths)
+        cat.add(node.paths[i], -1)
+        try:
+            res = self._low(i, new, cat)
+        finally:
+            cat.add(node.paths[i])
         if res.path is None:
             if res.status in (Status.TIMEOUT, Status.BUDGET):
                 raise _Stop(res.status)
@@ -331,14 +340,16 @@ class ConflictSearch:
         root.cons = [EMPTY] * self.k
         root.lbs = [0] * self.k
         # plan agents one by one, each avoiding the already-planned ones when it is free to (CAT)
+        cat = ConflictTable(self.dom.n)
         for i in range(self.k):
-            res = self._low(i, EMPTY, root.paths)
+            res = self._low(i, EMPTY, cat)
             if res.path is None:
                 if res.status in (Status.TIMEOUT, Status.BUDGET):
                     raise _Stop(res.status)
                 raise _Infeasible(f"agent {i} has no path")
             root.paths[i] = res.path
             root.lbs[i] = res.lb
+            cat.add(res.path)
         root.cost = sum(len(p) - 1 for p in root.paths)
         root.lb = sum(root.lbs)
         found = all_conflicts(root.paths, self.dom.n)
@@ -375,10 +386,11 @@ class ConflictSearch:
                 return self._result(Status.SOLVED, node.paths, float(node.cost), t0)
             self._check_limits()
             self.expanded += 1
+            cat = self._cat(node.paths)
             for _ in range(64):  # bypass loop: adopt a child's path while it keeps the cost and helps
                 c = self._choose(node)
                 branches = self._branches(c)
-                children = [self._child(node, br) for br in branches]
+                children = [self._child(node, br, cat) for br in branches]
                 assert node.classes is not None
                 if not self.bypass or node.classes[node.conflicts.index(c)] == 2:
                     break
@@ -387,13 +399,14 @@ class ConflictSearch:
                     if ch is not None and ch.cost == node.cost and len(ch.conflicts) < len(node.conflicts):
                         # the child's path also satisfies this node's constraints and has the same cost;
                         # the MDDs (which depend only on constraints and costs) stay valid
+                        cat.add(node.paths[br[0]], -1)
+                        cat.add(ch.paths[br[0]])
                         node.paths = ch.paths
                         node.lbs = ch.lbs
                         node.conflicts = ch.conflicts
                         node.classes = None
                         self.stats_bypass += 1
                         adopted = True
-                        del br
                         break
                 if not adopted or not node.conflicts:
                     break
@@ -441,8 +454,9 @@ class ConflictSearch:
             self._check_limits()
             self.expanded += 1
             c = min(node.conflicts, key=lambda x: (x[3], x[0] != TARGET))
+            cat = self._cat(node.paths)
             for br in self._branches(c):
-                ch = self._child(node, br)
+                ch = self._child(node, br, cat)
                 if ch is None:
                     continue
                 nodes[ch.id] = ch

@@ -173,21 +173,38 @@ def test_live_and_unpaced_runs_with_the_same_seed_agree(live, tmp_path):
 
 
 def test_publishing_coalesces_so_a_client_that_never_reads_holds_one_message_per_topic():
-    hub = Hub()  # no server loop: the hub runs every hand-over synchronously, nothing drains the queue
-    conn = hub.connect()
-    for name in STATE_TOPICS:
-        asyncio.run(hub.receive(conn, encode({"op": "subscribe", "topic": f"/mrsched/{name}"})))
+    hub = Hub()
+    loop = asyncio.new_event_loop()
+    th = threading.Thread(target=loop.run_forever, daemon=True)
+    th.start()
+    asyncio.run_coroutine_threadsafe(asyncio.sleep(0), loop).result(5)
+    loop.call_soon_threadsafe(hub.attach_loop, loop)
+    conn = asyncio.run_coroutine_threadsafe(_connect(hub), loop).result(5)  # nothing ever drains its queue
     run = LiveRun(hub, SimConfig(scheduler="darts", tasks=10, seed=1), TokenGuard(TOKEN), speed=200)
     run.install().start()
     try:
         time.sleep(1.0)
         assert run.ticks >= 8 and run.sim.t > 100
-        assert len(conn.queue) <= len(STATE_TOPICS)
+        depth = asyncio.run_coroutine_threadsafe(_depth(conn), loop).result(5)
+        assert depth <= len(STATE_TOPICS)
         assert conn.dropped >= 5 * len(STATE_TOPICS)  # older states were replaced, not queued
-        texts = [json.loads(t) for t, _ in conn.queue]
+        texts = [json.loads(t) for t, _ in list(conn.queue)]
         assert sorted(m["topic"] for m in texts) == sorted(f"/mrsched/{n}" for n in STATE_TOPICS)
     finally:
         run.stop()
+        loop.call_soon_threadsafe(loop.stop)
+        th.join(5)
+
+
+async def _connect(hub: Hub):
+    conn = hub.connect()
+    for name in STATE_TOPICS:
+        await hub.receive(conn, encode({"op": "subscribe", "topic": f"/mrsched/{name}"}))
+    return conn
+
+
+async def _depth(conn) -> int:
+    return len(conn.queue)
 
 
 def test_speed_and_rate_are_checked():

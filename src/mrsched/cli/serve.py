@@ -23,6 +23,17 @@ def register(app: typer.Typer) -> None:
         token: str | None = typer.Option(
             None, help="Operator token (default: $MRSCHED_TOKEN or a fresh random one)."),
         log_level: str = typer.Option("info", help="debug, info, warning or error."),
+        # A live warehouse run for the supervisor console (issue #6); hosted only when --scenario is given.
+        scenario: str | None = typer.Option(
+            None, help="Host a live warehouse run of this scenario (paper, paper-shift or a .toml file)."),
+        planner: str = typer.Option("astar", help="Live run: astar, cbs or ecbs."),
+        scheduler: str = typer.Option("darts", help="Live run: fcfs, rm, mi, darts, darts-full or oracle."),
+        tasks: int = typer.Option(200, help="Live run: number of tasks."),
+        seed: int = typer.Option(0, help="Live run: seed."),
+        speed: float = typer.Option(1.0, help="Live run: simulated seconds per wall second (1-100)."),
+        paused: bool = typer.Option(False, "--paused", help="Live run: start paused."),
+        run_out: Path | None = typer.Option(None, "--run-out", help="Live run: directory the run is saved to."),
+        hide_truth: bool = typer.Option(False, "--hide-truth", help="Live run: study mode, true demand hidden."),
     ) -> None:
         """Serve the user study (participant and admin pages) and the rosbridge protocol."""
         from mrsched.hol.assemble import build_study_server
@@ -39,6 +50,13 @@ def register(app: typer.Typer) -> None:
             cfg = cfg.replace(pace=pace)
         logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
         built = build_study_server(db, cfg, token or os.environ.get("MRSCHED_TOKEN") or None)
+        live = None
+        if scenario is not None:
+            from mrsched.hol.supervisor import host_live_run
+
+            live = host_live_run(built.hub, built.guard, scenario=scenario, planner=planner, scheduler=scheduler,
+                                 tasks=tasks, seed=seed, speed=speed, paused=paused, run_out=run_out,
+                                 hide_truth=hide_truth)
         try:
             sock = bind_socket(host, port)
         except OSError as e:
@@ -50,9 +68,14 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"mrsched serve: participant and admin pages at http://{shown}:{real_port}/", err=False)
         typer.echo(f"mrsched serve: rosbridge v2 at ws://{shown}:{real_port}/")
         typer.echo(f"mrsched serve: study database {db}")
+        if live is not None:
+            typer.echo(f"mrsched serve: live {scenario} run (supervisor console) at "
+                       f"http://{shown}:{real_port}/supervisor.html")
         typer.echo(f"mrsched serve: operator token {built.token}", err=False)
         server = uvicorn.Server(uvicorn_config(built.app, built.hub, log_level=log_level))
         try:
             server.run(sockets=[sock])
         finally:
+            if live is not None:
+                live.stop()
             built.store.close()

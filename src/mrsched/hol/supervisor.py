@@ -296,6 +296,8 @@ class LiveRun:
     # ------------------------------------------------------------------ the run thread
     def _run(self) -> None:
         period = 1.0 / self.rate_hz
+        while self.hub.loop is None and not self._stop:  # started before the server: wait for its loop
+            time.sleep(0.02)
         sim = self.sim
         budget = 0.0  # simulated seconds owed to the wall clock
         last = time.monotonic()
@@ -596,16 +598,23 @@ class LiveRun:
         return {"ok": True, "path": str(path)}
 
 
-def live_run_startup(
+def host_live_run(
     hub: Hub,
     guard: TokenGuard,
-    cfg: SimConfig,
+    *,
+    scenario: str = "paper",
+    planner: str = "astar",
+    scheduler: str = "darts",
+    tasks: int = 200,
+    seed: int = 0,
+    time_limit_s: float = 1.0,
     **options: Any,
-) -> tuple[LiveRun, Any]:
-    """A LiveRun for ``mrsched serve`` and the on-startup hook that installs and starts it on the server loop."""
-    run = LiveRun(hub, cfg, guard, **options)
+) -> LiveRun:
+    """Build, install and start a live run on ``hub`` for ``mrsched serve`` (``options`` as for LiveRun).
 
-    def hook() -> None:
-        run.install().start()
-
-    return run, hook
+    Call it before the server starts: the run thread waits for the hub's loop before its first step, so the
+    run's clock starts when the server does. Bad names and values raise InputError before anything starts.
+    """
+    cfg = SimConfig(scenario=scenario, planner=planner, scheduler=scheduler, tasks=tasks, seed=seed,
+                    planner_options={"time_limit_s": float(time_limit_s)})
+    return LiveRun(hub, cfg, guard, **options).install().start()

@@ -1,6 +1,7 @@
 """One-shot MAPF benchmark: CBS and ECBS(w) on public MovingAI instances (issue #3).
 
-For each map, scenario (1-3), agent count and planner: success within the time limit, runtime, sum of costs,
+For each map, scenario (1-3), agent count and planner (``cbs-plain`` = CBS without its improvements, the
+baseline): success within the time limit, runtime, sum of costs,
 lower bound, expansions and the peak memory of the process that solved it (one fresh process per run, two
 at a time on a 2-core machine). Agent counts stop growing for a planner once no scenario is solved.
 
@@ -27,14 +28,14 @@ from mrsched.machine import machine_info, machine_line
 DATA = Path("/work/shared/data/movingai")
 OUT = Path(__file__).resolve().parent.parent / "docs" / "results"
 
-PLANNERS = [("cbs", None), ("ecbs", 1.1), ("ecbs", 1.5)]
+PLANNERS = [("cbs-plain", None), ("cbs", None), ("ecbs", 1.1), ("ecbs", 1.5)]
 AGENTS = {
-    "random-32-32-20": {"cbs": [20, 30, 40, 50, 60], "ecbs": [50, 100, 150, 200]},
-    "warehouse-10-20-10-2-1": {"cbs": [20, 40, 60, 80], "ecbs": [100, 150, 200, 250]},
+    "random-32-32-20": {"cbs-plain": [20, 30, 40], "cbs": [20, 30, 40, 50, 60], "ecbs": [50, 100, 150, 200]},
+    "warehouse-10-20-10-2-1": {"cbs-plain": [], "cbs": [20, 40, 60, 80], "ecbs": [100, 150, 200, 250]},
 }
 QUICK = {
-    "random-32-32-20": {"cbs": [20, 30], "ecbs": [40, 60]},
-    "warehouse-10-20-10-2-1": {"cbs": [20], "ecbs": [100, 150]},
+    "random-32-32-20": {"cbs-plain": [20], "cbs": [20, 30], "ecbs": [40, 60]},
+    "warehouse-10-20-10-2-1": {"cbs-plain": [], "cbs": [20], "ecbs": [100, 150]},
 }
 
 

@@ -11,7 +11,8 @@ from mrsched.planning.space import Domain
 from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import Grid
 
-ONE_SHOT = ("astar", "cbs", "ecbs")
+ONE_SHOT = ("astar", "cbs", "ecbs", "cbs-plain")
+PLAIN = {"prioritize": False, "bypass": False, "heuristic": False, "target_reasoning": False}
 
 
 def prioritized(dom: Domain, starts: list[Cell], goals: list[Cell], deadline: Deadline | None = None) -> MAPFResult:
@@ -53,13 +54,20 @@ def solve(
     max_nodes: int = 1_000_000,
     max_expansions: int = 200_000_000,
 ) -> MAPFResult:
-    """Solve one instance with ``astar`` (prioritized), ``cbs`` or ``ecbs``; solutions are validated."""
+    """Solve one instance with ``astar`` (prioritized), ``cbs``, ``ecbs`` or ``cbs-plain``; validated.
+
+    ``cbs-plain`` is CBS without its improvements (Sharon et al. 2015 as published; CAT tie-breaking kept),
+    the baseline the benchmark compares against.
+    """
     dom = Domain(grid)
     deadline = Deadline(time_limit_s)
     if planner == "astar":
         res = prioritized(dom, starts, goals, deadline)
     elif planner == "cbs":
         res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions)
+    elif planner == "cbs-plain":
+        res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
+                  **PLAIN)
     elif planner == "ecbs":
         res = ecbs(dom, starts, goals, w=w, deadline=deadline, max_nodes=max_nodes,
                    max_expansions=max_expansions)

@@ -17,7 +17,7 @@ from mrsched.hol.auth import TokenGuard
 from mrsched.hol.client import RosbridgeClient, RosbridgeError
 from mrsched.hol.hub import Hub, encode
 from mrsched.hol.server import ServerThread, create_app
-from mrsched.hol.supervisor import STATE_TOPICS, LiveRun, check_speed
+from mrsched.hol.supervisor import STATE_TOPICS, LiveRun, check_speed, host_live_run
 from mrsched.sim import SimConfig, Simulation, tasks_csv, write_run
 from mrsched.sim.metrics import TASK_COLUMNS
 
@@ -214,3 +214,18 @@ def test_speed_and_rate_are_checked():
             check_speed(bad)
     with pytest.raises(InputError):
         LiveRun(Hub(), SimConfig(tasks=5), TokenGuard(TOKEN), rate_hz=0)
+
+
+def test_study_mode_keeps_the_true_demand_off_the_wire_and_bad_runs_fail_early():
+    hub = Hub()
+    guard = TokenGuard(TOKEN)
+    shown = LiveRun(hub, SimConfig(scheduler="darts", tasks=5), guard)._scheduler()
+    assert shown["true_p"] == [0.3, 0.1, 0.05, 0.05, 0.5] and shown["hidden"] is False
+    assert len(shown["estimates"]) == 5 and sorted(shown["kappa"]) == [0, 1, 2, 3, 4]
+    hidden = LiveRun(Hub(), SimConfig(scheduler="darts", tasks=5), guard, hide_truth=True)._scheduler()
+    assert hidden["true_p"] is None and hidden["hidden"] is True
+    assert "0.3" not in json.dumps(hidden)
+    with pytest.raises(InputError, match="scheduler"):
+        host_live_run(Hub(), guard, scheduler="nope", tasks=5)
+    with pytest.raises(InputError, match="speed"):
+        host_live_run(Hub(), guard, tasks=5, speed=0)

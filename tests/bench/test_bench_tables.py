@@ -79,3 +79,13 @@ def test_latex_has_every_table():
 def test_other_scenarios_omit_the_paper_columns():
     md = tables.markdown(_summary(), with_paper=False)
     assert "(paper)" not in md and "4657.79" not in md
+
+
+def test_phase_frame_splits_each_run_at_the_shift():
+    tasks = pd.DataFrame({"planner": "astar", "scheduler": ["darts"] * 4 + ["fcfs"] * 4, "seed": 0,
+                          "id": [0, 1, 2, 3] * 2, "waiting_s": [10.0, 20.0, 30.0, 40.0, 1.0, 2.0, 3.0, 4.0],
+                          "p_pickup": [0.5, 0.5, 0.1, 0.1] * 2})
+    ph = tables.phase_frame(tasks, after_tasks=2).set_index(["scheduler", "phase"])
+    assert ph.loc[("darts", "before"), "dapi"] == pytest.approx(15.0)
+    assert ph.loc[("darts", "after"), "dapi"] == pytest.approx(7.0)
+    assert ph.loc[("fcfs", "after"), "waiting_s"] == pytest.approx(7.0)

@@ -37,8 +37,8 @@ def plot_tables(summary: pd.DataFrame, out: Path, *, with_paper: bool = True) ->
             ax.bar(pos, means, width, yerr=err, capsize=3, label=p)
             if with_paper:
                 pv = [paper_value(key, s, p) for s in schedulers]
-                ax.plot(pos, [np.nan if v is None else v for v in pv], "k_", markersize=12, mew=2,
-                        label="paper" if k == 0 else None)
+                ax.plot(pos, [np.nan if v is None else v for v in pv], "D", color="crimson", markersize=5,
+                        label="paper (one run)" if k == 0 else None, zorder=3)
         ax.set_xticks(x, [PAPER_ROWS.get(s, s) for s in schedulers], rotation=20, ha="right")
         ax.set_title(f"Table {num}", fontsize=10)
         ax.set_ylabel(title, fontsize=8)

@@ -103,7 +103,12 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
         info.setdefault("scenario", grid.scenario)
         info.setdefault("tasks per run", str(grid.tasks))
         info.setdefault("seeds", _seed_text(grid.seeds))
-        (tmp / "tables.md").write_text(tables.markdown(res.summary, info, with_paper=with_paper) + "\n")
+        shift = _shift_after(grid.scenario)
+        phases = tables.phase_frame(res.tasks, shift) if shift is not None and not res.tasks.empty else None
+        if phases is not None:
+            phases.to_csv(tmp / "phases.csv", index=False)
+        (tmp / "tables.md").write_text(
+            tables.markdown(res.summary, info, with_paper=with_paper, phases=phases, after_tasks=shift) + "\n")
         tables.cells_frame(res.summary, with_paper=with_paper).to_csv(tmp / "tables.csv", index=False)
         tables.comparisons_frame(res.summary).to_csv(tmp / "comparisons.csv", index=False)
         (tmp / "tables.tex").write_text(tables.latex(res.summary, with_paper=with_paper) + "\n")
@@ -119,6 +124,13 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
         return written
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _shift_after(scenario: str) -> int | None:
+    from mrsched.world.builtin import load_scenario
+
+    sc = load_scenario(scenario)
+    return sc.shift.after_tasks if sc.shift is not None else None
 
 
 def _seed_text(seeds: list[int]) -> str:

@@ -128,7 +128,39 @@ def _row_name(s: str) -> str:
     return PAPER_ROWS.get(s, s)
 
 
-def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_paper: bool = True) -> str:
+def phase_frame(tasks: pd.DataFrame, after_tasks: int) -> pd.DataFrame:
+    """DAPI and waiting summed per run before and after a demand shift (task ids < / ≥ ``after_tasks``)."""
+    t = tasks.assign(dapi=tasks["waiting_s"] * tasks["p_pickup"],
+                     phase=(tasks["id"] >= after_tasks).map({False: "before", True: "after"}))
+    return (t.groupby(["planner", "scheduler", "seed", "phase"], sort=False)[["waiting_s", "dapi"]].sum()
+            .reset_index())
+
+
+def _phase_lines(phases: pd.DataFrame, after_tasks: int, reference: str = "darts") -> list[str]:
+    lines = [f"## DAPI before and after the demand shift (tasks 0–{after_tasks - 1} and from task {after_tasks} on)",
+             "", "Sum of waiting × true p over the tasks of each phase, mean ± 95 % CI over seeds; Δ: paired "
+             f"difference to {reference} (negative = lower than {reference}), p: paired t-test.", "",
+             "| planner | scheduler | before | Δ before | p | after | Δ after | p |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    wide = phases.pivot_table(index=["planner", "phase", "seed"], columns="scheduler", values="dapi")
+    for p in dict.fromkeys(phases["planner"]):
+        for s in _row_order(list(dict.fromkeys(phases["scheduler"]))):
+            row = [p, _row_name(s)]
+            for ph in ("before", "after"):
+                sub = wide.loc[(p, ph)]
+                row.append(_cell_text(t_interval(sub[s].to_numpy())))
+                if reference in sub and s != reference:
+                    r = paired(sub[s].to_numpy(), sub[reference].to_numpy())
+                    row += [f"{_fmt(r.diff.mean)} [{_fmt(r.diff.low)}, {_fmt(r.diff.high)}]", _fmt_p(r.p_t)]
+                else:
+                    row += ["—", "—"]
+            lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    return lines
+
+
+def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_paper: bool = True,
+             phases: pd.DataFrame | None = None, after_tasks: int | None = None) -> str:
     """tables.md: run metadata, Tables II–IV (ours ± 95 % CI next to the paper's), paired comparisons."""
     cells = build_cells(summary, with_paper=with_paper)
     n_seeds = summary.groupby(["planner", "scheduler"])["seed"].nunique()
@@ -175,6 +207,8 @@ def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_
                 lines.append(f"| {c.metric} | {_row_name(c.other)} | {_fmt(r.diff.mean)} | {ci} | {_fmt(r.t)} | "
                              f"{_fmt_p(r.p_t)} | {_fmt_p(r.p_wilcoxon)} | {r.wins}/{r.diff.n} |")
             lines.append("")
+    if phases is not None and after_tasks is not None and not phases.empty:
+        lines += _phase_lines(phases, after_tasks)
     return "\n".join(lines)
 
 

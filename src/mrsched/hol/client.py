@@ -22,7 +22,7 @@ class RosbridgeError(Exception):
 
 class RosbridgeClient:
     def __init__(self, url: str, *, open_timeout: float = 10.0) -> None:
-        self.ws = connect(url, open_timeout=open_timeout, max_size=None)
+        self.ws = connect(url, open_timeout=open_timeout, max_size=None).__enter__()
         self._ids = itertools.count(1)
         self._lock = threading.Lock()
         self._pending: dict[str, tuple[threading.Event, list[Any]]] = {}

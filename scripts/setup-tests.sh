@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Test set-up for the human-on-the-loop suite (tests/hol): Debian chromium for the browser test and the
+# npm packages (roslib, ws) of the Node rosbridge client test. Idempotent: re-running changes nothing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if [ ! -x /usr/bin/chromium ]; then
+  echo "setup-tests: installing Debian chromium"
+  SUDO=""
+  if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends chromium
+else
+  echo "setup-tests: chromium present ($(/usr/bin/chromium --version 2>/dev/null || echo unknown version))"
+fi
+
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  echo "setup-tests: node and npm are required (Node 18+)" >&2
+  exit 1
+fi
+cd tests/hol/node
+if [ -f package-lock.json ]; then
+  npm ci --no-audit --no-fund
+else
+  npm install --no-audit --no-fund
+fi
+node -e 'import("roslib").then(() => console.log("setup-tests: roslib importable"))'
+# a marker the test suite reads: the set-up ran, so missing tools are failures, not skips
+touch node_modules/.mrsched-setup-done

@@ -147,6 +147,9 @@ def _phase_lines(phases: pd.DataFrame, after_tasks: int, reference: str = "darts
         for s in _row_order(list(dict.fromkeys(phases["scheduler"]))):
             row = [p, _row_name(s)]
             for ph in ("before", "after"):
+                if (p, ph) not in wide.index.droplevel("seed"):
+                    row += ["—", "—", "—"]  # a run too short to reach the shift has no "after"
+                    continue
                 sub = wide.loc[(p, ph)]
                 row.append(_cell_text(t_interval(sub[s].to_numpy())))
                 if reference in sub and s != reference:

@@ -25,6 +25,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 TOPICS = ("robots", "robots/poses", "drops", "scheduler", "metrics", "overrides")
@@ -82,6 +83,7 @@ def main() -> int:
         subscribe_all(ws)
         stop = threading.Event()
         slow_got = [0]
+        slow_closed: list[str] = []
 
         def slow_reader() -> None:
             # Small socket buffers and a one-frame client queue, so the backlog shows in the server, not the OS.
@@ -89,7 +91,8 @@ def main() -> int:
             sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
             sock.connect((host, int(port)))
-            with connect(url, sock=sock, max_size=None, max_queue=1, open_timeout=10) as s:
+            # No client keepalive: its pongs would queue behind the unread data and time the client out.
+            with connect(url, sock=sock, max_size=None, max_queue=1, open_timeout=10, ping_interval=None) as s:
                 subscribe_all(s)
                 while not stop.is_set():
                     try:
@@ -97,6 +100,9 @@ def main() -> int:
                         slow_got[0] += 1
                     except TimeoutError:
                         continue
+                    except ConnectionClosed as e:
+                        slow_closed.append(str(e))
+                        return
                     time.sleep(args.slow_read_s)
 
         slow = None if args.no_slow_client else threading.Thread(target=slow_reader, daemon=True)
@@ -164,6 +170,7 @@ def main() -> int:
         print(f"| total queued at the end | {last['queues']['total']} |")
         print(f"| messages replaced/dropped (all clients) | {last['queues']['dropped']} |")
         print(f"| slow client: messages read | {slow_got[0]} |")
+        print(f"| slow client: disconnected | {slow_closed[0] if slow_closed else 'no'} |")
         print(f"| effective speed (sim s / wall s) | {sim_adv / wall_adv:.2f} |" if wall_adv > 0 else "")
         print(f"| max lag (sim s) | {max(m['lag_s'] for _, m in metrics):.2f} |")
         print(f"| tasks done at the end | {last.get('tasks_done')} / {last.get('tasks')} |")

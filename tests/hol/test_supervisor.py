@@ -146,7 +146,7 @@ def test_live_run_at_100x_with_overrides_feeds_the_bench_tables(live):
 
 def test_live_and_unpaced_runs_with_the_same_seed_agree(live, tmp_path):
     cfg = SimConfig(scheduler="darts", tasks=10, seed=3)
-    run, _srv = live(cfg, speed=300, paused=True)
+    run, _srv = live(cfg, speed=100, paused=True)
     time.sleep(0.2)
     assert run.sim.t == 0  # started paused
     run.resume()

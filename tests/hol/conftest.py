@@ -104,6 +104,13 @@ class RawClient:
     def close(self) -> None:
         self.ws.close()
 
+    def abort(self) -> None:
+        """Drop the TCP connection without a close handshake (a client that died)."""
+        import socket
+
+        self.ws.socket.shutdown(socket.SHUT_RDWR)
+        self.ws.socket.close()
+
 
 @pytest.fixture
 def raw(server):

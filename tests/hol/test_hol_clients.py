@@ -8,6 +8,7 @@ import threading
 import time
 
 import pytest
+
 from conftest import NODE_DIR, node_path
 
 

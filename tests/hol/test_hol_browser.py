@@ -1,0 +1,64 @@
+"""The participant page in Debian chromium (Playwright): a case-3 session of 15 clicks, then case 1."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import ARTIFACTS, require_tool
+
+from mrsched.hol.client import RosbridgeClient
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def play_session(page, n: int, stations: list[int]) -> None:
+    page.click("#start")
+    page.wait_for_selector("#station-0")
+    for i in range(n):
+        btn = f"#station-{stations[i % len(stations)]}"
+        page.wait_for_selector(f"{btn}:not([disabled])", timeout=10_000)
+        page.click(btn)
+        page.wait_for_function(f"document.getElementById('status').dataset.trialsDone === '{i + 1}'",
+                               timeout=10_000)
+
+
+def test_participant_page_case3_then_case1(server):
+    exe = require_tool("/usr/bin/chromium", "Debian chromium (/usr/bin/chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with RosbridgeClient(server.url) as c:
+        p = c.call("/study/admin/create_participant", {"token": server.token, "label": "web", "order": [3, 1, 2]})
+    ARTIFACTS.mkdir(exist_ok=True)
+    console_errors: list[str] = []
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS, headless=True, timeout=30_000)
+        try:
+            page = browser.new_page(viewport={"width": 900, "height": 800})
+            page.on("console", lambda m: console_errors.append(m.text) if m.type == "error" else None)
+            page.set_default_timeout(15_000)
+            page.goto(f"{server.http}/study.html?key={p['key']}")
+            page.wait_for_selector("#start")
+            assert "case 3" in page.inner_text("#sessions")
+            play_session(page, 15, [0, 1, 2, 3, 4, 2])
+            assert "session complete" in page.inner_text("#status")
+            page.screenshot(path=str(ARTIFACTS / "study-case3.png"))
+            page.click("#next")
+            page.wait_for_selector("#start")
+            assert "case 1" in page.inner_text("#sessions")
+            play_session(page, 15, [0, 4, 4, 2])
+            assert "session complete" in page.inner_text("#status")
+            page.screenshot(path=str(ARTIFACTS / "study-case1.png"))
+            # the agent's legend shows only in case 2
+            assert not page.is_visible("#agent-legend")
+        finally:
+            browser.close()
+    s3, s1 = p["sessions"][0]["session"], p["sessions"][1]["session"]
+    t3, t1 = server.store.session_trials(s3), server.store.session_trials(s1)
+    assert len(t3) == 15 and len(t1) == 15
+    assert [t.station for t in t3] == [[0, 1, 2, 3, 4, 2][i % 6] for i in range(15)]
+    assert [t.station for t in t1] == [[0, 4, 4, 2][i % 4] for i in range(15)]
+    assert all(t.distance == 0 for t in t3) and all(t.distance > 0 for t in t1)
+    assert server.store.session(s1)["status"] == "complete"
+    assert (ARTIFACTS / "study-case1.png").stat().st_size > 10_000
+    assert not console_errors, console_errors

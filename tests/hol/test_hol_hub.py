@@ -32,6 +32,7 @@ def test_queue_drops_oldest_publishes_and_never_replies():
         for i in range(50):
             hub.publish("/fast", {"i": i})
         assert len(conn.queue) == 5 and conn.dropped == 45
+        assert hub.stats()["queues"][conn.id] == {"depth": 5, "dropped": 45}
         assert [json.loads(t)["msg"]["i"] for t, _ in conn.queue] == [45, 46, 47, 48, 49]
         # replies are kept; publishes make way for them
         await hub.receive(conn, json.dumps({"op": "call_service", "id": "r", "service": "/none"}))

@@ -270,6 +270,17 @@ class Hub:
     def connections(self) -> int:
         return len(self._conns)
 
+    def stats(self) -> dict[str, Any]:
+        """Connection count and, per connection, outgoing queue depth and messages dropped so far."""
+        conns = list(self._conns.values())
+        return {
+            "connections": len(conns),
+            "max_queue": self.max_queue,
+            "queues": {c.id: {"depth": len(c.queue), "dropped": c.dropped} for c in conns},
+            "topics": len(self._topics),
+            "services": len(self._services),
+        }
+
     # ================================================================ connections
     def connect(self) -> Connection:
         """A new WebSocket client (loop thread)."""

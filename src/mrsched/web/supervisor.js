@@ -201,7 +201,9 @@ function onDrops(msg) {
   const box = $("drops");
   const focused = document.activeElement && box.contains(document.activeElement) ? document.activeElement : null;
   if (focused && focused.tagName === "INPUT") return;  // the operator is typing: refresh on the next change
+  const typed = new Map([...box.querySelectorAll("input[data-testid]")].map((i) => [i.dataset.testid, i.value]));
   box.replaceChildren(...msg.drops.map(dropPanel));
+  for (const i of box.querySelectorAll("input[data-testid]")) i.value = typed.get(i.dataset.testid) || "";  // keep typing
 }
 
 // ---------------------------------------------------------------- scheduler, metrics, overrides

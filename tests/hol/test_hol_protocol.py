@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import time
 
 import pytest
+from websockets.exceptions import ConnectionClosed
 
 from mrsched.hol.hub import ServiceError
 
@@ -251,6 +253,13 @@ def test_huge_frame_is_dropped_and_connection_stays(make_server, hub_log):
         assert c.call("/rosapi/get_time")["result"] is True
         assert other.call("/rosapi/get_time")["result"] is True
         assert any("exceeds" in e for e in hub_log.errors())
+        # over the WebSocket size limit (16 MiB) only that one connection is closed
+        with pytest.raises((ConnectionClosed, TimeoutError, OSError)):
+            c.send(b'{"op": "publish", "topic": "/huge", "msg": {"data": "' + b"y" * (17 << 20) + b'"}}',
+                   binary=True)
+            c.call("/rosapi/get_time", cid="gone")
+        assert other.call("/rosapi/get_time", cid="still")["result"] is True
     finally:
-        c.close()
+        with contextlib.suppress(Exception):
+            c.close()
         other.close()

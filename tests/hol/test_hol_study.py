@@ -119,6 +119,9 @@ def test_press_rules_and_isolation(make_server):
         joined = c.call("/study/join", {"key": b["key"]})
         assert all(s["session"] != sa for s in joined["sessions"]), "participants see only their own sessions"
         assert "key" not in str(joined["sessions"])
+        # the session state topics (their names hold the session's secret) are not listed by rosapi
+        c.call("/study/start", {"key": b["key"], "session": sb})
+        assert not [t for t in c.call("/rosapi/topics")["topics"] if t.startswith("/study/")]
 
 
 def test_admin_needs_the_token_and_counterbalances(server):

@@ -94,6 +94,7 @@ class _Topic:
     name: str
     type: str | None = None  # as first declared
     latch: bool = False
+    hidden: bool = False  # left out of /rosapi/topics (per-session topics with a secret in their name)
     latched: JsonDict | None = None
     advertisers: set[str] = field(default_factory=set)
     subscribers: dict[str, _Subscription] = field(default_factory=dict)
@@ -209,9 +210,16 @@ class Hub:
             log.error("server-side call: %s", e)
 
     # ================================================================ server-side API
-    def advertise(self, topic: str, type_: str | None = None, *, latch: bool = False) -> None:
-        """Declare a topic published by server-side code."""
-        self.call_soon(self._advertise, SERVER, norm_name(topic), type_, latch)
+    def advertise(self, topic: str, type_: str | None = None, *, latch: bool = False,
+                  hidden: bool = False) -> None:
+        """Declare a topic published by server-side code; ``hidden`` keeps it out of ``/rosapi/topics``."""
+        name = norm_name(topic)
+
+        def add() -> None:
+            self._advertise(SERVER, name, type_, latch)
+            self._topics[name].hidden = self._topics[name].hidden or hidden
+
+        self.call_soon(add)
 
     def unadvertise(self, topic: str) -> None:
         self.call_soon(self._unadvertise, SERVER, norm_name(topic))
@@ -253,7 +261,7 @@ class Hub:
 
     def topic_names(self) -> list[tuple[str, str]]:
         """``(name, type)`` of every live topic, sorted; the type is ``""`` when unknown."""
-        return sorted((t.name, t.type or "") for t in self._topics.values() if not t.idle())
+        return sorted((t.name, t.type or "") for t in self._topics.values() if not (t.idle() or t.hidden))
 
     def service_names(self) -> list[tuple[str, str]]:
         return sorted((s.name, s.type or "") for s in self._services.values())

@@ -88,6 +88,12 @@ def test_page_shows_moving_robots_and_pin_takes_effect_and_is_saved(browser, tmp
             f"document.querySelector(\"[data-testid='drop-{j}-pending']\").textContent.includes('pin M{pinned + 1}')",
             timeout=5_000)
         assert "pin: ok" in page.text_content("#cmd-msg") or "override/pin: ok" in page.text_content("#cmd-msg")
+        other = (j + 1) % 3  # and a priority order at another drop point, typed into the page
+        page.fill(f"[data-testid='drop-{other}-order']", "5,1")
+        page.fill(f"[data-testid='drop-{other}-order-k']", "2")
+        page.click(f"#drop-{other} button:has-text('set')")
+        pending = f"document.querySelector(\"[data-testid='drop-{other}-pending']\").textContent"
+        page.wait_for_function(f"{pending}.includes('order Ψ5 ≻ Ψ1 (2)')", timeout=5_000)
         page.click("#resume")
         next_served = wait_for(
             lambda: (lambda s: s is not None and s["robot"] != served_before and s["robot"])(
@@ -106,11 +112,16 @@ def test_page_shows_moving_robots_and_pin_takes_effect_and_is_saved(browser, tmp
         srv.stop()
         run.stop()
     applied = json.loads((out / "overrides.json").read_text())
-    assert [(e["what"], e["drop"], e["robot"], e["overrode"]) for e in applied] == [("pin", j, pinned, True)]
-    assert applied[0]["base_robot"] == fcfs_choice and applied[0]["who"].startswith("operator@")
+    pins = [e for e in applied if e["what"] == "pin"]
+    assert [(e["drop"], e["robot"], e["overrode"]) for e in pins] == [(j, pinned, True)]
+    assert pins[0]["base_robot"] == fcfs_choice and pins[0]["who"].startswith("operator@")
+    orders = [e for e in applied if e["what"] == "order"]
+    assert len(orders) <= 2 and all(e["drop"] == other and e["group"] in (4, 0) for e in orders)
+    commands = json.loads((out / "commands.json").read_text())
+    assert [c["what"] for c in commands][-5:] == ["pause", "pin", "order", "resume", "speed"]
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["overrides"] == 1 and summary["tasks_done"] == 20
+    assert summary["overrides"] == len(applied) and summary["tasks_done"] == 20
     rows = (out / "tasks.csv").read_text().splitlines()
-    task = applied[0]["task"]
+    task = pins[0]["task"]
     row = dict(zip(rows[0].split(","), rows[1 + task].split(","), strict=True))
-    assert row["robot"] == str(pinned) and float(row["transfer_start_s"]) == applied[0]["t"]
+    assert row["robot"] == str(pinned) and float(row["transfer_start_s"]) == pins[0]["t"]

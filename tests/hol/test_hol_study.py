@@ -120,8 +120,15 @@ def test_press_rules_and_isolation(make_server):
         assert all(s["session"] != sa for s in joined["sessions"]), "participants see only their own sessions"
         assert "key" not in str(joined["sessions"])
         # the session state topics (their names hold the session's secret) are not listed by rosapi
-        c.call("/study/start", {"key": b["key"], "session": sb})
+        topic = c.call("/study/start", {"key": b["key"], "session": sb})["topic"]
         assert not [t for t in c.call("/rosapi/topics")["topics"] if t.startswith("/study/")]
+        # and clients cannot inject fake state into them
+        seen = []
+        c.subscribe(topic, seen.append)
+        c.publish(topic, {"trials_done": 99})
+        c.call("/rosapi/get_time")
+        time.sleep(0.2)
+        assert all(m.get("trials_done") != 99 for m in seen) and seen
 
 
 def test_admin_needs_the_token_and_counterbalances(server):

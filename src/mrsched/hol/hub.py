@@ -95,6 +95,7 @@ class _Topic:
     type: str | None = None  # as first declared
     latch: bool = False
     hidden: bool = False  # left out of /rosapi/topics (per-session topics with a secret in their name)
+    exclusive: bool = False  # only server-side code may publish (clients' publishes are refused)
     latched: JsonDict | None = None
     advertisers: set[str] = field(default_factory=set)
     subscribers: dict[str, _Subscription] = field(default_factory=dict)
@@ -211,13 +212,19 @@ class Hub:
 
     # ================================================================ server-side API
     def advertise(self, topic: str, type_: str | None = None, *, latch: bool = False,
-                  hidden: bool = False) -> None:
-        """Declare a topic published by server-side code; ``hidden`` keeps it out of ``/rosapi/topics``."""
+                  hidden: bool = False, exclusive: bool = False) -> None:
+        """Declare a topic published by server-side code.
+
+        ``hidden`` keeps it out of ``/rosapi/topics``; ``exclusive`` refuses (and logs) client publishes on it,
+        so nobody can inject fake messages into, say, a state topic.
+        """
         name = norm_name(topic)
 
         def add() -> None:
             self._advertise(SERVER, name, type_, latch)
-            self._topics[name].hidden = self._topics[name].hidden or hidden
+            t = self._topics[name]
+            t.hidden = t.hidden or hidden
+            t.exclusive = t.exclusive or exclusive
 
         self.call_soon(add)
 
@@ -356,6 +363,9 @@ class Hub:
 
     def _op_advertise(self, conn: Connection, msg: JsonDict) -> None:
         name = norm_name(msg.get("topic"))
+        t = self._topics.get(name)
+        if t is not None and t.exclusive:
+            raise ProtocolError(f"advertise {name}: only the server publishes on this topic")
         self._advertise(conn.id, name, msg.get("type"), bool(msg.get("latch", False)))
         conn.advertised.add(name)
 
@@ -369,6 +379,9 @@ class Hub:
         body = msg.get("msg", {})
         if not isinstance(body, dict):
             raise ProtocolError(f"publish on {name}: msg must be an object")
+        t = self._topics.get(name)
+        if t is not None and t.exclusive:
+            raise ProtocolError(f"publish on {name}: only the server publishes on this topic")
         latch = msg.get("latch")
         self._publish(name, body, None if latch is None else bool(latch), conn.id)
 

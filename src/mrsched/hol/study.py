@@ -178,7 +178,7 @@ class StudyApp:
                 run.agent_total += t.agent_reward
                 run.shown[t.agent_station]["agent"] = t.agent_reward
                 robots[1].cell = self.station_cells[t.agent_station]
-        self.hub.advertise(run.topic, STATE_TYPE, latch=True, hidden=True)
+        self.hub.advertise(run.topic, STATE_TYPE, latch=True, hidden=True, exclusive=True)
         self.runs[sid] = run
         return run
 

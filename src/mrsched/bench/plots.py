@@ -79,7 +79,8 @@ def plot_waiting_by_group(tasks: pd.DataFrame, out: Path) -> Path:
         ax.set_xticks(np.arange(len(groups)), [f"Ψ{g} (P{g})" for g in groups])
         ax.set_ylabel("mean waiting per task (s)")
         ax.set_title(f"waiting by robot group · {p}", fontsize=10)
-    axes[0][0].legend(fontsize=8)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5), fontsize=8)
     path = out / "waiting_by_group.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -96,10 +97,14 @@ def plot_estimates(estimates: pd.DataFrame, truth: pd.DataFrame, out: Path) -> P
     planner = next(iter(dict.fromkeys(estimates["planner"])))
     est = estimates[estimates.planner == planner]
     schedulers = _order(est["scheduler"])
-    fig, axes = plt.subplots(1, len(schedulers), figsize=(5 * len(schedulers), 3.8), squeeze=False, sharey=True,
+    ncols = min(3, len(schedulers))
+    nrows = -(-len(schedulers) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(5 * ncols, 3.6 * nrows), squeeze=False, sharey=True,
                              constrained_layout=True)
+    for ax in axes.flat[len(schedulers):]:
+        ax.set_visible(False)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for ax, s in zip(axes[0], schedulers, strict=True):
+    for ax, s in zip(axes.flat, schedulers, strict=False):
         mean = est[est.scheduler == s].groupby(["group", "task"])["estimate"].mean()
         for g in sorted(mean.index.get_level_values(0).unique()):
             c = colors[(g - 1) % len(colors)]

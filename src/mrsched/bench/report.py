@@ -112,10 +112,7 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
         tables.cells_frame(res.summary, with_paper=with_paper).to_csv(tmp / "tables.csv", index=False)
         tables.comparisons_frame(res.summary).to_csv(tmp / "comparisons.csv", index=False)
         (tmp / "tables.tex").write_text(tables.latex(res.summary, with_paper=with_paper) + "\n")
-        plots.plot_tables(res.summary, tmp, with_paper=with_paper)
-        if not res.tasks.empty:
-            plots.plot_waiting_by_group(res.tasks, tmp)
-        plots.plot_estimates(res.estimates, truth_frame(grid.scenario, grid.tasks), tmp)
+        write_plots(res, grid.scenario, grid.tasks, tmp)
         out.mkdir(parents=True, exist_ok=True)
         written = []
         for f in sorted(tmp.iterdir()):
@@ -124,6 +121,23 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
         return written
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def write_plots(res: BenchResult, scenario: str, n_tasks: int, out: Path) -> list[Path]:
+    """tables.png, waiting_by_group.png and estimates.png of a benchmark into ``out``."""
+    paths = [plots.plot_tables(res.summary, out, with_paper=scenario == "paper")]
+    if not res.tasks.empty:
+        paths.append(plots.plot_waiting_by_group(res.tasks, out))
+    est = plots.plot_estimates(res.estimates, truth_frame(scenario, n_tasks), out)
+    return paths + ([est] if est else [])
+
+
+def load_outputs(out: Path) -> BenchResult:
+    """Read back a benchmark directory (summary.csv, tasks.parquet, estimates.parquet) to redraw or re-table it."""
+    out = Path(out)
+    est = out / "estimates.parquet"
+    return BenchResult(pd.read_csv(out / "summary.csv"), pd.read_parquet(out / "tasks.parquet"),
+                       pd.read_parquet(est) if est.is_file() else pd.DataFrame(), wall_s=float("nan"))
 
 
 def _shift_after(scenario: str) -> int | None:

@@ -82,16 +82,13 @@ def check_speed(speed: Any) -> float:
 
 
 def queue_depths(hub: Hub) -> dict[str, int]:
-    """The hub's outgoing queues right now: the longest, the total and the dropped count over connections.
-
-    Reads the hub's connection table (``Hub._conns``); the hub has no public accessor for it yet.
-    """
-    conns = list(getattr(hub, "_conns", {}).values())
+    """The hub's outgoing queues right now (from ``Hub.stats()``): the longest, the total, the dropped count."""
+    queues = hub.stats()["queues"].values()
     return {
-        "connections": len(conns),
-        "max": max((len(c.queue) for c in conns), default=0),
-        "total": sum(len(c.queue) for c in conns),
-        "dropped": sum(c.dropped for c in conns),
+        "connections": len(queues),
+        "max": max((q["depth"] for q in queues), default=0),
+        "total": sum(q["depth"] for q in queues),
+        "dropped": sum(q["dropped"] for q in queues),
     }
 
 

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from mrsched.bench.grid import SUMMARY_COLUMNS
+from mrsched.bench.report import load_outputs
 from mrsched.cli import main
 
 
@@ -55,6 +56,8 @@ def test_bench_writes_every_output(tmp_path, capsys):
         row = summary[(summary.scheduler == sched) & (summary.seed == seed)].iloc[0]
         assert row.waiting_s == pytest.approx(g.waiting_s.sum(), abs=0.01)
         assert row.dapi == pytest.approx((g.waiting_s * g.p_pickup).sum(), abs=0.01)
+    back = load_outputs(out)  # a results dir reads back for redrawing
+    assert len(back.summary) == 4 and len(back.tasks) == 80 and set(back.estimates.scheduler) == {"darts"}
     printed = capsys.readouterr().out
     assert "Table IV" in printed and "4657.79" in printed
 

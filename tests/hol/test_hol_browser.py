@@ -62,3 +62,36 @@ def test_participant_page_case3_then_case1(server):
     assert server.store.session(s1)["status"] == "complete"
     assert (ARTIFACTS / "study-case1.png").stat().st_size > 10_000
     assert not console_errors, console_errors
+
+
+def test_admin_page_needs_the_token_creates_and_exports(server):
+    exe = require_tool("/usr/bin/chromium", "Debian chromium (/usr/bin/chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS, headless=True, timeout=30_000)
+        try:
+            page = browser.new_page(accept_downloads=True)
+            page.set_default_timeout(15_000)
+            page.goto(f"{server.http}/admin.html")
+            page.fill("#label", "nope")
+            page.click("#create")
+            page.wait_for_function("document.getElementById('msg').textContent.includes('token')")
+            assert "error" in page.get_attribute("#msg", "class")
+            assert server.store.participants() == []
+            page.fill("#token", server.token)
+            page.fill("#label", "zed")
+            page.select_option("#order", "latin")
+            page.click("#create")
+            page.wait_for_selector("#list tbody tr")
+            assert "created zed" in page.inner_text("#msg")
+            row = page.inner_text("#list tbody tr")
+            assert "zed" in row and "1, 2, 3" in row and "study.html?key=" in row
+            with page.expect_download() as dl:
+                page.click("#export")
+            text = open(dl.value.path()).read()
+            assert text.startswith("participant_id,participant,case_no,trial")
+            page.screenshot(path=str(ARTIFACTS / "study-admin.png"))
+        finally:
+            browser.close()
+    (p,) = server.store.participants()
+    assert p["label"] == "zed" and p["case_order"] == [1, 2, 3]

@@ -49,8 +49,14 @@ def test_participant_page_case3_then_case1(server):
             play_session(page, 15, [0, 4, 4, 2])
             assert "session complete" in page.inner_text("#status")
             page.screenshot(path=str(ARTIFACTS / "study-case1.png"))
-            # the agent's legend shows only in case 2
+            # the agent's legend shows only in case 2; a few case-2 trials show both robots' rewards
             assert not page.is_visible("#agent-legend")
+            page.click("#next")
+            page.wait_for_selector("#start")
+            assert "case 2" in page.inner_text("#sessions")
+            play_session(page, 3, [2])
+            assert page.is_visible("#agent-legend")
+            page.screenshot(path=str(ARTIFACTS / "study-case2.png"))
         finally:
             browser.close()
     s3, s1 = p["sessions"][0]["session"], p["sessions"][1]["session"]
@@ -60,6 +66,8 @@ def test_participant_page_case3_then_case1(server):
     assert [t.station for t in t1] == [[0, 4, 4, 2][i % 4] for i in range(15)]
     assert all(t.distance == 0 for t in t3) and all(t.distance > 0 for t in t1)
     assert server.store.session(s1)["status"] == "complete"
+    t2 = server.store.session_trials(p["sessions"][2]["session"])
+    assert len(t2) == 3 and all(t.agent_station is not None for t in t2)
     assert (ARTIFACTS / "study-case1.png").stat().st_size > 10_000
     assert not console_errors, console_errors
 

@@ -85,9 +85,9 @@ function render() {
   if (!state || !current || state.session !== current.session) return;
   const busy = state.busy || state.done;
   setButtons(!busy);
-  let s = `Trial ${Math.min(state.trials_done + (state.busy ? 1 : 0), state.trials)} of ${state.trials}` +
-    ` — completed ${state.trials_done}, your total reward ${state.total_reward.toFixed(1)}`;
-  if (state.busy) s += " — robot on its way…";
+  let s = `Completed ${state.trials_done} of ${state.trials} trials — your total reward ` +
+    state.total_reward.toFixed(1);
+  if (state.busy) s += ` — trial ${state.trials_done + 1}: robot on its way…`;
   if (state.done) s += " — session complete";
   $("status").textContent = s;
   $("status").dataset.trialsDone = state.trials_done;
@@ -126,8 +126,9 @@ function draw() {
   }
   for (const rb of (state ? state.robots : [])) {
     ctx.fillStyle = rb.id === "user" ? "#46e06a" : "#ffd33d";
-    const dx = rb.id === "user" ? -cs * 0.18 : cs * 0.18;
-    ctx.fillRect(cx(rb.col) - cs * 0.22 + dx, cy(rb.row) - cs * 0.22, cs * 0.44, cs * 0.44);
+    // robots sit at the lower edge of their cell, side by side, so station letters stay readable
+    const dx = rb.id === "user" ? -cs * 0.2 : cs * 0.2;
+    ctx.fillRect(cx(rb.col) - cs * 0.17 + dx, cy(rb.row) + cs * 0.12, cs * 0.34, cs * 0.34);
   }
 }
 

@@ -8,7 +8,8 @@ from typing import Any
 
 from mrsched.errors import InputError
 
-#: Columns of summary.csv that do not depend on timing (identical across executors for astar).
+#: Columns of summary.csv that do not depend on timing for astar; for cbs/ecbs a wall-clock planner deadline can
+#: fire (``fallbacks``) and, if the fallback plan differs, change any of them.
 DETERMINISTIC_COLUMNS = (
     "planner", "scheduler", "seed", "scenario", "tasks", "tasks_done", "completion_s", "waiting_s", "dapi",
     "dapi_task", "mean_completion_s", "mean_waiting_s", "mean_dapi", "makespan_s", "throughput_per_h",

@@ -29,6 +29,13 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_out_that_is_a_file_is_refused_before_running(tmp_path):
+    out = tmp_path / "file"
+    out.write_text("keep me")
+    assert main(["bench", "--planners", "astar", "--seeds", "0", "--tasks", "5", "--out", str(out)]) == 2
+    assert out.read_text() == "keep me" and [f.name for f in tmp_path.iterdir()] == ["file"]
+
+
 def test_bench_writes_every_output(tmp_path, capsys):
     out = tmp_path / "bench"
     rc = main(["bench", "--planners", "astar", "--schedulers", "fcfs,darts", "--seeds", "0-1", "--tasks", "20",

@@ -9,6 +9,8 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from mrsched.errors import InputError
+
 DEFAULT_OUT = Path("runs/bench")
 
 
@@ -16,7 +18,7 @@ def register(app: typer.Typer) -> None:
     @app.command("bench")
     def bench_cmd(
         scenario: str = typer.Option("paper", help="Built-in scenario (paper, paper-shift) or a .toml file."),
-        planners: str = typer.Option(None, help="Comma-separated planners [default: astar,cbs,ecbs if registered]."),
+        planners: str = typer.Option(None, help="Comma-separated planners (default: astar,cbs,ecbs if registered)."),
         schedulers: str = typer.Option(
             "fcfs,rm,mi,darts",
             help="Comma-separated schedulers; options as name:key=value, e.g. darts:discount=0.95.",
@@ -25,7 +27,7 @@ def register(app: typer.Typer) -> None:
         tasks: int = typer.Option(200, help="Tasks per run."),
         out: Path = typer.Option(DEFAULT_OUT, help="Output directory (created; files in it are replaced)."),
         executor: str = typer.Option("local", help="local (worker processes) or ray."),
-        workers: int = typer.Option(None, help="Parallel runs [default: the cores available]."),
+        workers: int = typer.Option(None, help="Parallel runs (default: the cores available)."),
         address: str = typer.Option(None, help="Ray cluster to join (ray executor); a local one otherwise."),
         time_limit: float = typer.Option(1.0, "--time-limit", help="Planner deadline per call (s)."),
         w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
@@ -38,6 +40,8 @@ def register(app: typer.Typer) -> None:
         grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
                          time_limit_s=time_limit, w=w)
         n_workers = check_executor(executor, workers, address)
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{out} exists and is not a directory", where="--out")
         specs = grid.runs()
         console = Console(stderr=True)
         console.print(f"{len(specs)} runs: planners {','.join(grid.planners)} × schedulers "

@@ -2,36 +2,15 @@
 
 from __future__ import annotations
 
-import json
 import logging
-import os
-import shutil
-import threading
-import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
+from holtools import TOKEN, LogCapture, RawClient
 
 from mrsched.hol.assemble import build_study_server
 from mrsched.hol.server import ServerThread
 from mrsched.hol.study_config import StudyConfig
-
-HERE = Path(__file__).resolve().parent
-REPO = HERE.parents[1]
-NODE_DIR = HERE / "node"
-ARTIFACTS = REPO / "test-artifacts"
-TOKEN = "operator-test-token"
-
-
-def require_tool(path: str | None, what: str) -> str:
-    """The tool's path; a missing tool fails when the set-up ran (or in CI), else skips the test."""
-    if path and Path(path).exists():
-        return path
-    setup_ran = (NODE_DIR / "node_modules" / ".mrsched-setup-done").exists()
-    if os.environ.get("CI") or setup_ran:
-        pytest.fail(f"{what} is missing although scripts/setup-tests.sh ran (or CI is set)")
-    pytest.skip(f"{what} missing; run scripts/setup-tests.sh")
 
 
 @pytest.fixture
@@ -58,60 +37,6 @@ def server(make_server):
     return make_server()
 
 
-class RawClient:
-    """A raw ``websockets`` client: send text or binary frames, read JSON replies with a deadline."""
-
-    def __init__(self, url: str) -> None:
-        from websockets.sync.client import connect
-
-        self.ws = connect(url, open_timeout=5, max_size=None).__enter__()
-        self.frames: list[str | bytes] = []
-
-    def send(self, obj, binary: bool = False) -> None:
-        text = obj if isinstance(obj, str | bytes) else json.dumps(obj)
-        if binary and isinstance(text, str):
-            text = text.encode()
-        self.ws.send(text)
-
-    def recv(self, timeout: float = 3.0) -> dict:
-        raw = self.ws.recv(timeout=timeout)
-        self.frames.append(raw)
-        return json.loads(raw)
-
-    def expect(self, pred, timeout: float = 3.0) -> dict:
-        deadline = time.monotonic() + timeout
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError("no matching message")
-            msg = self.recv(left)
-            if pred(msg):
-                return msg
-
-    def quiet(self, timeout: float = 0.3) -> list[dict]:
-        """Everything that arrives within ``timeout`` (expected: nothing)."""
-        out = []
-        try:
-            while True:
-                out.append(self.recv(timeout))
-        except TimeoutError:
-            return out
-
-    def call(self, service: str, args=None, cid: str = "c1", **extra) -> dict:
-        self.send({"op": "call_service", "id": cid, "service": service, "args": args or {}, **extra})
-        return self.expect(lambda m: m.get("op") == "service_response" and m.get("id") == cid)
-
-    def close(self) -> None:
-        self.ws.close()
-
-    def abort(self) -> None:
-        """Drop the TCP connection without a close handshake (a client that died)."""
-        import socket
-
-        self.ws.socket.shutdown(socket.SHUT_RDWR)
-        self.ws.socket.close()
-
-
 @pytest.fixture
 def raw(server):
     clients = []
@@ -124,21 +49,6 @@ def raw(server):
     yield make
     for c in clients:
         c.close()
-
-
-class LogCapture(logging.Handler):
-    def __init__(self) -> None:
-        super().__init__(logging.DEBUG)
-        self.records: list[logging.LogRecord] = []
-        self._mu = threading.Lock()
-
-    def emit(self, record: logging.LogRecord) -> None:
-        with self._mu:
-            self.records.append(record)
-
-    def errors(self) -> list[str]:
-        with self._mu:
-            return [r.getMessage() for r in self.records if r.levelno >= logging.ERROR]
 
 
 @pytest.fixture
@@ -154,5 +64,3 @@ def hub_log():
     lg.setLevel(old)
 
 
-def node_path() -> str:
-    return require_tool(shutil.which("node"), "node")

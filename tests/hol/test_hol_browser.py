@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from holtools import ARTIFACTS, require_tool
 
-from conftest import ARTIFACTS, require_tool
 from mrsched.hol.client import RosbridgeClient
 
 pytestmark = pytest.mark.browser

@@ -8,8 +8,7 @@ import threading
 import time
 
 import pytest
-
-from conftest import NODE_DIR, node_path
+from holtools import NODE_DIR, node_path
 
 
 def _wait(pred, timeout=5.0):
@@ -104,7 +103,7 @@ def test_roslibpy_receives_server_publishes_from_a_thread(ros_pair, server):
 def test_roslib_node_client(server):
     node = node_path()
     if not (NODE_DIR / "node_modules" / "roslib").is_dir():
-        from conftest import require_tool
+        from holtools import require_tool
 
         require_tool(None, "npm package roslib (tests/hol/node/node_modules)")
     proc = subprocess.run([node, str(NODE_DIR / "roslib_client.mjs"), server.url], capture_output=True,

@@ -60,7 +60,7 @@ def test_latched_topic_keeps_only_its_latest_copy_queued():
 
 
 def test_slow_client_cannot_grow_a_backlog(make_server):
-    from conftest import RawClient
+    from holtools import RawClient
 
     srv = make_server(max_queue=20)
     slow, fast = RawClient(srv.url), RawClient(srv.url)

@@ -244,7 +244,7 @@ def test_call_service_errors_are_answered(raw):
 
 
 def test_huge_frame_is_dropped_and_connection_stays(make_server, hub_log):
-    from conftest import RawClient
+    from holtools import RawClient
 
     srv = make_server(max_message_bytes=256 * 1024)
     c, other = RawClient(srv.url), RawClient(srv.url)

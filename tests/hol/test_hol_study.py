@@ -131,13 +131,15 @@ def test_press_rules_and_isolation(make_server):
         assert all(m.get("trials_done") != 99 for m in seen) and seen
 
 
-def test_admin_needs_the_token_and_counterbalances(server):
+def test_admin_needs_the_token_and_counterbalances(server, hub_log):
     with RosbridgeClient(server.url) as c:
         for args in ({}, {"token": "wrong"}, {"token": ""}):
             for svc in ("create_participant", "list", "export", "config"):
                 with pytest.raises(RosbridgeError, match="token"):
                     c.call(f"/study/admin/{svc}", args)
         assert server.store.participants() == []
+        refused = [r for r in hub_log.records if "refused /study/admin/" in r.getMessage()]
+        assert len(refused) == 12, "every refused write is logged"
         orders = [tuple(admin(c, server, order="full")["case_order"]) for _ in range(6)]
         assert orders == ORDERS_FULL
         latin = [tuple(admin(c, server, order="latin")["case_order"]) for _ in range(3)]

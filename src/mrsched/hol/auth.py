@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import functools
 import inspect
+import logging
 import secrets
 from typing import Any
 
 from mrsched.hol.hub import CallContext, JsonDict, ServiceError, ServiceHandler
+
+log = logging.getLogger(__name__)
 
 
 def new_token() -> str:
@@ -35,18 +38,25 @@ class TokenGuard:
 
     def require(self, handler: ServiceHandler) -> ServiceHandler:
         """Wrap a (sync or async) service handler so it runs only for calls carrying the token."""
+        def checked(args: JsonDict, ctx: CallContext) -> None:
+            try:
+                self.check(args)
+            except ServiceError as e:
+                log.warning("refused %s from client %s: %s", ctx.service, ctx.client, e)
+                raise
+
         if inspect.iscoroutinefunction(handler):
 
             @functools.wraps(handler)
             async def guarded_async(args: JsonDict, ctx: CallContext) -> Any:
-                self.check(args)
+                checked(args, ctx)
                 return await handler(args, ctx)
 
             return guarded_async
 
         @functools.wraps(handler)
         def guarded(args: JsonDict, ctx: CallContext) -> Any:
-            self.check(args)
+            checked(args, ctx)
             return handler(args, ctx)
 
         return guarded

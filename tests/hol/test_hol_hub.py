@@ -44,6 +44,23 @@ def test_queue_drops_oldest_publishes_and_never_replies():
     run(main())
 
 
+def test_overflow_drops_plain_publishes_before_latched_state():
+    async def main():
+        hub = Hub(max_queue=4)
+        hub.attach_loop()
+        hub.advertise("/state", "x/State", latch=True)
+        conn = hub.connect()
+        await hub.receive(conn, json.dumps({"op": "subscribe", "topic": "/state"}))
+        await hub.receive(conn, json.dumps({"op": "subscribe", "topic": "/plain"}))
+        hub.publish("/state", {"s": 1})
+        for i in range(10):
+            hub.publish("/plain", {"i": i})
+        msgs = [json.loads(t) for t, _ in conn.queue]
+        assert msgs[0]["msg"] == {"s": 1} and [m["msg"]["i"] for m in msgs[1:]] == [7, 8, 9]
+
+    run(main())
+
+
 def test_latched_topic_keeps_only_its_latest_copy_queued():
     async def main():
         hub = Hub(max_queue=100)

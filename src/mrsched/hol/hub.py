@@ -143,9 +143,9 @@ class Connection:
                     del q[i]
                     self.dropped += 1
                     break
-        if len(q) >= self.max_queue:
+        if len(q) >= self.max_queue:  # drop the oldest message of a non-latched topic
             for i, (_, k) in enumerate(q):
-                if k is not None:
+                if k is not None and k[0] == "pub":
                     del q[i]
                     self.dropped += 1
                     break

@@ -166,7 +166,7 @@ class StudyApp:
                                  rng=np.random.default_rng([s["seed"], AGENT_SEED_OFFSET]))
         run = _Run(session=s, participant=p["participant"], topic=self._topic(s),
                    pace=float(s["pace"] or self.cfg.pace), done=len(trials),
-                   last_end=trials[-1].completion_time if trials else now, robots=robots, agent=agent,
+                   last_end=now, robots=robots, agent=agent,  # a resumed trial's clock starts now
                    shown=[{"user": None, "agent": None} for _ in self.cfg.stations])
         for t in trials:  # resume: totals, what was shown, the agent's posterior, robots at their stations
             run.total += t.reward

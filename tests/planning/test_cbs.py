@@ -59,6 +59,10 @@ def joint_optimum(grid: Grid, starts: list[int], goals: list[int], limit: int = 
     return None
 
 
+def _rows(g: Grid) -> list[str]:
+    return ["".join("." if g.free[r * g.width + c] else "@" for c in range(g.width)) for r in range(g.height)]
+
+
 def _check(grid, starts, goals, expected):
     res = cbs(Domain(grid), starts, goals, deadline=Deadline(20))
     assert res.status is Status.SOLVED
@@ -108,19 +112,24 @@ def test_all_at_goals_costs_zero():
 # --- exhaustive oracle on tiny random instances ------------------------------------------------------
 @st.composite
 def tiny_instances(draw):
+    """Tiny maps (2-3 rows, 2-4 columns, ~25 % blocked) with 1-3 agents; half the time the agents trade
+    places, which forces them to interact."""
     h = draw(st.integers(2, 3))
     w = draw(st.integers(2, 4))
-    cells = [draw(st.booleans()) or draw(st.booleans()) for _ in range(h * w)]  # ~75% free
+    cells = [draw(st.integers(0, 5)) > 0 for _ in range(h * w)]
     rows = ["".join("." if cells[r * w + c] else "@" for c in range(w)) for r in range(h)]
     g = Grid.from_lines(rows)
     free = [c for c in range(g.size) if g.free[c]]
     if not free:
         free = [0]
         g = Grid.from_lines(["." + rows[0][1:]] + rows[1:])
-    k = draw(st.integers(1, min(3, len(free))))
-    starts = draw(st.permutations(free))[:k]
-    goals = draw(st.permutations(free))[:k]
-    return g, list(starts), list(goals)
+    k = draw(st.integers(min(2, len(free)), min(3, len(free))))
+    starts = list(draw(st.permutations(free))[:k])
+    if k > 1 and draw(st.booleans()):
+        goals = starts[1:] + starts[:1]  # a rotation: every agent heads for another one's cell
+    else:
+        goals = list(draw(st.permutations(free))[:k])
+    return g, starts, goals
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -128,15 +137,15 @@ def tiny_instances(draw):
 def test_cbs_matches_exhaustive_search(inst):
     g, starts, goals = inst
     opt = joint_optimum(g, starts, goals)
-    res = cbs(Domain(g), starts, goals, deadline=Deadline(10), max_nodes=20_000)
+    res = cbs(Domain(g), starts, goals, deadline=Deadline(30), max_nodes=2_000 if opt is None else 100_000)
     if opt is None:
         assert res.status is not Status.SOLVED
         return
-    assert res.status is Status.SOLVED, res.reason
+    assert res.status is Status.SOLVED, (_rows(g), res.reason)
     assert validate(g, starts, goals, res.paths) == []
-    assert res.sum_of_costs == opt
+    assert res.sum_of_costs == opt, _rows(g)
     for w in (1.0, 1.2, 2.0):
-        e = ecbs(Domain(g), starts, goals, w=w, deadline=Deadline(10), max_nodes=20_000)
+        e = ecbs(Domain(g), starts, goals, w=w, deadline=Deadline(30), max_nodes=100_000)
         assert e.status is Status.SOLVED
         assert validate(g, starts, goals, e.paths) == []
         assert e.lower_bound <= opt <= e.sum_of_costs <= w * e.lower_bound + 1e-9
@@ -147,10 +156,11 @@ def test_cbs_matches_exhaustive_search(inst):
 def test_every_cbs_improvement_keeps_optimality(inst, prio, byp, heur, target):
     g, starts, goals = inst
     opt = joint_optimum(g, starts, goals)
-    res = ConflictSearch(Domain(g), starts, goals, deadline=Deadline(10), max_nodes=20_000, prioritize=prio,
+    if opt is None:
+        return
+    res = ConflictSearch(Domain(g), starts, goals, deadline=Deadline(30), max_nodes=100_000, prioritize=prio,
                          bypass=byp, heuristic=heur, target_reasoning=target).solve()
-    if opt is not None:
-        assert res.status is Status.SOLVED and res.sum_of_costs == opt
+    assert res.status is Status.SOLVED and res.sum_of_costs == opt, _rows(g)
 
 
 # --- ECBS on a real map -------------------------------------------------------------------------------

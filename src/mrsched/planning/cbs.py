@@ -285,7 +285,8 @@ class ConflictSearch:
         if kind == EDGE:
             return [(a, "e", (t * n + u) * n + v, 0), (b, "e", (t * n + v) * n + u, 0)]
         if self.target_reasoning:
-            return [(a, "v", t * n + u, 0), (b, "b", u, t)]
+            # either a's last arrival is after t, or a rests on u from t on and b must never be there again
+            return [(a, "l", t + 1, 0), (b, "b", u, t)]
         return [(a, "v", t * n + u, 0), (b, "v", t * n + u, 0)]
 
     def _child(self, node: _Node, branch: tuple[int, str, int, int], cat: ConflictTable) -> _Node | None:
@@ -295,6 +296,8 @@ class ConflictSearch:
             new = cons.with_vertex(key)
         elif kind == "e":
             new = cons.with_edge(key)
+        elif kind == "l":
+            new = cons.with_min_arrival(key)
         else:
             new = cons.with_block(key, extra)
         cat.add(node.paths[i], -1)

@@ -63,31 +63,38 @@ class Constraints:
     """One agent's negative constraints, persistent (a child shares its parent's and adds one).
 
     ``vertex``: space-time vertices the agent may not occupy; ``edge``: moves it may not make;
-    ``block_from[cell] = t``: the agent may not be at ``cell`` at any time ``>= t`` (target reasoning).
+    ``block_from[cell] = t``: the agent may not be at ``cell`` at any time ``>= t`` (target reasoning);
+    ``min_arrival``: the agent's last arrival at its goal must be at time ``>= min_arrival`` (a length
+    constraint: it may pass its goal earlier, but not rest there for good before then).
     """
 
-    __slots__ = ("vertex", "edge", "block_from")
+    __slots__ = ("vertex", "edge", "block_from", "min_arrival")
 
     def __init__(
         self,
         vertex: frozenset[int] = frozenset(),
         edge: frozenset[int] = frozenset(),
         block_from: dict[Cell, int] | None = None,
+        min_arrival: int = 0,
     ) -> None:
         self.vertex = vertex
         self.edge = edge
         self.block_from = block_from or {}
+        self.min_arrival = min_arrival
 
     def with_vertex(self, key: int) -> Constraints:
-        return Constraints(self.vertex | {key}, self.edge, self.block_from)
+        return Constraints(self.vertex | {key}, self.edge, self.block_from, self.min_arrival)
 
     def with_edge(self, key: int) -> Constraints:
-        return Constraints(self.vertex, self.edge | {key}, self.block_from)
+        return Constraints(self.vertex, self.edge | {key}, self.block_from, self.min_arrival)
 
     def with_block(self, cell: Cell, t: int) -> Constraints:
         bf = dict(self.block_from)
         bf[cell] = min(t, bf.get(cell, INF))
-        return Constraints(self.vertex, self.edge, bf)
+        return Constraints(self.vertex, self.edge, bf, self.min_arrival)
+
+    def with_min_arrival(self, t: int) -> Constraints:
+        return Constraints(self.vertex, self.edge, self.block_from, max(t, self.min_arrival))
 
 
 EMPTY = Constraints()
@@ -97,7 +104,7 @@ class AgentSpace:
     """The space-time search space of one agent: start, goal, heuristic table and constraints.
 
     ``goal_min_t`` is the earliest time the agent may arrive at its goal for good (one past the last vertex
-    constraint on the goal); ``t_static`` is a time after which no constraint applies, so states
+    constraint on the goal, or the length constraint); ``t_static`` is a time after which no constraint applies, so states
     ``(cell, t >= t_static)`` are equivalent and the space is finite (an exhausted search means infeasible).
     """
 
@@ -110,8 +117,8 @@ class AgentSpace:
         self.h = dom.dist(goal)
         self.cons = cons
         n = dom.n
-        gmin = 0
-        tmax = 0
+        gmin = cons.min_arrival
+        tmax = max(0, cons.min_arrival - 1)
         for key in cons.vertex:
             t, c = divmod(key, n)
             if t > tmax:

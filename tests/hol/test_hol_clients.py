@@ -20,6 +20,11 @@ def _wait(pred, timeout=5.0):
     return True
 
 
+def subscribers(server, topic: str) -> int:
+    t = server.hub._topics.get(topic)
+    return len(t.subscribers) if t else 0
+
+
 @pytest.fixture
 def ros_pair(server):
     roslibpy = pytest.importorskip("roslibpy")
@@ -41,10 +46,10 @@ def test_roslibpy_topics_services_and_rosapi(ros_pair, server):
     sub_a.subscribe(got_a.append)
     sub_b = roslibpy.Topic(b, "py_chatter", "std_msgs/msg/String")
     sub_b.subscribe(got_b.append)
-    time.sleep(0.3)
+    assert _wait(lambda: subscribers(server, "/py_chatter") == 2)
     pub = roslibpy.Topic(a, "/py_chatter", "std_msgs/String")
     pub.advertise()
-    time.sleep(0.1)
+    assert _wait(lambda: server.hub._topics["/py_chatter"].advertisers)
     for i in range(3):
         pub.publish(roslibpy.Message({"data": f"m{i}"}))
     assert _wait(lambda: len(got_a) == 3 and len(got_b) == 3)
@@ -87,7 +92,7 @@ def test_roslibpy_receives_server_publishes_from_a_thread(ros_pair, server):
     server.hub.advertise("/sim/state", "mrsched_msgs/State", latch=True)
     got = []
     roslibpy.Topic(a, "/sim/state", "mrsched_msgs/State").subscribe(got.append)
-    time.sleep(0.3)
+    assert _wait(lambda: subscribers(server, "/sim/state") == 1)
 
     def simulation():
         for i in range(20):

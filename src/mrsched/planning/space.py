@@ -104,8 +104,9 @@ class AgentSpace:
     """The space-time search space of one agent: start, goal, heuristic table and constraints.
 
     ``goal_min_t`` is the earliest time the agent may arrive at its goal for good (one past the last vertex
-    constraint on the goal, or the length constraint); ``t_static`` is a time after which no constraint applies, so states
-    ``(cell, t >= t_static)`` are equivalent and the space is finite (an exhausted search means infeasible).
+    constraint on the goal, or the length constraint); ``t_static`` is a time after which no constraint
+    applies, so states ``(cell, t >= t_static)`` are equivalent and the space is finite (an exhausted search
+    means infeasible).
     """
 
     __slots__ = ("dom", "start", "goal", "h", "cons", "goal_min_t", "t_static")

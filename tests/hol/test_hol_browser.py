@@ -36,6 +36,10 @@ def test_participant_page_case3_then_case1(server):
         try:
             page = browser.new_page(viewport={"width": 900, "height": 800})
             page.on("console", lambda m: console_errors.append(m.text) if m.type == "error" else None)
+            requests: list[tuple[str, str]] = []
+            sockets: list[str] = []
+            page.on("request", lambda r: requests.append((r.method, r.url)))
+            page.on("websocket", lambda ws: sockets.append(ws.url))
             page.set_default_timeout(15_000)
             page.goto(f"{server.http}/study.html?key={p['key']}")
             page.wait_for_selector("#start")
@@ -59,6 +63,9 @@ def test_participant_page_case3_then_case1(server):
             page.screenshot(path=str(ARTIFACTS / "study-case2.png"))
         finally:
             browser.close()
+    # the page talks to the server only through rosbridge: static GETs, then one WebSocket
+    assert sockets == [server.url]
+    assert all(m == "GET" and u.split("?")[0].endswith((".html", ".js", ".css")) for m, u in requests), requests
     s3, s1 = p["sessions"][0]["session"], p["sessions"][1]["session"]
     t3, t1 = server.store.session_trials(s3), server.store.session_trials(s1)
     assert len(t3) == 15 and len(t1) == 15

@@ -21,6 +21,17 @@ def test_binary_frames_with_null_id_get_text_replies(raw):
     assert msg["result"] is True and "id" not in msg
     t = msg["values"]["time"]
     assert t["secs"] == t["sec"] and t["nsecs"] == t["nanosec"] and abs(t["secs"] - time.time()) < 5
+    # ROS#-style messages: binary, null ids and null optional fields
+    c.send({"op": "advertise", "id": None, "topic": "/ros_sharp", "type": "std_msgs/String", "latch": None},
+           binary=True)
+    c.send({"op": "subscribe", "id": None, "topic": "/ros_sharp", "type": "std_msgs/String", "throttle_rate": 0,
+            "queue_length": 1, "fragment_size": None, "compression": None}, binary=True)
+    c.send({"op": "publish", "id": None, "topic": "/ros_sharp", "msg": {"data": "unity"}, "latch": None},
+           binary=True)
+    assert c.expect(lambda m: m.get("op") == "publish")["msg"] == {"data": "unity"}
+    c.send({"op": "call_service", "id": None, "service": "/rosapi/topics", "args": None, "timeout": None},
+           binary=True)
+    assert "/ros_sharp" in c.expect(lambda m: m.get("op") == "service_response")["values"]["topics"]
     # binary subscribe + publish with id null, too
     c.send({"op": "subscribe", "id": None, "topic": "bin_topic", "type": "std_msgs/String"}, binary=True)
     c.send({"op": "publish", "id": None, "topic": "/bin_topic", "msg": {"data": "x"}}, binary=True)
@@ -217,6 +228,8 @@ BAD_FRAMES = [
     json.dumps({"op": "unadvertise_service", "service": "/rosapi/topics"}),
     json.dumps({"op": "advertise_service", "service": "/rosapi/topics", "type": "x/Y"}),
     b"\xff\xfe not utf-8",
+    '{"op": "publish", "topic": "/t", "msg": {"x": NaN}}',
+    "[" * 100_000 + "]" * 100_000,  # nesting deeper than the parser's recursion limit
 ]
 
 

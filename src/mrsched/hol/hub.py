@@ -69,6 +69,10 @@ def norm_type(type_: Any) -> str | None:
     return "/".join(parts)
 
 
+def _reject_constant(name: str) -> Any:
+    raise ProtocolError(f"{name} is not JSON (rosbridge clients could not parse it)")
+
+
 def encode(obj: JsonDict) -> str:
     """Compact ASCII-only JSON (rosbridge clients expect text frames)."""
     return json.dumps(obj, ensure_ascii=True, separators=(",", ":"), allow_nan=False)
@@ -340,7 +344,7 @@ class Hub:
                 except UnicodeDecodeError as e:
                     raise ProtocolError(f"binary frame is not UTF-8 JSON: {e}") from None
             try:
-                msg = json.loads(data)
+                msg = json.loads(data, parse_constant=_reject_constant)
             except (json.JSONDecodeError, RecursionError) as e:
                 raise ProtocolError(f"malformed JSON: {e}") from None
             if not isinstance(msg, dict):

@@ -44,6 +44,20 @@ def test_queue_drops_oldest_publishes_and_never_replies():
     run(main())
 
 
+def test_client_piling_up_replies_is_disconnected():
+    async def main():
+        hub = Hub(max_queue=3)
+        hub.attach_loop()
+        conn = hub.connect()
+        for i in range(12):
+            await hub.receive(conn, json.dumps({"op": "call_service", "id": str(i), "service": "/none"}))
+        await asyncio.sleep(0.05)
+        assert conn.closed and not conn.queue
+        assert await conn.next_message() is None
+
+    run(main())
+
+
 def test_overflow_drops_plain_publishes_before_latched_state():
     async def main():
         hub = Hub(max_queue=4)

@@ -156,6 +156,7 @@ class Connection:
         if len(q) >= self.hard_limit:
             log.warning("client %s is not reading its replies; disconnecting it", self.id)
             self.closed = True
+            q.clear()
         else:
             q.append((text, key))
         self.wakeup.set()

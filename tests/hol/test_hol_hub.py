@@ -49,7 +49,7 @@ def test_client_piling_up_replies_is_disconnected():
         hub = Hub(max_queue=3)
         hub.attach_loop()
         conn = hub.connect()
-        for i in range(12):
+        for i in range(20):  # hard limit: 4 × max_queue = 12 unsent replies
             await hub.receive(conn, json.dumps({"op": "call_service", "id": str(i), "service": "/none"}))
         await asyncio.sleep(0.05)
         assert conn.closed and not conn.queue

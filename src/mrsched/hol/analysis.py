@@ -163,7 +163,7 @@ def analyze(db: str | Path, out: str | Path) -> dict[str, Any]:
     except OSError as e:
         raise InputError(f"cannot create output directory: {e.strerror}", where=str(out)) from None
     stats: dict[str, Any] = {
-        "database": str(db),
+        "database": Path(db).name,
         "trials_per_case": int(trials.attrs.get("trials_per_case", 15)),
         "participants": int(tot["participant_id"].nunique()),
         "totals": [

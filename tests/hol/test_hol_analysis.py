@@ -153,10 +153,18 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
 
     StudyStore(empty).close()
     cases.append(["study", "analyze", str(empty), "--out", str(tmp_path / "o")])
+    cases.append(["serve", "--db", str(tmp_path / "no" / "such" / "dir.sqlite")])
+    import socket
+
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    cases.append(["serve", "--port", str(busy.getsockname()[1]), "--db", str(tmp_path / "s.sqlite")])
     for argv in cases:
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("mrsched: error:"), (argv, err)
+    busy.close()
 
 
 def test_cli_admin_and_export(tmp_path, capsys):

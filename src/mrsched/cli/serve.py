@@ -48,19 +48,28 @@ def register(app: typer.Typer) -> None:
         cfg = load_config(study_config) if study_config else StudyConfig()
         if pace is not None:
             cfg = cfg.replace(pace=pace)
-        logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-        built = build_study_server(db, cfg, token or os.environ.get("MRSCHED_TOKEN") or None)
-        live = None
-        if scenario is not None:
-            from mrsched.hol.supervisor import host_live_run
-
-            live = host_live_run(built.hub, built.guard, scenario=scenario, planner=planner, scheduler=scheduler,
-                                 tasks=tasks, seed=seed, speed=speed, paused=paused, run_out=run_out,
-                                 hide_truth=hide_truth)
         try:
             sock = bind_socket(host, port)
         except OSError as e:
             raise InputError(f"cannot bind {host}:{port}: {e.strerror}", where="--port") from None
+        try:
+            built = build_study_server(db, cfg, token or os.environ.get("MRSCHED_TOKEN") or None)
+        except BaseException:
+            sock.close()
+            raise
+        logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+        live = None
+        if scenario is not None:
+            from mrsched.hol.supervisor import host_live_run
+
+            try:
+                live = host_live_run(built.hub, built.guard, scenario=scenario, planner=planner,
+                                     scheduler=scheduler, tasks=tasks, seed=seed, speed=speed, paused=paused,
+                                     run_out=run_out, hide_truth=hide_truth)
+            except BaseException:
+                sock.close()
+                built.store.close()
+                raise
         import uvicorn
 
         real_port = sock.getsockname()[1]

@@ -177,3 +177,19 @@ def test_cli_admin_and_export(tmp_path, capsys):
     out = tmp_path / "t.csv"
     assert main(["study", "export", str(db), "--out", str(out)]) == 0
     assert out.read_text().startswith("participant_id,")
+
+
+def test_simulation_is_deterministic_given_the_seed(tmp_path):
+    from mrsched.hol.bots import simulate_study
+
+    def run(name, seed):
+        db = tmp_path / name
+        simulate_study(db, 3, seed=seed, pace=1000.0)
+        con = sqlite3.connect(db)
+        return con.execute("SELECT participant_id, case_no, trial, station, reward, distance, agent_station,"
+                           " agent_reward FROM trials ORDER BY 1, 2, 3").fetchall()
+
+    a, b, c = run("a.sqlite", 5), run("b.sqlite", 5), run("c.sqlite", 6)
+    assert len(a) == 3 * 3 * 15
+    assert a == b
+    assert a != c

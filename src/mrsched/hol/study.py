@@ -33,6 +33,7 @@ log = logging.getLogger(__name__)
 
 STATE_TYPE = "mrsched_msgs/StudyState"
 AGENT_SEED_OFFSET = 1_000_003
+MAX_TICKS_PER_S = 50  # state messages per second while robots move
 
 
 def shortest_path(grid: Grid, a: int, b: int) -> list[int]:
@@ -235,16 +236,22 @@ class StudyApp:
 
     async def _drive(self, run: _Run, trial: Trial) -> None:
         try:
-            step = 1.0 / run.pace
+            # one state message per tick: a cell per tick up to 50 cells/s, several cells per tick beyond
+            tick = max(1.0 / run.pace, 1.0 / MAX_TICKS_PER_S)
+            budget = 0.0
             rewards = {"user": trial.reward, "agent": trial.agent_reward}
             while any(r.path for r in run.robots):
-                await asyncio.sleep(step)
+                await asyncio.sleep(tick)
+                budget += run.pace * tick
+                steps = int(budget + 1e-9)
+                budget -= steps
                 for r in run.robots:
-                    if not r.path:
-                        continue
-                    r.cell = r.path.pop(0)
-                    if not r.path and r.station is not None:
-                        run.shown[r.station][r.id] = rewards[r.id]
+                    for _ in range(steps):
+                        if not r.path:
+                            break
+                        r.cell = r.path.pop(0)
+                        if not r.path and r.station is not None:
+                            run.shown[r.station][r.id] = rewards[r.id]
                 self._publish(run)
             end = time.time()
             t = Trial(**{**trial.__dict__, "completion_time": end})

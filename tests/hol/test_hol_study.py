@@ -79,7 +79,8 @@ def test_case1_trials_are_stored_with_distance_and_times(server):
     assert "mean" not in str(last) and "sd" not in str(last)  # the distributions stay hidden
 
 
-def test_case2_has_the_darts_agent_and_case3_is_instant(server):
+def test_case2_has_the_darts_agent_and_case3_is_instant(make_server):
+    server = make_server(StudyConfig(pace=200.0, seed=7, trials=6))
     with RosbridgeClient(server.url) as c:
         p = admin(c, server, order="2,3,1")
         s2, s3 = p["sessions"][0], p["sessions"][1]
@@ -109,6 +110,8 @@ def test_press_rules_and_isolation(make_server):
             c.call("/study/start", {"key": a["key"], "session": sb})
         with pytest.raises(RosbridgeError, match="not started"):
             c.call("/study/press", {"key": a["key"], "session": sa, "station": 0})
+        with pytest.raises(RosbridgeError, match="finish case 1 first"):
+            c.call("/study/start", {"key": a["key"], "session": a["sessions"][1]["session"]})
         c.call("/study/start", {"key": a["key"], "session": sa})
         for bad in (5, -1, "0", True, None):
             with pytest.raises(RosbridgeError, match="station must be"):

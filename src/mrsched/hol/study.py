@@ -148,6 +148,11 @@ class StudyApp:
         s = self._session_of(p, args)
         run = self.runs.get(s["session"])
         if run is None:
+            earlier = [x for x in p["sessions"] if x["position"] < s["position"]
+                       and x["trials_done"] < self.cfg.trials]
+            if earlier:
+                raise ServiceError(f"sessions are played in the participant's case order: finish case "
+                                   f"{earlier[0]['case']} first")
             run = self._open(p, s)
         self._publish(run)
         return {"session": s["session"], "case": s["case"], "trials": self.cfg.trials,

@@ -15,8 +15,11 @@ else
 fi
 
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
-  echo "setup-tests: node and npm are required (Node 18+)" >&2
-  exit 1
+  echo "setup-tests: installing Debian nodejs and npm"
+  SUDO=""
+  if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends nodejs npm
 fi
 cd tests/hol/node
 if [ -f package-lock.json ]; then

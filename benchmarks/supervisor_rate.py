@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import re
 import socket
 import statistics
@@ -28,25 +26,9 @@ from pathlib import Path
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from mrsched.machine import machine_info
+
 TOPICS = ("robots", "robots/poses", "drops", "scheduler", "metrics", "overrides")
-
-
-def machine() -> dict[str, str]:
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).parent, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        rev = "?"
-    return {"cpu": cpu, "cores": str(os.cpu_count()), "python": platform.python_version(),
-            "os": f"{platform.system()} {platform.release()}", "git": rev or "?"}
 
 
 def subscribe_all(ws) -> None:
@@ -136,7 +118,7 @@ def main() -> int:
 
     print(f"# supervisor_rate: paper scenario, {args.planner}/{args.scheduler}, speed {args.speed:g}×, "
           f"{args.duration:g} s wall, seed {args.seed}")
-    for k, v in machine().items():
+    for k, v in machine_info().items():
         print(f"- {k}: {v}")
     print()
     print("Rates at the fast client after its first second; server figures as the server itself reports them.")

@@ -1,4 +1,4 @@
-"""What machine a benchmark ran on: CPU, cores, memory, Python, git revision — recorded beside every result."""
+"""What machine a benchmark ran on: CPU, cores, memory, Python, OS, git revision — recorded beside every result."""
 
 from __future__ import annotations
 
@@ -7,33 +7,46 @@ import platform
 import subprocess
 from pathlib import Path
 
+_HERE = Path(__file__).resolve().parent
 
-def machine_info() -> dict[str, str | int]:
-    """A small JSON-able description of this machine and checkout."""
-    cpu = platform.processor() or platform.machine()
+
+def _git_rev() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=_HERE).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, timeout=5, cwd=_HERE).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return (rev + (" (uncommitted changes in tree)" if dirty else "")) if rev else "unknown"
+
+
+def _cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+                return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    mem = ""
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def _memory() -> str:
     try:
         kb = int(Path("/proc/meminfo").read_text().split()[1])
-        mem = f"{kb / 1024 / 1024:.1f} GiB"
     except (OSError, ValueError, IndexError):
-        pass
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).parent, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        rev = ""
-    return {"cpu": cpu, "cores": os.cpu_count() or 1, "memory": mem, "python": platform.python_version(),
-            "platform": platform.platform(), "git": rev or "unknown"}
+        return "unknown"
+    return f"{kb / 1024 / 1024:.1f} GiB"
+
+
+def machine_info() -> dict[str, str]:
+    """A small JSON-able description of this machine and checkout."""
+    return {"CPU": _cpu_model(), "cores": str(os.cpu_count() or 1), "memory": _memory(),
+            "Python": platform.python_version(), "OS": f"{platform.system()} {platform.release()}",
+            "git": _git_rev()}
 
 
 def machine_line() -> str:
     """The machine as one line for a table caption."""
     m = machine_info()
-    return f"{m['cpu']}, {m['cores']} cores, {m['memory']}, Python {m['python']}, git {m['git']}"
+    return f"{m['CPU']}, {m['cores']} cores, {m['memory']}, Python {m['Python']}, {m['OS']}, git {m['git']}"

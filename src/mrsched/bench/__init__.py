@@ -2,7 +2,7 @@
 
 from mrsched.bench.executors import EXECUTORS, execute
 from mrsched.bench.grid import DETERMINISTIC_COLUMNS, Grid, RunSpec, SchedulerSpec, make_grid, parse_seeds, run_one
-from mrsched.bench.report import BenchResult, machine, run_grid, write_outputs
+from mrsched.bench.report import BenchResult, run_grid, write_outputs
 from mrsched.bench.stats import paired, t_interval
 
 __all__ = [
@@ -13,7 +13,6 @@ __all__ = [
     "RunSpec",
     "SchedulerSpec",
     "execute",
-    "machine",
     "make_grid",
     "paired",
     "parse_seeds",

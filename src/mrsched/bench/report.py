@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import os
-import platform
 import shutil
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass
@@ -17,6 +14,7 @@ import pandas as pd
 from mrsched.bench import plots, tables
 from mrsched.bench.executors import Done, execute
 from mrsched.bench.grid import SUMMARY_COLUMNS, Grid
+from mrsched.machine import machine_info
 
 
 @dataclass
@@ -60,34 +58,6 @@ def truth_frame(scenario: str, n_tasks: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _git_rev() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, timeout=5, cwd=Path(__file__).resolve().parent)
-        rev = out.stdout.strip()
-        return (rev + (" (uncommitted changes in tree)" if dirty.stdout.strip() else "")) if rev else "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def machine() -> dict[str, str]:
-    """Where a benchmark ran: CPU model, cores, Python, OS, git revision."""
-    return {"CPU": _cpu_model(), "cores": str(os.cpu_count()), "Python": platform.python_version(),
-            "OS": f"{platform.system()} {platform.release()}", "git": _git_rev()}
-
-
 def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] | None = None) -> list[Path]:
     """Write everything into a temp dir next to ``out``, then move the files in; returns the files written."""
     out = Path(out)
@@ -99,7 +69,7 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
         res.tasks.to_parquet(tmp / "tasks.parquet", index=False)
         if not res.estimates.empty:
             res.estimates.to_parquet(tmp / "estimates.parquet", index=False)
-        info = {**(meta or {}), **machine(), "wall time": f"{res.wall_s:.1f} s for {len(res.summary)} runs"}
+        info = {**(meta or {}), **machine_info(), "wall time": f"{res.wall_s:.1f} s for {len(res.summary)} runs"}
         info.setdefault("scenario", grid.scenario)
         info.setdefault("tasks per run", str(grid.tasks))
         info.setdefault("seeds", _seed_text(grid.seeds))

@@ -210,3 +210,5 @@ def test_deadline_and_node_budget(mapf_instance):
     assert r.status is Status.TIMEOUT and r.paths is None and r.runtime_s < 2.0
     r = cbs(Domain(grid), starts, goals, max_nodes=3)
     assert r.status is Status.BUDGET and r.paths is None
+    r = cbs(Domain(grid), starts, goals, max_memory_mb=1.0)  # the memory guard stops the search
+    assert r.status is Status.BUDGET and r.paths is None

@@ -18,6 +18,7 @@ Sum-of-costs: an agent's cost is the time of its last arrival at its goal (path 
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from heapq import heappop, heappush
@@ -177,8 +178,10 @@ class ConflictSearch:
         bypass: bool = True,
         heuristic: bool = True,
         target_reasoning: bool = True,
+        max_memory_mb: float = 1536.0,
     ) -> None:
         self.dom = dom
+        self.max_memory_mb = max_memory_mb
         self.starts = list(starts)
         self.goals = list(goals)
         self.k = len(starts)
@@ -377,6 +380,8 @@ class ConflictSearch:
             raise _Stop(Status.TIMEOUT)
         if self.generated >= self.max_nodes or self.ll_expanded >= self.max_expansions:
             raise _Stop(Status.BUDGET)
+        if not self.expanded & 63 and _rss_mb() > self.max_memory_mb:
+            raise _Stop(Status.BUDGET)
 
     def _cbs(self, root: _Node, t0: float) -> MAPFResult:
         self._classify(root)
@@ -495,6 +500,18 @@ class ConflictSearch:
             reason=reason,
             stats={"bypasses": self.stats_bypass},
         )
+
+
+def _rss_mb() -> float:
+    """Resident memory of this process in MiB (0 where /proc is unavailable)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * _PAGE / 1048576
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+_PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
 
 
 class _Stop(Exception):

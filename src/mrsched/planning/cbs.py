@@ -317,10 +317,12 @@ class ConflictSearch:
         child.paths[i] = res.path
         child.cons = list(node.cons)
         child.cons[i] = new
+        # the child's constraints include the parent's, so the parent's bound for agent i still holds
+        lb_i = max(res.lb, node.lbs[i])
         child.lbs = list(node.lbs)
-        child.lbs[i] = res.lb
+        child.lbs[i] = lb_i
         child.cost = node.cost - (len(node.paths[i]) - 1) + res.cost
-        child.lb = node.lb - node.lbs[i] + res.lb
+        child.lb = node.lb - node.lbs[i] + lb_i
         child.conflicts = [c for c in node.conflicts if c[1] != i and c[2] != i]
         child.conflicts.extend(self._agent_conflicts(i, child.paths))
         child.mdds = {a: m for a, m in node.mdds.items() if a != i}

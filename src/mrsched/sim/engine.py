@@ -308,10 +308,10 @@ class Simulation:
                 raise SimulationError(f"planner {self.planner.name!r} returned a path for robot {r} that does not "
                                       f"start at its cell {self.grid.xy(self.pos[r])}")
             self.path[r], self.pidx[r] = p, 0
-        if res.status != Status.SOLVED and not self.planner.coordinated:
-            for r in changed:
-                if len(self.path[r]) == 1:
-                    self._stuck.add(r)  # try again next step
+        if res.status != Status.SOLVED:
+            for r in res.paths:
+                if len(self.path[r]) == 1 and self.pos[r] != self.goal[r]:
+                    self._stuck.add(r)  # left waiting (no route, or a fallback): try again next step
 
     def _sidestep(self, r: int) -> None:
         """A boxed-in robot steps to a random free neighbouring cell and re-plans next step."""

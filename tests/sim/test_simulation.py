@@ -146,3 +146,13 @@ def test_oracle_learns_the_shifted_demand_at_the_shift():
     assert all(e["estimates"] == list(PAPER_P) for e in before)
     assert all(e["estimates"] == list(SHIFT_P) for e in after)
     assert {r.p_pickup for r in res.records if r.id >= 100} <= set(SHIFT_P)
+
+
+def test_cbs_run_is_decided_by_its_budget_not_the_clock():
+    """Seed 5 with min-interference has a CBS call of ~250k expansions (>1 s here): the deterministic search budget,
+    not the wall-clock limit, decides it, so a run with a far longer clock limit is byte-identical."""
+    cfg = dict(planner="cbs", scheduler="mi", tasks=200, seed=5)
+    a = run(SimConfig(**cfg))
+    b = run(SimConfig(**cfg, planner_options={"time_limit_s": 120.0}))
+    assert tasks_csv(a.records) == tasks_csv(b.records)
+    assert a.summary["fallbacks"] == b.summary["fallbacks"] == 0

@@ -129,7 +129,7 @@ def default_planners() -> list[str]:
     return [p for p in DEFAULT_PLANNERS if p in PLANNERS]
 
 
-def default_planner_options(planner: str, time_limit_s: float = 1.0, w: float = 1.5) -> dict[str, Any]:
+def default_planner_options(planner: str, time_limit_s: float = 10.0, w: float = 1.5) -> dict[str, Any]:
     """Planner options as ``mrsched run`` passes them: a per-call deadline, and ECBS' bound w."""
     opts: dict[str, Any] = {"time_limit_s": time_limit_s}
     if planner == "ecbs":
@@ -144,7 +144,7 @@ def make_grid(
     schedulers: str | list[str] | None = None,
     seeds: str | list[int] = "0-9",
     tasks: int = 200,
-    time_limit_s: float = 1.0,
+    time_limit_s: float = 10.0,
     w: float = 1.5,
 ) -> Grid:
     """Parse and validate every name and value of a grid before anything runs; InputError on the first problem."""

@@ -29,7 +29,8 @@ def register(app: typer.Typer) -> None:
         executor: str = typer.Option("local", help="local (worker processes) or ray."),
         workers: int = typer.Option(None, help="Parallel runs (default: the cores available)."),
         address: str = typer.Option(None, help="Ray cluster to join (ray executor); a local one otherwise."),
-        time_limit: float = typer.Option(1.0, "--time-limit", help="Planner deadline per call (s)."),
+        time_limit: float = typer.Option(
+            10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
         w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
     ) -> None:
         """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""

@@ -33,7 +33,8 @@ def register(app: typer.Typer) -> None:
         out: Path | None = typer.Option(None, help="Directory for tasks.csv and summary.json."),
         fmt: str = typer.Option("table", "--format", help="table or json (summary on stdout)."),
         w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
-        time_limit: float = typer.Option(1.0, "--time-limit", help="Planner deadline per call (s)."),
+        time_limit: float = typer.Option(
+            10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         from mrsched.sim import SimConfig, Simulation, write_run

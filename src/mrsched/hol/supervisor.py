@@ -604,7 +604,7 @@ def host_live_run(
     scheduler: str = "darts",
     tasks: int = 200,
     seed: int = 0,
-    time_limit_s: float = 1.0,
+    time_limit_s: float = 10.0,
     **options: Any,
 ) -> LiveRun:
     """Build, install and start a live run on ``hub`` for ``mrsched serve`` (``options`` as for LiveRun).

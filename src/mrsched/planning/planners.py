@@ -48,7 +48,7 @@ class AStarPlanner(LifelongPlanner):
     name = "astar"
     coordinated = False
 
-    def __init__(self, time_limit_s: float = 1.0, max_expansions: int = 200_000) -> None:
+    def __init__(self, time_limit_s: float = 10.0, max_expansions: int = 200_000) -> None:
         self.time_limit_s = time_limit_s
         self.max_expansions = max_expansions
         self._domains = _DomainCache()
@@ -138,9 +138,11 @@ def prioritized_fallback(
 class ConflictBasedPlanner(LifelongPlanner):
     """Lifelong CBS (``w=None``) or ECBS(w): a conflict-free joint plan for every moving robot.
 
-    Each call re-plans all moving robots from where they stand, with a share of the per-call deadline
+    Each call re-plans all moving robots from where they stand within a deterministic budget (``max_nodes``
+    high-level nodes, ``max_expansions`` low-level expansions) and a share of the wall-clock safety deadline
     (``search_share``); if the search does not finish, :func:`prioritized_fallback` keeps the still-valid
-    ``current`` paths and routes the others, and the result says ``fallback=True``.
+    ``current`` paths and routes the others, and the result says ``fallback=True``. The budget, not the clock,
+    is meant to end a search, so the same seed gives the same run on a busy or a quiet machine.
     """
 
     name = "cbs"
@@ -148,10 +150,10 @@ class ConflictBasedPlanner(LifelongPlanner):
 
     def __init__(
         self,
-        time_limit_s: float = 1.0,
+        time_limit_s: float = 10.0,
         w: float | None = None,
         max_nodes: int = 50_000,
-        max_expansions: int = 5_000_000,
+        max_expansions: int = 500_000,
         search_share: float = 0.75,
     ) -> None:
         if w is not None and w < 1.0:
@@ -231,7 +233,7 @@ class CBSPlanner(ConflictBasedPlanner):
 
     name = "cbs"
 
-    def __init__(self, time_limit_s: float = 1.0, **options: object) -> None:
+    def __init__(self, time_limit_s: float = 10.0, **options: object) -> None:
         options.pop("w", None)
         super().__init__(time_limit_s=time_limit_s, w=None, **options)  # type: ignore[arg-type]
 
@@ -241,5 +243,5 @@ class ECBSPlanner(ConflictBasedPlanner):
 
     name = "ecbs"
 
-    def __init__(self, time_limit_s: float = 1.0, w: float = 1.5, **options: object) -> None:
+    def __init__(self, time_limit_s: float = 10.0, w: float = 1.5, **options: object) -> None:
         super().__init__(time_limit_s=time_limit_s, w=w, **options)  # type: ignore[arg-type]

@@ -295,7 +295,7 @@ class Simulation:
         req = PlanRequest(grid=self.grid, t=self.t, starts={r: self.pos[r] for r in moving},
                           goals={r: self.goal[r] for r in moving}, changed=set(changed), current=current,
                           obstacles=obstacles,
-                          deadline=Deadline(self.cfg.planner_options.get("time_limit_s", 1.0)))
+                          deadline=Deadline(self.cfg.planner_options.get("time_limit_s", 10.0)))
         t0 = time.perf_counter()
         res = self.planner.plan(req)
         self.stats["planner_time_s"] += time.perf_counter() - t0

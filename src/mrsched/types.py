@@ -64,6 +64,7 @@ class TaskRecord:
     start_s: float | None = None  # robot starts driving to the pickup point
     pickup_arrival_s: float | None = None
     loaded_s: float | None = None
+    bay_granted_s: float | None = None  # a waiting-bay cell was free for it (it holds at its loading cell till then)
     drop_arrival_s: float | None = None  # arrival in the drop point's waiting bay
     transfer_start_s: float | None = None
     transfer_end_s: float | None = None

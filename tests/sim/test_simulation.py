@@ -156,3 +156,18 @@ def test_cbs_run_is_decided_by_its_budget_not_the_clock():
     b = run(SimConfig(**cfg, planner_options={"time_limit_s": 120.0}))
     assert tasks_csv(a.records) == tasks_csv(b.records)
     assert a.summary["fallbacks"] == b.summary["fallbacks"] == 0
+
+
+@pytest.mark.parametrize("scheduler", ["fcfs", "darts"])
+def test_full_bays_are_granted_first_come_first_served(scheduler):
+    """A robot that loaded earlier never gets a bay cell of its drop point later than one that loaded after it."""
+    res = run(SimConfig(tasks=200, seed=9, scheduler=scheduler))
+    held = [r for r in res.records if r.bay_granted_s > r.loaded_s]
+    assert held, "seed 9 should fill a bay at least once"
+    for a in held:
+        for b in held:
+            if a.drop == b.drop and a.loaded_s < b.loaded_s and b.bay_granted_s > b.loaded_s:
+                assert a.bay_granted_s <= b.bay_granted_s, (a, b)
+    s = res.summary
+    assert s["held_s"] == pytest.approx(sum(r.bay_granted_s - r.loaded_s for r in res.records), abs=0.01)
+    assert s["dapi_with_hold"] >= s["dapi"]

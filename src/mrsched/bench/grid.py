@@ -12,15 +12,17 @@ from mrsched.errors import InputError
 #: fire (``fallbacks``) and, if the fallback plan differs, change any of them.
 DETERMINISTIC_COLUMNS = (
     "planner", "scheduler", "seed", "scenario", "tasks", "tasks_done", "completion_s", "waiting_s", "dapi",
-    "dapi_task", "mean_completion_s", "mean_waiting_s", "mean_dapi", "makespan_s", "throughput_per_h",
-    "collisions", "blocked_moves", "replans", "deadlock_replans", "fallbacks", "planner_calls", "sim_time_s",
+    "dapi_task", "held_s", "dapi_with_hold", "mean_completion_s", "mean_waiting_s", "mean_dapi", "makespan_s",
+    "throughput_per_h", "collisions", "blocked_moves", "replans", "deadlock_replans", "fallbacks", "planner_calls",
+    "sim_time_s",
 )
 
 #: summary.csv column order: identification, the paper's sums, then everything else the run reports.
 SUMMARY_COLUMNS = (
     "planner", "scheduler", "seed", "scenario", "tasks", "tasks_done", "completion_s", "waiting_s", "dapi",
-    "dapi_task", "mean_completion_s", "mean_waiting_s", "mean_dapi", "makespan_s", "throughput_per_h",
-    "mean_allocation_delay_s", "mean_travel_s", "mean_loading_s", "mean_transfer_s", "collisions",
+    "dapi_task", "held_s", "dapi_with_hold", "mean_completion_s", "mean_waiting_s", "mean_dapi", "makespan_s",
+    "throughput_per_h", "mean_allocation_delay_s", "mean_travel_s", "mean_loading_s", "mean_held_s",
+    "mean_transfer_s", "collisions",
     "blocked_moves", "replans", "deadlock_replans", "fallbacks", "planner_calls", "planner_time_s", "sim_time_s",
     "wall_s",
 )

@@ -79,6 +79,7 @@ class Simulation:
         # Drop points.
         nd = len(sc.drops)
         self.bay_free: list[list[int]] = [list(d.bay) for d in sc.drops]
+        self.bay_requests: list[deque[int]] = [deque() for _ in range(nd)]  # holding robots, in request order
         self.waiting: list[list[WaitingRobot]] = [[] for _ in range(nd)]
         self.serving = [-1] * nd
         self.serve_end = [0] * nd
@@ -167,15 +168,22 @@ class Simulation:
             self.state[r] = RETURN
             self._set_goal(r, self.parking[r])
 
-    def _try_reserve_bay(self, r: int) -> None:
-        task = self.tasks[self.cur_task[r]]
-        free = self.bay_free[task.drop]
-        if free:
+    def _request_bay(self, r: int) -> None:
+        """A loaded robot asks for a cell in its drop point's bay; it holds where it is until one is granted."""
+        j = self.tasks[self.cur_task[r]].drop
+        self.state[r] = HOLD
+        self.bay_requests[j].append(r)
+        self._grant_bays(j)
+
+    def _grant_bays(self, j: int) -> None:
+        """Free bay cells of drop point ``j`` go to the holding robots first come, first served."""
+        free, req = self.bay_free[j], self.bay_requests[j]
+        while free and req:
+            r = req.popleft()
             self.slot[r] = free.pop(0)
+            self.records[self.cur_task[r]].bay_granted_s = float(self.t)
             self.state[r] = TO_DROP
             self._set_goal(r, self.slot[r])
-        else:
-            self.state[r] = HOLD
 
     def _release_tasks(self) -> None:
         t = self.t
@@ -214,10 +222,7 @@ class Simulation:
                 st = LOADING
             if st == LOADING and t >= self.timer[r]:
                 self.records[self.cur_task[r]].loaded_s = float(t)
-                self._try_reserve_bay(r)
-                st = self.state[r]
-            elif st == HOLD:
-                self._try_reserve_bay(r)
+                self._request_bay(r)
                 st = self.state[r]
             if st == TO_DROP and self.pos[r] == self.goal[r]:
                 k = self.cur_task[r]
@@ -240,6 +245,7 @@ class Simulation:
                 self.slot[r] = -1
                 self.serving[j] = -1
                 self._start_next(r)
+                self._grant_bays(j)
             if self.serving[j] < 0 and self.waiting[j]:
                 w = self.choose(j)
                 self.waiting[j].remove(w)

@@ -16,8 +16,8 @@ if TYPE_CHECKING:
 
 TASK_COLUMNS = (
     "id", "robot", "robot_name", "group", "pickup", "drop", "created_s", "allocated_s", "start_s",
-    "pickup_arrival_s", "loaded_s", "drop_arrival_s", "transfer_start_s", "transfer_end_s",
-    "waiting_s", "completion_s", "p_pickup", "p_task",
+    "pickup_arrival_s", "loaded_s", "bay_granted_s", "drop_arrival_s", "transfer_start_s", "transfer_end_s",
+    "held_s", "waiting_s", "completion_s", "p_pickup", "p_task",
 )
 
 
@@ -46,9 +46,11 @@ def task_row(rec: TaskRecord) -> dict[str, Any]:
         "start_s": rec.start_s,
         "pickup_arrival_s": rec.pickup_arrival_s,
         "loaded_s": rec.loaded_s,
+        "bay_granted_s": rec.bay_granted_s,
         "drop_arrival_s": rec.drop_arrival_s,
         "transfer_start_s": rec.transfer_start_s,
         "transfer_end_s": rec.transfer_end_s,
+        "held_s": round(rec.bay_granted_s - rec.loaded_s, 3) if done else None,
         "waiting_s": round(rec.waiting_s, 3) if done else None,
         "completion_s": round(rec.completion_s, 3) if done else None,
         "p_pickup": rec.p_pickup,
@@ -71,6 +73,7 @@ def summarize_records(records: list[TaskRecord]) -> dict[str, float]:
     done = [r for r in records if r.done]
     n = len(done)
     wait = [r.waiting_s for r in done]
+    held = [r.bay_granted_s - r.loaded_s for r in done]
     comp = [r.completion_s for r in done]
     out: dict[str, float] = {
         "tasks": len(records),
@@ -79,6 +82,10 @@ def summarize_records(records: list[TaskRecord]) -> dict[str, float]:
         "waiting_s": round(sum(wait), 3),
         "dapi": round(sum(w * r.p_pickup for w, r in zip(wait, done, strict=True)), 3),
         "dapi_task": round(sum(w * r.p_task for w, r in zip(wait, done, strict=True)), 3),
+        # Time a loaded robot held at its loading cell because its drop point's bay was full: queueing for the
+        # drop point that W (measured from the bay) leaves out; reported so schedulers can be compared with it.
+        "held_s": round(sum(held), 3),
+        "dapi_with_hold": round(sum((w + h) * r.p_pickup for w, h, r in zip(wait, held, done, strict=True)), 3),
     }
     if n:
         first = min(r.created_s for r in records)
@@ -91,9 +98,10 @@ def summarize_records(records: list[TaskRecord]) -> dict[str, float]:
             "makespan_s": round(makespan, 3),
             "throughput_per_h": round(n / makespan * 3600.0, 3) if makespan > 0 else 0.0,
             "mean_allocation_delay_s": round(sum(r.start_s - r.created_s for r in done) / n, 3),
-            "mean_travel_s": round(sum((r.pickup_arrival_s - r.start_s) + (r.drop_arrival_s - r.loaded_s)
+            "mean_travel_s": round(sum((r.pickup_arrival_s - r.start_s) + (r.drop_arrival_s - r.bay_granted_s)
                                        for r in done) / n, 3),
             "mean_loading_s": round(sum(r.loaded_s - r.pickup_arrival_s for r in done) / n, 3),
+            "mean_held_s": round(out["held_s"] / n, 3),
             "mean_transfer_s": round(sum(r.transfer_end_s - r.transfer_start_s for r in done) / n, 3),
         })
     return out

@@ -141,6 +141,11 @@ def test_malformed_movingai_map_file(tmp_path):
     (["--tasks", "0"], "--tasks"),
     (["--scenario", "nowhere"], "unknown scenario"),
     (["--format", "xml"], "--format"),
+    (["--tasks", "abc"], "--tasks"),
+    (["--bogus"], "--bogus"),
+    (["--planner", "ecbs", "--w", "0.5"], "--w"),
+    (["--time-limit", "0"], "--time-limit"),
+    (["--scheduler", "darts:discount"], "darts:discount"),
 ])
 def test_bad_run_options_are_one_line_exit_2(tmp_path, args, needle):
     out = tmp_path / "out"
@@ -149,3 +154,28 @@ def test_bad_run_options_are_one_line_exit_2(tmp_path, args, needle):
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
     assert needle in p.stderr
     assert not out.exists()
+
+
+def test_unknown_command_is_one_line_exit_2():
+    p = mrsched("nosuchcmd")
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "nosuchcmd" in p.stderr
+
+
+def test_out_that_is_a_file_fails_before_running(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("keep me")
+    p = mrsched("run", "--tasks", "5", "--out", str(f))
+    assert p.returncode == 2 and "not a directory" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert f.read_text() == "keep me"
+
+
+def test_run_takes_scheduler_options_like_bench():
+    p = mrsched("run", "--tasks", "15", "--scheduler", "darts:discount=0.95", "--format", "json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["scheduler"] == "darts"
+
+
+def test_fractional_service_time_is_refused(tmp_path):
+    f = _scenario_file(tmp_path, _set(["task", "service_time_s"], 55.5))
+    p = mrsched("scenario", "check", str(f))
+    assert p.returncode == 2 and "task.service_time_s" in p.stderr and "55.5" in p.stderr

@@ -42,11 +42,13 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         print("mrsched: aborted", file=sys.stderr)
         return 1
-    except Exception as e:  # click usage errors
-        import click
-
-        if isinstance(e, click.exceptions.ClickException):
-            e.show()
+    except Exception as e:
+        # Usage errors (a bad option value, an unknown option or command) from the click that typer uses —
+        # typer may bundle its own copy, so recognise them by shape rather than by class.
+        if hasattr(e, "format_message") and hasattr(e, "exit_code"):
+            ctx = getattr(e, "ctx", None)
+            where = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            print(f"mrsched: error: {e.format_message()}{where}", file=sys.stderr)
             return 2
         raise
     return 0

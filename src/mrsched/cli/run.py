@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -22,12 +23,24 @@ SUMMARY_ROWS = (
 )
 
 
+def _check_out_dir(out: Path) -> None:
+    """Fail before the run if ``--out`` cannot become a directory we can write into."""
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a directory", where=f"--out {out}")
+    parent = out if out.exists() else out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise InputError(f"cannot write under {parent}", where=f"--out {out}")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_cmd(
         scenario: str = typer.Option("paper", help="Built-in scenario (paper, paper-shift) or a .toml file."),
         planner: str = typer.Option("astar", help="astar, cbs or ecbs."),
-        scheduler: str = typer.Option("fcfs", help="fcfs, rm, mi, darts, darts-full or oracle."),
+        scheduler: str = typer.Option(
+            "fcfs", help="fcfs, rm, mi, darts, darts-full or oracle; options as darts:discount=0.95."),
         tasks: int = typer.Option(200, help="Number of tasks to generate."),
         seed: int = typer.Option(0, help="Seed: fixes the task stream and every random choice."),
         out: Path | None = typer.Option(None, help="Directory for tasks.csv and summary.json."),
@@ -37,15 +50,25 @@ def register(app: typer.Typer) -> None:
             10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
+        import math
+
+        from mrsched.bench.grid import parse_scheduler
         from mrsched.sim import SimConfig, Simulation, write_run
 
         if fmt not in ("table", "json"):
             raise InputError(f"must be table or json, got {fmt!r}", where="--format")
+        if not (math.isfinite(time_limit) and time_limit > 0):
+            raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
+        if not (math.isfinite(w) and w >= 1.0):
+            raise InputError(f"must be a number >= 1, got {w}", where="--w")
+        if out is not None:
+            _check_out_dir(out)
         popts: dict = {"time_limit_s": time_limit}
         if planner == "ecbs":
             popts["w"] = w
-        cfg = SimConfig(scenario=scenario, planner=planner, scheduler=scheduler, tasks=tasks, seed=seed,
-                        planner_options=popts)
+        spec = parse_scheduler(scheduler)  # "darts" or "darts:discount=0.95", as in mrsched bench
+        cfg = SimConfig(scenario=scenario, planner=planner, scheduler=spec.name, tasks=tasks, seed=seed,
+                        planner_options=popts, scheduler_options=dict(spec.options))
         sim = Simulation(cfg)  # validates everything before anything is written
         console = Console(stderr=True)
         with Progress(TextColumn("[bold]simulating"), BarColumn(), MofNCompleteColumn(), TextColumn("tasks"),
@@ -55,7 +78,10 @@ def register(app: typer.Typer) -> None:
             result = sim.run(lambda done, total: bar.update(job, completed=done))
         if out is not None:
             # Write into a fresh temp dir and move it in place, so a failure leaves nothing half-written.
-            out.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                out.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise InputError(f"cannot create: {e.strerror}", where=f"--out {out}") from None
             tmp = Path(tempfile.mkdtemp(prefix=".mrsched-", dir=out.parent))
             write_run(tmp, result)
             out.mkdir(exist_ok=True)

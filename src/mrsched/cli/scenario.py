@@ -8,6 +8,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from mrsched.errors import InputError
+
 
 def _ascii_map(sc) -> str:
     """The map with stations marked: 1..5 loading cells, a/b/c bays, D fixed-base robots, p parking."""
@@ -74,5 +76,8 @@ def register(app: typer.Typer) -> None:
         from mrsched.world.scenario import scenario_to_toml
 
         sc = load_scenario(name)
-        out.write_text(scenario_to_toml(sc))
+        try:
+            out.write_text(scenario_to_toml(sc))
+        except OSError as e:
+            raise InputError(f"cannot write: {e.strerror}", where=f"--out {out}") from None
         typer.echo(f"wrote {out}")

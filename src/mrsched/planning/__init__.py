@@ -18,7 +18,7 @@ def make_planner(name: str, **options: Any) -> LifelongPlanner:
         raise InputError(f"unknown planner {name!r}; valid: {', '.join(sorted(PLANNERS))}")
     try:
         return cls(**options)
-    except TypeError as e:
+    except (TypeError, ValueError) as e:
         raise InputError(f"bad options for planner {name!r}: {e}") from None
 
 

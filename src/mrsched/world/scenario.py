@@ -201,6 +201,15 @@ def _floats(raw: Any, where: str) -> tuple[float, ...]:
     return tuple(float(v) for v in raw)
 
 
+def _whole_seconds(raw: Any, where: str) -> int:
+    """Times are whole simulation steps of 1 s: refuse 55.5 rather than silently truncating it."""
+    if isinstance(raw, bool) or not isinstance(raw, int):
+        if isinstance(raw, float) and raw.is_integer():
+            return int(raw)
+        raise InputError(f"must be a whole number of seconds, got {raw!r}", where=where)
+    return raw
+
+
 def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Build and validate a scenario from parsed TOML (see docs/scenarios.md for the fields)."""
     mp = _need(data, "map", source)
@@ -255,12 +264,11 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
         sh = task["shift"]
         shift = DemandShift(int(_need(sh, "after_tasks", tw + ".shift")),
                             _floats(_need(sh, "p", tw + ".shift"), tw + ".shift.p"))
-    try:
-        rate = float(_need(task, "arrival_rate_per_s", tw))
-        service = int(task.get("service_time_s", 55))
-        load = int(task.get("load_time_s", 5))
-    except (TypeError, ValueError) as e:
-        raise InputError(f"bad number: {e}", where=tw) from None
+    rate = _need(task, "arrival_rate_per_s", tw)
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)):
+        raise InputError(f"must be a number, got {rate!r}", where=tw + ".arrival_rate_per_s")
+    service = _whole_seconds(task.get("service_time_s", 55), tw + ".service_time_s")
+    load = _whole_seconds(task.get("load_time_s", 5), tw + ".load_time_s")
     sc = Scenario(
         name=str(data.get("name", source)),
         grid=grid,
@@ -269,7 +277,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
         groups=groups,
         p=p,
         drop_table=table,
-        arrival_rate_per_s=rate,
+        arrival_rate_per_s=float(rate),
         service_time_s=service,
         load_time_s=load,
         shift=shift,

@@ -26,7 +26,7 @@ def play_session(page, n: int, stations: list[int]) -> None:
 
 def test_participant_page_case3_then_case1(server):
     exe = require_tool("/usr/bin/chromium", "Debian chromium (/usr/bin/chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api")
+    from playwright import sync_api
     with RosbridgeClient(server.url) as c:
         p = c.call("/study/admin/create_participant", {"token": server.token, "label": "web", "order": [3, 1, 2]})
     ARTIFACTS.mkdir(exist_ok=True)
@@ -81,7 +81,7 @@ def test_participant_page_case3_then_case1(server):
 
 def test_admin_page_needs_the_token_creates_and_exports(server):
     exe = require_tool("/usr/bin/chromium", "Debian chromium (/usr/bin/chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api")
+    from playwright import sync_api
     with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS, headless=True, timeout=30_000)
         try:

@@ -27,7 +27,7 @@ def subscribers(server, topic: str) -> int:
 
 @pytest.fixture
 def ros_pair(server):
-    roslibpy = pytest.importorskip("roslibpy")
+    import roslibpy
     clients = []
     for _ in range(2):
         r = roslibpy.Ros(host="127.0.0.1", port=server.port)

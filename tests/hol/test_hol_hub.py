@@ -171,3 +171,26 @@ def test_token_guard_wraps_sync_and_async_handlers():
 
     run(main())
     assert isinstance(CallContext, type)
+
+
+def test_unsendable_message_is_not_latched():
+    """A publish that cannot be encoded (NaN) is refused before it replaces the latched message."""
+
+    async def main():
+        hub = Hub()
+        hub.attach_loop()
+        hub.advertise("/state", "std_msgs/String", latch=True)
+        hub.publish("/state", {"data": "good"})
+        await asyncio.sleep(0.01)
+        try:
+            hub.publish("/state", {"data": float("nan")})
+        except Exception:
+            pass  # the error is reported to the publisher; what matters is what stays latched
+        await asyncio.sleep(0.01)
+        conn = hub.connect()
+        await hub.receive(conn, json.dumps({"op": "subscribe", "topic": "/state"}))
+        await asyncio.sleep(0.01)
+        msgs = [json.loads(t) for t, _ in conn.queue]
+        assert [m["msg"] for m in msgs if m.get("op") == "publish"] == [{"data": "good"}]
+
+    run(main())

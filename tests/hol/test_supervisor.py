@@ -44,7 +44,7 @@ def live(tmp_path):
 
 
 def test_roslibpy_sees_poses_at_the_published_rate_and_overrides_need_the_token(live):
-    roslibpy = pytest.importorskip("roslibpy")
+    import roslibpy
     run, srv = live(SimConfig(scheduler="darts", tasks=30, seed=1), speed=20, rate_hz=10)
     ros = roslibpy.Ros(host=srv.host, port=srv.port)
     ros.run(timeout=10)
@@ -101,8 +101,7 @@ def test_roslibpy_sees_poses_at_the_published_rate_and_overrides_need_the_token(
 
 
 def test_live_run_at_100x_with_overrides_feeds_the_bench_tables(live):
-    tables = pytest.importorskip("mrsched.bench.tables")
-    report = pytest.importorskip("mrsched.bench.report")
+    from mrsched.bench import report, tables
     run, srv = live(SimConfig(scheduler="darts", tasks=10, seed=1), speed=100)
     with RosbridgeClient(srv.url) as c:
         # Pin a group-5 robot at D1 and give D2 an order for the next two services.

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
+from holtools import require_tool
 
 from mrsched.hol.auth import TokenGuard
 from mrsched.hol.hub import Hub
@@ -36,8 +37,7 @@ def wait_for(pred, timeout: float, what: str, step: float = 0.05):
 
 @pytest.fixture
 def browser():
-    if not Path(CHROMIUM).exists():
-        pytest.skip("Debian chromium not installed")
+    require_tool(CHROMIUM, "Debian chromium")
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:

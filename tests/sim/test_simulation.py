@@ -171,3 +171,15 @@ def test_full_bays_are_granted_first_come_first_served(scheduler):
     s = res.summary
     assert s["held_s"] == pytest.approx(sum(r.bay_granted_s - r.loaded_s for r in res.records), abs=0.01)
     assert s["dapi_with_hold"] >= s["dapi"]
+
+
+def test_oracle_under_the_override_wrapper_learns_the_shift_too():
+    from mrsched.scheduling import make_scheduler
+    from mrsched.scheduling.override import OverrideScheduler
+    from mrsched.world.builtin import load_scenario
+
+    cfg = SimConfig(scenario="paper-shift", scheduler="oracle", tasks=130, seed=0)
+    plain = run(cfg)
+    oracle = make_scheduler("oracle", true_p=load_scenario("paper-shift").p)
+    wrapped = Simulation(cfg, scheduler=OverrideScheduler(oracle))
+    assert tasks_csv(wrapped.run().records) == tasks_csv(plain.records)

@@ -547,10 +547,14 @@ class Hub:
         if t is None:
             t = self._topic(name)
         latched = t.latch if latch is None else latch
+        try:  # refuse a message that cannot be sent before it is latched or fanned out
+            first = encode({"op": "publish", "topic": name, "msg": body})
+        except (TypeError, ValueError) as e:
+            raise ProtocolError(f"publish on {name}: message is not JSON-serialisable ({e})") from None
         if latched:
             t.latched = body
         key = ("latch" if latched else "pub", name)
-        cache: dict[str, str] = {}
+        cache: dict[str, str] = {name: first}
         try:
             for cid, sub in list(t.subscribers.items()):
                 conn = self._conns.get(cid)

@@ -50,9 +50,10 @@ def shortest_path(grid: Grid, a: int, b: int) -> list[int]:
 def draw_reward(cfg: StudyConfig, seed: int, trial: int, station: int, who: int = 0) -> float:
     """The reward of ``station`` in ``trial``: Normal(mean, sd) clipped to the reward range, 1 decimal.
 
-    Drawn from a generator keyed by (session seed, trial, who), so a resumed session repeats nothing.
+    Drawn from a generator keyed by (session seed, trial, who, station), so a resumed session repeats nothing and
+    the stations' noise is independent within a trial.
     """
-    rng = np.random.default_rng([seed, trial, who])
+    rng = np.random.default_rng([seed, trial, who, station])
     s = cfg.stations[station]
     r = rng.normal(s.mean, s.sd)
     return round(float(np.clip(r, cfg.reward_min, cfg.reward_max)), 1)

@@ -60,6 +60,12 @@ class OverrideScheduler(Scheduler):
         """Pass the environment's feedback to the base scheduler."""
         self.base.on_task_allocated(task, group, t)
 
+    def set_true_p(self, true_p: Sequence[float]) -> None:
+        """Pass a change of the true demand on to a base scheduler that is told it (the oracle)."""
+        setter = getattr(self.base, "set_true_p", None)
+        if setter is not None:
+            setter(true_p)
+
     def choose(self, drop: int, waiting: Sequence[WaitingRobot], t: float) -> WaitingRobot:
         """Apply a pending pin, else a live order, else the base scheduler's choice; log any override."""
         with self._lock:

@@ -80,6 +80,7 @@ def prioritized_fallback(
     deadline: Deadline | None = None,
     max_expansions: int = 100_000,
     protect_waiting: bool = True,
+    counts: dict[str, int] | None = None,
 ) -> tuple[dict[int, list[Cell]], list[int]]:
     """Prioritized planning (Silver 2005) with a reservation table; conflict-free by construction.
 
@@ -88,7 +89,8 @@ def prioritized_fallback(
     each avoids, for all time, the start cells of the robots not planned yet, so a robot that cannot be
     routed can wait where it is without being run into. Passes repeat while some robot gets routed.
     Returns the paths and the robots left waiting in place. ``protect_waiting=False`` is plain one-shot
-    prioritized planning (agents in the order given, one pass; a later agent may be unroutable).
+    prioritized planning (agents in the order given, one pass; a later agent may be unroutable). ``counts``, if
+    given, accumulates ``low_level_expanded`` and ``searches`` (the single-agent A* calls).
     """
     n = dom.n
     vertex: set[int] = set()
@@ -125,6 +127,9 @@ def prioritized_fallback(
             res = SearchResult(Status.TIMEOUT, None, -1, 0, 0)
             if deadline is None or not deadline.expired():
                 res = astar(AgentSpace(dom, starts[r], goals[r], cons), None, max_expansions, deadline)
+                if counts is not None:
+                    counts["low_level_expanded"] = counts.get("low_level_expanded", 0) + res.expanded
+                    counts["searches"] = counts.get("searches", 0) + 1
             if res.path is not None:
                 paths[r] = res.path
                 reserve(res.path)

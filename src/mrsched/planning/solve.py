@@ -26,20 +26,24 @@ def prioritized(dom: Domain, starts: list[Cell], goals: list[Cell], deadline: De
     reason = precheck(dom, starts, goals)
     if reason is not None:
         return MAPFResult(Status.INFEASIBLE, None, reason=reason, runtime_s=time.perf_counter() - t0)
+    counts: dict[str, int] = {}
     paths, waiting = prioritized_fallback(
-        dom, dict(enumerate(starts)), dict(enumerate(goals)), {}, deadline, protect_waiting=False
+        dom, dict(enumerate(starts)), dict(enumerate(goals)), {}, deadline, protect_waiting=False, counts=counts
     )
+    expanded = counts.get("low_level_expanded", 0)
+    searches = counts.get("searches", 0)  # one "high-level" step per agent routed or tried
     rt = time.perf_counter() - t0
     if waiting:
         timed_out = deadline is not None and deadline.expired()
         return MAPFResult(
             Status.TIMEOUT if timed_out else Status.BUDGET, None, lower_bound=lb, runtime_s=rt,
+            high_level_expanded=searches, low_level_expanded=expanded,
             reason=f"prioritized planning could not route agents {waiting[:10]} (it is incomplete)",
         )
     plist = [paths[i] for i in range(len(starts))]
     return MAPFResult(
         Status.SOLVED, plist, sum(len(p) - 1 for p in plist), max((len(p) - 1 for p in plist), default=0),
-        lb, rt,
+        lb, rt, high_level_expanded=searches, low_level_expanded=expanded,
     )
 
 

@@ -14,8 +14,10 @@ def _git_rev() -> str:
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
                              cwd=_HERE).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, timeout=5, cwd=_HERE).stdout.strip()
+        # Results that benchmarks themselves write (docs/results) do not make the code "uncommitted".
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top)",
+                                ":(top,exclude)docs/results"], capture_output=True, text=True, timeout=5,
+                               cwd=_HERE).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return (rev + (" (uncommitted changes in tree)" if dirty else "")) if rev else "unknown"

@@ -110,18 +110,11 @@ def _split_names(text: str) -> list[str]:
 
 def parse_scheduler(text: str) -> SchedulerSpec:
     """``"darts"`` or ``"darts:discount=0.95:epsilon=0.05"`` → SchedulerSpec (name checked, options not yet)."""
-    from mrsched.scheduling import canonical_name
+    from mrsched.scheduling import parse_scheduler_spec
 
-    head, *opts = [p.strip() for p in text.split(":")]
-    name = canonical_name(head)
-    options: list[tuple[str, str]] = []
-    for opt in opts:
-        key, eq, value = opt.partition("=")
-        if not eq or not key.strip() or not value.strip():
-            raise InputError(f"bad scheduler option {opt!r} in {text!r}; use name:key=value")
-        options.append((key.strip(), value.strip()))
+    name, options = parse_scheduler_spec(text)
     label = name + "".join(f":{k}={v}" for k, v in options)
-    return SchedulerSpec(label=label, name=name, options=tuple(options))
+    return SchedulerSpec(label=label, name=name, options=options)
 
 
 def default_planners() -> list[str]:

@@ -52,7 +52,7 @@ def register(app: typer.Typer) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
 
-        from mrsched.bench.grid import parse_scheduler
+        from mrsched.scheduling import parse_scheduler_spec
         from mrsched.sim import SimConfig, Simulation, write_run
 
         if fmt not in ("table", "json"):
@@ -66,9 +66,9 @@ def register(app: typer.Typer) -> None:
         popts: dict = {"time_limit_s": time_limit}
         if planner == "ecbs":
             popts["w"] = w
-        spec = parse_scheduler(scheduler)  # "darts" or "darts:discount=0.95", as in mrsched bench
-        cfg = SimConfig(scenario=scenario, planner=planner, scheduler=spec.name, tasks=tasks, seed=seed,
-                        planner_options=popts, scheduler_options=dict(spec.options))
+        sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
+        cfg = SimConfig(scenario=scenario, planner=planner, scheduler=sched_name, tasks=tasks, seed=seed,
+                        planner_options=popts, scheduler_options=dict(sched_opts))
         sim = Simulation(cfg)  # validates everything before anything is written
         console = Console(stderr=True)
         with Progress(TextColumn("[bold]simulating"), BarColumn(), MofNCompleteColumn(), TextColumn("tasks"),

@@ -52,6 +52,18 @@ def canonical_name(name: str) -> str:
     return key
 
 
+def parse_scheduler_spec(text: str) -> tuple[str, tuple[tuple[str, str], ...]]:
+    """``"darts"`` or ``"darts:discount=0.95:epsilon=0.05"`` → (registry name, ((key, value), ...)) as CLI strings."""
+    head, *opts = [p.strip() for p in text.split(":")]
+    options: list[tuple[str, str]] = []
+    for opt in opts:
+        key, eq, value = opt.partition("=")
+        if not eq or not key.strip() or not value.strip():
+            raise InputError(f"bad scheduler option {opt!r} in {text!r}; use name:key=value")
+        options.append((key.strip(), value.strip()))
+    return canonical_name(head), tuple(options)
+
+
 def make_scheduler(name: str, *, true_p: Sequence[float] | None = None, **options: Any) -> Scheduler:
     """Build the scheduler called ``name`` with ``options``; ``true_p`` is used by ``oracle`` only."""
     key = canonical_name(name)

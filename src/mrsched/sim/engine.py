@@ -21,7 +21,7 @@ from mrsched.sim.config import SimConfig, run_streams
 from mrsched.sim.metrics import RunResult, summarize
 from mrsched.tasks.allocation import Bidder, SequentialAuction
 from mrsched.tasks.stream import generate_tasks, true_pickup_probability
-from mrsched.types import Deadline, Status, TaskRecord
+from mrsched.types import Deadline, Status, Task, TaskRecord
 from mrsched.world.builtin import load_scenario
 from mrsched.world.scenario import Scenario
 
@@ -103,8 +103,7 @@ class Simulation:
 
         self.records = [
             TaskRecord(id=tk.id, created_s=tk.created_s, pickup=tk.pickup, drop=tk.drop, group=tk.pickup,
-                       p_pickup=true_pickup_probability(sc, tk),
-                       p_task=true_pickup_probability(sc, tk) * sc.drop_table[tk.pickup][tk.drop])
+                       p_pickup=(p := true_pickup_probability(sc, tk)), p_task=p * sc.drop_table[tk.pickup][tk.drop])
             for tk in self.tasks
         ]
         self.next_task = 0
@@ -126,12 +125,16 @@ class Simulation:
         """Estimate when robot ``r`` finishes all its allocated tasks, and where it will be then."""
         sc, t = self.scenario, self.t
         load, service = sc.load_time_s, sc.service_time_s
+
+        def whole_task(cell: int, task: Task) -> int:  # from ``cell``: to P_i, load, to D_j, transfer
+            to_pickup, to_drop = self._travel(r, cell, task.pickup, task.drop)
+            return to_pickup + load + to_drop + service
+
         st, cell, free_at = self.state[r], self.pos[r], float(t)
         if st in (TO_PICKUP, LOADING, HOLD, TO_DROP, IN_BAY, SERVING):
             task = self.tasks[self.cur_task[r]]
             if st == TO_PICKUP:
-                free_at += self._dist_to_load[r][cell] + load + self._dist_to_drop[task.drop][self.load_cell[r]]
-                free_at += service
+                free_at += whole_task(cell, task)
             elif st in (LOADING, HOLD):
                 free_at += max(0, self.timer[r] - t) + self._dist_to_drop[task.drop][self.load_cell[r]] + service
             elif st == TO_DROP:
@@ -143,8 +146,7 @@ class Simulation:
             cell = self.anchor[task.drop]
         for k in self.queue[r]:
             task = self.tasks[k]
-            free_at += self._dist_to_load[r][cell] + load + self._dist_to_drop[task.drop][self.load_cell[r]]
-            free_at += service
+            free_at += whole_task(cell, task)
             cell = self.anchor[task.drop]
         return Bidder(robot=r, group=self.robot_group[r], free_at_s=float(free_at), free_cell=int(cell),
                       load=self.backlog[r])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import os
 from collections.abc import Callable
@@ -36,6 +37,8 @@ def check_executor(executor: str, workers: int | None, address: str | None) -> i
         raise InputError(f"must be a positive integer, got {workers!r}", where="--workers")
     if address is not None and executor != "ray":
         raise InputError("--address only applies to --executor ray", where="--address")
+    if executor == "ray" and importlib.util.find_spec("ray") is None:
+        raise InputError("ray is not installed; pip install 'mrsched[ray]'", where="--executor")
     return workers
 
 

@@ -66,7 +66,7 @@ def simulate_cmd(
     study_config: Path | None = typer.Option(None, "--study-config", help="JSON/TOML study config."),
 ) -> None:
     """Fill a study with bots playing through the rosbridge protocol against an in-process server."""
-    from mrsched.hol.bots import simulate_study
+    from mrsched.hol.bots import STRATEGIES, simulate_study
     from mrsched.hol.storage import parse_order
     from mrsched.hol.study_config import StudyConfig, load_config
 
@@ -75,9 +75,21 @@ def simulate_cmd(
     strat = [s.strip() for s in strategies.split(",") if s.strip()]
     if not strat:
         raise InputError("needs at least one strategy", where="--strategies")
+    bad = [x for x in strat if x not in STRATEGIES]
+    if bad:
+        raise InputError(f"unknown strategy {bad[0]!r}; choose from {', '.join(STRATEGIES)}", where="--strategies")
+    if not 1 <= participants <= 500:
+        raise InputError(f"must be an integer in [1, 500], got {participants}", where="--participants")
     if not (0 < pace <= 1000):
         raise InputError(f"must be in (0, 1000] cells/s, got {pace}", where="--pace")
-    res = simulate_study(db, participants, seed=seed, pace=pace, config=cfg, order=order, strategies=strat)
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("[bold]scripted participants"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=Console(stderr=True)) as bar:
+        job = bar.add_task("bots", total=participants)
+        res = simulate_study(db, participants, seed=seed, pace=pace, config=cfg, order=order, strategies=strat,
+                             progress=lambda done, total: bar.update(job, completed=done))
     typer.echo(f"simulated {len(res)} participants x {len(res[0]['sessions'])} sessions into {db}")
 
 

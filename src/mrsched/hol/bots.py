@@ -13,7 +13,7 @@ parallel threads.
 from __future__ import annotations
 
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -135,8 +135,12 @@ def simulate_study(
     strategies: Sequence[str] = STRATEGIES,
     think: tuple[float, float] = (0.0, 0.0),
     timeout: float = 120.0,
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Fill ``db`` with ``participants`` bots' complete sessions; returns each bot's final join info."""
+    """Fill ``db`` with ``participants`` bots' complete sessions; returns each bot's final join info.
+
+    ``progress(done, total)`` is called (from the bots' threads) as each bot finishes its sessions.
+    """
     if int(participants) != participants or not 1 <= participants <= 500:
         raise InputError(f"participants must be an integer in [1, 500], got {participants!r}")
     for s in strategies:
@@ -155,12 +159,20 @@ def simulate_study(
                     "order": order, "pace": pace, "seed": seed * 100_000 + i})
                 keys.append(p["key"])
 
+        finished = [0]
+        lock = threading.Lock()
+
         def play(i: int) -> None:
             try:
                 rng = np.random.default_rng([seed, i])
                 results[i] = Bot(srv.url, keys[i], strategies[i % len(strategies)], rng, think, timeout).run()
             except BaseException as e:  # reported below
                 errors.append(e)
+                return
+            if progress is not None:
+                with lock:
+                    finished[0] += 1
+                    progress(finished[0], participants)
 
         threads = [threading.Thread(target=play, args=(i,), daemon=True) for i in range(participants)]
         for t in threads:

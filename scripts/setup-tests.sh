@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Test set-up for the human-on-the-loop suite (tests/hol): Debian chromium for the browser test and the
+# Test set-up for the human-on-the-loop suite (tests/rosbridge, tests/study, tests/live): Debian chromium for the browser test and the
 # npm packages (roslib, ws) of the Node rosbridge client test. Idempotent: re-running changes nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,7 +21,7 @@ if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
   $SUDO apt-get update
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends nodejs npm
 fi
-cd tests/hol/node
+cd tests/node
 if [ -f package-lock.json ]; then
   npm ci --no-audit --no-fund
 else

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+pytest_plugins = ["server_fixtures"]  # the live-server fixtures of tests/rosbridge, study and live
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 MOVINGAI = SHARED / "data" / "movingai"

@@ -1,4 +1,4 @@
-"""The DARTS demand estimators on synthetic allocation streams with fixed seeds (paper §III-A; DESIGN §6)."""
+"""The DARTS demand estimators on synthetic allocation streams with fixed seeds (paper §III-A; docs/design.md §6)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from mrsched.scheduling.base import SchedulerContext, WaitingRobot
 
-PAPER_SIZES = (4, 4, 3, 3, 6)  # Ψ1..Ψ5 = M1–4, M5–8, M9–11, M12–14, M15–20 (DESIGN §1)
+PAPER_SIZES = (4, 4, 3, 3, 6)  # Ψ1..Ψ5 = M1–4, M5–8, M9–11, M12–14, M15–20 (docs/design.md §1)
 PAPER_P = (0.30, 0.10, 0.05, 0.05, 0.50)
 
 

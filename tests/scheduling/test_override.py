@@ -1,4 +1,4 @@
-"""The human-override wrapper: pins, priority orders, clearing, the log and thread safety (DESIGN §5, §8)."""
+"""The human-override wrapper: pins, priority orders, clearing, the log and thread safety (docs/design.md §5, §8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Each scheduler's choice on hand-built queues, ties included (DESIGN §5; paper Algorithm 1)."""
+"""Each scheduler's choice on hand-built queues, ties included (docs/design.md §5; paper Algorithm 1)."""
 
 from __future__ import annotations
 

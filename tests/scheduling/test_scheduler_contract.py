@@ -1,4 +1,4 @@
-"""One contract every registered scheduler honours (DESIGN §5): a valid, deterministic, JSON-able choice."""
+"""One contract every registered scheduler honours (docs/design.md §5): a valid, deterministic, JSON-able choice."""
 
 from __future__ import annotations
 

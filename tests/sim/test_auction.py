@@ -1,4 +1,4 @@
-"""The sequential single-item auction (DESIGN.md §4)."""
+"""The sequential single-item auction (docs/design.md §4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Demand estimators for DARTS: ε-mixed Thompson sampling, full information (DESIGN §6)."""
+"""Demand estimators for DARTS: ε-mixed Thompson sampling, full information (docs/design.md §6)."""
 
 from mrsched.bandits.base import DemandEstimator
 from mrsched.bandits.cooperative import CooperativeThompson

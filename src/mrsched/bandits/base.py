@@ -1,4 +1,4 @@
-"""The DemandEstimator interface: learn which groups Ψ the environment demands most (DESIGN.md §6)."""
+"""The DemandEstimator interface: learn which groups Ψ the environment demands most (docs/design.md §6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The cooperative multi-agent bandit estimating demand for DARTS (paper §III-A; DESIGN §6).
+"""The cooperative multi-agent bandit estimating demand for DARTS (paper §III-A; docs/design.md §6).
 
 Arms are the groups Ψ1..Ψk. For every new task each agent (one per fixed-base robot) pulls an arm with
 ε-mixed Thompson sampling; its reward is 1 if the task was allocated to the group it chose, else 0. The agents

@@ -1,4 +1,4 @@
-"""The full-information demand estimator: a DARTS-bandit ablation that sees every task's group (DESIGN §6).
+"""The full-information demand estimator: a DARTS-bandit ablation that sees every task's group (docs/design.md §6).
 
 Every allocation is an observation for every arm (reward 1 for the task's group, 0 for the others), so the
 estimate of group i is the Beta posterior mean (c_i + α₀) / (n + α₀ + β₀) with c_i the allocations to i out of
@@ -60,7 +60,7 @@ class FullInformation(DemandEstimator):
 
 
 class KnownDemand(DemandEstimator):
-    """The true demand handed in from outside: the oracle's estimator (beyond the paper, DESIGN §5)."""
+    """The true demand handed in from outside: the oracle's estimator (beyond the paper, docs/design.md §5)."""
 
     name = "known-demand"
 

@@ -1,4 +1,4 @@
-"""ε-mixed Thompson sampling over Beta posteriors: DARTS's per-agent bandit solver (paper §III-A, DESIGN §6).
+"""ε-mixed Thompson sampling over Beta posteriors: DARTS's per-agent bandit solver (paper §III-A, docs/design.md §6).
 
 The paper combines ε-greedy with Thompson sampling: with probability ε an agent explores a uniformly random
 arm, otherwise it pulls the arm whose Beta(α, β) posterior sample is highest. Rewards lie in [0, 1]; a

@@ -1,4 +1,4 @@
-"""The paper's benchmark (DESIGN.md §7): planners × schedulers × seeds, local or Ray executors, tables, plots."""
+"""The paper's benchmark (docs/design.md §7): planners × schedulers × seeds, local or Ray executors, tables, plots."""
 
 from mrsched.bench.executors import EXECUTORS, execute
 from mrsched.bench.grid import DETERMINISTIC_COLUMNS, Grid, RunSpec, SchedulerSpec, make_grid, parse_seeds, run_one

@@ -1,4 +1,4 @@
-"""Executors that run a grid's cells: local worker processes, or tasks on a Ray cluster (DESIGN.md §7)."""
+"""Executors that run a grid's cells: local worker processes, or tasks on a Ray cluster (docs/design.md §7)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The benchmark grid (DESIGN.md §7): parse and validate planners × schedulers × seeds, and run one cell of it."""
+"""The benchmark grid (docs/design.md §7): parse and validate planners × schedulers × seeds, and run one cell of it."""
 
 from __future__ import annotations
 

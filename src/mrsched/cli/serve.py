@@ -36,9 +36,9 @@ def register(app: typer.Typer) -> None:
         hide_truth: bool = typer.Option(False, "--hide-truth", help="Live run: study mode, true demand hidden."),
     ) -> None:
         """Serve the user study (participant and admin pages) and the rosbridge protocol."""
-        from mrsched.hol.assemble import build_study_server
-        from mrsched.hol.server import bind_socket, uvicorn_config
-        from mrsched.hol.study_config import StudyConfig, load_config
+        from mrsched.rosbridge.server import bind_socket, uvicorn_config
+        from mrsched.study.config import StudyConfig, load_config
+        from mrsched.study.server import build_study_server
 
         level = getattr(logging, log_level.upper(), None)
         if not isinstance(level, int):
@@ -60,7 +60,7 @@ def register(app: typer.Typer) -> None:
         logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
         live = None
         if scenario is not None:
-            from mrsched.hol.supervisor import host_live_run
+            from mrsched.live.app import host_live_run
 
             try:
                 live = host_live_run(built.hub, built.guard, scenario=scenario, planner=planner,

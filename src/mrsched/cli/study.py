@@ -1,4 +1,4 @@
-"""``mrsched study``: analyse, simulate, export and administer the user study (DESIGN.md §8)."""
+"""``mrsched study``: analyse, simulate, export and administer the user study (docs/design.md §8)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def analyze_cmd(
     fmt: str = typer.Option("table", "--format", help="table or json (summary on stdout)."),
 ) -> None:
     """Totals per participant and case, ANOVAs on reward, paired t-tests on time and distance, Figs 7-9."""
-    from mrsched.hol.analysis import analyze
+    from mrsched.study.analysis import analyze
 
     if fmt not in ("table", "json"):
         raise InputError(f"must be table or json, got {fmt!r}", where="--format")
@@ -66,9 +66,9 @@ def simulate_cmd(
     study_config: Path | None = typer.Option(None, "--study-config", help="JSON/TOML study config."),
 ) -> None:
     """Fill a study with bots playing through the rosbridge protocol against an in-process server."""
-    from mrsched.hol.bots import STRATEGIES, simulate_study
-    from mrsched.hol.storage import parse_order
-    from mrsched.hol.study_config import StudyConfig, load_config
+    from mrsched.study.bots import STRATEGIES, simulate_study
+    from mrsched.study.config import StudyConfig, load_config
+    from mrsched.study.storage import parse_order
 
     parse_order(order, 0)  # validate before anything is created
     cfg = load_config(study_config) if study_config else StudyConfig()
@@ -99,7 +99,7 @@ def export_cmd(
     out: Path = typer.Option(Path("-"), "--out", help="CSV file ('-' for stdout)."),
 ) -> None:
     """All trials as CSV, one row per trial."""
-    from mrsched.hol.storage import StudyStore
+    from mrsched.study.storage import StudyStore
 
     store = StudyStore(_existing_db(db))
     try:
@@ -124,7 +124,7 @@ def admin_create_cmd(
     pace: float | None = typer.Option(None, help="Robot pace for their sessions (default: server's)."),
 ) -> None:
     """Create participants (one session per case); prints each key and the page path to hand out."""
-    from mrsched.hol.storage import StudyStore
+    from mrsched.study.storage import StudyStore
 
     if count < 1:
         raise InputError(f"must be >= 1, got {count}", where="--count")
@@ -142,7 +142,7 @@ def admin_create_cmd(
 @admin_app.command("list")
 def admin_list_cmd(db: Path = typer.Option(..., "--db", help="Study database.")) -> None:
     """Participants, their case order and progress."""
-    from mrsched.hol.storage import StudyStore
+    from mrsched.study.storage import StudyStore
 
     store = StudyStore(_existing_db(db))
     try:

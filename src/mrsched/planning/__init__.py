@@ -1,4 +1,4 @@
-"""Multi-robot path planning: space-time A*, CBS and ECBS, one-shot and lifelong (DESIGN.md §3)."""
+"""Multi-robot path planning: space-time A*, CBS and ECBS, one-shot and lifelong (docs/design.md §3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The LifelongPlanner interface the simulator calls whenever robots get new goals (DESIGN.md §3)."""
+"""The LifelongPlanner interface the simulator calls whenever robots get new goals (docs/design.md §3)."""
 
 from __future__ import annotations
 

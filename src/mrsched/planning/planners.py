@@ -1,4 +1,4 @@
-"""Lifelong planners the simulator calls (DESIGN.md §3): independent A*, CBS and ECBS with a safe fallback.
+"""Lifelong planners the simulator calls (docs/design.md §3): independent A*, CBS and ECBS with a safe fallback.
 
 ``astar`` plans each robot with new goals alone (conflicts are resolved by the simulator at execution);
 ``cbs``/``ecbs`` return a conflict-free joint plan for all moving robots. When the per-call deadline or node

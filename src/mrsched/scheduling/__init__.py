@@ -1,4 +1,4 @@
-"""Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle (DESIGN §5)."""
+"""Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle (docs/design.md §5)."""
 
 from __future__ import annotations
 

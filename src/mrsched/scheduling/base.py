@@ -1,4 +1,4 @@
-"""The Scheduler interface: which waiting mobile robot a free fixed-base robot serves next (DESIGN.md §5)."""
+"""The Scheduler interface: which waiting mobile robot a free fixed-base robot serves next (docs/design.md §5)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ Algorithm 1 at the fixed-base robot of one drop point: given κ = (ψ_a, ψ_b, .
 κ and append, for each, the waiting robots of that group in queue order to a list λ; serve the front of λ.
 So the waiting robots are served group by group in κ order, FCFS (then lower id) inside a group. The
 algorithm's "if a task is being executed, return" is the simulator's job: it only asks a free fixed-base
-robot. κ comes from a DemandEstimator (DESIGN §6): by default the cooperative multi-agent Thompson bandit
+robot. κ comes from a DemandEstimator (docs/design.md §6): by default the cooperative multi-agent Thompson bandit
 with one agent per fixed-base robot, learning from every allocation (``on_task_allocated``).
 """
 
@@ -69,7 +69,7 @@ def _bool(value: Any, name: str) -> bool:
 
 
 class DartsScheduler(Scheduler):
-    """Algorithm 1 with κ from the cooperative multi-agent Thompson bandit (paper §III; DESIGN §5–6).
+    """Algorithm 1 with κ from the cooperative multi-agent Thompson bandit (paper §III; docs/design.md §5–6).
 
     Options: ``agents`` (default: one per fixed-base robot, ``ctx.n_drops``), ``epsilon`` (0.1), ``prior``
     ((1, 1)), ``discount`` (None), ``shared`` (True; False makes drop point j use agent j's own κ).
@@ -153,7 +153,7 @@ class DartsScheduler(Scheduler):
 
 
 class DartsFullScheduler(DartsScheduler):
-    """Algorithm 1 with the full-information estimator: the ablation seeing every task's group (DESIGN §6)."""
+    """Algorithm 1 with the full-information estimator: the ablation seeing every task's group (docs/design.md §6)."""
 
     name = "darts-full"
 
@@ -169,7 +169,7 @@ class DartsFullScheduler(DartsScheduler):
 
 
 class OracleScheduler(DartsScheduler):
-    """Algorithm 1 with κ from the true probabilities: the bound the bandit chases (DESIGN §5)."""
+    """Algorithm 1 with κ from the true probabilities: the bound the bandit chases (docs/design.md §5)."""
 
     name = "oracle"
 

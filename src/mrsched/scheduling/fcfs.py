@@ -8,7 +8,7 @@ from mrsched.scheduling.base import Scheduler, WaitingRobot, fcfs_key
 
 
 class FCFSScheduler(Scheduler):
-    """Serves the earliest arrival in the waiting bay, ties by lower robot id (DESIGN §5)."""
+    """Serves the earliest arrival in the waiting bay, ties by lower robot id (docs/design.md §5)."""
 
     name = "fcfs"
 

@@ -26,7 +26,7 @@ def min_interference_key(w: WaitingRobot, backlog: Sequence[int], group_backlog:
 
 
 class MinInterferenceScheduler(Scheduler):
-    """Serves the robot whose delay would block the most pending work (Zhang & Parker 2013; DESIGN §5)."""
+    """Serves the robot whose delay would block the most pending work (Zhang & Parker 2013; docs/design.md §5)."""
 
     name = "mi"
 

@@ -1,4 +1,4 @@
-"""Human override: a wrapper applying a supervisor's commands on top of any scheduler (DESIGN §5, §8).
+"""Human override: a wrapper applying a supervisor's commands on top of any scheduler (docs/design.md §5, §8).
 
 Beyond the paper, whose human is "on the loop": the supervisor console (a server thread) may, per drop point,
 

@@ -1,4 +1,4 @@
-"""The warehouse simulator (DESIGN.md §2): ``run(SimConfig(...))`` or step a ``Simulation`` yourself."""
+"""The warehouse simulator (docs/design.md §2): ``run(SimConfig(...))`` or step a ``Simulation`` yourself."""
 
 from mrsched.sim.config import SimConfig
 from mrsched.sim.engine import Simulation, SimulationError, run

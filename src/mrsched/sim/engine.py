@@ -1,4 +1,4 @@
-"""The warehouse simulator: 1 s steps, robots, fixed-base robots at the drop points, invariants (DESIGN.md §2).
+"""The warehouse simulator: 1 s steps, robots, fixed-base robots at the drop points, invariants (docs/design.md §2).
 
 Data flows one way each step: new tasks → auction → robot state updates → drop-point scheduling → planning
 → move execution → invariant check. Robots keep their state in flat per-robot lists (ints for cells) so the

@@ -1,4 +1,4 @@
-"""Per-task records and the paper's metrics (DESIGN.md §2): sums over the tasks, means, makespan, DAPI."""
+"""Per-task records and the paper's metrics (docs/design.md §2): sums over the tasks, means, makespan, DAPI."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Allocation: the sequential single-item auction of DESIGN.md §4 behind the Allocator interface."""
+"""Allocation: the sequential single-item auction of docs/design.md §4 behind the Allocator interface."""
 
 from __future__ import annotations
 

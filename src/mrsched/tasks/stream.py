@@ -1,4 +1,4 @@
-"""The task generator: seeded Poisson arrivals with pickup and drop points drawn per DESIGN.md §1.
+"""The task generator: seeded Poisson arrivals with pickup and drop points drawn per docs/design.md §1.
 
 Only this module (and the metrics) sees the true probabilities; schedulers learn demand from allocations.
 """

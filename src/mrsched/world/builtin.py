@@ -1,4 +1,4 @@
-"""Built-in scenarios: ``paper`` (DESIGN.md §1) and ``paper-shift`` (its demand changes half-way).
+"""Built-in scenarios: ``paper`` (docs/design.md §1) and ``paper-shift`` (its demand changes half-way).
 
 The ``paper`` warehouse is drawn here in code so its geometry is explicit: pickup points P1..P5 in order down
 the west side, drop points D1..D3 down the east side (fixed-base robot on the wall, waiting bay in reach),
@@ -118,7 +118,7 @@ def paper_scenario(arrival_rate_per_s: float = PAPER_ARRIVAL_RATE) -> Scenario:
         p=PAPER_P,
         drop_table=PAPER_DROP_TABLE,
         arrival_rate_per_s=arrival_rate_per_s,
-        description="The paper's warehouse (DESIGN.md §1): 20 robots, 5 groups, P1..P5 west, D1..D3 east.",
+        description="The paper's warehouse (docs/design.md §1): 20 robots, 5 groups, P1..P5 west, D1..D3 east.",
     )
     sc.validate("paper")
     return sc

@@ -1,4 +1,4 @@
-"""Scenarios: a warehouse map with stations, robot groups and the task-generation parameters (DESIGN.md §1).
+"""Scenarios: a warehouse map with stations, robot groups and the task-generation parameters (docs/design.md §1).
 
 A scenario file is TOML; coordinates are MovingAI ``[x, y]`` = ``[col, row]``. See docs/scenarios.md.
 """

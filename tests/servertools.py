@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 HERE = Path(__file__).resolve().parent
-REPO = HERE.parents[1]
+REPO = HERE.parent
 NODE_DIR = HERE / "node"
 ARTIFACTS = REPO / "test-artifacts"
 TOKEN = "operator-test-token"

@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from mrsched.hol.client import RosbridgeClient, RosbridgeError
+from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
 
 
 def test_serve_hosts_a_live_run_and_saves_it(tmp_path):

@@ -8,13 +8,13 @@ import time
 from pathlib import Path
 
 import pytest
-from holtools import require_tool
 
-from mrsched.hol.auth import TokenGuard
-from mrsched.hol.hub import Hub
-from mrsched.hol.server import ServerThread, create_app
-from mrsched.hol.supervisor import LiveRun
+from mrsched.live.app import LiveRun
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.hub import Hub
+from mrsched.rosbridge.server import ServerThread, create_app
 from mrsched.sim import SimConfig
+from servertools import require_tool
 
 pytestmark = pytest.mark.browser
 

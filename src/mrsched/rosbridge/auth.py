@@ -8,7 +8,7 @@ import logging
 import secrets
 from typing import Any
 
-from mrsched.hol.hub import CallContext, JsonDict, ServiceError, ServiceHandler
+from mrsched.rosbridge.hub import CallContext, JsonDict, ServiceError, ServiceHandler
 
 log = logging.getLogger(__name__)
 

@@ -1,4 +1,4 @@
-"""The HTTP + rosbridge WebSocket server: a starlette app around one :class:`~mrsched.hol.hub.Hub`.
+"""The HTTP + rosbridge WebSocket server: a starlette app around one :class:`~mrsched.rosbridge.hub.Hub`.
 
 ``create_app(hub)`` serves the WebSocket on ``/`` (where rosbridge clients connect by default, as
 ``ws://host:9090``) and the pages of ``mrsched/web`` over HTTP. Apps plug in with ``on_startup``
@@ -24,7 +24,7 @@ from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from mrsched.hol.hub import Hub
+from mrsched.rosbridge.hub import Hub
 
 log = logging.getLogger(__name__)
 

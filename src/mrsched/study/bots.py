@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 
 from mrsched.errors import InputError
-from mrsched.hol.assemble import build_study_server
-from mrsched.hol.client import RosbridgeClient, RosbridgeError
-from mrsched.hol.server import ServerThread
-from mrsched.hol.study_config import StudyConfig
+from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
+from mrsched.rosbridge.server import ServerThread
+from mrsched.study.config import StudyConfig
+from mrsched.study.server import build_study_server
 
 STRATEGIES = ("greedy", "epsilon", "thompson")
 

@@ -10,7 +10,7 @@ import json
 import time
 from typing import Any
 
-from mrsched.hol.hub import CallContext, Hub, JsonDict, ServiceError, norm_name
+from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError, norm_name
 
 ROSOUT = ("/rosout", "rosgraph_msgs/Log")
 NODES = ["/rosapi", "/rosbridge_websocket", "/mrsched"]
@@ -45,7 +45,7 @@ def install_rosapi(hub: Hub) -> None:
         return {"topics": names, "types": [pairs[n] for n in names]}
 
     def topics_for_type(args: JsonDict, ctx: CallContext) -> JsonDict:
-        from mrsched.hol.hub import norm_type
+        from mrsched.rosbridge.hub import norm_type
 
         want = norm_type(args.get("type"))
         pairs = dict(hub.topic_names())

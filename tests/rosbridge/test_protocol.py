@@ -10,7 +10,7 @@ import time
 import pytest
 from websockets.exceptions import ConnectionClosed
 
-from mrsched.hol.hub import ServiceError
+from mrsched.rosbridge.hub import ServiceError
 
 
 def test_binary_frames_with_null_id_get_text_replies(raw):
@@ -257,7 +257,7 @@ def test_call_service_errors_are_answered(raw):
 
 
 def test_huge_frame_is_dropped_and_connection_stays(make_server, hub_log):
-    from holtools import RawClient
+    from servertools import RawClient
 
     srv = make_server(max_message_bytes=256 * 1024)
     c, other = RawClient(srv.url), RawClient(srv.url)

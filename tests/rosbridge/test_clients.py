@@ -8,7 +8,8 @@ import threading
 import time
 
 import pytest
-from holtools import NODE_DIR, node_path
+
+from servertools import NODE_DIR, node_path
 
 
 def _wait(pred, timeout=5.0):
@@ -108,9 +109,9 @@ def test_roslibpy_receives_server_publishes_from_a_thread(ros_pair, server):
 def test_roslib_node_client(server):
     node = node_path()
     if not (NODE_DIR / "node_modules" / "roslib").is_dir():
-        from holtools import require_tool
+        from servertools import require_tool
 
-        require_tool(None, "npm package roslib (tests/hol/node/node_modules)")
+        require_tool(None, "npm package roslib (tests/node/node_modules)")
     proc = subprocess.run([node, str(NODE_DIR / "roslib_client.mjs"), server.url], capture_output=True,
                           text=True, timeout=60, cwd=NODE_DIR)
     assert proc.returncode == 0, proc.stdout + proc.stderr

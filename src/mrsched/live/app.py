@@ -1,4 +1,4 @@
-"""The live supervisor console's server side (DESIGN.md §5, §8; issue 6): a warehouse run on the rosbridge hub.
+"""The live supervisor console's server side (docs/design.md §5, §8; issue 6): a warehouse run on the rosbridge hub.
 
 A :class:`LiveRun` owns one :class:`~mrsched.sim.Simulation` whose drop-point scheduler is wrapped in the
 human-override wrapper (:class:`~mrsched.scheduling.override.OverrideScheduler`). Its own thread steps the
@@ -42,8 +42,8 @@ from pathlib import Path
 from typing import Any
 
 from mrsched.errors import InputError
-from mrsched.hol.auth import TokenGuard
-from mrsched.hol.hub import CallContext, Hub, JsonDict, ServiceError
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError
 from mrsched.scheduling import make_scheduler
 from mrsched.scheduling.override import OverrideScheduler
 from mrsched.sim.config import SimConfig

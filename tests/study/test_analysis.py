@@ -14,7 +14,7 @@ import pytest
 from scipy import stats
 
 from mrsched.cli import main
-from mrsched.hol.analysis import paired_t, totals
+from mrsched.study.analysis import paired_t, totals
 
 
 def mrsched(*args, timeout=120):
@@ -149,7 +149,7 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
     (tmp_path / "notdb.sqlite").write_text("this is not sqlite " * 100)
     cases.append(["study", "analyze", str(tmp_path / "notdb.sqlite"), "--out", str(tmp_path / "o")])
     empty = tmp_path / "empty.sqlite"
-    from mrsched.hol.storage import StudyStore
+    from mrsched.study.storage import StudyStore
 
     StudyStore(empty).close()
     cases.append(["study", "analyze", str(empty), "--out", str(tmp_path / "o")])
@@ -180,7 +180,7 @@ def test_cli_admin_and_export(tmp_path, capsys):
 
 
 def test_simulation_is_deterministic_given_the_seed(tmp_path):
-    from mrsched.hol.bots import simulate_study
+    from mrsched.study.bots import simulate_study
 
     def run(name, seed):
         db = tmp_path / name

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from holtools import ARTIFACTS, require_tool
 
-from mrsched.hol.client import RosbridgeClient
+from mrsched.rosbridge.client import RosbridgeClient
+from servertools import ARTIFACTS, require_tool
 
 pytestmark = pytest.mark.browser
 

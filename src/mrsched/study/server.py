@@ -7,13 +7,13 @@ from pathlib import Path
 
 from starlette.applications import Starlette
 
-from mrsched.hol.auth import TokenGuard, new_token
-from mrsched.hol.hub import Hub
-from mrsched.hol.rosapi import install_rosapi
-from mrsched.hol.server import create_app
-from mrsched.hol.storage import StudyStore
-from mrsched.hol.study import StudyApp
-from mrsched.hol.study_config import StudyConfig
+from mrsched.rosbridge.auth import TokenGuard, new_token
+from mrsched.rosbridge.hub import Hub
+from mrsched.rosbridge.rosapi import install_rosapi
+from mrsched.rosbridge.server import create_app
+from mrsched.study.app import StudyApp
+from mrsched.study.config import StudyConfig
+from mrsched.study.storage import StudyStore
 
 
 @dataclass

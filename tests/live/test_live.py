@@ -13,11 +13,11 @@ import time
 import pytest
 
 from mrsched.errors import InputError
-from mrsched.hol.auth import TokenGuard
-from mrsched.hol.client import RosbridgeClient, RosbridgeError
-from mrsched.hol.hub import Hub, encode
-from mrsched.hol.server import ServerThread, create_app
-from mrsched.hol.supervisor import STATE_TOPICS, LiveRun, check_speed, host_live_run
+from mrsched.live.app import STATE_TOPICS, LiveRun, check_speed, host_live_run
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
+from mrsched.rosbridge.hub import Hub, encode
+from mrsched.rosbridge.server import ServerThread, create_app
 from mrsched.sim import SimConfig, Simulation, tasks_csv, write_run
 from mrsched.sim.metrics import TASK_COLUMNS
 

@@ -1,4 +1,4 @@
-"""The user study of DESIGN.md §8 (the paper's §III-C) as an app on the rosbridge hub.
+"""The user study of docs/design.md §8 (the paper's §III-C) as an app on the rosbridge hub.
 
 Cases: 1 — one tele-operated robot driven by five buttons; 2 — the same plus an autonomous DARTS agent
 (``BetaThompson`` over the five stations, rewards rescaled to [0, 1]) whose robot and rewards the
@@ -23,10 +23,10 @@ import numpy as np
 
 from mrsched.bandits.thompson import BetaThompson
 from mrsched.errors import InputError
-from mrsched.hol.auth import TokenGuard
-from mrsched.hol.hub import CallContext, Hub, JsonDict, ServiceError
-from mrsched.hol.storage import StudyStore, Trial
-from mrsched.hol.study_config import StudyConfig
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError
+from mrsched.study.config import StudyConfig
+from mrsched.study.storage import StudyStore, Trial
 from mrsched.world.grid import Grid
 
 log = logging.getLogger(__name__)

@@ -6,11 +6,11 @@ import logging
 from types import SimpleNamespace
 
 import pytest
-from holtools import TOKEN, LogCapture, RawClient
 
-from mrsched.hol.assemble import build_study_server
-from mrsched.hol.server import ServerThread
-from mrsched.hol.study_config import StudyConfig
+from mrsched.rosbridge.server import ServerThread
+from mrsched.study.config import StudyConfig
+from mrsched.study.server import build_study_server
+from servertools import TOKEN, LogCapture, RawClient
 
 
 @pytest.fixture
@@ -53,9 +53,9 @@ def raw(server):
 
 @pytest.fixture
 def hub_log():
-    """Records of the ``mrsched.hol`` loggers (the server thread logs there)."""
+    """Records of the ``mrsched.rosbridge`` loggers (the server thread logs there)."""
     h = LogCapture()
-    lg = logging.getLogger("mrsched.hol")
+    lg = logging.getLogger("mrsched")
     old = lg.level
     lg.setLevel(logging.DEBUG)
     lg.addHandler(h)

@@ -9,8 +9,8 @@ import time
 
 import pytest
 
-from mrsched.hol.auth import TokenGuard
-from mrsched.hol.hub import CallContext, Hub, ServiceError, norm_name, norm_type
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.hub import CallContext, Hub, ServiceError, norm_name, norm_type
 
 
 def run(coro):
@@ -91,7 +91,7 @@ def test_latched_topic_keeps_only_its_latest_copy_queued():
 
 
 def test_slow_client_cannot_grow_a_backlog(make_server):
-    from holtools import RawClient
+    from servertools import RawClient
 
     srv = make_server(max_queue=20)
     slow, fast = RawClient(srv.url), RawClient(srv.url)

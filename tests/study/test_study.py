@@ -13,10 +13,10 @@ import time
 import pytest
 
 from mrsched.errors import InputError
-from mrsched.hol.client import RosbridgeClient, RosbridgeError
-from mrsched.hol.storage import ORDERS_FULL, ORDERS_LATIN, StudyStore, parse_order
-from mrsched.hol.study import draw_reward, shortest_path
-from mrsched.hol.study_config import StudyConfig, config_from_dict, load_config
+from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
+from mrsched.study.app import draw_reward, shortest_path
+from mrsched.study.config import StudyConfig, config_from_dict, load_config
+from mrsched.study.storage import ORDERS_FULL, ORDERS_LATIN, StudyStore, parse_order
 
 
 def play(c: RosbridgeClient, key: str, sid: int, stations: list[int], timeout: float = 20.0) -> list[dict]:

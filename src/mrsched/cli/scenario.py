@@ -1,4 +1,4 @@
-"""``mrsched scenario show|check|export``: inspect and validate warehouse scenarios."""
+"""``mrsched scenario show|check|export|generate``: inspect, validate and generate warehouse scenarios."""
 
 from __future__ import annotations
 
@@ -81,3 +81,38 @@ def register(app: typer.Typer) -> None:
         except OSError as e:
             raise InputError(f"cannot write: {e.strerror}", where=f"--out {out}") from None
         typer.echo(f"wrote {out}")
+
+    @sub.command("generate")
+    def generate(
+        map_file: Path = typer.Option(..., "--map", help="MovingAI .map file."),
+        robots: int = typer.Option(..., "--robots", help="Number of mobile robots N."),
+        pickups: int = typer.Option(..., "--pickups", help="Number of pickup points K (one group each)."),
+        drops: int = typer.Option(..., "--drops", help="Number of drop points M."),
+        bay: int = typer.Option(3, "--bay", help="Waiting-bay cells per drop point."),
+        loading_cells: int | None = typer.Option(None, "--loading-cells",
+                                                 help="Loading cells per pickup point (default: one per robot)."),
+        demand: str = typer.Option("dirichlet", "--demand", help="uniform, dirichlet or 'p1,p2,...'."),
+        drop_table: str | None = typer.Option(None, "--drop-table", help="Rows 'q11,q12;q21,q22' (default: drawn)."),
+        utilisation: float = typer.Option(0.8, "--utilisation", help="Load of the busiest drop point."),
+        service_time: int = typer.Option(55, "--service-time", help="Transfer time at a drop point (s)."),
+        load_time: int = typer.Option(5, "--load-time", help="Loading time at a pickup point (s)."),
+        seed: int = typer.Option(0, "--seed", help="Seed: the same seed writes the same file."),
+        out: Path = typer.Option(..., "--out", help="Output .toml file."),
+    ) -> None:
+        """Generate a scenario for any MovingAI map; the file passes 'scenario check'."""
+        from mrsched.world.generate import GenerateRequest, generate_scenario
+        from mrsched.world.scenario import scenario_from_dict
+
+        req = GenerateRequest(map_file=map_file, robots=robots, pickups=pickups, drops=drops, bay=bay,
+                              loading_cells=loading_cells, demand=demand, drop_table=drop_table,
+                              utilisation=utilisation, service_time_s=service_time, load_time_s=load_time,
+                              seed=seed)
+        text = generate_scenario(req, out)
+        import tomllib
+
+        scenario_from_dict(tomllib.loads(text), source=str(out), base_dir=out.resolve().parent)  # nothing half-written
+        try:
+            out.write_text(text)
+        except OSError as e:
+            raise InputError(f"cannot write: {e.strerror}", where=f"--out {out}") from None
+        typer.echo(f"wrote {out}: {robots} robots, {pickups} pickup points, {drops} drop points")

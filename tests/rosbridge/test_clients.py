@@ -41,7 +41,7 @@ def ros_pair(server):
 
 def test_roslibpy_topics_services_and_rosapi(ros_pair, server):
     roslibpy, a, b = ros_pair
-    assert "/rosout" in a.get_topics()
+    assert "/py_chatter" not in a.get_topics()
     got_a, got_b = [], []
     sub_a = roslibpy.Topic(a, "/py_chatter", "std_msgs/String")
     sub_a.subscribe(got_a.append)
@@ -69,6 +69,18 @@ def test_roslibpy_topics_services_and_rosapi(ros_pair, server):
     res = roslibpy.Service(a, "/py_add", "rospy_tutorials/AddTwoInts").call(
         roslibpy.ServiceRequest({"a": 20, "b": 22}), timeout=5)
     assert res["sum"] == 42
+
+    # a handler answering False (roslibpy sends result: false): the caller still gets its values
+    def add_falsy(request, response):
+        response["sum"] = request["a"] + request["b"]
+        return False
+
+    srv_f = roslibpy.Service(b, "/py_add_falsy", "rospy_tutorials/AddTwoInts")
+    srv_f.advertise(add_falsy)
+    assert _wait(lambda: "/py_add_falsy" in a.get_services())
+    res = roslibpy.Service(a, "/py_add_falsy", "rospy_tutorials/AddTwoInts").call(
+        roslibpy.ServiceRequest({"a": 1, "b": 2}), timeout=5)
+    assert res["sum"] == 3
 
     # rosapi: time and params (JSON strings on the wire)
     t = a.get_time()

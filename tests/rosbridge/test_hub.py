@@ -170,7 +170,25 @@ def test_token_guard_wraps_sync_and_async_handlers():
                 await hub.call(name, {"token": "guess"})
 
     run(main())
-    assert isinstance(CallContext, type)
+
+
+def test_handlers_learn_who_called_them():
+    """``ctx`` names the canonical service and the calling connection (``None`` for server-side calls)."""
+    seen: list[CallContext] = []
+
+    async def main():
+        hub = Hub()
+        hub.attach_loop()
+        hub.advertise_service("who", "x/Who", lambda args, ctx: seen.append(ctx) or {"client": ctx.client})
+        assert await hub.call("/who") == {"client": None}
+        conn = hub.connect()
+        await hub.receive(conn, json.dumps({"op": "call_service", "id": 1, "service": "who"}))
+        await asyncio.sleep(0.01)
+        reply = json.loads(conn.queue[0][0])
+        assert reply["values"] == {"client": conn.id} and reply["service"] == "who"
+
+    run(main())
+    assert [c.service for c in seen] == ["/who", "/who"] and seen[0].hub is seen[1].hub
 
 
 def test_unsendable_message_is_not_latched():

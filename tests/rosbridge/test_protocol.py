@@ -122,6 +122,12 @@ def test_client_advertised_service_is_forwarded(raw):
     resp = caller.expect(lambda m: m.get("id") == "x1")
     assert resp == {"op": "service_response", "id": "x1", "service": "/add_two_ints", "values": {"sum": 5},
                     "result": True}
+    # result false with object values: the values are the response, as rosbridge_suite forwards them
+    caller.send({"op": "call_service", "id": "x1b", "service": "/add_two_ints", "args": {"a": 2, "b": 2}})
+    fwd = provider.expect(lambda m: m.get("op") == "call_service")
+    provider.send({"op": "service_response", "id": fwd["id"], "values": {"sum": 4}, "result": False})
+    resp = caller.expect(lambda m: m.get("id") == "x1b")
+    assert resp["result"] is True and resp["values"] == {"sum": 4}
     # a failing provider answer arrives as an error string with result false
     caller.send({"op": "call_service", "id": "x2", "service": "add_two_ints", "args": {"a": 1}})
     fwd = provider.expect(lambda m: m.get("op") == "call_service")

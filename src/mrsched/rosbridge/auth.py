@@ -1,4 +1,4 @@
-"""The operator token: writes (study admin, later supervisor overrides) need it; any service can require it."""
+"""The operator token: writes (study admin, supervisor overrides) need it; any service or action can require it."""
 
 from __future__ import annotations
 

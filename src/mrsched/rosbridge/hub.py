@@ -1,7 +1,7 @@
-"""The rosbridge core: an in-process hub of topics, services and params that speaks rosbridge v2 JSON.
+"""The rosbridge core: an in-process hub of topics, services, actions and params that speaks rosbridge v2.
 
 One :class:`Hub` serves every WebSocket connection of a ``mrsched serve`` process and every server-side
-"app" plugged into it (the user study; later the warehouse supervisor). Apps use the Python API:
+app plugged into it (the user study, the live supervisor). Apps use the Python API:
 
 * ``hub.advertise(topic, type, latch=...)`` and ``hub.publish(topic, msg)`` — ``publish`` is thread-safe
   and never blocks: called from a thread other than the hub's event loop it is handed over with
@@ -10,15 +10,12 @@ One :class:`Hub` serves every WebSocket connection of a ``mrsched serve`` proces
 * ``hub.advertise_service(name, type, handler)`` — ``handler(args, ctx)`` returns (or, if async, resolves
   to) the response ``values`` dict; raising :class:`ServiceError` answers ``result: false`` with its text.
   ``threaded=True`` runs a blocking sync handler in a worker thread.
+* ``hub.advertise_action(name, type, handler)`` — see :mod:`mrsched.rosbridge.actions`.
 
-Every connection has a bounded outgoing queue: messages of non-latched topics are dropped oldest-first
-when it is full, messages of latched topics replace their own older queued copy, and replies (service
-responses, forwarded calls) are never dropped — a client that lets those pile up past a hard limit is
-disconnected. A slow client therefore never grows a backlog and never slows anybody else down.
-
-Protocol notes (docs/rosbridge.md has the full list): names are accepted with or without a leading slash
-and echoed in the client's own spelling; ``pkg/msg/Type`` and ``pkg/Type`` name the same type; the hub
-never sends ``status`` or ``fragment`` ops; a malformed message is logged and the connection stays open.
+The parts: :mod:`~mrsched.rosbridge.wire` (names, JSON/CBOR, fragments), :mod:`~mrsched.rosbridge.connection`
+(a client's bounded queue, throttling), :mod:`~mrsched.rosbridge.ops` and :mod:`~mrsched.rosbridge.actions`
+(the client ops). This module holds the shared state and the server-side API. docs/rosbridge.md lists what
+is supported, op by op.
 """
 
 from __future__ import annotations
@@ -26,56 +23,36 @@ from __future__ import annotations
 import asyncio
 import inspect
 import itertools
-import json
 import logging
 import threading
-from collections import deque
+import time
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from mrsched.rosbridge.actions import ActionOps, _Action, _Goal
+from mrsched.rosbridge.connection import Connection, Subscription
+from mrsched.rosbridge.ops import TopicServiceOps
+from mrsched.rosbridge.wire import (
+    SERVER,
+    JsonDict,
+    Payload,
+    ProtocolError,
+    RawEncoder,
+    ServiceError,
+    decode,
+    encode,
+    norm_name,
+    norm_type,
+    render,
+)
+
+__all__ = ["SERVER", "CallContext", "Connection", "Hub", "JsonDict", "ProtocolError", "ServiceError", "encode",
+           "norm_name", "norm_type"]
+
 log = logging.getLogger(__name__)
 
-SERVER = "<server>"  # the advertiser/provider id of server-side (Python) code
-
-JsonDict = dict[str, Any]
 ServiceHandler = Callable[[JsonDict, "CallContext"], JsonDict | None | Awaitable[JsonDict | None]]
-
-
-class ServiceError(Exception):
-    """Raised by a service handler: the caller gets ``result: false`` with this message as ``values``."""
-
-
-class ProtocolError(Exception):
-    """A client message the hub cannot act on; logged, never fatal to the connection."""
-
-
-def norm_name(name: Any, what: str = "topic") -> str:
-    """Canonical topic/service/param name: a non-empty string with exactly one leading slash."""
-    if not isinstance(name, str) or not name.strip("/"):
-        raise ProtocolError(f"{what} must be a non-empty string, got {name!r}")
-    return "/" + name.lstrip("/")
-
-
-def norm_type(type_: Any) -> str | None:
-    """``pkg/msg/Name``, ``pkg/srv/Name`` and ``pkg/Name`` compare equal; ``None``/``""`` means unknown."""
-    if type_ is None or type_ == "":
-        return None
-    if not isinstance(type_, str):
-        raise ProtocolError(f"type must be a string, got {type_!r}")
-    parts = type_.strip("/").split("/")
-    if len(parts) == 3 and parts[1] in ("msg", "srv", "action"):
-        parts = [parts[0], parts[2]]
-    return "/".join(parts)
-
-
-def _reject_constant(name: str) -> Any:
-    raise ProtocolError(f"{name} is not JSON (rosbridge clients could not parse it)")
-
-
-def encode(obj: JsonDict) -> str:
-    """Compact ASCII-only JSON (rosbridge clients expect text frames)."""
-    return json.dumps(obj, ensure_ascii=True, separators=(",", ":"), allow_nan=False)
 
 
 @dataclass
@@ -88,12 +65,6 @@ class CallContext:
 
 
 @dataclass
-class _Subscription:
-    spelling: str  # the client's spelling of the topic name
-    ids: set[str | None] = field(default_factory=set)
-
-
-@dataclass
 class _Topic:
     name: str
     type: str | None = None  # as first declared
@@ -102,7 +73,7 @@ class _Topic:
     exclusive: bool = False  # only server-side code may publish (clients' publishes are refused)
     latched: JsonDict | None = None
     advertisers: set[str] = field(default_factory=set)
-    subscribers: dict[str, _Subscription] = field(default_factory=dict)
+    subscribers: dict[str, Subscription] = field(default_factory=dict)
     callbacks: list[Callable[[JsonDict], Any]] = field(default_factory=list)
 
     def idle(self) -> bool:
@@ -119,67 +90,19 @@ class _Service:
     threaded: bool = False
 
 
-class Connection:
-    """One WebSocket client's state in the hub: its outgoing queue and what it owns."""
-
-    def __init__(self, hub: Hub, cid: str, max_queue: int) -> None:
-        self.hub = hub
-        self.id = cid
-        self.max_queue = max_queue
-        self.hard_limit = 4 * max_queue
-        # items: (text, key); key None = reply (never dropped), ("pub", t) droppable, ("latch", t) coalesced
-        self.queue: deque[tuple[str, tuple[str, str] | None]] = deque()
-        self.wakeup = asyncio.Event()
-        self.closed = False
-        self.dropped = 0
-        self.advertised: set[str] = set()
-        self.services: set[str] = set()
-        self.tasks: set[asyncio.Task] = set()
-
-    # -- outgoing queue (loop thread only) --------------------------------------------------------
-    def push(self, text: str, key: tuple[str, str] | None = None) -> None:
-        if self.closed:
-            return
-        q = self.queue
-        if key is not None and key[0] == "latch":
-            for i, (_, k) in enumerate(q):
-                if k == key:
-                    del q[i]
-                    self.dropped += 1
-                    break
-        if len(q) >= self.max_queue:  # drop the oldest message of a non-latched topic
-            for i, (_, k) in enumerate(q):
-                if k is not None and k[0] == "pub":
-                    del q[i]
-                    self.dropped += 1
-                    break
-        if len(q) >= self.hard_limit:
-            log.warning("client %s is not reading its replies; disconnecting it", self.id)
-            self.closed = True
-            q.clear()
-        else:
-            q.append((text, key))
-        self.wakeup.set()
-
-    async def next_message(self) -> str | None:
-        """The next text to send, or ``None`` once the connection is closed."""
-        while not self.queue:
-            if self.closed:
-                return None
-            self.wakeup.clear()
-            await self.wakeup.wait()
-        return self.queue.popleft()[0]
-
-
-class Hub:
-    """Topics, services and params shared by every connection and every server-side app."""
+class Hub(TopicServiceOps, ActionOps):
+    """Topics, services, actions and params shared by every connection and every server-side app."""
 
     def __init__(self, *, max_queue: int = 256, max_message_bytes: int = 4 * 1024 * 1024) -> None:
         self.max_queue = max_queue
         self.max_message_bytes = max_message_bytes
         self.params: dict[str, Any] = {}
+        self.raw_encoder: RawEncoder | None = None  # (type, msg) -> CDR bytes, for "cbor-raw" subscribers
         self._topics: dict[str, _Topic] = {}
         self._services: dict[str, _Service] = {}
+        self._actions: dict[str, _Action] = {}
+        self._goals: dict[str, _Goal] = {}
+        self._goal_tasks: set[asyncio.Task] = set()
         self._conns: dict[str, Connection] = {}
         self._pending: dict[str, tuple[asyncio.Future, str]] = {}  # forwarded call id -> (future, provider)
         self._ids = itertools.count(1)
@@ -299,6 +222,7 @@ class Hub:
             "queues": {c.id: {"depth": len(c.queue), "dropped": c.dropped} for c in conns},
             "topics": len(self._topics),
             "services": len(self._services),
+            "actions": len(self._actions),
         }
 
     # ================================================================ connections
@@ -310,13 +234,15 @@ class Hub:
         return conn
 
     def disconnect(self, conn: Connection) -> None:
-        """Forget everything ``conn`` owned: subscriptions, advertisements, services, pending calls."""
+        """Forget everything ``conn`` owned: subscriptions, advertisements, services, actions, pending calls."""
         if self._conns.pop(conn.id, None) is None:
             return
         conn.closed = True
         conn.wakeup.set()
         for t in list(self._topics.values()):
-            t.subscribers.pop(conn.id, None)
+            sub = t.subscribers.pop(conn.id, None)
+            if sub is not None:
+                sub.cancel()
             if conn.id in t.advertisers:
                 self._unadvertise(conn.id, t.name)
             elif t.idle():
@@ -330,6 +256,7 @@ class Hub:
                 self._pending.pop(cid, None)
                 if not fut.done():
                     fut.set_result((False, "service provider disconnected"))
+        self._forget_actions_of(conn)
         for task in conn.tasks:
             task.cancel()
         log.debug("client %s disconnected", conn.id)
@@ -344,173 +271,41 @@ class Hub:
                     data = bytes(data).decode("utf-8")
                 except UnicodeDecodeError as e:
                     raise ProtocolError(f"binary frame is not UTF-8 JSON: {e}") from None
-            try:
-                msg = json.loads(data, parse_constant=_reject_constant)
-            except (json.JSONDecodeError, RecursionError) as e:
-                raise ProtocolError(f"malformed JSON: {e}") from None
+            msg = decode(data)
             if not isinstance(msg, dict):
                 raise ProtocolError("message must be a JSON object")
-            op = msg.get("op")
-            handler = self._ops.get(op) if isinstance(op, str) else None
-            if handler is None:
-                raise ProtocolError(f"unknown op {op!r}")
-            handler(self, conn, msg)
+            self._dispatch(conn, msg)
         except ProtocolError as e:
             log.error("client %s: %s", conn.id, e)
         except Exception:  # a bug must not take the connection down
             log.exception("client %s: internal error handling a message", conn.id)
 
-    # ================================================================ ops
-    @staticmethod
-    def _id(msg: JsonDict) -> Any:
-        mid = msg.get("id")
-        return mid if isinstance(mid, str | int | float) and not isinstance(mid, bool) else None
-
-    def _op_advertise(self, conn: Connection, msg: JsonDict) -> None:
-        name = norm_name(msg.get("topic"))
-        t = self._topics.get(name)
-        if t is not None and t.exclusive:
-            raise ProtocolError(f"advertise {name}: only the server publishes on this topic")
-        self._advertise(conn.id, name, msg.get("type"), bool(msg.get("latch", False)))
-        conn.advertised.add(name)
-
-    def _op_unadvertise(self, conn: Connection, msg: JsonDict) -> None:
-        name = norm_name(msg.get("topic"))
-        self._unadvertise(conn.id, name)
-        conn.advertised.discard(name)
-
-    def _op_publish(self, conn: Connection, msg: JsonDict) -> None:
-        name = norm_name(msg.get("topic"))
-        body = msg.get("msg", {})
-        if not isinstance(body, dict):
-            raise ProtocolError(f"publish on {name}: msg must be an object")
-        t = self._topics.get(name)
-        if t is not None and t.exclusive:
-            raise ProtocolError(f"publish on {name}: only the server publishes on this topic")
-        latch = msg.get("latch")
-        self._publish(name, body, None if latch is None else bool(latch), conn.id)
-
-    def _op_subscribe(self, conn: Connection, msg: JsonDict) -> None:
-        spelling = msg.get("topic")
-        name = norm_name(spelling)
-        t = self._topic(name, msg.get("type"))
-        sub = t.subscribers.get(conn.id)
-        if sub is None:
-            sub = t.subscribers[conn.id] = _Subscription(spelling)
-        sub.spelling = spelling
-        sub.ids.add(self._id(msg))
-        if t.latched is not None:
-            conn.push(encode({"op": "publish", "topic": spelling, "msg": t.latched}), ("latch", name))
-
-    def _op_unsubscribe(self, conn: Connection, msg: JsonDict) -> None:
-        name = norm_name(msg.get("topic"))
-        t = self._topics.get(name)
-        sub = t.subscribers.get(conn.id) if t else None
-        if sub is None:
-            return
-        sid = self._id(msg)
-        if sid is None:
-            sub.ids.clear()
-        else:
-            sub.ids.discard(sid)
-        if not sub.ids:
-            del t.subscribers[conn.id]
-            if t.idle():
-                self._topics.pop(name, None)
-
-    def _op_call_service(self, conn: Connection, msg: JsonDict) -> None:
-        spelling = msg.get("service")
-        mid = self._id(msg)
-
-        def reply(ok: bool, values: Any) -> None:
-            out: JsonDict = {"op": "service_response", "service": spelling, "values": values, "result": ok}
-            if mid is not None:
-                out["id"] = mid
-            conn.push(encode(out))
-
-        try:
-            name = norm_name(spelling, "service")
-            args = msg.get("args", {})
-            if args is None or args == []:
-                args = {}
-            if not isinstance(args, dict):
-                raise ProtocolError("args must be an object")
-            timeout = msg.get("timeout")
-            if timeout is not None and (
-                isinstance(timeout, bool) or not isinstance(timeout, int | float) or timeout <= 0
-            ):
-                raise ProtocolError(f"timeout must be a positive number of seconds, got {timeout!r}")
-        except ProtocolError as e:
-            log.error("client %s: call_service: %s", conn.id, e)
-            reply(False, str(e))
-            return
-
-        async def run() -> None:
-            ok, values = await self._call(name, args, timeout, conn.id)
-            reply(ok, values)
-
-        task = asyncio.get_running_loop().create_task(run())
-        conn.tasks.add(task)
-        task.add_done_callback(conn.tasks.discard)
-
-    def _op_service_response(self, conn: Connection, msg: JsonDict) -> None:
-        cid = msg.get("id")
-        entry = self._pending.get(cid) if isinstance(cid, str) else None
-        if entry is None or entry[1] != conn.id:
-            raise ProtocolError(f"service_response with unknown id {cid!r}")
-        fut, _ = self._pending.pop(cid)
-        ok = msg.get("result", True) is not False
-        values = msg.get("values", {})
-        if ok and values is None:
-            values = {}
-        if ok and not isinstance(values, dict):
-            ok, values = False, "provider returned non-object values"
-        if not ok and not isinstance(values, str):
-            values = json.dumps(values) if values is not None else "service call failed"
-        if not fut.done():
-            fut.set_result((ok, values))
-
-    def _op_advertise_service(self, conn: Connection, msg: JsonDict) -> None:
-        spelling = msg.get("service")
-        name = norm_name(spelling, "service")
-        old = self._services.get(name)
-        if old is not None and old.provider == SERVER:
-            raise ProtocolError(f"service {name} is provided by the server and cannot be replaced")
-        if old is not None and old.provider != conn.id:
-            log.warning("service %s: client %s replaces client %s", name, conn.id, old.provider)
-            prev = self._conns.get(old.provider)
-            if prev is not None:
-                prev.services.discard(name)
-        self._services[name] = _Service(name, msg.get("type"), conn.id, spelling)
-        conn.services.add(name)
-
-    def _op_unadvertise_service(self, conn: Connection, msg: JsonDict) -> None:
-        name = norm_name(msg.get("service"), "service")
-        svc = self._services.get(name)
-        if svc is None or svc.provider != conn.id:
-            raise ProtocolError(f"unadvertise_service {name}: not advertised by this client")
-        del self._services[name]
-        conn.services.discard(name)
-        for cid, (fut, provider) in list(self._pending.items()):
-            if provider == conn.id and not fut.done():
-                self._pending.pop(cid, None)
-                fut.set_result((False, "service was unadvertised"))
-
-    def _op_ignored(self, conn: Connection, msg: JsonDict) -> None:
-        log.debug("client %s: op %s accepted and ignored", conn.id, msg.get("op"))
+    def _dispatch(self, conn: Connection, msg: JsonDict) -> None:
+        op = msg.get("op")
+        handler = self._ops.get(op) if isinstance(op, str) else None
+        if handler is None:
+            raise ProtocolError(f"unknown op {op!r}")
+        handler(self, conn, msg)
 
     _ops: dict[str, Callable[[Hub, Connection, JsonDict], None]] = {
-        "advertise": _op_advertise,
-        "unadvertise": _op_unadvertise,
-        "publish": _op_publish,
-        "subscribe": _op_subscribe,
-        "unsubscribe": _op_unsubscribe,
-        "call_service": _op_call_service,
-        "service_response": _op_service_response,
-        "advertise_service": _op_advertise_service,
-        "unadvertise_service": _op_unadvertise_service,
-        "set_level": _op_ignored,
-        "auth": _op_ignored,
+        "advertise": TopicServiceOps._op_advertise,
+        "unadvertise": TopicServiceOps._op_unadvertise,
+        "publish": TopicServiceOps._op_publish,
+        "subscribe": TopicServiceOps._op_subscribe,
+        "unsubscribe": TopicServiceOps._op_unsubscribe,
+        "call_service": TopicServiceOps._op_call_service,
+        "service_response": TopicServiceOps._op_service_response,
+        "advertise_service": TopicServiceOps._op_advertise_service,
+        "unadvertise_service": TopicServiceOps._op_unadvertise_service,
+        "fragment": TopicServiceOps._op_fragment,
+        "send_action_goal": ActionOps._op_send_action_goal,
+        "cancel_action_goal": ActionOps._op_cancel_action_goal,
+        "advertise_action": ActionOps._op_advertise_action,
+        "unadvertise_action": ActionOps._op_unadvertise_action,
+        "action_feedback": ActionOps._op_action_feedback,
+        "action_result": ActionOps._op_action_result,
+        "set_level": TopicServiceOps._op_ignored,
+        "auth": TopicServiceOps._op_ignored,
     }
 
     # ================================================================ internals (loop thread)
@@ -542,6 +337,20 @@ class Hub:
         if t.idle():
             self._topics.pop(name, None)
 
+    def _render_publish(self, t: _Topic, spelling: str, body: JsonDict, compression: str,
+                        fragment_size: int | None, text: str | None = None) -> Payload:
+        """One subscriber's payload of a ``publish``; ``cbor-raw`` carries the CDR bytes when they can be made."""
+        obj: JsonDict = {"op": "publish", "topic": spelling, "msg": body}
+        if compression == "cbor-raw":
+            raw = self.raw_encoder(t.type or "", body) if (self.raw_encoder and t.type) else None
+            if raw is None:
+                log.warning("topic %s: no CDR encoding for type %r; sending cbor instead of cbor-raw",
+                            t.name, t.type)
+            else:
+                secs, nsecs = divmod(time.time_ns(), 1_000_000_000)
+                obj["msg"] = {"secs": secs, "nsecs": nsecs, "bytes": raw}
+        return render(obj, compression, fragment_size, text)
+
     def _publish(self, name: str, body: JsonDict, latch: bool | None, sender: str | None) -> None:
         t = self._topics.get(name)
         if t is None:
@@ -554,16 +363,20 @@ class Hub:
         if latched:
             t.latched = body
         key = ("latch" if latched else "pub", name)
-        cache: dict[str, str] = {name: first}
+        cache: dict[tuple[str, str, int | None], Payload] = {}
         try:
             for cid, sub in list(t.subscribers.items()):
                 conn = self._conns.get(cid)
                 if conn is None:
                     continue
-                text = cache.get(sub.spelling)
-                if text is None:
-                    text = cache[sub.spelling] = encode({"op": "publish", "topic": sub.spelling, "msg": body})
-                conn.push(text, key)
+                opts = sub.options()
+                ck = (sub.spelling, opts.compression, opts.fragment_size)
+                payload = cache.get(ck)
+                if payload is None:
+                    text = first if sub.spelling == name and opts.compression == "none" else None
+                    payload = cache[ck] = self._render_publish(t, sub.spelling, body, opts.compression,
+                                                               opts.fragment_size, text)
+                conn.deliver(sub, payload, key)
         except (TypeError, ValueError) as e:
             raise ProtocolError(f"publish on {name}: message is not JSON-serialisable ({e})") from None
         for cb in list(t.callbacks):

@@ -1,9 +1,12 @@
 """The HTTP + rosbridge WebSocket server: a starlette app around one :class:`~mrsched.rosbridge.hub.Hub`.
 
-``create_app(hub)`` serves the WebSocket on ``/`` (where rosbridge clients connect by default, as
-``ws://host:9090``) and the pages of ``mrsched/web`` over HTTP. Apps plug in with ``on_startup``
-callbacks, which run on the server's event loop after the hub is bound to it. ``ServerThread`` runs
-the whole thing with uvicorn in a background thread (tests, ``mrsched study simulate``).
+``create_app(hub, static_dir=...)`` serves the WebSocket on ``/`` (where rosbridge clients connect by default,
+as ``ws://host:9090``) and the files of ``static_dir`` over HTTP. The caller says which pages to serve
+(``cli/serve.py`` passes the package's ``web`` directory); left out, the package's ``web`` data directory is
+served, found as a resource of the ``mrsched`` distribution (no other mrsched module is imported), and
+``static_dir=False`` serves no pages at all. Apps plug in with ``on_startup`` callbacks, which run on the
+server's event loop after the hub is bound to it. ``ServerThread`` runs the whole thing with uvicorn in a
+background thread (tests, ``mrsched study simulate``).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ StartupHook = Callable[[], Any | Awaitable[Any]]
 
 
 def web_dir() -> Path:
-    """The packaged static pages (``mrsched/web``)."""
+    """The packaged static pages (``mrsched/web``, a data directory: nothing is imported from it)."""
     return Path(str(resources.files("mrsched") / "web"))
 
 
@@ -43,10 +46,14 @@ async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
 
     async def writer() -> None:
         while True:
-            text = await conn.next_message()
-            if text is None:
+            frames = await conn.next_frames()
+            if frames is None:
                 break
-            await websocket.send_text(text)
+            for frame in frames:  # one message, or the fragments of one message, back to back
+                if isinstance(frame, bytes):
+                    await websocket.send_bytes(frame)
+                else:
+                    await websocket.send_text(frame)
         with contextlib.suppress(Exception):
             await websocket.close()
 
@@ -73,9 +80,12 @@ async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
 
 
 def create_app(
-    hub: Hub, *, on_startup: Iterable[StartupHook] = (), static_dir: Path | None = None
+    hub: Hub, *, on_startup: Iterable[StartupHook] = (), static_dir: Path | str | None | bool = None
 ) -> Starlette:
-    """The ASGI app: rosbridge on ``ws://HOST:PORT/``, pages under ``/`` (``/`` redirects to the index)."""
+    """The ASGI app: rosbridge on ``ws://HOST:PORT/``, the files of ``static_dir`` under ``/``.
+
+    ``/`` redirects to ``/index.html``. ``static_dir=None`` serves the packaged ``web`` pages, ``False`` none.
+    """
     hooks = list(on_startup)
 
     @contextlib.asynccontextmanager
@@ -93,11 +103,10 @@ def create_app(
     async def index(request: Any) -> RedirectResponse:
         return RedirectResponse("/index.html")
 
-    routes = [
-        WebSocketRoute("/", ws),
-        Route("/", index),
-        Mount("/", StaticFiles(directory=str(static_dir or web_dir()), html=True)),
-    ]
+    routes: list[Any] = [WebSocketRoute("/", ws)]
+    if static_dir is not False:
+        routes.append(Route("/", index))
+        routes.append(Mount("/", StaticFiles(directory=str(static_dir or web_dir()), html=True)))
     return Starlette(routes=routes, lifespan=lifespan)
 
 

@@ -59,7 +59,7 @@ def test_roslibpy_sees_poses_at_the_published_rate_and_overrides_need_the_token(
         topic = roslibpy.Topic(ros, "/mrsched/robots/poses", "geometry_msgs/PoseArray")
         topic.subscribe(on_poses)
         deadline = time.monotonic() + 10
-        while run.sim.stats["moves"] == 0 and time.monotonic() < deadline:  # the first tasks get going
+        while run.sim.counters().moves == 0 and time.monotonic() < deadline:  # the first tasks get going
             time.sleep(0.05)
         with lock:
             got.clear()
@@ -218,10 +218,10 @@ def test_speed_and_rate_are_checked():
 def test_study_mode_keeps_the_true_demand_off_the_wire_and_bad_runs_fail_early():
     hub = Hub()
     guard = TokenGuard(TOKEN)
-    shown = LiveRun(hub, SimConfig(scheduler="darts", tasks=5), guard)._scheduler()
+    shown = LiveRun(hub, SimConfig(scheduler="darts", tasks=5), guard).messages()["scheduler"]
     assert shown["true_p"] == [0.3, 0.1, 0.05, 0.05, 0.5] and shown["hidden"] is False
     assert len(shown["estimates"]) == 5 and sorted(shown["kappa"]) == [0, 1, 2, 3, 4]
-    hidden = LiveRun(Hub(), SimConfig(scheduler="darts", tasks=5), guard, hide_truth=True)._scheduler()
+    hidden = LiveRun(Hub(), SimConfig(scheduler="darts", tasks=5), guard, hide_truth=True).messages()["scheduler"]
     assert hidden["true_p"] is None and hidden["hidden"] is True
     assert "0.3" not in json.dumps(hidden)
     with pytest.raises(InputError, match="scheduler"):

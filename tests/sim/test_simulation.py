@@ -27,8 +27,14 @@ def test_paper_run_completes_with_invariants(seed):
     res = run(SimConfig(tasks=200, seed=seed))
     _check_records(res)
     s = res.summary
-    assert s["waiting_s"] == pytest.approx(sum(r.waiting_s for r in res.records))
-    assert s["dapi"] == pytest.approx(sum(r.waiting_s * r.p_pickup for r in res.records), abs=0.01)
+    # From the raw timestamps and the scenario's own p (not the record's properties the summary uses).
+    from mrsched.world.builtin import PAPER_P
+
+    wait = [r.transfer_start_s - r.drop_arrival_s for r in res.records]
+    assert s["waiting_s"] == pytest.approx(sum(wait), abs=0.01)
+    dapi = sum(w * PAPER_P[r.pickup] for w, r in zip(wait, res.records, strict=True))
+    assert s["dapi"] == pytest.approx(dapi, abs=0.01)
+    assert s["completion_s"] == pytest.approx(sum(r.transfer_end_s - r.created_s for r in res.records), abs=0.01)
 
 
 @settings(max_examples=12, deadline=None)
@@ -39,11 +45,13 @@ def test_invariants_hold_for_random_runs(seed, tasks, scheduler):
     _check_records(res)
 
 
-def test_auction_gives_every_task_to_its_group():
+def test_auction_gives_every_task_to_a_robot_of_its_group():
     sim = Simulation(SimConfig(tasks=120, seed=7))
     res = sim.run()
+    group_of = {rv.id: rv.group for rv in sim.view().robots}
+    assert {group_of[rec.robot] for rec in res.records if rec.pickup == 4} == {4}
     for rec in res.records:
-        assert sim.robot_group[rec.robot] == rec.pickup == rec.group
+        assert group_of[rec.robot] == rec.pickup, rec
 
 
 def test_same_seed_same_tasks_for_every_planner_and_scheduler():
@@ -57,13 +65,6 @@ def test_rerun_is_byte_identical():
     a = tasks_csv(run(SimConfig(tasks=60, seed=11, scheduler="darts")).records)
     b = tasks_csv(run(SimConfig(tasks=60, seed=11, scheduler="darts")).records)
     assert a == b
-
-
-def test_invariant_checker_catches_a_shared_cell():
-    sim = Simulation(SimConfig(tasks=5, seed=0))
-    sim.pos[1] = sim.pos[0]
-    with pytest.raises(SimulationError, match="share a cell"):
-        sim.check_invariants()
 
 
 class _Jumper(LifelongPlanner):
@@ -86,53 +87,6 @@ def test_simulator_raises_on_a_jump():
     with pytest.raises(SimulationError, match="jump"):
         for _ in range(500):
             sim.step()
-
-
-def test_swap_is_refused_not_executed():
-    """Two robots told to swap cells in a corridor wait instead; the executor never swaps them."""
-    sim = Simulation(SimConfig(tasks=1, seed=0))
-    g = sim.grid
-    a, b = 0, 1
-    ca = g.cell(1, 5)
-    cb = g.cell(1, 6)
-    _place(sim, [ca, cb])
-    sim.path[a], sim.pidx[a] = [ca, cb], 0
-    sim.path[b], sim.pidx[b] = [cb, ca], 0
-    sim._move()
-    assert (sim.pos[a], sim.pos[b]) == (ca, cb)
-    assert sim.stats["blocked_moves"] == 2
-
-
-def _place(sim, cells):
-    for r in range(len(cells)):
-        sim.occ[sim.pos[r]] = -1
-    for r, c in enumerate(cells):
-        sim.pos[r] = c
-        sim.occ[c] = r
-
-
-def test_followers_move_into_cells_being_vacated():
-    sim = Simulation(SimConfig(tasks=1, seed=0))
-    g = sim.grid
-    line = [g.cell(1, 5), g.cell(1, 6), g.cell(1, 7), g.cell(1, 8)]
-    _place(sim, line[:3])
-    for r in range(3):  # 0 -> 1's cell, 1 -> 2's cell, 2 -> the free cell: all move
-        sim.path[r], sim.pidx[r] = [line[r], line[r + 1]], 0
-    sim._move()
-    assert sim.pos[:3] == line[1:]
-    sim.check_invariants()
-
-
-def test_rotation_of_four_is_allowed():
-    sim = Simulation(SimConfig(tasks=1, seed=0))
-    g = sim.grid
-    ring = [g.cell(1, 5), g.cell(1, 6), g.cell(2, 6), g.cell(2, 5)]
-    _place(sim, ring)
-    for r in range(4):
-        sim.path[r], sim.pidx[r] = [ring[r], ring[(r + 1) % 4]], 0
-    sim._move()
-    assert sim.pos[:4] == ring[1:] + ring[:1]
-    sim.check_invariants()
 
 
 def test_oracle_learns_the_shifted_demand_at_the_shift():

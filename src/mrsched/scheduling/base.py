@@ -58,6 +58,13 @@ class Scheduler(ABC):
     def choose(self, drop: int, waiting: Sequence[WaitingRobot], t: float) -> WaitingRobot:
         """Return one element of ``waiting`` (never empty) to serve next at drop point ``drop``."""
 
+    def on_demand_shift(self, true_p: Sequence[float]) -> None:  # noqa: B027
+        """The generator's true demand changed (a non-stationary scenario). Only an oracle may use it."""
+
+    def applied_overrides(self) -> list[dict[str, Any]]:
+        """The human overrides applied so far (JSON-able dicts); a plain scheduler applies none."""
+        return []
+
     def snapshot(self) -> dict[str, Any]:
         """What the scheduler believes now (e.g. κ and demand estimates), recorded over time; JSON-able."""
         return {}

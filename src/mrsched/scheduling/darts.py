@@ -178,6 +178,6 @@ class OracleScheduler(DartsScheduler):
             raise InputError("the oracle scheduler needs the true pickup probabilities (true_p)")
         super().__init__(estimator=KnownDemand(true_p), history=history)
 
-    def set_true_p(self, true_p: Sequence[float]) -> None:
+    def on_demand_shift(self, true_p: Sequence[float]) -> None:
         """The generator's demand changed (a non-stationary scenario): the oracle knows at once."""
         self.estimator = KnownDemand(true_p)

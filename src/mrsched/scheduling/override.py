@@ -60,11 +60,14 @@ class OverrideScheduler(Scheduler):
         """Pass the environment's feedback to the base scheduler."""
         self.base.on_task_allocated(task, group, t)
 
-    def set_true_p(self, true_p: Sequence[float]) -> None:
-        """Pass a change of the true demand on to a base scheduler that is told it (the oracle)."""
-        setter = getattr(self.base, "set_true_p", None)
-        if setter is not None:
-            setter(true_p)
+    def on_demand_shift(self, true_p: Sequence[float]) -> None:
+        """Pass a change of the true demand on to the base scheduler (the oracle uses it)."""
+        self.base.on_demand_shift(true_p)
+
+    def applied_overrides(self) -> list[dict[str, Any]]:
+        """Every override applied so far, with the base scheduler's own choice at that moment."""
+        with self._lock:
+            return list(self.log)
 
     def choose(self, drop: int, waiting: Sequence[WaitingRobot], t: float) -> WaitingRobot:
         """Apply a pending pin, else a live order, else the base scheduler's choice; log any override."""

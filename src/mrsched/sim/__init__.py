@@ -1,7 +1,8 @@
 """The warehouse simulator (docs/design.md §2): ``run(SimConfig(...))`` or step a ``Simulation`` yourself."""
 
 from mrsched.sim.config import SimConfig
-from mrsched.sim.engine import Simulation, SimulationError, run
+from mrsched.sim.engine import Simulation, run
+from mrsched.sim.errors import SimulationError
 from mrsched.sim.metrics import RunResult, tasks_csv, write_run
 
 __all__ = ["RunResult", "SimConfig", "Simulation", "SimulationError", "run", "tasks_csv", "write_run"]

@@ -18,7 +18,20 @@ from mrsched.planning.lifelong import LifelongPlanner, PlanRequest
 from mrsched.scheduling import make_scheduler
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot
 from mrsched.sim.config import SimConfig, run_streams
-from mrsched.sim.metrics import RunResult, summarize
+from mrsched.sim.errors import SimulationError
+from mrsched.sim.metrics import RunInfo, RunResult, summarize
+from mrsched.sim.moves import occupancy_problem, resolve_moves
+from mrsched.sim.view import (
+    DropView,
+    RobotState,
+    RobotView,
+    RunCounters,
+    SimView,
+    Tally,
+    TransferView,
+    WaitingView,
+    freeze_counters,
+)
 from mrsched.tasks.allocation import Bidder, SequentialAuction
 from mrsched.tasks.stream import generate_tasks, true_pickup_probability
 from mrsched.types import Deadline, Status, Task, TaskRecord
@@ -27,21 +40,21 @@ from mrsched.world.scenario import Scenario
 
 log = logging.getLogger(__name__)
 
-# Robot states.
-IDLE, RETURN, TO_PICKUP, LOADING, HOLD, TO_DROP, IN_BAY, SERVING = range(8)
-STATE_NAMES = ("idle", "returning", "to_pickup", "loading", "holding", "to_drop", "in_bay", "serving")
+IDLE, RETURN, TO_PICKUP, LOADING = RobotState.IDLE, RobotState.RETURNING, RobotState.TO_PICKUP, RobotState.LOADING
+HOLD, TO_DROP, IN_BAY, SERVING = RobotState.HOLDING, RobotState.TO_DROP, RobotState.IN_BAY, RobotState.SERVING
 DEADLOCK_STEPS = 3  # a robot blocked this many steps in a row replans around the robots in its way
 
 
-class SimulationError(RuntimeError):
-    """An invariant broke (shared cell, swap, jump, a task never done): the simulator stops at once."""
-
-
 class Simulation:
-    """One run of the warehouse; ``step()`` advances one second, ``run()`` until every task is done."""
+    """One run of the warehouse; ``step()`` advances one second, ``run()`` until every task is done.
+
+    ``scheduler`` and ``planner`` replace the ones ``cfg`` names; ``wrap_scheduler`` wraps the scheduler built
+    from ``cfg`` (the supervisor wraps it in the human-override wrapper). ``view()`` is the public read model.
+    """
 
     def __init__(self, cfg: SimConfig, scheduler: Scheduler | None = None,
-                 planner: LifelongPlanner | None = None) -> None:
+                 planner: LifelongPlanner | None = None,
+                 wrap_scheduler: Callable[[Scheduler], Scheduler] | None = None) -> None:
         cfg.check()
         self.cfg = cfg
         sc = cfg.scenario if isinstance(cfg.scenario, Scenario) else load_scenario(cfg.scenario)
@@ -51,6 +64,8 @@ class Simulation:
         self.tasks = generate_tasks(sc, cfg.tasks, rng_tasks)
         self.planner = planner or make_planner(cfg.planner, **cfg.planner_options)
         self.scheduler = scheduler or make_scheduler(cfg.scheduler, true_p=sc.p, **cfg.scheduler_options)
+        if wrap_scheduler is not None:
+            self.scheduler = wrap_scheduler(self.scheduler)
 
         # Robots, numbered group by group; robot k of group i loads at cell k of P_i and parks at its own cell.
         self.robot_group = sc.robot_groups()
@@ -66,7 +81,7 @@ class Simulation:
         self.goal: list[int] = list(self.parking)
         self.path: list[list[int]] = [[c] for c in self.pos]
         self.pidx = [0] * n  # index of the robot's current cell in its path
-        self.state = [IDLE] * n
+        self.state: list[RobotState] = [IDLE] * n
         self.timer = [0] * n
         self.queue: list[deque[int]] = [deque() for _ in range(n)]
         self.cur_task = [-1] * n
@@ -82,6 +97,7 @@ class Simulation:
         self.bay_requests: list[deque[int]] = [deque() for _ in range(nd)]  # holding robots, in request order
         self.waiting: list[list[WaitingRobot]] = [[] for _ in range(nd)]
         self.serving = [-1] * nd
+        self.serve_start = [0] * nd
         self.serve_end = [0] * nd
 
         # Nominal figures from grid distances: the drop point's "anchor" is its first bay cell.
@@ -110,8 +126,7 @@ class Simulation:
         self.done = 0
         self.t = 0
         self.estimates: list[dict[str, Any]] = []
-        self.stats = {"replans": 0, "fallbacks": 0, "blocked_moves": 0, "deadlock_replans": 0,
-                      "planner_time_s": 0.0, "planner_calls": 0, "collisions": 0, "moves": 0}
+        self.count = Tally()
         self._changed: set[int] = set()
         self._stuck: set[int] = set()
         last = self.tasks[-1].created_s if self.tasks else 0.0
@@ -193,8 +208,8 @@ class Simulation:
             task = self.tasks[self.next_task]
             self.next_task += 1
             shift = self.scenario.shift
-            if shift is not None and task.id == shift.after_tasks and hasattr(self.scheduler, "set_true_p"):
-                self.scheduler.set_true_p(shift.p)  # only the oracle is told the true demand
+            if shift is not None and task.id == shift.after_tasks:
+                self.scheduler.on_demand_shift(shift.p)  # only the oracle uses it
             bidders = [self._bidder(r) for r in self.group_robots[task.pickup]]
             robot, _bid = self.auction.allocate(task, bidders, float(t))
             rec = self.records[task.id]
@@ -252,6 +267,7 @@ class Simulation:
                 w = self.choose(j)
                 self.waiting[j].remove(w)
                 self.serving[j] = w.robot
+                self.serve_start[j] = t
                 self.serve_end[j] = t + self.scenario.service_time_s
                 self.state[w.robot] = SERVING
                 self.records[w.task].transfer_start_s = float(t)
@@ -292,7 +308,7 @@ class Simulation:
             if i + 1 < len(self.path[r]) and self.occ[self.path[r][i + 1]] in rerouted:
                 continue
             rerouted.add(r)
-            self.stats["deadlock_replans"] += 1
+            self.count.deadlock_replans += 1
             others = frozenset(self.pos[o] for o in range(self.n) if o != r)
             self._call_planner([r], {r}, {}, others)
             if len(self.path[r]) == 1:
@@ -306,11 +322,12 @@ class Simulation:
                           deadline=Deadline(self.cfg.planner_options.get("time_limit_s", 10.0)))
         t0 = time.perf_counter()
         res = self.planner.plan(req)
-        self.stats["planner_time_s"] += time.perf_counter() - t0
-        self.stats["planner_calls"] += 1
-        self.stats["replans"] += len(changed)
+        c = self.count
+        c.planner_time_s += time.perf_counter() - t0
+        c.planner_calls += 1
+        c.replans += len(changed)
         if res.fallback:
-            self.stats["fallbacks"] += 1
+            c.fallbacks += 1
         for r, p in res.paths.items():
             if not p or p[0] != self.pos[r]:
                 raise SimulationError(f"planner {self.planner.name!r} returned a path for robot {r} that does not "
@@ -331,56 +348,25 @@ class Simulation:
 
     # --- execution ------------------------------------------------------------------------------------
     def _move(self) -> None:
-        """Move every robot one step along its path; refuse moves into occupied cells and swaps."""
+        """Move every robot one step along its path; the executor (``resolve_moves``) refuses conflicts."""
         n, pos, occ = self.n, self.pos, self.occ
         want = [-1] * n
-        claimed: dict[int, int] = {}
         for r in range(n):
             i = self.pidx[r]
             p = self.path[r]
-            if i + 1 < len(p) and p[i + 1] != pos[r]:
-                c = p[i + 1]
-                if c in claimed:  # vertex conflict on the same target: the lower robot id goes first
-                    self._refuse(r)
-                    continue
-                claimed[c] = r
-                want[r] = c
-            elif i + 1 < len(p):
-                self.pidx[r] = i + 1  # a planned wait
-        # Resolve chains and cycles: move if the target is empty or its occupant moves on (no swaps).
-        ok = [0] * n  # 0 unknown, 1 moves, -1 stays
-        for r in range(n):
-            if want[r] < 0 or ok[r]:
-                continue
-            chain, on_chain, x, verdict = [], {}, r, 0
-            while True:
-                on_chain[x] = len(chain)
-                chain.append(x)
-                o = occ[want[x]]
-                if o < 0:
-                    verdict = 1
-                    break
-                if want[o] < 0 or ok[o] == -1:
-                    verdict = -1
-                    break
-                if ok[o] == 1:
-                    verdict = 1
-                    break
-                if o in on_chain:
-                    cyc = len(chain) - on_chain[o]
-                    verdict = 1 if cyc >= 3 else -1
-                    break
-                x = o
-            for x in chain:
-                ok[x] = verdict
-        moved = []
-        for r in range(n):
-            if want[r] < 0:
-                continue
-            if ok[r] == 1:
-                moved.append(r)
-            else:
-                self._refuse(r)
+            if i + 1 < len(p):
+                if p[i + 1] != pos[r]:
+                    want[r] = p[i + 1]
+                else:
+                    self.pidx[r] = i + 1  # a planned wait
+        out = resolve_moves(want, occ)
+        for r in out.refused:
+            self._refuse(r)
+        self._apply_moves(out.moved, want)
+
+    def _apply_moves(self, moved: tuple[int, ...], want: list[int]) -> None:
+        """Execute the granted moves, checking that none jumps, shares a cell or swaps."""
+        pos, occ = self.pos, self.occ
         src = {r: pos[r] for r in moved}
         for r in moved:
             if occ[pos[r]] == r:
@@ -396,7 +382,7 @@ class Simulation:
             pos[r] = c
             self.pidx[r] += 1
             self.blocked[r] = 0
-        self.stats["moves"] += len(moved)
+        self.count.moves += len(moved)
         if len(moved) > 1:
             edges = {(src[r], want[r]) for r in moved}
             for r in moved:
@@ -404,20 +390,19 @@ class Simulation:
                     raise SimulationError(f"t={self.t}: robot {r} swapped cells with another robot")
 
     def _refuse(self, r: int) -> None:
-        self.stats["blocked_moves"] += 1
+        self.count.blocked_moves += 1
         self.blocked[r] += 1
         if self.blocked[r] >= DEADLOCK_STEPS:
             self.blocked[r] = 0
             self._stuck.add(r)
 
     def check_invariants(self) -> None:
-        """No two robots share a cell and the occupancy table agrees with the positions."""
-        if len(set(self.pos)) != self.n:
-            self.stats["collisions"] += 1
-            raise SimulationError(f"t={self.t}: two robots share a cell")
-        for r, c in enumerate(self.pos):
-            if self.occ[c] != r or not self.grid.free[c]:
-                raise SimulationError(f"t={self.t}: robot {r} at {self.grid.xy(c)} is inconsistent")
+        """No two robots share a cell, none stands on a wall, and the occupancy table agrees (every step)."""
+        problem = occupancy_problem(self.pos, self.occ, self.grid.free)
+        if problem is not None:
+            if "share" in problem:
+                self.count.collisions += 1
+            raise SimulationError(f"t={self.t}: {problem}")
 
     # --- main loop -----------------------------------------------------------------------------------
     @property
@@ -455,20 +440,39 @@ class Simulation:
 
     def result(self, wall_s: float = 0.0) -> RunResult:
         """Records and summary of the run so far."""
-        overrides = list(getattr(self.scheduler, "log", []))  # a human-override wrapper logs what it applied
-        summary = summarize(self, wall_s)
+        overrides = list(self.scheduler.applied_overrides())
+        info = RunInfo(seed=self.cfg.seed, planner=self.planner.name, scheduler=self.scheduler.name,
+                       scenario=self.scenario.name, sim_time_s=self.t)
+        summary = summarize(self.records, self.counters(), info, wall_s)
         summary["overrides"] = len(overrides)
         return RunResult(records=list(self.records), summary=summary, estimates=list(self.estimates),
                          overrides=overrides)
 
-    def robot_states(self) -> list[dict[str, Any]]:
-        """A JSON-able view of every robot (for the supervisor console and debugging)."""
-        out = []
-        for r in range(self.n):
-            x, y = self.grid.xy(self.pos[r])
-            out.append({"id": r, "group": self.robot_group[r], "x": x, "y": y, "state": STATE_NAMES[self.state[r]],
-                        "task": self.cur_task[r]})
-        return out
+    # --- the public read model ----------------------------------------------------------------------
+    def counters(self) -> RunCounters:
+        """The run's counters so far (a frozen copy)."""
+        return freeze_counters(self.count)
+
+    def view(self) -> SimView:
+        """A frozen snapshot of the run: robots, drop points, counters, the scheduler's snapshot."""
+        robots = tuple(
+            RobotView(id=r, cell=self.pos[r], state=self.state[r], group=self.robot_group[r], task=self.cur_task[r],
+                      drop=self.tasks[self.cur_task[r]].drop if self.cur_task[r] >= 0 else -1,
+                      queue=tuple(self.queue[r]), goal=self.goal[r])
+            for r in range(self.n))
+        drops = []
+        for j, d in enumerate(self.scenario.drops):
+            r = self.serving[j]
+            serving = None if r < 0 else TransferView(robot=r, task=self.cur_task[r],
+                                                      start_s=float(self.serve_start[j]),
+                                                      end_s=float(self.serve_end[j]))
+            drops.append(DropView(
+                id=j, serving=serving, bay=tuple(d.bay), bay_free=tuple(self.bay_free[j]),
+                waiting=tuple(WaitingView(robot=w.robot, group=w.group, task=w.task, arrival_s=w.arrival_s)
+                              for w in self.waiting[j]),
+                holding=tuple(self.bay_requests[j])))
+        return SimView(t=self.t, released=self.next_task, done=self.done, total=len(self.tasks), robots=robots,
+                       drops=tuple(drops), counters=self.counters(), scheduler=dict(self.scheduler.snapshot()))
 
 
 def run(cfg: SimConfig, progress: Callable[[int, int], None] | None = None) -> RunResult:

@@ -7,12 +7,10 @@ import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from mrsched.sim.view import RunCounters
 from mrsched.types import TaskRecord
-
-if TYPE_CHECKING:
-    from mrsched.sim.engine import Simulation
 
 TASK_COLUMNS = (
     "id", "robot", "robot_name", "group", "pickup", "drop", "created_s", "allocated_s", "start_s",
@@ -107,24 +105,35 @@ def summarize_records(records: list[TaskRecord]) -> dict[str, float]:
     return out
 
 
-def summarize(sim: Simulation, wall_s: float) -> dict[str, Any]:
-    """summary.json of a run: metrics, counters, and what ran."""
-    s: dict[str, Any] = summarize_records(sim.records)
-    st = sim.stats
+@dataclass(frozen=True)
+class RunInfo:
+    """What ran: recorded in summary.json beside the metrics."""
+
+    seed: int
+    planner: str
+    scheduler: str
+    scenario: str
+    sim_time_s: int
+
+
+def summarize(records: list[TaskRecord], counters: RunCounters, info: RunInfo, wall_s: float) -> dict[str, Any]:
+    """summary.json of a run: the task metrics, the run's counters, and what ran."""
+    s: dict[str, Any] = summarize_records(records)
+    c = counters
     s.update({
-        "collisions": st["collisions"],
-        "blocked_moves": st["blocked_moves"],
-        "replans": st["replans"],
-        "deadlock_replans": st["deadlock_replans"],
-        "fallbacks": st["fallbacks"],
-        "planner_calls": st["planner_calls"],
-        "planner_time_s": round(st["planner_time_s"], 3),
-        "sim_time_s": sim.t,
+        "collisions": c.collisions,
+        "blocked_moves": c.blocked_moves,
+        "replans": c.replans,
+        "deadlock_replans": c.deadlock_replans,
+        "fallbacks": c.fallbacks,
+        "planner_calls": c.planner_calls,
+        "planner_time_s": round(c.planner_time_s, 3),
+        "sim_time_s": info.sim_time_s,
         "wall_s": round(wall_s, 3),
-        "seed": sim.cfg.seed,
-        "planner": sim.planner.name,
-        "scheduler": sim.scheduler.name,
-        "scenario": sim.scenario.name,
+        "seed": info.seed,
+        "planner": info.planner,
+        "scheduler": info.scheduler,
+        "scenario": info.scenario,
     })
     return s
 

@@ -58,6 +58,9 @@ def register(app: typer.Typer) -> None:
             sock.close()
             raise
         logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+        from mrsched.live.run_action import install_run_action
+
+        install_run_action(built.hub)  # the ROS 2 action /mrsched/run (docs/rosbridge.md)
         live = None
         if scenario is not None:
             from mrsched.live.app import host_live_run

@@ -62,6 +62,9 @@ def install_rosapi(hub: Hub) -> None:
     def service_type(args: JsonDict, ctx: CallContext) -> JsonDict:
         return {"type": hub.service_type(_name(args, "service"))}
 
+    def action_servers(args: JsonDict, ctx: CallContext) -> JsonDict:
+        return {"action_servers": [n for n, _ in hub.action_names()]}
+
     def nodes(args: JsonDict, ctx: CallContext) -> JsonDict:
         return {"nodes": list(NODES)}
 
@@ -100,6 +103,7 @@ def install_rosapi(hub: Hub) -> None:
         "topic_type": (topic_type, "rosapi/TopicType"),
         "service_type": (service_type, "rosapi/ServiceType"),
         "nodes": (nodes, "rosapi/Nodes"),
+        "action_servers": (action_servers, "rosapi/GetActionServers"),
         "get_time": (get_time, "rosapi/GetTime"),
         "get_param": (get_param, "rosapi/GetParam"),
         "set_param": (set_param, "rosapi/SetParam"),

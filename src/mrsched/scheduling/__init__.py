@@ -42,6 +42,20 @@ _OPTIONS: dict[str, tuple[str, ...]] = {
 }
 
 
+def register_scheduler(name: str, factory: Callable[..., Scheduler], options: Sequence[str] = ()) -> None:
+    """Make ``factory`` (a Scheduler class or a function returning one) buildable as ``make_scheduler(name)``.
+
+    ``options`` are the keyword options it accepts. A name already registered (or an alias) is refused.
+    """
+    key = str(name).strip().lower().replace("_", "-")
+    if not key or ":" in key:
+        raise InputError(f"a scheduler name must be non-empty and without ':', got {name!r}")
+    if key in SCHEDULERS or key in ALIASES:
+        raise InputError(f"scheduler {key!r} is already registered")
+    SCHEDULERS[key] = factory
+    _OPTIONS[key] = tuple(options)
+
+
 def canonical_name(name: str) -> str:
     """The registry key for ``name`` (case, ``_`` and aliases forgiven); InputError listing valid names."""
     key = str(name).strip().lower().replace("_", "-")
@@ -96,4 +110,5 @@ __all__ = [
     "fcfs_key",
     "make_scheduler",
     "min_interference_key",
+    "register_scheduler",
 ]

@@ -15,6 +15,12 @@ from mrsched.world.builtin import paper_scenario
 from mrsched.world.scenario import scenario_to_dict
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp(tmp_path, monkeypatch):
+    """``mrsched run`` saves under ./runs/ by default: keep that out of the work tree."""
+    monkeypatch.chdir(tmp_path)
+
+
 def mrsched(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True, cwd=cwd,
                           timeout=300)

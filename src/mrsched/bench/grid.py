@@ -54,6 +54,10 @@ class RunSpec:
     seed: int
     tasks: int
     planner_options: tuple[tuple[str, Any], ...] = ()
+    #: Scenario field overrides (TOML path → value): the fixed ``--set`` ones, then this cell's ``--sweep`` values.
+    overrides: tuple[tuple[str, Any], ...] = ()
+    #: The swept keys of ``overrides`` and their values here: one summary.csv column each.
+    sweep: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass
@@ -66,11 +70,22 @@ class Grid:
     seeds: list[int]
     tasks: int
     planner_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    overrides: dict[str, Any] = field(default_factory=dict)  # --set, applied to every run
+    sweep: dict[str, list[Any]] = field(default_factory=dict)  # --sweep axes, in the order given
+
+    def sweep_points(self) -> list[tuple[tuple[str, Any], ...]]:
+        """Every combination of the swept values (one empty point without a sweep), first axis slowest."""
+        import itertools
+
+        keys = list(self.sweep)
+        return [tuple(zip(keys, combo, strict=True)) for combo in itertools.product(*self.sweep.values())]
 
     def runs(self) -> list[RunSpec]:
+        """planner × scheduler × sweep point × seed, seeds innermost."""
         return [
-            RunSpec(self.scenario, p, s, seed, self.tasks, tuple(sorted(self.planner_options.get(p, {}).items())))
-            for p in self.planners for s in self.schedulers for seed in self.seeds
+            RunSpec(self.scenario, p, s, seed, self.tasks, tuple(sorted(self.planner_options.get(p, {}).items())),
+                    tuple({**self.overrides, **dict(point)}.items()), point)
+            for p in self.planners for s in self.schedulers for point in self.sweep_points() for seed in self.seeds
         ]
 
 
@@ -141,8 +156,14 @@ def make_grid(
     tasks: int = 200,
     time_limit_s: float = 10.0,
     w: float = 1.5,
+    sets: list[str] | None = None,
+    sweeps: list[str] | None = None,
 ) -> Grid:
-    """Parse and validate every name and value of a grid before anything runs; InputError on the first problem."""
+    """Parse and validate every name and value of a grid before anything runs; InputError on the first problem.
+
+    ``sets`` are ``--set KEY=VALUE`` scenario overrides for every run; ``sweeps`` are ``--sweep KEY=V1,V2``
+    axes (mrsched.world.overrides). Every sweep point's scenario is built and validated here.
+    """
     from mrsched.planning import PLANNERS, make_planner
     from mrsched.scheduling import make_scheduler
     from mrsched.world.builtin import load_scenario
@@ -151,7 +172,19 @@ def make_grid(
         raise InputError(f"must be a positive integer, got {tasks!r}", where="--tasks")
     if not time_limit_s > 0:
         raise InputError(f"must be positive, got {time_limit_s!r}", where="--time-limit")
-    sc = load_scenario(scenario)
+    from mrsched.world.overrides import parse_sets, parse_sweep
+
+    overrides = parse_sets(sets)
+    sweep: dict[str, list[Any]] = {}
+    for text in sweeps or []:
+        key, values = parse_sweep(text)
+        if key in sweep:
+            raise InputError("key swept twice", where=f"--sweep {text}")
+        sweep[key] = values
+    sc = load_scenario(scenario, overrides)
+    for key, values in sweep.items():
+        for v in values:
+            _check_point(scenario, {**overrides, key: v}, key, v)
     if planners is None:
         plist = default_planners()
     else:
@@ -180,7 +213,29 @@ def make_grid(
     if not seed_list or any(not isinstance(s, int) or s < 0 for s in seed_list):
         raise InputError(f"seeds must be non-negative integers, got {seeds!r}", where="--seeds")
     return Grid(scenario=scenario, planners=_dedup(plist), schedulers=_dedup(specs), seeds=seed_list,
-                tasks=tasks, planner_options=popts)
+                tasks=tasks, planner_options=popts, overrides=overrides, sweep=sweep)
+
+
+def _check_point(scenario: str, overrides: dict[str, Any], key: str, value: Any) -> None:
+    """Build one sweep value's scenario; a bad value is reported as the ``--sweep`` that gave it."""
+    from mrsched.world.builtin import load_scenario
+    from mrsched.world.overrides import format_value
+
+    try:
+        load_scenario(scenario, overrides)
+    except InputError as e:
+        where = e.where or ""
+        msg = str(e)[len(where) + 2:] if where else str(e)
+        if where.startswith(f"--set {key}="):
+            raise InputError(msg, where=f"--sweep {key}={format_value(value)}") from None
+        raise
+
+
+def _cell_value(value: Any) -> Any:
+    """A swept value as a summary.csv cell: numbers and strings as they are, lists as their TOML text."""
+    from mrsched.world.overrides import format_value
+
+    return value if isinstance(value, (int, float, str)) else format_value(value)
 
 
 def _dedup(items: list) -> list:
@@ -195,13 +250,15 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     """Simulate one grid cell; returns its summary row, its task rows and the bandit's estimates (picklable)."""
     from mrsched.sim import SimConfig, run
     from mrsched.sim.metrics import task_row
+    from mrsched.world.builtin import load_scenario
 
-    cfg = SimConfig(scenario=spec.scenario, planner=spec.planner, scheduler=spec.scheduler.name, tasks=spec.tasks,
+    scenario = load_scenario(spec.scenario, dict(spec.overrides)) if spec.overrides else spec.scenario
+    cfg = SimConfig(scenario=scenario, planner=spec.planner, scheduler=spec.scheduler.name, tasks=spec.tasks,
                     seed=spec.seed, planner_options=dict(spec.planner_options),
                     scheduler_options=spec.scheduler.options_dict)
     res = run(cfg)
     ident = {"planner": spec.planner, "scheduler": spec.scheduler.label, "seed": spec.seed,
-             "scenario": spec.scenario}
+             "scenario": spec.scenario, **{k: _cell_value(v) for k, v in spec.sweep}}
     summary = {**res.summary, **ident}
     rows = [{**ident, **task_row(rec)} for rec in res.records]
     estimates = [

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
+import shlex
 import time
 from pathlib import Path
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-from mrsched.errors import InputError
 
 DEFAULT_OUT = Path("runs/bench")
 
@@ -32,21 +31,31 @@ def register(app: typer.Typer) -> None:
         time_limit: float = typer.Option(
             10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
         w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
+        sets: list[str] | None = typer.Option(
+            None, "--set", metavar="KEY=VALUE",
+            help="Override a scenario field in every run, e.g. task.arrival_rate_per_s=0.02 (repeatable)."),
+        sweeps: list[str] | None = typer.Option(
+            None, "--sweep", metavar="KEY=V1,V2,...",
+            help="Add an axis to the grid: run every value of a scenario field, e.g. "
+                 "task.arrival_rate_per_s=0.02,0.03 (repeatable; summary.csv gets a column per key)."),
     ) -> None:
         """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""
         from mrsched.bench import make_grid, run_grid, write_outputs
         from mrsched.bench.executors import check_executor
         from mrsched.bench.tables import markdown
+        from mrsched.cli.run import check_out_dir
+        from mrsched.world.overrides import format_value
 
         grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
-                         time_limit_s=time_limit, w=w)
+                         time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps)
         n_workers = check_executor(executor, workers, address)
-        if out.exists() and not out.is_dir():
-            raise InputError(f"{out} exists and is not a directory", where="--out")
+        check_out_dir(out)
         specs = grid.runs()
         console = Console(stderr=True)
         console.print(f"{len(specs)} runs: planners {','.join(grid.planners)} × schedulers "
-                      f"{','.join(s.label for s in grid.schedulers)} × {len(grid.seeds)} seeds, {grid.tasks} tasks, "
+                      f"{','.join(s.label for s in grid.schedulers)} × "
+                      + "".join(f"{k} ({len(v)} values) × " for k, v in grid.sweep.items())
+                      + f"{len(grid.seeds)} seeds, {grid.tasks} tasks, "
                       f"{executor} executor, {n_workers} workers → {out}")
         t0 = time.perf_counter()
         with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
@@ -59,18 +68,23 @@ def register(app: typer.Typer) -> None:
 
             res = run_grid(grid, executor, n_workers, address, done)
         meta = {"command": "mrsched bench " + _args_text(scenario, planners, schedulers, seeds, tasks, executor,
-                                                          n_workers),
+                                                          n_workers, sets, sweeps),
                 "executor": f"{executor}, {n_workers} workers"}
+        if grid.overrides:
+            meta["overrides"] = ", ".join(f"{k}={format_value(v)}" for k, v in grid.overrides.items())
+        if grid.sweep:
+            meta["sweep"] = "; ".join(f"{k} = {', '.join(map(format_value, v))}" for k, v in grid.sweep.items())
         write_outputs(res, grid, out, meta)
         typer.echo(markdown(res.summary, None, with_paper=grid.scenario == "paper"))
         console.print(f"{len(specs)} runs in {time.perf_counter() - t0:.1f} s; wrote summary.csv, tasks.parquet, "
                       f"tables.md/.csv/.tex and plots to {out}")
 
 
-def _args_text(scenario, planners, schedulers, seeds, tasks, executor, workers) -> str:
+def _args_text(scenario, planners, schedulers, seeds, tasks, executor, workers, sets=None, sweeps=None) -> str:
     parts = [f"--scenario {scenario}"]
     if planners:
         parts.append(f"--planners {planners}")
     parts += [f"--schedulers {schedulers}", f"--seeds {seeds}", f"--tasks {tasks}", f"--executor {executor}",
               f"--workers {workers}"]
+    parts += [f"--set {shlex.quote(t)}" for t in sets or []] + [f"--sweep {shlex.quote(t)}" for t in sweeps or []]
     return " ".join(parts)

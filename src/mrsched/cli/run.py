@@ -1,11 +1,18 @@
-"""``mrsched run``: simulate one warehouse run and write tasks.csv and summary.json."""
+"""``mrsched run``: simulate one warehouse run, print the paper's metrics with a legend, save the run.
+
+Results go to ``--out`` or to a fresh directory under ``runs/``: tasks.csv, summary.json and run.json (what
+ran, ``--set`` overrides included, so that the run can be repeated).
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 import typer
@@ -22,8 +29,24 @@ SUMMARY_ROWS = (
     ("blocked_moves", "blocked moves"), ("fallbacks", "planner fallbacks"), ("wall_s", "wall time (s)"),
 )
 
+#: One line per metric under the table (docs/design.md §2; README "What the numbers mean").
+LEGEND = {
+    "completion_s": "creation → end of transfer, summed over the tasks (paper's Table II)",
+    "waiting_s": "time in a bay until the fixed-base robot starts the transfer, summed (Table III)",
+    "dapi": "demand-aware performance index: Σ waiting × p of the pickup point (Table IV)",
+    "mean_completion_s": "Σ completion / tasks",
+    "mean_waiting_s": "Σ waiting / tasks",
+    "makespan_s": "first task created → last transfer done",
+    "throughput_per_h": "tasks per hour of makespan (higher is better)",
+    "collisions": "robots in one cell or swapping cells; always 0",
+    "blocked_moves": "moves refused because the next cell was taken (robots in each other's way)",
+    "fallbacks": "planner calls that ran out of budget and fell back to prioritized planning",
+    "wall_s": "real time the run took on this machine (everything else is simulated time)",
+}
+DEFAULT_RUNS_DIR = Path("runs")
 
-def _check_out_dir(out: Path) -> None:
+
+def check_out_dir(out: Path) -> None:
     """Fail before the run if ``--out`` cannot become a directory we can write into."""
     if out.exists() and not out.is_dir():
         raise InputError("exists and is not a directory", where=f"--out {out}")
@@ -32,6 +55,39 @@ def _check_out_dir(out: Path) -> None:
         parent = parent.parent
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise InputError(f"cannot write under {parent}", where=f"--out {out}")
+
+
+def _save(out: Path, result, record: dict) -> None:
+    """Write the run into a fresh temp dir and move it in place, so a failure leaves nothing half-written."""
+    from mrsched.sim import write_run
+    from mrsched.sim.record import write_run_record
+
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create: {e.strerror}", where=f"--out {out}") from None
+    tmp = Path(tempfile.mkdtemp(prefix=".mrsched-", dir=out.parent))
+    write_run(tmp, result)
+    write_run_record(tmp, record)
+    out.mkdir(exist_ok=True)
+    for f in tmp.iterdir():
+        shutil.move(str(f), out / f.name)
+    tmp.rmdir()
+
+
+def fresh_run_dir(root: Path, planner: str, scheduler: str, seed: int) -> Path:
+    """A directory name under ``root`` no earlier run used: ``20261215-163000-astar-fcfs-seed0``."""
+    stem = f"{time.strftime('%Y%m%d-%H%M%S')}-{planner}-{scheduler}-seed{seed}"
+    out, k = root / stem, 2
+    while out.exists():
+        out, k = root / f"{stem}-{k}", k + 1
+    return out
+
+
+def _next_step(planner: str, scheduler: str) -> str:
+    if scheduler != "darts":
+        return "--scheduler darts (the demand-aware scheduler) on the same seed"
+    return "--planner cbs (coordinated paths)" if planner == "astar" else "another --seed"
 
 
 def register(app: typer.Typer) -> None:
@@ -43,7 +99,11 @@ def register(app: typer.Typer) -> None:
             "fcfs", help="fcfs, rm, mi, darts, darts-full or oracle; options as darts:discount=0.95."),
         tasks: int = typer.Option(200, help="Number of tasks to generate."),
         seed: int = typer.Option(0, help="Seed: fixes the task stream and every random choice."),
-        out: Path | None = typer.Option(None, help="Directory for tasks.csv and summary.json."),
+        out: Path | None = typer.Option(
+            None, help="Directory for tasks.csv, summary.json and run.json (default: a new one under runs/)."),
+        sets: list[str] | None = typer.Option(
+            None, "--set", metavar="KEY=VALUE",
+            help="Override a scenario field by its TOML path, e.g. task.arrival_rate_per_s=0.02 (repeatable)."),
         fmt: str = typer.Option("table", "--format", help="table or json (summary on stdout)."),
         w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
         time_limit: float = typer.Option(
@@ -53,7 +113,10 @@ def register(app: typer.Typer) -> None:
         import math
 
         from mrsched.scheduling import parse_scheduler_spec
-        from mrsched.sim import SimConfig, Simulation, write_run
+        from mrsched.sim import SimConfig, Simulation
+        from mrsched.sim.record import run_record
+        from mrsched.world.builtin import load_scenario
+        from mrsched.world.overrides import parse_sets
 
         if fmt not in ("table", "json"):
             raise InputError(f"must be table or json, got {fmt!r}", where="--format")
@@ -61,36 +124,35 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
         if not (math.isfinite(w) and w >= 1.0):
             raise InputError(f"must be a number >= 1, got {w}", where="--w")
-        if out is not None:
-            _check_out_dir(out)
+        overrides = parse_sets(sets)
+        sc = load_scenario(scenario, overrides)  # the scenario and every --set checked before anything runs
+        if out is None:
+            check_out_dir(DEFAULT_RUNS_DIR)
+        else:
+            check_out_dir(out)
         popts: dict = {"time_limit_s": time_limit}
         if planner == "ecbs":
             popts["w"] = w
         sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
-        cfg = SimConfig(scenario=scenario, planner=planner, scheduler=sched_name, tasks=tasks, seed=seed,
-                        planner_options=popts, scheduler_options=dict(sched_opts))
+        cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
+                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts))
         sim = Simulation(cfg)  # validates everything before anything is written
+        if out is None:
+            out = fresh_run_dir(DEFAULT_RUNS_DIR, planner, sched_name, seed)
         console = Console(stderr=True)
         with Progress(TextColumn("[bold]simulating"), BarColumn(), MofNCompleteColumn(), TextColumn("tasks"),
                       TimeElapsedColumn(), console=console, transient=fmt == "json",
                       disable=not console.is_terminal and fmt == "json") as bar:
             job = bar.add_task("run", total=cfg.tasks)
             result = sim.run(lambda done, total: bar.update(job, completed=done))
-        if out is not None:
-            # Write into a fresh temp dir and move it in place, so a failure leaves nothing half-written.
-            try:
-                out.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as e:
-                raise InputError(f"cannot create: {e.strerror}", where=f"--out {out}") from None
-            tmp = Path(tempfile.mkdtemp(prefix=".mrsched-", dir=out.parent))
-            write_run(tmp, result)
-            out.mkdir(exist_ok=True)
-            for f in tmp.iterdir():
-                shutil.move(str(f), out / f.name)
-            tmp.rmdir()
+        _save(out, result, run_record(
+            scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name, planner_options=popts,
+            scheduler_options=dict(sched_opts), tasks=tasks, seed=seed,
+            command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None))
         s = result.summary
         if fmt == "json":
             typer.echo(json.dumps(s, ensure_ascii=False))
+            console.print(f"wrote {out}/ (tasks.csv, summary.json, run.json)")
             return
         table = Table(title=f"{s['scenario']} · {s['planner']} · {s['scheduler']} · seed {s['seed']}")
         table.add_column("metric")
@@ -98,6 +160,15 @@ def register(app: typer.Typer) -> None:
         for key, label in SUMMARY_ROWS:
             if key in s:
                 table.add_row(label, f"{s[key]:,.2f}" if isinstance(s[key], float) else str(s[key]))
-        Console().print(table)
-        if out is not None:
-            Console().print(f"wrote {out / 'tasks.csv'} and {out / 'summary.json'}")
+        con = Console()
+        con.print(table)
+        width = max(len(label) for key, label in SUMMARY_ROWS if key in LEGEND)
+        for key, label in SUMMARY_ROWS:
+            if key in s and key in LEGEND:
+                con.print(f"  {label:<{width}}  {LEGEND[key]}", highlight=False, markup=False, soft_wrap=True)
+        for line in ("Lower is better for every time (s); compare schedulers on the same seed (docs/design.md §2).",
+                     f"Results: {out}/ — tasks.csv (one row per task), summary.json (all metrics), "
+                     "run.json (what ran, to repeat it).",
+                     f"Next: try {_next_step(planner, sched_name)}, or `mrsched bench` for every planner × "
+                     "scheduler over 10 seeds with confidence intervals."):
+            con.print(line, highlight=False, markup=False, soft_wrap=True)

@@ -8,7 +8,8 @@ The size and arrival rate were calibrated once against the paper's FCFS + A* ave
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from typing import Any
 
 from mrsched.errors import InputError
 from mrsched.world.grid import Grid
@@ -137,13 +138,25 @@ def paper_shift_scenario() -> Scenario:
 BUILTIN: dict[str, Callable[[], Scenario]] = {"paper": paper_scenario, "paper-shift": paper_shift_scenario}
 
 
-def load_scenario(name_or_path: str) -> Scenario:
-    """A built-in scenario by name, or a TOML scenario file by path."""
+def load_scenario(name_or_path: str, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """A built-in scenario by name, or a TOML scenario file by path, with ``--set`` style field overrides.
+
+    With overrides, a built-in scenario is turned into its TOML-shaped dict first, so that an override of a
+    built-in goes through the same parsing and validation as one of a file (mrsched.world.overrides).
+    """
+    if overrides:
+        from mrsched.world.overrides import scenario_with_overrides
+
+        return scenario_with_overrides(name_or_path, overrides)
     if name_or_path in BUILTIN:
         return BUILTIN[name_or_path]()
     if name_or_path.endswith(".toml"):
         from mrsched.world.scenario import load_scenario_file
 
         return load_scenario_file(name_or_path)
-    raise InputError(f"unknown scenario {name_or_path!r}; built-in: {', '.join(BUILTIN)}, or a .toml file",
-                     where="--scenario")
+    raise unknown_scenario(name_or_path)
+
+
+def unknown_scenario(name: str) -> InputError:
+    return InputError(f"unknown scenario {name!r}; built-in: {', '.join(BUILTIN)}, or a .toml file",
+                      where="--scenario")

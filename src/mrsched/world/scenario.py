@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from mrsched.errors import InputError
+from mrsched.fields import check_fields
 from mrsched.types import Cell
 from mrsched.world.grid import Grid
 from mrsched.world.movingai import parse_map, read_map
@@ -175,6 +176,39 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
 
 
 # --- TOML ---------------------------------------------------------------------------------------------
+#: The fields each table knows; any other key is refused with the nearest known one (mrsched.fields).
+#: Extend these when a table gains a field.
+TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups"]
+MAP_FIELDS = ["file", "rows"]
+TASK_FIELDS = ["arrival_rate_per_s", "service_time_s", "load_time_s", "p", "drop_table", "shift"]
+SHIFT_FIELDS = ["after_tasks", "p"]
+PICKUP_FIELDS = ["name", "cells", "shelf"]
+DROP_FIELDS = ["name", "base", "bay"]
+GROUP_FIELDS = ["name", "parking"]
+
+
+def _table(raw: Any, where: str) -> dict:
+    if not isinstance(raw, dict):
+        raise InputError(f"expected a table, got {raw!r}", where=where)
+    return raw
+
+
+def _tables(raw: Any, known: list[str], source: str, name: str) -> list[dict]:
+    """An array of tables (``[[drops]]``), each checked for unknown fields."""
+    if not isinstance(raw, list):
+        raise InputError(f"expected an array of tables [[{name}]], got {raw!r}", where=f"{source}: {name}")
+    for i, item in enumerate(raw):
+        _table(item, f"{source}: {name}[{i}]")
+        check_fields(item, known, f"{source}: {name}[{i}]", f"{name}[{i}]")
+    return raw
+
+
+def _text(raw: Any, where: str) -> str:
+    if not isinstance(raw, str):
+        raise InputError(f"must be a string, got {raw!r}", where=where)
+    return raw
+
+
 def _xy(item: Any, where: str) -> tuple[int, int]:
     if not (isinstance(item, list) and len(item) == 2 and all(type(v) is int for v in item)):
         raise InputError(f"expected [x, y] integers, got {item!r}", where=where)
@@ -226,11 +260,11 @@ def _whole_seconds(raw: Any, where: str) -> int:
 
 def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Build and validate a scenario from parsed TOML (see docs/scenarios.md for the fields)."""
-    mp = _need(data, "map", source)
-    if not isinstance(mp, dict):
-        raise InputError("expected a table", where=f"{source}: map")
+    check_fields(data, TOP_FIELDS, source)
+    mp = _table(_need(data, "map", source), f"{source}: map")
+    check_fields(mp, MAP_FIELDS, f"{source}: [map]", "map")
     if "file" in mp:
-        path = Path(mp["file"])
+        path = Path(_text(mp["file"], f"{source}: map.file"))
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
         grid = read_map(path)
@@ -243,7 +277,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
     else:
         raise InputError("needs 'file' (a MovingAI .map) or 'rows' (inline)", where=f"{source}: map")
 
-    drops_raw = _need(data, "drops", source)
+    drops_raw = _tables(_need(data, "drops", source), DROP_FIELDS, source, "drops")
     # Fixed-base robots stand on their base cells: block them before anything else is checked.
     free = grid.free.reshape(grid.height, grid.width).copy()
     drops = []
@@ -257,17 +291,18 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
     drop_points = [DropPoint(name, base, _cells(grid, _need(d, "bay", w), w + ".bay")) for name, base, d, w in drops]
 
     pickups = []
-    for i, pk in enumerate(_need(data, "pickups", source)):
+    for i, pk in enumerate(_tables(_need(data, "pickups", source), PICKUP_FIELDS, source, "pickups")):
         w = f"{source}: pickups[{i}]"
         pickups.append(PickupPoint(str(pk.get("name", f"P{i + 1}")), _cells(grid, _need(pk, "cells", w), w + ".cells"),
                                    _cells(grid, pk.get("shelf", []), w + ".shelf")))
     groups = []
-    for i, gr in enumerate(_need(data, "groups", source)):
+    for i, gr in enumerate(_tables(_need(data, "groups", source), GROUP_FIELDS, source, "groups")):
         w = f"{source}: groups[{i}]"
         groups.append(Group(str(gr.get("name", f"Ψ{i + 1}")), _cells(grid, _need(gr, "parking", w), w + ".parking")))
 
-    task = _need(data, "task", source)
+    task = _table(_need(data, "task", source), f"{source}: task")
     tw = f"{source}: task"
+    check_fields(task, TASK_FIELDS, f"{source}: [task]", "task")
     p = _floats(_need(task, "p", tw), tw + ".p")
     table_raw = _need(task, "drop_table", tw)
     if not isinstance(table_raw, list):
@@ -275,8 +310,12 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
     table = tuple(_floats(row, f"{tw}.drop_table[{i}]") for i, row in enumerate(table_raw))
     shift = None
     if "shift" in task:
-        sh = task["shift"]
-        shift = DemandShift(int(_need(sh, "after_tasks", tw + ".shift")),
+        sh = _table(task["shift"], tw + ".shift")
+        check_fields(sh, SHIFT_FIELDS, f"{source}: [task.shift]", "task.shift")
+        after = _need(sh, "after_tasks", tw + ".shift")
+        if isinstance(after, bool) or not isinstance(after, int):
+            raise InputError(f"must be a whole number of tasks, got {after!r}", where=tw + ".shift.after_tasks")
+        shift = DemandShift(after,
                             _floats(_need(sh, "p", tw + ".shift"), tw + ".shift.p"))
     rate = _need(task, "arrival_rate_per_s", tw)
     if isinstance(rate, bool) or not isinstance(rate, (int, float)):
@@ -284,7 +323,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
     service = _whole_seconds(task.get("service_time_s", 55), tw + ".service_time_s")
     load = _whole_seconds(task.get("load_time_s", 5), tw + ".load_time_s")
     sc = Scenario(
-        name=str(data.get("name", source)),
+        name=_text(data.get("name", source), f"{source}: name"),
         grid=grid,
         pickups=pickups,
         drops=drop_points,
@@ -295,24 +334,29 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
         service_time_s=service,
         load_time_s=load,
         shift=shift,
-        description=str(data.get("description", "")),
+        description=_text(data.get("description", ""), f"{source}: description"),
     )
     sc.validate(source)
     return sc
 
 
-def load_scenario_file(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
+def read_scenario_toml(path: str | Path) -> dict[str, Any]:
+    """The parsed TOML of a scenario file, not yet checked (InputError if unreadable or not TOML)."""
     p = Path(path)
     try:
         raw = p.read_bytes()
     except OSError as e:
         raise InputError(f"cannot read scenario: {e.strerror}", where=str(p)) from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        return tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise InputError(f"not valid TOML: {e}", where=str(p)) from None
-    return scenario_from_dict(data, source=str(p), base_dir=p.parent)
+
+
+def load_scenario_file(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    p = Path(path)
+    return scenario_from_dict(read_scenario_toml(p), source=str(p), base_dir=p.parent)
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:

@@ -97,6 +97,13 @@ def test_sweep_adds_an_axis_and_a_column(tmp_path):
     assert len(s) == 2 * 2 * 2
     assert sorted(set(zip(s["task.arrival_rate_per_s"], s["task.load_time_s"], strict=True))) == [
         (0.02, 5), (0.02, 9), (0.03, 5), (0.03, 9)]
+    # Tables and plots show the axis (one column per sweep point); the paper's figures do not apply.
+    md = (tmp_path / "b" / "tables.md").read_text()
+    for label in ("astar · arrival_rate_per_s=0.02, load_time_s=5", "astar · arrival_rate_per_s=0.03, load_time_s=9"):
+        assert label in md and label in p.stdout
+    assert "(paper)" not in md and "sweep" in md
+    cells = pd.read_csv(tmp_path / "b" / "tables.csv")
+    assert cells.planner.nunique() == 4
     # A sweep point is the same run as --set with that value.
     one = s[(s["task.arrival_rate_per_s"] == 0.03) & (s["task.load_time_s"] == 9) & (s.seed == 1)].iloc[0]
     q = mrsched("run", "--tasks", "15", "--seed", "1", "--set", "task.arrival_rate_per_s=0.03", "--set",

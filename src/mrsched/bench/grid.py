@@ -80,6 +80,26 @@ class Grid:
         keys = list(self.sweep)
         return [tuple(zip(keys, combo, strict=True)) for combo in itertools.product(*self.sweep.values())]
 
+    @property
+    def with_paper(self) -> bool:
+        """Whether the paper's figures apply: its scenario, unchanged by ``--set`` or ``--sweep``."""
+        return self.scenario == "paper" and not self.overrides and not self.sweep
+
+    def labelled(self, frame):
+        """``frame`` (summary or task rows) with each sweep point folded into the planner label, e.g.
+        ``astar · delay_prob=0.05``, so that tables, paired tests (by seed within a point) and plots, which
+        group by planner × scheduler, show the sweep axis. Unchanged without a sweep."""
+        if not self.sweep or frame.empty:
+            return frame
+        short = [k.rsplit(".", 1)[-1] for k in self.sweep]
+        names = short if len(set(short)) == len(short) else list(self.sweep)
+        out = frame.copy()
+        label = out["planner"].astype(str)
+        for key, name in zip(self.sweep, names, strict=True):
+            label = label + (" · " if name == names[0] else ", ") + f"{name}=" + out[key].astype(str)
+        out["planner"] = label
+        return out
+
     def runs(self) -> list[RunSpec]:
         """planner × scheduler × sweep point × seed, seeds innermost."""
         return [

@@ -64,11 +64,12 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".mrsched-bench-", dir=out.parent))
     try:
-        with_paper = grid.scenario == "paper"
+        with_paper = grid.with_paper
         res.summary.to_csv(tmp / "summary.csv", index=False)
         res.tasks.to_parquet(tmp / "tasks.parquet", index=False)
         if not res.estimates.empty:
             res.estimates.to_parquet(tmp / "estimates.parquet", index=False)
+        res = BenchResult(grid.labelled(res.summary), grid.labelled(res.tasks), res.estimates, res.wall_s)
         info = {**(meta or {}), **machine_info(), "wall time": f"{res.wall_s:.1f} s for {len(res.summary)} runs"}
         info.setdefault("scenario", grid.scenario)
         info.setdefault("tasks per run", str(grid.tasks))
@@ -82,7 +83,7 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
         tables.cells_frame(res.summary, with_paper=with_paper).to_csv(tmp / "tables.csv", index=False)
         tables.comparisons_frame(res.summary).to_csv(tmp / "comparisons.csv", index=False)
         (tmp / "tables.tex").write_text(tables.latex(res.summary, with_paper=with_paper) + "\n")
-        write_plots(res, grid.scenario, grid.tasks, tmp)
+        write_plots(res, grid.scenario, grid.tasks, tmp, with_paper=with_paper)
         out.mkdir(parents=True, exist_ok=True)
         written = []
         for f in sorted(tmp.iterdir()):
@@ -93,9 +94,9 @@ def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] 
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def write_plots(res: BenchResult, scenario: str, n_tasks: int, out: Path) -> list[Path]:
+def write_plots(res: BenchResult, scenario: str, n_tasks: int, out: Path, with_paper: bool | None = None) -> list[Path]:
     """tables.png, waiting_by_group.png and estimates.png of a benchmark into ``out``."""
-    paths = [plots.plot_tables(res.summary, out, with_paper=scenario == "paper")]
+    paths = [plots.plot_tables(res.summary, out, with_paper=scenario == "paper" if with_paper is None else with_paper)]
     if not res.tasks.empty:
         paths.append(plots.plot_waiting_by_group(res.tasks, out))
     est = plots.plot_estimates(res.estimates, truth_frame(scenario, n_tasks), out)

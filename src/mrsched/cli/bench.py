@@ -75,7 +75,7 @@ def register(app: typer.Typer) -> None:
         if grid.sweep:
             meta["sweep"] = "; ".join(f"{k} = {', '.join(map(format_value, v))}" for k, v in grid.sweep.items())
         write_outputs(res, grid, out, meta)
-        typer.echo(markdown(res.summary, None, with_paper=grid.scenario == "paper"))
+        typer.echo(markdown(grid.labelled(res.summary), None, with_paper=grid.with_paper))
         console.print(f"{len(specs)} runs in {time.perf_counter() - t0:.1f} s; wrote summary.csv, tasks.parquet, "
                       f"tables.md/.csv/.tex and plots to {out}")
 

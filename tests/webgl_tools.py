@@ -45,3 +45,6 @@ def blue(c) -> bool:
 def green(c) -> bool:
     r, g, b = c
     return g > r + 60 and g > b + 40
+
+
+FAKE_WEBXR = Path(__file__).resolve().parent / "study" / "fake_webxr.js"

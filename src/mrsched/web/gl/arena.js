@@ -118,10 +118,10 @@
         label(st.name, M3.add(st.top, [0, 0.45 * s, 0]), 0.8 * s, { fg: "#ffffff", bg: "rgba(138,92,199,0.9)" });
         const sh = shown[st.index] || {};
         if (sh.user !== null && sh.user !== undefined) {
-          label(sh.user.toFixed(1), M3.add(st.top, [-0.55 * s, 1.5 * s, 0]), 0.75 * s, { fg: C.user, bg: "rgba(0,0,0,0.6)" });
+          label(sh.user.toFixed(1), M3.add(st.top, [-0.6 * s, 1.55 * s, 0]), 0.9 * s, { fg: C.user, bg: "rgba(0,0,0,0.6)" });
         }
         if (sh.agent !== null && sh.agent !== undefined) {
-          label(sh.agent.toFixed(1), M3.add(st.top, [0.55 * s, 1.5 * s, 0]), 0.75 * s, { fg: C.agent, bg: "rgba(0,0,0,0.6)" });
+          label(sh.agent.toFixed(1), M3.add(st.top, [0.6 * s, 1.55 * s, 0]), 0.9 * s, { fg: C.agent, bg: "rgba(0,0,0,0.6)" });
         }
       }
       for (const id of this.robots.keys()) {
@@ -139,7 +139,7 @@
         out.push({ mesh: this.r.unitQuad, model: p.label, tex: l.tex });
       }
       if (ui.status) label(ui.status, [this.L.centre[0], this.L.centre[1] + 0.22, this.L.centre[2] - (this.rows / 2 + 1) * s],
-        0.06 * ui.status.split("\n").length, { fg: "#ffffff", bg: "rgba(20,24,30,0.85)", px: 36, bold: false });
+        0.08 * ui.status.split("\n").length, { fg: "#ffffff", bg: "rgba(20,24,30,0.85)", px: 36, bold: false });
       for (const ray of ui.rays || []) out.push(...this.pointer(ray));
       return out;
     }

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Test set-up for the human-on-the-loop suite (tests/rosbridge, tests/study, tests/live): Debian chromium for the browser test and the
-# npm packages (roslib, ws) of the Node rosbridge client test. Idempotent: re-running changes nothing.
+# npm packages (roslib, ws, @foxglove/rosmsg) of the Node rosbridge client tests. Idempotent: re-running changes nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -27,6 +27,6 @@ if [ -f package-lock.json ]; then
 else
   npm install --no-audit --no-fund
 fi
-node -e 'import("roslib").then(() => console.log("setup-tests: roslib importable"))'
+node -e 'Promise.all([import("roslib"), import("@foxglove/rosmsg"), import("ws")]).then(() => console.log("setup-tests: roslib, @foxglove/rosmsg, ws importable"))'
 # a marker the test suite reads: the set-up ran, so missing tools are failures, not skips
 touch node_modules/.mrsched-setup-done

@@ -24,7 +24,28 @@ app = typer.Typer(
 )
 
 
+def _flags_without_metavar() -> None:
+    """Show an on/off flag as ``--json``, not ``--json <bool>``: it takes no value (``--json true`` is an error).
+
+    typer's rich help prints every option's type, flags included (its plain help already leaves them out), so
+    the type column is left empty for flags and counters.
+    """
+    cls = typer.core.TyperOption
+    shown = cls.display_type_rich
+    if getattr(shown, "_flags_bare", False):
+        return
+
+    def display_type_rich(self, ctx):  # type: ignore[no-untyped-def]
+        if (self.is_flag or self.count) and self.metavar is None:
+            return None
+        return shown(self, ctx)
+
+    display_type_rich._flags_bare = True  # type: ignore[attr-defined]
+    cls.display_type_rich = display_type_rich
+
+
 def _register_all() -> None:
+    _flags_without_metavar()
     for name in COMMAND_MODULES:
         importlib.import_module(f"mrsched.cli.{name}").register(app)
 

@@ -37,22 +37,24 @@ def study(tmp_path_factory):
 def independent_totals(db):
     """Totals straight from SQL, without the package."""
     con = sqlite3.connect(db)
-    rows = con.execute("SELECT participant_id, case_no, reward, completion_time - start_time, distance"
-                       " FROM trials").fetchall()
-    tot = defaultdict(lambda: [0.0, 0.0, 0.0, 0])
-    for pid, case, r, dur, dist in rows:
+    rows = con.execute("SELECT participant_id, case_no, reward, completion_time - start_time, distance,"
+                       " user_arrival_time - start_time FROM trials WHERE case_no > 0").fetchall()
+    tot = defaultdict(lambda: [0.0, 0.0, 0.0, 0, 0.0])
+    for pid, case, r, dur, dist, own in rows:
         t = tot[(pid, case)]
         t[0] += r
         t[1] += dur
         t[2] += dist
         t[3] += 1
+        t[4] += own
     return {k: v for k, v in tot.items() if v[3] == 15}
 
 
 def test_simulated_study_is_complete_and_counterbalanced(study):
     db, _, st = study
     con = sqlite3.connect(db)
-    assert con.execute("SELECT COUNT(*) FROM trials").fetchone()[0] == 6 * 3 * 15
+    assert con.execute("SELECT COUNT(*) FROM trials").fetchone()[0] == 6 * (3 * 15 + 3)  # + practice
+    assert con.execute("SELECT COUNT(*) FROM trials WHERE practice = 1").fetchone()[0] == 6 * 3
     orders = [r[0] for r in con.execute("SELECT case_order FROM participants ORDER BY id")]
     assert sorted(orders) == sorted(["1,2,3", "1,3,2", "2,1,3", "2,3,1", "3,1,2", "3,2,1"])
     agent = con.execute("SELECT COUNT(*) FROM trials WHERE case_no = 2 AND agent_station IS NOT NULL").fetchone()
@@ -66,9 +68,10 @@ def test_totals_match_sql(study):
     ind = independent_totals(db)
     got = {(t["participant_id"], t["case"]): t for t in st["totals"]}
     assert set(got) == set(ind)
-    for k, (r, dur, dist, _) in ind.items():
+    for k, (r, dur, dist, _, own) in ind.items():
         assert got[k]["reward"] == pytest.approx(r)
-        assert got[k]["time"] == pytest.approx(dur)
+        assert got[k]["both_time"] == pytest.approx(dur)
+        assert got[k]["own_time"] == pytest.approx(own)
         assert got[k]["distance"] == pytest.approx(dist)
 
 
@@ -99,7 +102,7 @@ def test_anovas_match_scipy_statsmodels_and_hand_computation(study):
     assert stats.f.sf(f_hand, k - 1, (k - 1) * (n - 1)) == pytest.approx(rm["p"])
 
 
-@pytest.mark.parametrize("measure,idx", [("time", 1), ("distance", 2)])
+@pytest.mark.parametrize("measure,idx", [("both_time", 1), ("distance", 2), ("own_time", 4)])
 def test_paired_t_and_cohens_d(study, measure, idx):
     db, _, st = study
     ind = independent_totals(db)
@@ -122,23 +125,28 @@ def test_outputs_written(study):
     for name in ("fig7_reward.png", "fig8_time.png", "fig9_distance.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
-    assert f"{st['paired_t_time']['t']:.3f}" in md
+    assert f"{st['paired_t_both_time']['t']:.3f}" in md and "own time" in md.lower()
 
 
 def test_incomplete_sessions_are_left_out_and_small_samples_reported():
-    rows = [dict(participant_id=1, participant="a", case_no=1, trial=i, reward=1.0, start_time=0.0,
-                 completion_time=1.0, distance=2) for i in range(1, 16)]
-    rows += [dict(participant_id=1, participant="a", case_no=2, trial=1, reward=9.0, start_time=0.0,
-                  completion_time=1.0, distance=2)]
+    times = dict(start_time=0.0, press_time=0.5, user_arrival_time=1.0, completion_time=1.0)
+    rows = [dict(participant_id=1, participant="a", case_no=1, trial=i, reward=1.0, distance=2, **times)
+            for i in range(1, 16)]
+    rows += [dict(participant_id=1, participant="a", case_no=2, trial=1, reward=9.0, distance=2, **times)]
+    rows += [dict(participant_id=1, participant="a", case_no=0, trial=i, reward=9.0, distance=2, **times)
+             for i in range(1, 16)]  # practice never counts
     tot = totals(pd.DataFrame(rows), 15)
     assert list(tot["case"]) == [1]
-    assert "error" in paired_t(tot, "time")
+    assert "error" in paired_t(tot, "both_time")
 
 
 def test_cli_bad_input_exit_2(tmp_path, capsys):
     cases = [
         ["study", "analyze", str(tmp_path / "missing.sqlite"), "--out", str(tmp_path / "o")],
-        ["study", "export", str(tmp_path / "missing.sqlite")],
+        ["study", "export", str(tmp_path / "missing.sqlite"), "--out", str(tmp_path / "e")],
+        ["study", "power", "--d", "0"],
+        ["study", "power", "--d", "0.5", "--alpha", "1.5"],
+        ["study", "power", "--d", "0.5", "--power", "0"],
         ["study", "simulate", "--db", str(tmp_path / "x.sqlite"), "--order", "1,1,2"],
         ["study", "simulate", "--db", str(tmp_path / "x.sqlite"), "--strategies", "psychic"],
         ["study", "simulate", "--db", str(tmp_path / "x.sqlite"), "--participants", "0"],
@@ -174,9 +182,10 @@ def test_cli_admin_and_export(tmp_path, capsys):
     assert len(lines) == 3 and all("/study.html?key=" in x for x in lines)
     assert main(["study", "admin", "list", "--db", str(db)]) == 0
     assert capsys.readouterr().out.count("c1:0") == 3
-    out = tmp_path / "t.csv"
+    out = tmp_path / "export"
     assert main(["study", "export", str(db), "--out", str(out)]) == 0
-    assert out.read_text().startswith("participant_id,")
+    assert (out / "trials.csv").read_text().startswith("participant_id,")
+    assert (out / "participants.csv").read_text().count("\n") == 4
 
 
 def test_simulation_is_deterministic_given_the_seed(tmp_path):
@@ -190,6 +199,89 @@ def test_simulation_is_deterministic_given_the_seed(tmp_path):
                            " agent_reward FROM trials ORDER BY 1, 2, 3").fetchall()
 
     a, b, c = run("a.sqlite", 5), run("b.sqlite", 5), run("c.sqlite", 6)
-    assert len(a) == 3 * 3 * 15
+    assert len(a) == 3 * (3 * 15 + 3)
     assert a == b
     assert a != c
+
+
+def test_not_a_database_is_named_in_one_line(tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("hello, not sqlite\n")
+    assert main(["study", "analyze", str(afile), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.strip() == f"mrsched: error: {afile}: not a study database"
+    assert main(["study", "export", str(afile), "--out", str(tmp_path / "e")]) == 2
+    assert capsys.readouterr().err.strip() == f"mrsched: error: {afile}: not a study database"
+    foreign = tmp_path / "foreign.sqlite"  # a valid SQLite file of someone else
+    sqlite3.connect(foreign).execute("CREATE TABLE t (x)").connection.commit()
+    assert main(["study", "analyze", str(foreign), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.strip() == f"mrsched: error: {foreign}: not a study database"
+    assert not (tmp_path / "o").exists() and not (tmp_path / "e").exists()
+
+
+def test_simulate_refuses_a_bad_database_before_the_progress_bar(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("hello, not sqlite\n")
+    for db, msg in ((afile, f"{afile}: not a study database"),
+                    (tmp_path / "no" / "dir.sqlite", f"{tmp_path / 'no'}: directory does not exist")):
+        r = mrsched("study", "simulate", "--db", str(db), "--participants", "1")
+        assert r.returncode == 2
+        assert r.stderr.strip() == f"mrsched: error: {msg}", r.stderr  # one line: no bar drawn before it
+        assert "scripted participants" not in r.stderr and r.stdout == ""
+    assert afile.read_text() == "hello, not sqlite\n"
+
+
+def test_power_matches_statsmodels_and_the_cli(capsys):
+    from statsmodels.stats.power import TTestPower
+
+    from mrsched.study.inference import participants_needed
+
+    r = participants_needed(0.8)
+    exact = TTestPower().solve_power(effect_size=0.8, alpha=0.05, power=0.8, alternative="two-sided")
+    assert r["n_exact"] == pytest.approx(exact) and r["participants"] == int(np.ceil(exact)) == 15
+    assert r["achieved_power"] >= 0.8 > TTestPower().power(0.8, r["participants"] - 1, 0.05)
+    assert r["participants_balanced"] == 18
+    assert main(["study", "power", "--d", "0.8"]) == 0
+    assert "15 participants" in capsys.readouterr().out
+    assert main(["study", "power", "--d", "-1.369", "--alpha", "0.01", "--power", "0.9", "--format", "json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["participants"] == int(np.ceil(TTestPower().solve_power(1.369, alpha=0.01, power=0.9)))
+
+
+def test_export_columns_match_the_codebook(study, tmp_path):
+    import re
+
+    db, _, _ = study
+    out = tmp_path / "export"
+    r = mrsched("study", "export", str(db), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    book = (out / "codebook.md").read_text()
+    sections = re.split(r"^## ", book, flags=re.M)[1:]
+    documented = {}
+    for sec in sections:
+        name, *rows = sec.splitlines()
+        cols = [re.match(r"\| `([^`]+)` \| ([^|]+) \| ([^|]+) \|", x) for x in rows]
+        documented[name.strip()] = [(m.group(1), m.group(2).strip(), m.group(3).strip()) for m in cols if m]
+    assert set(documented) == {"trials.csv", "answers.csv", "scores.csv", "participants.csv", "sessions.csv"}
+    for name, cols in documented.items():
+        header = pd.read_csv(out / name, nrows=0).columns.tolist()
+        assert header == [c for c, _, _ in cols], name
+        assert all(meaning and unit for _, meaning, unit in cols), name
+    trials = pd.read_csv(out / "trials.csv")
+    con = sqlite3.connect(db)
+    assert len(trials) == con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
+    assert trials["practice"].sum() == con.execute("SELECT COUNT(*) FROM trials WHERE case_no = 0").fetchone()[0]
+    answers = pd.read_csv(out / "answers.csv")
+    assert len(answers) == con.execute("SELECT COUNT(*) FROM answers").fetchone()[0] == 6 * (3 * 6 + 12 + 10)
+    # one row per item, the value as given; the scores recomputed from them by hand
+    scores = pd.read_csv(out / "scores.csv")
+    tlx = answers[answers["instrument"] == "tlx"].groupby(["participant_id", "session_id"])["value"].mean()
+    got = scores[scores["score"] == "raw_tlx"].set_index(["participant_id", "session_id"])["value"]
+    assert np.allclose(got.sort_index().to_numpy(), tlx.sort_index().to_numpy())
+    sus = answers[answers["instrument"] == "sus"].copy()
+    odd = sus["item"].str[1:].astype(int) % 2 == 1
+    sus["pts"] = np.where(odd, sus["value"] - 1, 5 - sus["value"])
+    by_hand = sus.groupby("participant_id")["pts"].sum() * 2.5
+    assert np.allclose(scores[scores["score"] == "sus"].set_index("participant_id")["value"].sort_index(),
+                       by_hand.sort_index())
+    # a trial's own time never exceeds its duration; regret is never negative
+    assert (trials["own_time"] <= trials["both_time"] + 1e-9).all() and (trials["regret"] >= 0).all()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import typer
@@ -22,13 +21,24 @@ def _existing_db(db: Path) -> Path:
     return db
 
 
+def _writable_db(db: Path) -> None:
+    """A database we may fill: a study database or a new file in an existing directory (checked before work)."""
+    from mrsched.study.storage import StudyStore
+
+    if db.exists() and not db.is_file():
+        raise InputError("is a directory, not a study database", where=str(db))
+    if not db.parent.is_dir():
+        raise InputError("directory does not exist", where=str(db.parent))
+    StudyStore(db).close()
+
+
 @study_app.command("analyze")
 def analyze_cmd(
     db: Path = typer.Argument(..., help="Study database (SQLite)."),
     out: Path = typer.Option(..., "--out", help="Directory for stats.md, stats.json and the figures."),
     fmt: str = typer.Option("table", "--format", help="table or json (summary on stdout)."),
 ) -> None:
-    """Totals per participant and case, ANOVAs on reward, paired t-tests on time and distance, Figs 7-9."""
+    """Totals per case, ANOVAs, paired t-tests (both times, distance), questionnaires, measures, figures."""
     from mrsched.study.analysis import analyze
 
     if fmt not in ("table", "json"):
@@ -40,19 +50,21 @@ def analyze_cmd(
     from rich.console import Console
 
     c = Console()
-    c.print(f"[bold]{stats['participants']}[/] participants; wrote {out}/stats.md, stats.json, fig7-9")
+    c.print(f"[bold]{stats['participants']}[/] participants; wrote {out}/stats.md, stats.json, figures")
     ow, rm = stats["one_way_anova_reward"], stats["rm_anova_reward"]
     if "error" not in ow:
         c.print(f"reward, one-way ANOVA: F = {ow['F']:.3f}, p = {ow['p']:.4f}")
     if "error" not in rm:
         c.print(f"reward, repeated-measures ANOVA: F = {rm['F']:.3f}, p = {rm['p']:.4f}")
-    for key in ("paired_t_time", "paired_t_distance"):
+    names = {"own_time": "own time", "both_time": "time until both arrived", "distance": "distance"}
+    for key in ("paired_t_own_time", "paired_t_both_time", "paired_t_distance"):
         t = stats[key]
         if "error" not in t:
             dz = "n/a" if t["cohens_d_z"] is None else f"{t['cohens_d_z']:.3f}"
             dav = "n/a" if t["cohens_d_av"] is None else f"{t['cohens_d_av']:.3f}"
-            c.print(f"{t['measure']}, case 1 vs 2: t({t['df']}) = {t['t']:.3f}, p = {t['p']:.4f}, "
-                    f"d_z = {dz}, d_av = {dav}")
+            pw = "n/a" if t["achieved_power"] is None else f"{t['achieved_power']:.2f}"
+            c.print(f"{names[t['measure']]}, case 1 vs 2: t({t['df']}) = {t['t']:.3f}, p = {t['p']:.4f}, "
+                    f"d_z = {dz}, d_av = {dav}, achieved power {pw}")
 
 
 @study_app.command("simulate")
@@ -82,6 +94,7 @@ def simulate_cmd(
         raise InputError(f"must be an integer in [1, 500], got {participants}", where="--participants")
     if not (0 < pace <= 1000):
         raise InputError(f"must be in (0, 1000] cells/s, got {pace}", where="--pace")
+    _writable_db(db)
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -96,23 +109,34 @@ def simulate_cmd(
 @study_app.command("export")
 def export_cmd(
     db: Path = typer.Argument(..., help="Study database."),
-    out: Path = typer.Option(Path("-"), "--out", help="CSV file ('-' for stdout)."),
+    out: Path = typer.Option(..., "--out", help="Directory for the CSVs and codebook.md."),
 ) -> None:
-    """All trials as CSV, one row per trial."""
-    from mrsched.study.storage import StudyStore
+    """Tidy long-format CSVs (one row per trial, per questionnaire item, ...) and a codebook."""
+    from mrsched.study.export import export
 
-    store = StudyStore(_existing_db(db))
-    try:
-        text = store.export_csv()
-    finally:
-        store.close()
-    if str(out) == "-":
-        sys.stdout.write(text)
-    else:
-        try:
-            out.write_text(text)
-        except OSError as e:
-            raise InputError(f"cannot write: {e.strerror}", where=str(out)) from None
+    counts = export(_existing_db(db), out)
+    typer.echo(f"wrote {out}/codebook.md and " + ", ".join(f"{k} ({v} rows)" for k, v in counts.items()))
+
+
+@study_app.command("power")
+def power_cmd(
+    d: float = typer.Option(..., "--d", help="Expected effect size, Cohen's d_z of the paired difference."),
+    alpha: float = typer.Option(0.05, "--alpha", help="Two-sided significance level."),
+    power: float = typer.Option(0.8, "--power", help="Wanted power."),
+    fmt: str = typer.Option("table", "--format", help="table or json."),
+) -> None:
+    """Participants a within-subject (paired) comparison needs, via statsmodels."""
+    from mrsched.study.inference import participants_needed
+
+    if fmt not in ("table", "json"):
+        raise InputError(f"must be table or json, got {fmt!r}", where="--format")
+    r = participants_needed(d, alpha, power)
+    if fmt == "json":
+        typer.echo(json.dumps(r, indent=2))
+        return
+    typer.echo(f"paired t-test, two-sided, d_z = {d:g}, alpha = {alpha:g}, power = {power:g}: "
+               f"{r['participants']} participants (n = {r['n_exact']:.2f}; achieved power "
+               f"{r['achieved_power']:.3f}); {r['participants_balanced']} for a full 6-order counterbalance")
 
 
 @admin_app.command("create")
@@ -128,11 +152,18 @@ def admin_create_cmd(
 
     if count < 1:
         raise InputError(f"must be >= 1, got {count}", where="--count")
+    from mrsched.study.config import StudyConfig, config_from_dict
+    from mrsched.study.design import parse_order
+
+    parse_order(order, 0)  # validate before the database is touched
+    _writable_db(db)
     store = StudyStore(db)
     try:
+        saved = store.get_meta("config")  # the server's config, if it ever ran on this database
+        cfg = config_from_dict(saved, f"{db}: stored config") if saved else StudyConfig()
         for i in range(count):
             lab = label if count == 1 or label is None else f"{label}{i + 1}"
-            p = store.create_participant(lab, order, pace)
+            p = store.create_participant(lab, order, pace, config=cfg)
             cases = ",".join(map(str, p["case_order"]))
             typer.echo(f"{p['label']}\tcases {cases}\tkey {p['key']}\t/study.html?key={p['key']}")
     finally:

@@ -1,14 +1,16 @@
 """The user study of docs/design.md §8 (the paper's §III-C) as an app on the rosbridge hub.
 
 Cases: 1 — one tele-operated robot driven by five buttons; 2 — the same plus an autonomous DARTS agent
-(``BetaThompson`` over the five stations, rewards rescaled to [0, 1]) whose robot and rewards the
-participant sees; 3 — no robots, rewards shown instantly. Each press is one trial: the robot drives from
-where it stands to the base and on to the chosen station at ``pace`` cells/s, and the reward (drawn from the
-station's hidden distribution) is revealed on arrival. In case 2 the agent picks its station on the same
-press and the trial ends when both robots have arrived. A trial is stored the moment it ends.
+(``mrsched.bandits.BetaThompson`` over the five stations, rewards rescaled to [0, 1]) whose robot and rewards
+the participant sees; 3 — no robots, rewards shown instantly. A practice session (case 0, case 1's mechanics)
+comes first. Each press is one trial: the robot drives from where it stands to the base and on to the chosen
+station at ``pace`` cells/s along ``Grid.path``, and the reward (drawn from the session's distribution of that
+station) is revealed on arrival. In case 2 the agent picks its station on the same press; the trial ends when
+both robots have arrived, and the participant's own arrival and the agent's are stored apart. A trial is
+stored the moment it ends.
 
-Services (all take the participant ``key``; admin ones the operator ``token``) and the per-session state
-topic are listed in docs/rosbridge.md.
+Around the sessions the participant gives consent, fills in a demographics form and answers the
+questionnaires (docs/study.md lists every service, topic and field). Cells on the wire are ``[x, y]``.
 """
 
 from __future__ import annotations
@@ -16,18 +18,19 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from mrsched.bandits.thompson import BetaThompson
+from mrsched.bandits import BetaThompson
 from mrsched.errors import InputError
 from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError
-from mrsched.study.config import StudyConfig
+from mrsched.study import questionnaires as qn
+from mrsched.study.config import Reward, StudyConfig
+from mrsched.study.design import draw_reward, open_before, session_label, steps
 from mrsched.study.storage import StudyStore, Trial
-from mrsched.world.grid import Grid
 
 log = logging.getLogger(__name__)
 
@@ -36,35 +39,13 @@ AGENT_SEED_OFFSET = 1_000_003
 MAX_TICKS_PER_S = 50  # state messages per second while robots move
 
 
-def shortest_path(grid: Grid, a: int, b: int) -> list[int]:
-    """Cells from ``a`` to ``b`` inclusive along a shortest 4-connected path (lowest-index tie-break)."""
-    table = grid.dist(b)
-    path = [a]
-    c = a
-    while c != b:
-        c = min(grid.neighbors[c], key=lambda n: (table[n], n))
-        path.append(c)
-    return path
-
-
-def draw_reward(cfg: StudyConfig, seed: int, trial: int, station: int, who: int = 0) -> float:
-    """The reward of ``station`` in ``trial``: Normal(mean, sd) clipped to the reward range, 1 decimal.
-
-    Drawn from a generator keyed by (session seed, trial, who, station), so a resumed session repeats nothing and
-    the stations' noise is independent within a trial.
-    """
-    rng = np.random.default_rng([seed, trial, who, station])
-    s = cfg.stations[station]
-    r = rng.normal(s.mean, s.sd)
-    return round(float(np.clip(r, cfg.reward_min, cfg.reward_max)), 1)
-
-
 @dataclass
 class _Robot:
     id: str  # "user" | "agent"
     cell: int
     path: list[int] = field(default_factory=list)
     station: int | None = None
+    arrived: float | None = None  # wall time of arrival in the current trial
 
 
 @dataclass
@@ -75,6 +56,7 @@ class _Run:
     participant: int
     topic: str
     pace: float
+    rewards: list[Reward]
     done: int  # trials committed
     last_end: float
     robots: list[_Robot]
@@ -86,6 +68,10 @@ class _Run:
     seq: int = 0
     task: asyncio.Task | None = None
 
+    @property
+    def trials(self) -> int:
+        return int(self.session["trials"])
+
 
 class StudyApp:
     """Registers the study's services on a hub and runs sessions on the hub's event loop."""
@@ -96,13 +82,17 @@ class StudyApp:
         self.cfg = config
         self.guard = guard
         self.grid = config.grid()
-        self.base = self.grid.cell(*config.base)
-        self.station_cells = [self.grid.cell(s.row, s.col) for s in config.stations]
+        self.base = config.base_cell()
+        self.station_cells = config.station_cells()
         self.runs: dict[int, _Run] = {}
 
     def install(self) -> StudyApp:
         h, g = self.hub, self.guard
         h.advertise_service("/study/join", "mrsched_msgs/StudyJoin", self.join)
+        h.advertise_service("/study/consent", "mrsched_msgs/StudyConsent", self.consent)
+        h.advertise_service("/study/demographics", "mrsched_msgs/StudyDemographics", self.demographics)
+        h.advertise_service("/study/questionnaire", "mrsched_msgs/StudyQuestionnaire", self.questionnaire)
+        h.advertise_service("/study/answer", "mrsched_msgs/StudyAnswer", self.answer)
         h.advertise_service("/study/start", "mrsched_msgs/StudyStart", self.start)
         h.advertise_service("/study/press", "mrsched_msgs/StudyPress", self.press)
         h.advertise_service("/study/admin/create_participant", "mrsched_msgs/StudyCreate",
@@ -122,19 +112,75 @@ class StudyApp:
         return p
 
     def _public_session(self, s: dict[str, Any]) -> dict[str, Any]:
-        return {k: s[k] for k in ("session", "case", "position", "status", "trials_done")} | {
-            "trials": self.cfg.trials, "topic": self._topic(s)}
+        keys = ("session", "case", "practice", "position", "case_index", "status", "trials_done", "trials")
+        return {k: s[k] for k in keys} | {"label": session_label(s), "topic": self._topic(s)}
 
     def _topic(self, s: dict[str, Any]) -> str:
         return f"/study/s/{s['token']}/state"
 
+    def _steps(self, p: dict[str, Any]) -> list[dict[str, Any]]:
+        return steps(self.cfg, p, self.store.answered(p["participant"]))
+
     def join(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        """The participant's own sessions, in their case order, and which one is next."""
+        """The participant's protocol: consent text, the form, their sessions in order, every step and the next."""
         p = self._participant(args)
         sessions = [self._public_session(s) for s in p["sessions"]]
-        nxt = next((s["session"] for s in sessions if s["trials_done"] < self.cfg.trials), None)
+        nxt = next((s["session"] for s in sessions if s["trials_done"] < s["trials"]), None)
+        st = self._steps(p)
+        nxt_step = next((x["index"] for x in st if not x["done"]), None)
         return {"participant": p["participant"], "label": p["label"], "case_order": p["case_order"],
-                "sessions": sessions, "next_session": nxt}
+                "consent_text": self.cfg.consent_text, "consented": p["consent_time"] is not None,
+                "demographics_form": qn.demographics_form(), "demographics_done": p["demographics"] is not None,
+                "sessions": sessions, "next_session": nxt, "cases": len(self.cfg.cases),
+                "steps": st, "next_step": nxt_step}
+
+    def consent(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        """``agree: true`` records the consent time; anything else is refused (nothing is stored)."""
+        p = self._participant(args)
+        if args.get("agree") is not True:
+            raise ServiceError("consent needs agree: true; without consent the study cannot start")
+        self.store.set_consent(p["participant"], time.time())
+        return {"consented": True}
+
+    def demographics(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        p = self._participant(args)
+        if p["consent_time"] is None:
+            raise ServiceError("give consent first (/study/consent)")
+        try:
+            answers = qn.check_demographics(args)
+        except InputError as e:
+            raise ServiceError(str(e)) from None
+        self.store.set_demographics(p["participant"], answers, time.time())
+        return {"stored": True}
+
+    def questionnaire(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        """The items and scale of one instrument (``tlx``, ``trust``, ``sus``)."""
+        self._participant(args)
+        try:
+            return qn.instrument(args.get("instrument")).public()
+        except InputError as e:
+            raise ServiceError(str(e)) from None
+
+    def answer(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        """Store one questionnaire's answers (all items) for the session it follows; returns its scores."""
+        p = self._participant(args)
+        name, sid = args.get("instrument"), args.get("session")
+        st = self._steps(p)
+        mine = [x for x in st if x["kind"] == "questionnaire" and x["instrument"] == name and x["session"] == sid]
+        if not mine:
+            raise ServiceError(f"no questionnaire {name!r} is due after session {sid!r}")
+        if mine[0]["done"]:
+            raise ServiceError(f"questionnaire {name!r} after session {sid} is already answered")
+        before = open_before(st, lambda x: x is mine[0])
+        if before is not None:
+            raise ServiceError(f"finish '{before['title']}' first")
+        try:
+            q = qn.instrument(name)
+            answers = qn.check_answers(q, args.get("answers"))
+        except InputError as e:
+            raise ServiceError(str(e)) from None
+        self.store.add_answers(p["participant"], sid, name, answers, time.time())
+        return {"stored": True, "scores": qn.score(q, answers)}
 
     def _session_of(self, p: dict[str, Any], args: JsonDict) -> dict[str, Any]:
         sid = args.get("session")
@@ -149,15 +195,20 @@ class StudyApp:
         s = self._session_of(p, args)
         run = self.runs.get(s["session"])
         if run is None:
-            earlier = [x for x in p["sessions"] if x["position"] < s["position"]
-                       and x["trials_done"] < self.cfg.trials]
+            earlier = [x for x in p["sessions"] if x["position"] < s["position"] and x["trials_done"] < x["trials"]]
             if earlier:
-                raise ServiceError(f"sessions are played in the participant's case order: finish case "
-                                   f"{earlier[0]['case']} first")
+                raise ServiceError(f"sessions are played in the participant's case order: finish "
+                                   f"{session_label(earlier[0]).lower()} (case {earlier[0]['case']}) first")
+            before = open_before(self._steps(p), lambda x: x.get("session") == s["session"]
+                                 and x["kind"] == "session")
+            if before is not None:
+                raise ServiceError(f"finish '{before['title']}' first")
             run = self._open(p, s)
         self._publish(run)
-        return {"session": s["session"], "case": s["case"], "trials": self.cfg.trials,
-                "trials_done": run.done, "pace": run.pace, "topic": run.topic, "scene": self.cfg.scene(),
+        return {"session": s["session"], "case": s["case"], "practice": s["practice"],
+                "case_index": s["case_index"], "cases": len(self.cfg.cases), "label": session_label(s),
+                "instructions": self.cfg.instruction(s["case"]), "trials": run.trials, "trials_done": run.done,
+                "pace": run.pace, "topic": run.topic, "scene": self.cfg.scene(),
                 "robots": [r.id for r in run.robots]}
 
     def _open(self, p: dict[str, Any], s: dict[str, Any]) -> _Run:
@@ -172,8 +223,8 @@ class StudyApp:
             agent = BetaThompson(5, epsilon=self.cfg.epsilon,
                                  rng=np.random.default_rng([s["seed"], AGENT_SEED_OFFSET]))
         run = _Run(session=s, participant=p["participant"], topic=self._topic(s),
-                   pace=float(s["pace"] or self.cfg.pace), done=len(trials),
-                   last_end=now, robots=robots, agent=agent,  # a resumed trial's clock starts now
+                   pace=float(s["pace"] or self.cfg.pace), rewards=[Reward(**r) for r in s["rewards"]],
+                   done=len(trials), last_end=now, robots=robots, agent=agent,  # a resumed trial's clock starts now
                    shown=[{"user": None, "agent": None} for _ in self.cfg.stations])
         for t in trials:  # resume: totals, what was shown, the agent's posterior, robots at their stations
             run.total += t.reward
@@ -181,6 +232,7 @@ class StudyApp:
             if robots:
                 robots[0].cell = self.station_cells[t.station]
             if agent is not None and t.agent_station is not None and t.agent_reward is not None:
+                agent.select()  # keep the agent's generator in step with an uninterrupted session
                 agent.update(t.agent_station, self._unit(t.agent_reward))
                 run.agent_total += t.agent_reward
                 run.shown[t.agent_station]["agent"] = t.agent_reward
@@ -193,6 +245,10 @@ class StudyApp:
         lo, hi = self.cfg.reward_min, self.cfg.reward_max
         return float(min(1.0, max(0.0, (reward - lo) / (hi - lo))))
 
+    def _draw(self, run: _Run, trial: int, station: int, who: int) -> float:
+        return draw_reward(run.rewards, self.cfg.reward_min, self.cfg.reward_max, run.session["seed"], trial,
+                           station, who)
+
     def press(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         """One button press = one trial. Answers at once; the state topic shows the trial unfold."""
         p = self._participant(args)
@@ -203,42 +259,40 @@ class StudyApp:
         st = args.get("station")
         if isinstance(st, bool) or not isinstance(st, int) or not 0 <= st < len(self.cfg.stations):
             raise ServiceError(f"station must be an integer 0..{len(self.cfg.stations) - 1}, got {st!r}")
-        if run.done >= self.cfg.trials:
+        if run.done >= run.trials:
             raise ServiceError("session complete")
         if run.busy:
             raise ServiceError("robot is busy: wait for the current trial to end")
         trial = run.done + 1
         press_time = time.time()
-        reward = draw_reward(self.cfg, s["seed"], trial, st)
+        reward = self._draw(run, trial, st, 0)
+        base = Trial(s["session"], run.participant, s["case"], trial, st, reward, run.last_end, press_time,
+                     press_time, press_time, 0)
         if s["case"] == 3:
             run.shown[st]["user"] = reward
-            self._commit(run, Trial(s["session"], run.participant, 3, trial, st, reward, run.last_end,
-                                    press_time, press_time, 0))
+            self._commit(run, base)
             return {"trial": trial, "accepted": True}
         run.busy = True
         user = run.robots[0]
-        user.path = self._route(user.cell, st)
-        user.station = st
-        agent_choice = None
+        user.path, user.station, user.arrived = self._route(user.cell, st), st, None
+        base = replace(base, distance=len(user.path))
         if run.agent is not None:
-            agent_choice = run.agent.select()
+            choice = run.agent.select()
             a = run.robots[1]
-            a.path = self._route(a.cell, agent_choice)
-            a.station = agent_choice
-        dist_user = len(user.path)
-        dist_agent = len(run.robots[1].path) if run.agent is not None else None
-        agent_reward = (draw_reward(self.cfg, s["seed"], trial, agent_choice, 1)
-                        if agent_choice is not None else None)
+            a.path, a.station, a.arrived = self._route(a.cell, choice), choice, None
+            base = replace(base, agent_station=choice, agent_reward=self._draw(run, trial, choice, 1),
+                           agent_distance=len(a.path))
+        for r in run.robots:
+            if not r.path:
+                r.arrived = press_time
         self._publish(run)
-        run.task = asyncio.get_running_loop().create_task(
-            self._drive(run, Trial(s["session"], run.participant, s["case"], trial, st, reward, run.last_end,
-                                   press_time, press_time, dist_user, agent_choice, agent_reward, dist_agent)))
+        run.task = asyncio.get_running_loop().create_task(self._drive(run, base))
         return {"trial": trial, "accepted": True}
 
     def _route(self, cell: int, station: int) -> list[int]:
         """Cells still to visit (excluding the current one): to the base, then to the station (§III-C 3)."""
-        to_base = shortest_path(self.grid, cell, self.base)
-        return (to_base + shortest_path(self.grid, self.base, self.station_cells[station])[1:])[1:]
+        to_base = self.grid.path(cell, self.base)
+        return (to_base + self.grid.path(self.base, self.station_cells[station])[1:])[1:]
 
     async def _drive(self, run: _Run, trial: Trial) -> None:
         try:
@@ -249,18 +303,23 @@ class StudyApp:
             while any(r.path for r in run.robots):
                 await asyncio.sleep(tick)
                 budget += run.pace * tick
-                steps = int(budget + 1e-9)
-                budget -= steps
+                steps_now = int(budget + 1e-9)
+                budget -= steps_now
+                now = time.time()
                 for r in run.robots:
-                    for _ in range(steps):
+                    for _ in range(steps_now):
                         if not r.path:
                             break
                         r.cell = r.path.pop(0)
                         if not r.path and r.station is not None:
                             run.shown[r.station][r.id] = rewards[r.id]
+                            r.arrived = now
                 self._publish(run)
-            end = time.time()
-            t = Trial(**{**trial.__dict__, "completion_time": end})
+            arrivals = {r.id: r.arrived for r in run.robots}
+            user_t = float(arrivals["user"] or time.time())
+            agent_t = arrivals.get("agent")
+            t = replace(trial, user_arrival_time=user_t, agent_arrival_time=agent_t,
+                        completion_time=max(user_t, agent_t or user_t))
             if run.agent is not None and t.agent_station is not None and t.agent_reward is not None:
                 run.agent.update(t.agent_station, self._unit(t.agent_reward))
             run.busy = False
@@ -281,19 +340,20 @@ class StudyApp:
             run.agent_total += t.agent_reward
         for r in run.robots:
             r.station = None
-        if run.done >= self.cfg.trials:
+        if run.done >= run.trials:
             self.store.mark_finished(t.session_id, t.completion_time)
         self._publish(run, last=t)
 
     def _publish(self, run: _Run, last: Trial | None = None) -> None:
         run.seq += 1
-        w = self.grid.width
+        s = run.session
         msg: JsonDict = {
-            "session": run.session["session"], "case": run.session["case"], "seq": run.seq,
-            "trials": self.cfg.trials, "trials_done": run.done, "busy": run.busy,
-            "done": run.done >= self.cfg.trials, "total_reward": round(run.total, 3),
-            "robots": [{"id": r.id, "row": r.cell // w, "col": r.cell % w,
-                        "moving": bool(r.path), "target": r.station} for r in run.robots],
+            "session": s["session"], "case": s["case"], "practice": s["practice"], "case_index": s["case_index"],
+            "cases": len(self.cfg.cases), "label": session_label(s), "seq": run.seq,
+            "trials": run.trials, "trials_done": run.done, "busy": run.busy,
+            "done": run.done >= run.trials, "total_reward": round(run.total, 3),
+            "robots": [{"id": r.id, "cell": list(self.grid.xy(r.cell)), "moving": bool(r.path),
+                        "target": r.station} for r in run.robots],
             "shown": run.shown,
         }
         if run.agent is not None:
@@ -310,7 +370,8 @@ class StudyApp:
             if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
                 raise InputError(f"seed must be an integer, got {seed!r}")
             p = self.store.create_participant(args.get("label") or None, args.get("order", "full"),
-                                              args.get("pace"), seed if seed is not None else self._seed())
+                                              args.get("pace"), seed if seed is not None else self._seed(),
+                                              config=self.cfg)
         except InputError as e:
             raise ServiceError(str(e)) from None
         return {"participant": p["participant"], "label": p["label"], "key": p["key"],
@@ -325,7 +386,8 @@ class StudyApp:
     def admin_list(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         return {"participants": [
             {"participant": p["participant"], "label": p["label"], "key": p["key"],
-             "case_order": p["case_order"], "sessions": [self._public_session(s) for s in p["sessions"]]}
+             "case_order": p["case_order"], "consented": p["consent_time"] is not None,
+             "sessions": [self._public_session(s) for s in p["sessions"]]}
             for p in self.store.participants()]}
 
     def admin_export(self, args: JsonDict, ctx: CallContext) -> JsonDict:

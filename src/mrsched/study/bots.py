@@ -1,13 +1,17 @@
 """Scripted participants: bandit players that take part in the study through the rosbridge protocol.
 
-Each bot joins with its participant key, plays its sessions in its case order (start, then one
-``/study/press`` per trial, waiting on its state topic for the trial to end) and learns from the rewards it
-sees — in case 2 also from the autonomous agent's (yellow) rewards, as the paper's participants could.
+Each bot joins with its participant key and walks its protocol steps as a person would: consent, the
+demographics form, the practice session, each case (start, then one ``/study/press`` per trial, waiting on
+the state topic for the trial to end) and the questionnaires after it. Within a session it learns from the
+rewards it sees — in case 2 also from the autonomous agent's (yellow) rewards, as the paper's participants
+could — and starts afresh in the next session (the stations' rewards are permuted per session).
 
 Strategies: ``greedy`` (try every station once, then always the best mean), ``epsilon`` (ε-greedy, ε=0.2)
-and ``thompson`` (Gaussian Thompson sampling with a weak Normal prior). ``simulate_study`` runs a whole
-study: an in-process server on a free port, participants created through the admin service, bots in
-parallel threads.
+and ``thompson`` (the project's ``BetaThompson`` with ε = 0 on rewards rescaled to [0, 1]). Questionnaire
+answers are scripted: each bot has a seeded latent level per instrument, and every item is that level plus
+noise (reversed items mirrored), so scores are consistent within a bot and differ between bots.
+``simulate_study`` runs a whole study: an in-process server on a free port, participants created through the
+admin service, bots in parallel threads.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from mrsched.bandits import BetaThompson
 from mrsched.errors import InputError
 from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
 from mrsched.rosbridge.server import ServerThread
@@ -49,26 +54,46 @@ class Estimates:
         return np.where(self.counts > 0, self.sums / np.maximum(self.counts, 1), 0.0)
 
 
-def choose(strategy: str, est: Estimates, rng: np.random.Generator, prior_mean: float, prior_sd: float) -> int:
-    """The next station for a bot playing ``strategy``."""
-    unseen = np.flatnonzero(est.counts == 0)
-    if strategy == "greedy":
+class Chooser:
+    """A bot's station choice for one session: ``choose()`` the next station, ``see(station, reward)``."""
+
+    def __init__(self, strategy: str, n_arms: int, rng: np.random.Generator, lo: float, hi: float) -> None:
+        if strategy not in STRATEGIES:
+            raise InputError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+        self.strategy, self.rng, self.lo, self.hi = strategy, rng, lo, hi
+        self.est = Estimates(n_arms)
+        self.ts = BetaThompson(n_arms, epsilon=0.0, rng=rng) if strategy == "thompson" else None
+
+    def choose(self) -> int:
+        est, rng = self.est, self.rng
+        if self.ts is not None:
+            return self.ts.select()
+        unseen = np.flatnonzero(est.counts == 0)
         if unseen.size:
             return int(rng.choice(unseen))
-        return int(np.argmax(est.means()))
-    if strategy == "epsilon":
-        if unseen.size:
-            return int(rng.choice(unseen))
-        if rng.random() < 0.2:
+        if self.strategy == "epsilon" and rng.random() < 0.2:
             return int(rng.integers(est.n_arms))
         return int(np.argmax(est.means()))
-    if strategy == "thompson":
-        # Normal prior N(prior_mean, prior_sd²) per arm, observation sd = prior_sd / 2
-        obs_var = (prior_sd / 2) ** 2
-        prec = 1 / prior_sd**2 + est.counts / obs_var
-        mean = (prior_mean / prior_sd**2 + est.sums / obs_var) / prec
-        return int(np.argmax(rng.normal(mean, 1 / np.sqrt(prec))))
-    raise InputError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+
+    def see(self, station: int, reward: float) -> None:
+        self.est.add(station, reward)
+        if self.ts is not None:
+            self.ts.update(station, min(1.0, max(0.0, (reward - self.lo) / (self.hi - self.lo))))
+
+
+def scripted_answers(spec: dict[str, Any], level: float, rng: np.random.Generator) -> dict[str, int]:
+    """Answers to one questionnaire: a latent ``level`` in [0, 1] of the scale plus noise, reversed items
+    mirrored, snapped to the scale's steps."""
+    lo, hi, step = spec["scale"]["min"], spec["scale"]["max"], spec["scale"]["step"]
+    reverse = {"trust": {f"t{i}" for i in range(1, 6)}, "sus": {f"s{i}" for i in range(2, 11, 2)}}.get(
+        spec["instrument"], set())
+    out = {}
+    for item in spec["items"]:
+        x = float(np.clip(level + rng.normal(0, 0.12), 0, 1))
+        if item["id"] in reverse:
+            x = 1 - x
+        out[item["id"]] = int(lo + step * round(x * (hi - lo) / step))
+    return out
 
 
 class Bot:
@@ -84,15 +109,31 @@ class Bot:
     def run(self) -> dict[str, Any]:
         with RosbridgeClient(self.url) as c:
             info = c.call("/study/join", {"key": self.key})
-            for s in info["sessions"]:
-                if s["trials_done"] < s["trials"]:
-                    self._play(c, s["session"])
+            levels = {q: float(self.rng.uniform(0.15, 0.85)) for q in ("tlx", "trust", "sus")}
+            specs: dict[str, dict[str, Any]] = {}
+            for step in info["steps"]:
+                if step["done"]:
+                    continue
+                kind = step["kind"]
+                if kind == "consent":
+                    c.call("/study/consent", {"key": self.key, "agree": True})
+                elif kind == "demographics":
+                    form = {f["field"]: str(self.rng.choice(f["options"])) for f in info["demographics_form"]}
+                    c.call("/study/demographics", {"key": self.key, **form})
+                elif kind == "session":
+                    self._play(c, step["session"])
+                else:
+                    name = step["instrument"]
+                    if name not in specs:
+                        specs[name] = c.call("/study/questionnaire", {"key": self.key, "instrument": name})
+                    c.call("/study/answer", {"key": self.key, "instrument": name, "session": step["session"],
+                                             "answers": scripted_answers(specs[name], levels[name], self.rng)})
             return c.call("/study/join", {"key": self.key})
 
     def _play(self, c: RosbridgeClient, sid: int) -> None:
         start = c.call("/study/start", {"key": self.key, "session": sid})
         lo, hi = start["scene"]["reward_range"]
-        est = Estimates(len(start["scene"]["stations"]))
+        chooser = Chooser(self.strategy, len(start["scene"]["stations"]), self.rng, lo, hi)
         cond = threading.Condition()
         latest: dict[str, Any] = {}
 
@@ -107,7 +148,7 @@ class Bot:
             for trial in range(start["trials_done"] + 1, start["trials"] + 1):
                 if self.think[1] > 0:
                     threading.Event().wait(self.rng.uniform(*self.think))
-                station = choose(self.strategy, est, self.rng, (lo + hi) / 2, (hi - lo) / 4)
+                station = chooser.choose()
                 c.call("/study/press", {"key": self.key, "session": sid, "station": station})
                 with cond:
                     ok = cond.wait_for(
@@ -117,9 +158,9 @@ class Bot:
                 if not ok:
                     raise RosbridgeError(f"session {sid}: trial {trial} did not end in {self.timeout} s")
                 last = state.get("last_trial") or {}
-                est.add(int(last["station"]), float(last["reward"]))
+                chooser.see(int(last["station"]), float(last["reward"]))
                 if last.get("agent_station") is not None:
-                    est.add(int(last["agent_station"]), float(last["agent_reward"]))
+                    chooser.see(int(last["agent_station"]), float(last["agent_reward"]))
         finally:
             c.unsubscribe(start["topic"])
 

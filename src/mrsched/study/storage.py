@@ -1,25 +1,31 @@
-"""SQLite storage of the user study: participants, their sessions (one per case) and one row per trial.
+"""SQLite storage of the user study: participants (consent, demographics), sessions, trials, questionnaire items.
 
 A trial is committed (WAL journal, ``synchronous=FULL``) in the moment it ends, so a server killed in
 mid-session loses nothing already committed; a restarted server resumes the session at the next trial.
+Schema version 2 (``meta.schema_version``); a database of an older layout is refused with one line.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import itertools
 import json
 import secrets
 import sqlite3
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from mrsched.errors import InputError
+from mrsched.study.config import StudyConfig
+from mrsched.study.design import ORDERS_FULL, ORDERS_LATIN, parse_order, session_rewards
+
+__all__ = ["ORDERS_FULL", "ORDERS_LATIN", "SCHEMA_VERSION", "StudyStore", "Trial", "parse_order"]
+
+SCHEMA_VERSION = 2
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -28,16 +34,22 @@ CREATE TABLE IF NOT EXISTS participants (
     label TEXT NOT NULL,
     key TEXT NOT NULL UNIQUE,
     case_order TEXT NOT NULL,
-    created REAL NOT NULL
+    created REAL NOT NULL,
+    consent_time REAL,
+    demographics TEXT,
+    demographics_time REAL
 );
 CREATE TABLE IF NOT EXISTS sessions (
     id INTEGER PRIMARY KEY,
     participant_id INTEGER NOT NULL REFERENCES participants(id),
-    case_no INTEGER NOT NULL CHECK (case_no IN (1, 2, 3)),
+    case_no INTEGER NOT NULL CHECK (case_no IN (0, 1, 2, 3)),
     position INTEGER NOT NULL,
     token TEXT NOT NULL UNIQUE,
     seed INTEGER NOT NULL,
     pace REAL,
+    trials INTEGER NOT NULL,
+    permutation TEXT NOT NULL,
+    rewards TEXT NOT NULL,
     status TEXT NOT NULL DEFAULT 'pending',
     started REAL,
     finished REAL,
@@ -47,11 +59,14 @@ CREATE TABLE IF NOT EXISTS trials (
     session_id INTEGER NOT NULL REFERENCES sessions(id),
     participant_id INTEGER NOT NULL,
     case_no INTEGER NOT NULL,
+    practice INTEGER NOT NULL,
     trial INTEGER NOT NULL,
     station INTEGER NOT NULL,
     reward REAL NOT NULL,
     start_time REAL NOT NULL,
     press_time REAL NOT NULL,
+    user_arrival_time REAL NOT NULL,
+    agent_arrival_time REAL,
     completion_time REAL NOT NULL,
     distance INTEGER NOT NULL,
     agent_station INTEGER,
@@ -59,19 +74,28 @@ CREATE TABLE IF NOT EXISTS trials (
     agent_distance INTEGER,
     PRIMARY KEY (session_id, trial)
 );
+CREATE TABLE IF NOT EXISTS answers (
+    participant_id INTEGER NOT NULL REFERENCES participants(id),
+    session_id INTEGER NOT NULL REFERENCES sessions(id),
+    instrument TEXT NOT NULL,
+    item TEXT NOT NULL,
+    value INTEGER NOT NULL,
+    answered REAL NOT NULL,
+    PRIMARY KEY (participant_id, session_id, instrument, item)
+);
 """
 
 TRIAL_COLUMNS = (
-    "participant_id", "participant", "case_no", "trial", "station", "reward", "start_time", "press_time",
-    "completion_time", "duration", "distance", "agent_station", "agent_reward", "agent_distance",
+    "participant_id", "participant", "session_id", "case_no", "practice", "trial", "station", "reward",
+    "start_time", "press_time", "user_arrival_time", "agent_arrival_time", "completion_time", "duration",
+    "own_time", "distance", "agent_station", "agent_reward", "agent_distance",
 )
-
-ORDERS_FULL = list(itertools.permutations((1, 2, 3)))
-ORDERS_LATIN = [(1, 2, 3), (2, 3, 1), (3, 1, 2)]
 
 
 @dataclass(frozen=True)
 class Trial:
+    """One stored trial. Times are Unix seconds; ``completion_time`` is when the last robot arrived."""
+
     session_id: int
     participant_id: int
     case_no: int
@@ -80,33 +104,17 @@ class Trial:
     reward: float
     start_time: float
     press_time: float
+    user_arrival_time: float
     completion_time: float
     distance: int
     agent_station: int | None = None
     agent_reward: float | None = None
     agent_distance: int | None = None
+    agent_arrival_time: float | None = None
 
-
-def parse_order(order: Any, index: int) -> tuple[int, ...]:
-    """A case order: an explicit permutation of 1, 2, 3 (list or "2,1,3"), or ``"latin"``/``"full"``:
-    counterbalanced by participant ``index`` (a 3×3 Latin square, or all six permutations in turn)."""
-    if order is None or order == "":
-        order = "full"
-    if isinstance(order, str):
-        o = order.strip().lower()
-        if o in ("latin", "latin-square"):
-            return ORDERS_LATIN[index % 3]
-        if o in ("full", "counterbalanced", "all"):
-            return ORDERS_FULL[index % 6]
-        try:
-            order = [int(x) for x in o.replace(" ", "").split(",")]
-        except ValueError:
-            raise InputError(f"case order {order!r}: use 'latin', 'full' or a permutation like 2,1,3") from None
-    if not isinstance(order, list | tuple) or sorted(order) != [1, 2, 3] or any(
-        isinstance(x, bool) for x in order
-    ):
-        raise InputError(f"case order {order!r} must be a permutation of 1, 2, 3")
-    return tuple(int(x) for x in order)
+    @property
+    def practice(self) -> bool:
+        return self.case_no == 0
 
 
 class StudyStore:
@@ -120,9 +128,18 @@ class StudyStore:
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=FULL")
             self.conn.execute("PRAGMA foreign_keys=ON")
+            tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            if "trials" in tables:
+                row = self.conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+                if row is None or json.loads(row[0]) != SCHEMA_VERSION:
+                    raise InputError(f"a study database of an older layout (schema {row[0] if row else 1}, "
+                                     f"this mrsched writes {SCHEMA_VERSION}); start a new database",
+                                     where=self.path)
             self.conn.executescript(SCHEMA)
-        except sqlite3.DatabaseError as e:
-            raise InputError(f"not a usable study database: {e}", where=self.path) from None
+            self.conn.execute("INSERT OR IGNORE INTO meta(key, value) VALUES ('schema_version', ?)",
+                              (json.dumps(SCHEMA_VERSION),))
+        except sqlite3.DatabaseError:
+            raise InputError("not a study database", where=self.path) from None
         self.lock = threading.Lock()
 
     def close(self) -> None:
@@ -155,10 +172,14 @@ class StudyStore:
     # -- participants & sessions -----------------------------------------------------------------
     def create_participant(
         self, label: str | None = None, order: Any = "full", pace: float | None = None,
-        seed: int | None = None,
+        seed: int | None = None, config: StudyConfig | None = None,
     ) -> dict[str, Any]:
-        """A participant with one pending session per case, in the given (or counterbalanced) order."""
-        if pace is not None and not (isinstance(pace, int | float) and 0 < pace <= 1000):
+        """A participant with a practice session (if the config has practice trials) and one per case.
+
+        Each session's seed fixes its station permutation and reward draws; both are stored with it.
+        """
+        cfg = config or StudyConfig()
+        if pace is not None and (isinstance(pace, bool) or not (isinstance(pace, int | float) and 0 < pace <= 1000)):
             raise InputError(f"pace must be in (0, 1000] cells/s, got {pace!r}")
         if label is not None and (not isinstance(label, str) or len(label) > 100):
             raise InputError("label must be a string of at most 100 characters")
@@ -173,12 +194,16 @@ class StudyStore:
                     "INSERT INTO participants(label, key, case_order, created) VALUES (?, ?, ?, ?)",
                     (label, key, ",".join(map(str, cases)), time.time()),
                 ).lastrowid
-                for pos, case in enumerate(cases):
+                plan = ([(0, 0, cfg.practice_trials)] if cfg.practice_trials else []) + [
+                    (case, pos + 1, cfg.trials) for pos, case in enumerate(cases)]
+                for case, pos, n_trials in plan:
                     s = (seed * 1000 + pid * 10 + case) if seed is not None else secrets.randbits(62)
+                    perm, rewards = session_rewards(cfg, case, s)
                     self.conn.execute(
-                        "INSERT INTO sessions(participant_id, case_no, position, token, seed, pace)"
-                        " VALUES (?, ?, ?, ?, ?, ?)",
-                        (pid, case, pos, secrets.token_hex(8), s, pace),
+                        "INSERT INTO sessions(participant_id, case_no, position, token, seed, pace, trials,"
+                        " permutation, rewards) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                        (pid, case, pos, secrets.token_hex(8), s, pace, n_trials, json.dumps(perm),
+                         json.dumps([asdict(r) for r in rewards])),
                     )
                 self.conn.execute("COMMIT")
             except BaseException:
@@ -202,14 +227,19 @@ class StudyStore:
         return {
             "participant": row["id"], "label": row["label"], "key": row["key"],
             "case_order": [int(x) for x in row["case_order"].split(",")], "sessions": sessions,
+            "consent_time": row["consent_time"],
+            "demographics": json.loads(row["demographics"]) if row["demographics"] else None,
         }
 
     def _session_dict(self, s: sqlite3.Row) -> dict[str, Any]:
         done = self._q("SELECT COUNT(*) AS n FROM trials WHERE session_id = ?", (s["id"],))[0]["n"]
         return {
             "session": s["id"], "participant": s["participant_id"], "case": s["case_no"],
-            "position": s["position"], "token": s["token"], "seed": s["seed"], "pace": s["pace"],
-            "status": s["status"], "started": s["started"], "finished": s["finished"], "trials_done": done,
+            "practice": s["case_no"] == 0, "position": s["position"],
+            "case_index": s["position"] if s["case_no"] else None, "token": s["token"], "seed": s["seed"],
+            "pace": s["pace"], "trials": s["trials"], "permutation": json.loads(s["permutation"]),
+            "rewards": json.loads(s["rewards"]), "status": s["status"], "started": s["started"],
+            "finished": s["finished"], "trials_done": done,
         }
 
     def session(self, sid: int) -> dict[str, Any] | None:
@@ -226,20 +256,50 @@ class StudyStore:
     def mark_finished(self, sid: int, when: float) -> None:
         self._tx("UPDATE sessions SET status = 'complete', finished = ? WHERE id = ?", (when, sid))
 
+    def set_consent(self, pid: int, when: float) -> None:
+        self._tx("UPDATE participants SET consent_time = COALESCE(consent_time, ?) WHERE id = ?", (when, pid))
+
+    def set_demographics(self, pid: int, answers: dict[str, str], when: float) -> None:
+        self._tx("UPDATE participants SET demographics = ?, demographics_time = ? WHERE id = ?",
+                 (json.dumps(answers), when, pid))
+
+    # -- questionnaires --------------------------------------------------------------------------
+    def add_answers(self, pid: int, sid: int, instrument: str, answers: dict[str, int], when: float) -> None:
+        """All items of one questionnaire in one transaction (all or nothing)."""
+        with self.lock:
+            self.conn.execute("BEGIN IMMEDIATE")
+            try:
+                self.conn.executemany(
+                    "INSERT INTO answers(participant_id, session_id, instrument, item, value, answered)"
+                    " VALUES (?, ?, ?, ?, ?, ?)",
+                    [(pid, sid, instrument, k, v, when) for k, v in answers.items()])
+                self.conn.execute("COMMIT")
+            except BaseException:
+                self.conn.execute("ROLLBACK")
+                raise
+
+    def answered(self, pid: int) -> set[tuple[str, int]]:
+        """(instrument, session id) of every questionnaire the participant has answered."""
+        return {(r["instrument"], r["session_id"]) for r in self._q(
+            "SELECT DISTINCT instrument, session_id FROM answers WHERE participant_id = ?", (pid,))}
+
     # -- trials ----------------------------------------------------------------------------------
     def add_trial(self, t: Trial) -> None:
         self._tx(
-            "INSERT INTO trials VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (t.session_id, t.participant_id, t.case_no, t.trial, t.station, t.reward, t.start_time,
-             t.press_time, t.completion_time, t.distance, t.agent_station, t.agent_reward, t.agent_distance),
+            "INSERT INTO trials(session_id, participant_id, case_no, practice, trial, station, reward, start_time,"
+            " press_time, user_arrival_time, agent_arrival_time, completion_time, distance, agent_station,"
+            " agent_reward, agent_distance) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (t.session_id, t.participant_id, t.case_no, int(t.practice), t.trial, t.station, t.reward,
+             t.start_time, t.press_time, t.user_arrival_time, t.agent_arrival_time, t.completion_time,
+             t.distance, t.agent_station, t.agent_reward, t.agent_distance),
         )
 
     def session_trials(self, sid: int) -> list[Trial]:
-        return [Trial(**dict(r)) for r in self._q(
-            "SELECT * FROM trials WHERE session_id = ? ORDER BY trial", (sid,))]
+        rows = self._q("SELECT * FROM trials WHERE session_id = ? ORDER BY trial", (sid,))
+        return [Trial(**{k: v for k, v in dict(r).items() if k != "practice"}) for r in rows]
 
     def trial_rows(self) -> list[dict[str, Any]]:
-        """Every trial with the participant's label and the trial duration (completion − start)."""
+        """Every trial with the participant's label, its duration (completion − start) and own time."""
         rows = self._q(
             "SELECT t.*, p.label AS participant FROM trials t JOIN participants p ON p.id = t.participant_id"
             " ORDER BY t.participant_id, t.case_no, t.trial")
@@ -247,6 +307,7 @@ class StudyStore:
         for r in rows:
             d = dict(r)
             d["duration"] = d["completion_time"] - d["start_time"]
+            d["own_time"] = d["user_arrival_time"] - d["start_time"]
             out.append({k: d[k] for k in TRIAL_COLUMNS})
         return out
 

@@ -1,9 +1,33 @@
-// Participant page: join with a key, play the sessions in order. Talks to the server only via rosbridge.
+// Participant page (2-D): join with a key, then walk the protocol's steps (docs/study.md): consent,
+// demographics, practice, each case with its instructions and questionnaires, SUS. Talks to the server only
+// via rosbridge. Cells on the wire are [x, y].
 "use strict";
 const $ = (id) => document.getElementById(id);
-let ros = null, key = null, current = null, state = null;
+let ros = null, key = null, info = null, step = null, current = null, state = null;
+const SECTIONS = ["consent", "demographics", "instructions", "play", "questionnaire", "finished", "declined"];
+const CONDITION = { 0: "practice", 1: "your robot alone", 2: "with the autonomous agent", 3: "no robots" };
 
 function showError(e) { $("error").textContent = e ? String(e.message || e) : ""; }
+function show(id) { for (const s of SECTIONS) $(s).hidden = s !== id; }
+
+function setProgress() {
+  if (!info) return;
+  const parts = [`Participant ${info.label}`];
+  const n = info.steps.length, done = info.steps.filter((s) => s.done).length;
+  if (step && step.kind === "session") {
+    parts.push(step.practice ? "Practice" : `Case ${caseIndex(step)} of ${info.cases}`);
+    const t = state && state.session === step.session
+      ? Math.min(state.trials_done + (state.done ? 0 : 1), state.trials) : null;
+    if (t !== null) parts.push(`trial ${t} of ${step.trials}`);
+  } else if (step) parts.push(step.title);
+  parts.push(`step ${Math.min(done + 1, n)} of ${n}`);
+  $("progress").textContent = parts.join(" · ");
+}
+
+function caseIndex(st) {
+  const s = info.sessions.find((x) => x.session === st.session);
+  return s ? s.case_index : "?";
+}
 
 async function join() {
   key = $("key").value.trim();
@@ -14,43 +38,75 @@ async function join() {
       ros = await Rosbridge.connect();
       ros.onclose = () => showError("connection to the server lost; reload the page");
     }
-    const info = await ros.call("/study/join", { key });
+    await refresh();
     $("login").hidden = true;
-    $("info").textContent = `Participant ${info.label}`;
-    renderSessions(info);
   } catch (e) { showError(e); }
 }
 
-function renderSessions(info) {
-  const box = $("sessions");
-  box.innerHTML = "";
-  info.sessions.forEach((s, i) => {
-    const line = document.createElement("div");
-    const done = s.trials_done >= s.trials;
-    line.textContent = `Session ${i + 1} of ${info.sessions.length} (case ${s.case}): ` +
-      (done ? "complete" : `${s.trials_done} of ${s.trials} trials`);
-    if (!done && s.session === info.next_session) {
-      const b = document.createElement("button");
-      b.textContent = s.trials_done ? "Resume" : "Start";
-      b.id = "start";
-      b.onclick = () => start(s.session);
-      line.appendChild(b);
-    }
-    box.appendChild(line);
-  });
-  if (info.next_session === null) $("info").textContent += " — all sessions complete. Thank you!";
+async function refresh() {
+  info = await ros.call("/study/join", { key });
+  step = info.next_step === null ? null : info.steps[info.next_step];
+  state = null;
+  setProgress();
+  document.body.dataset.step = step ? String(step.index) : "done";  // for tests and screen readers' logs
+  if (!step) { show("finished"); $("progress").textContent = `Participant ${info.label} · complete`; return; }
+  if (step.kind === "consent") return showConsent();
+  if (step.kind === "demographics") return showDemographics();
+  if (step.kind === "session") return showInstructions();
+  return showQuestionnaire();
 }
 
-async function start(sid) {
+function showConsent() {
+  $("consent-text").textContent = info.consent_text;
+  show("consent");
+}
+
+function showDemographics() {
+  const form = $("demo-form");
+  form.innerHTML = "";
+  for (const f of info.demographics_form) {
+    const lab = document.createElement("label");
+    lab.textContent = f.label + " ";
+    const sel = document.createElement("select");
+    sel.id = `demo-${f.field}`;
+    sel.name = f.field;
+    sel.appendChild(new Option("— choose —", ""));
+    for (const o of f.options) sel.appendChild(new Option(o, o));
+    lab.appendChild(sel);
+    form.appendChild(lab);
+  }
+  show("demographics");
+}
+
+async function submitDemographics() {
+  showError("");
+  const args = { key };
+  for (const f of info.demographics_form) {
+    const v = $(`demo-${f.field}`).value;
+    if (!v) return showError(`please answer: ${f.label}`);
+    args[f.field] = v;
+  }
+  try { await ros.call("/study/demographics", args); await refresh(); } catch (e) { showError(e); }
+}
+
+function showInstructions() {
+  $("instructions-title").textContent = step.practice ? "Practice" : `Case ${caseIndex(step)} of ${info.cases}`;
+  $("instructions-text").textContent = step.instructions;
+  const s = info.sessions.find((x) => x.session === step.session);
+  $("start").textContent = s && s.trials_done ? "Resume" : "Start";
+  show("instructions");
+}
+
+async function start() {
   showError("");
   try {
     if (current) ros.unsubscribe(current.topic);
-    current = await ros.call("/study/start", { key, session: sid });
+    current = await ros.call("/study/start", { key, session: step.session });
     state = null;
-    $("sessions").innerHTML = "";
-    $("play").hidden = false;
+    show("play");
     $("next").hidden = true;
     $("agent-legend").hidden = current.case !== 2;
+    $("play-head").textContent = `${current.label} · session ${current.session} · ${CONDITION[current.case]}`;
     makeButtons();
     ros.subscribe(current.topic, (msg) => { state = msg; render(); }, "mrsched_msgs/StudyState");
     draw();
@@ -83,15 +139,15 @@ function setButtons(on) {
 
 function render() {
   if (!state || !current || state.session !== current.session) return;
-  const busy = state.busy || state.done;
-  setButtons(!busy);
+  setButtons(!(state.busy || state.done));
   let s = `Completed ${state.trials_done} of ${state.trials} trials — your total reward ` +
     state.total_reward.toFixed(1);
-  if (state.busy) s += ` — trial ${state.trials_done + 1}: robot on its way…`;
+  if (state.busy) s += ` — trial ${state.trials_done + 1}: on the way…`;
   if (state.done) s += " — session complete";
   $("status").textContent = s;
   $("status").dataset.trialsDone = state.trials_done;
   $("next").hidden = !state.done;
+  setProgress();
   draw();
 }
 
@@ -100,43 +156,104 @@ function draw() {
   const sc = current.scene, rows = sc.map.length, cols = sc.map[0].length;
   const cs = Math.floor(Math.min(cv.width / cols, (cv.height - 10) / rows));
   const ox = (cv.width - cs * cols) / 2, oy = 10;
-  const cx = (c) => ox + c * cs + cs / 2, cy = (r) => oy + r * cs + cs / 2;
+  const cx = (x) => ox + x * cs + cs / 2, cy = (y) => oy + y * cs + cs / 2;
   ctx.clearRect(0, 0, cv.width, cv.height);
-  for (let r = 0; r < rows; r++) for (let c = 0; c < cols; c++) {
-    ctx.fillStyle = sc.map[r][c] === "@" ? "#555b66" : "#1a1f26";
-    ctx.fillRect(ox + c * cs, oy + r * cs, cs - 1, cs - 1);
+  for (let y = 0; y < rows; y++) for (let x = 0; x < cols; x++) {
+    ctx.fillStyle = sc.map[y][x] === "@" ? "#555b66" : "#1a1f26";
+    ctx.fillRect(ox + x * cs, oy + y * cs, cs - 1, cs - 1);
   }
+  const [bx, by] = sc.base;
   ctx.fillStyle = "#3d6fb6";
-  ctx.fillRect(ox + sc.base.col * cs, oy + sc.base.row * cs, cs - 1, cs - 1);
+  ctx.fillRect(ox + bx * cs, oy + by * cs, cs - 1, cs - 1);
   ctx.fillStyle = "#fff"; ctx.font = `${Math.floor(cs * 0.4)}px sans-serif`; ctx.textAlign = "center";
-  ctx.fillText("base", cx(sc.base.col), cy(sc.base.row) + cs * 0.15);
+  ctx.fillText("base", cx(bx), cy(by) + cs * 0.15);
   for (const st of sc.stations) {
+    const [x, y] = st.cell;
     ctx.fillStyle = "#8a5cc7";
-    ctx.beginPath(); ctx.arc(cx(st.col), cy(st.row), cs * 0.45, 0, 2 * Math.PI); ctx.fill();
+    ctx.beginPath(); ctx.arc(cx(x), cy(y), cs * 0.45, 0, 2 * Math.PI); ctx.fill();
     ctx.fillStyle = "#fff"; ctx.font = `bold ${Math.floor(cs * 0.5)}px sans-serif`;
-    ctx.fillText(st.name, cx(st.col), cy(st.row) + cs * 0.18);
+    ctx.fillText(st.name, cx(x), cy(y) + cs * 0.18);
     const shown = state && state.shown[st.index];
-    ctx.font = `bold ${Math.floor(cs * 0.45)}px sans-serif`;
+    ctx.font = `bold ${Math.floor(cs * 0.5)}px sans-serif`;
     if (shown && shown.user !== null) {
-      ctx.fillStyle = "#46e06a"; ctx.fillText(shown.user.toFixed(1), cx(st.col) - cs * 0.5, cy(st.row) - cs * 0.65);
+      ctx.fillStyle = "#46e06a"; ctx.fillText(shown.user.toFixed(1), cx(x) - cs * 0.55, cy(y) - cs * 0.7);
     }
     if (shown && shown.agent !== null) {
-      ctx.fillStyle = "#ffd33d"; ctx.fillText(shown.agent.toFixed(1), cx(st.col) + cs * 0.6, cy(st.row) - cs * 0.65);
+      ctx.fillStyle = "#ffd33d"; ctx.fillText(shown.agent.toFixed(1), cx(x) + cs * 0.65, cy(y) - cs * 0.7);
     }
   }
   for (const rb of (state ? state.robots : [])) {
+    // a robot is a disc about a cell wide with a dark rim and a heading notch; the two sit side by side
+    const [x, y] = rb.cell;
+    const dx = rb.id === "user" ? -cs * 0.36 : cs * 0.36;
+    const px = cx(x) + dx, py = cy(y) + cs * 0.5, r = cs * 0.4;
     ctx.fillStyle = rb.id === "user" ? "#46e06a" : "#ffd33d";
-    // robots sit at the lower edge of their cell, side by side, so station letters stay readable
-    const dx = rb.id === "user" ? -cs * 0.2 : cs * 0.2;
-    ctx.fillRect(cx(rb.col) - cs * 0.17 + dx, cy(rb.row) + cs * 0.12, cs * 0.34, cs * 0.34);
+    ctx.strokeStyle = "#0b0d10"; ctx.lineWidth = Math.max(2, cs * 0.08);
+    ctx.beginPath(); ctx.arc(px, py, r, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+    ctx.fillStyle = "#0b0d10"; ctx.font = `bold ${Math.floor(cs * 0.32)}px sans-serif`;
+    ctx.fillText(rb.id === "user" ? "you" : "AI", px, py + cs * 0.11);
   }
+}
+
+// ---------------------------------------------------------------- questionnaires
+let qspec = null;
+async function showQuestionnaire() {
+  qspec = await ros.call("/study/questionnaire", { key, instrument: step.instrument });
+  $("q-title").textContent = qspec.title;
+  $("q-instructions").textContent = qspec.instructions;
+  const form = $("q-form");
+  form.innerHTML = "";
+  const { min, max, step: inc } = qspec.scale;
+  for (const item of qspec.items) {
+    const row = document.createElement("fieldset");
+    row.id = `q-${item.id}`;
+    const legend = document.createElement("legend");
+    legend.textContent = item.text;
+    row.appendChild(legend);
+    const lo = document.createElement("span"); lo.className = "anchor"; lo.textContent = item.anchors[0];
+    row.appendChild(lo);
+    for (let v = min; v <= max; v += inc) {
+      const lab = document.createElement("label");
+      lab.className = "opt";
+      const r = document.createElement("input");
+      r.type = "radio"; r.name = item.id; r.value = String(v); r.id = `q-${item.id}-${v}`;
+      lab.appendChild(r);
+      if (max - min <= 10 || v % 25 === 0) lab.appendChild(document.createTextNode(String(v)));
+      row.appendChild(lab);
+    }
+    const hi = document.createElement("span"); hi.className = "anchor"; hi.textContent = item.anchors[1];
+    row.appendChild(hi);
+    form.appendChild(row);
+  }
+  show("questionnaire");
+}
+
+async function submitQuestionnaire() {
+  showError("");
+  const answers = {};
+  for (const item of qspec.items) {
+    const r = document.querySelector(`input[name="${item.id}"]:checked`);
+    if (!r) return showError(`please answer every item (missing: "${item.text}")`);
+    answers[item.id] = Number(r.value);
+  }
+  try {
+    await ros.call("/study/answer", { key, instrument: step.instrument, session: step.session, answers });
+    window.scrollTo(0, 0);
+    await refresh();
+  } catch (e) { showError(e); }
 }
 
 $("join").onclick = join;
 $("key").addEventListener("keydown", (e) => { if (e.key === "Enter") join(); });
+$("agree").onclick = async () => {
+  try { await ros.call("/study/consent", { key, agree: true }); await refresh(); } catch (e) { showError(e); }
+};
+$("disagree").onclick = () => { show("declined"); $("progress").textContent = ""; };
+$("demo-submit").onclick = (e) => { e.preventDefault(); submitDemographics(); };
+$("start").onclick = start;
+$("q-submit").onclick = (e) => { e.preventDefault(); submitQuestionnaire(); };
 $("next").onclick = async () => {
-  $("play").hidden = true;
-  try { renderSessions(await ros.call("/study/join", { key })); } catch (e) { showError(e); }
+  try { if (current) { ros.unsubscribe(current.topic); current = null; } await refresh(); } catch (e) { showError(e); }
 };
 const fromUrl = new URLSearchParams(location.search).get("key");
 if (fromUrl) { $("key").value = fromUrl; join(); }

@@ -110,3 +110,18 @@ class Grid:
 
     def reachable(self, a: Cell, b: Cell) -> bool:
         return self.dist(b)[a] != UNREACHABLE
+
+    def path(self, a: Cell, b: Cell) -> list[Cell]:
+        """Cells from ``a`` to ``b`` inclusive along a shortest path, down ``dist(b)`` (lowest-index tie-break).
+
+        Raises ValueError if ``b`` is unreachable from ``a``.
+        """
+        table = self.dist(b)
+        if table[a] == UNREACHABLE:
+            raise ValueError(f"cell {b} is unreachable from cell {a}")
+        out = [a]
+        c = a
+        while c != b:
+            c = min(self.neighbors[c], key=lambda n: (table[n], n))
+            out.append(c)
+        return out

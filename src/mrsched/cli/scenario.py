@@ -73,11 +73,11 @@ def register(app: typer.Typer) -> None:
     def export(name: str = typer.Argument("paper"), out: Path = typer.Option(..., help="Output .toml file.")) -> None:
         """Write a scenario as a TOML file, a starting point for your own warehouse."""
         from mrsched.world.builtin import load_scenario
-        from mrsched.world.scenario import scenario_to_toml
+        from mrsched.world.scenario_toml import scenario_to_toml_text
 
         sc = load_scenario(name)
         try:
-            out.write_text(scenario_to_toml(sc))
+            out.write_text(scenario_to_toml_text(sc))
         except OSError as e:
             raise InputError(f"cannot write: {e.strerror}", where=f"--out {out}") from None
         typer.echo(f"wrote {out}")

@@ -138,6 +138,23 @@ def test_xr_select_events_make_the_same_records_as_the_2d_page(browser, make_ser
     aim_at(page, "next")
     page.wait_for_selector("#q-tlx")
     assert page.evaluate("window.study3d.xr.session") is None and page.inner_text("#xr") == "Enter AR"
+    for form in ("#q-tlx", "#q-trust"):  # the page's questionnaire forms, answered with each scale's 2nd option
+        page.wait_for_selector(form)
+        for sel in page.query_selector_all(f"{form} select"):
+            sel.select_option(index=2)
+        page.click("#q-submit")
+    page.wait_for_selector("#start")  # then case 1 is next
+    with RosbridgeClient(xr.url) as c:
+        steps = c.call("/study/join", {"key": p3["key"]})["steps"]
+    assert [(s["kind"], s.get("instrument"), s["done"]) for s in steps[:6]] == [
+        ("consent", None, True), ("demographics", None, True), ("session", None, True), ("session", None, True),
+        ("questionnaire", "tlx", True), ("questionnaire", "trust", True)]
+    con = sqlite3.connect(xr.db)
+    try:
+        answers = con.execute("SELECT instrument, item, value FROM answers ORDER BY instrument, item").fetchall()
+    finally:
+        con.close()
+    assert [(i, v) for i, _, v in answers] == [("tlx", 5)] * 6 + [("trust", 2)] * 12  # 0, 5, … and 1, 2, …
     page.close()
     assert errors == []
 

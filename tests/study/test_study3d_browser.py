@@ -103,3 +103,17 @@ def test_3d_page_renders_arena_and_a_clicked_panel_is_a_trial(browser, make_serv
     assert t.station == 2 and t.distance > 0
     assert page.evaluate("window.study3d.state.shown[2].user") == t.reward
     assert errors == []
+
+
+def test_declining_consent_stores_nothing(browser, make_server):
+    server = make_server(StudyConfig(pace=20.0, seed=7))
+    with RosbridgeClient(server.url) as c:
+        p = c.call("/study/admin/create_participant", {"token": server.token, "label": "no"})
+        errors: list[str] = []
+        page = open_page(browser, server, p["key"], errors)
+        page.click("#consent-decline")
+        page.wait_for_selector("#declined")
+        assert not page.is_visible("#start")
+        info = c.call("/study/join", {"key": p["key"]})
+    assert not info["consented"] and info["next_step"] == 0
+    assert errors == []

@@ -29,8 +29,12 @@
   }
 
   function consent(box, ros, key, info) {
+    const no = el("button", { id: "consent-decline", type: "button" }, "I do not agree");
     const form = el("form", { id: "consent" }, el("h2", {}, "Consent"), el("p", { class: "consent-text" }, info.consent_text),
-      el("button", { id: "consent-agree", type: "submit" }, "I agree"));
+      el("button", { id: "consent-agree", type: "submit" }, "I agree"), " ", no);
+    no.addEventListener("click", () => {  // nothing is sent: without consent nothing may be stored
+      box.replaceChildren(el("p", { id: "declined" }, "Without consent the study cannot start. Thank you; you may close this page."));
+    });
     return run(box, form, () => ros.call("/study/consent", { key, agree: true }));
   }
 

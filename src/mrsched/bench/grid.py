@@ -28,6 +28,16 @@ SUMMARY_COLUMNS = (
 )
 
 DEFAULT_PLANNERS = ("astar", "cbs", "ecbs")
+
+#: Below this many seeds per cell a 95 % t-interval is too wide and too unstable to compare schedulers by.
+FEW_SEEDS = 5
+
+
+def seeds_text(n_min: int, n_max: int) -> str:
+    """``"10 seeds"``, ``"3–5 seeds"``; marked ``(few: intervals unreliable)`` below ``FEW_SEEDS``."""
+    n = f"{n_min}" if n_min == n_max else f"{n_min}–{n_max}"
+    word = "seed" if n_max == 1 else "seeds"
+    return f"{n} {word}" + (" (few: intervals unreliable)" if n_min < FEW_SEEDS else "")
 DEFAULT_SCHEDULERS = ("fcfs", "rm", "mi", "darts")
 
 

@@ -21,30 +21,55 @@ def _order(names: Sequence[str]) -> list[str]:
     return [s for s in PAPER_ROWS if s in names] + [s for s in names if s not in PAPER_ROWS]
 
 
+#: Short axis labels of Tables II–IV (the titles say the rest).
+_YLABELS = {"II": "Σ completion time (s)", "III": "Σ waiting time (s)", "IV": "DAPI = Σ waiting × p (s)"}
+
+
+def _whiskers(ivs) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Lower and upper whisker lengths of 95 % intervals, the lower ones clipped at 0 (no time is negative)."""
+    half = np.array([0.0 if np.isnan(iv.low) else iv.half_width for iv in ivs])
+    means = np.array([0.0 if np.isnan(iv.mean) else iv.mean for iv in ivs])
+    low = np.minimum(half, np.maximum(means, 0.0))
+    return low, half, bool(np.any(low < half - 1e-9))
+
+
+def _seeds_note(n: pd.Series) -> str:
+    from mrsched.bench.grid import seeds_text
+
+    return seeds_text(int(n.min()), int(n.max())) if len(n) else "no runs"
+
+
 def plot_tables(summary: pd.DataFrame, out: Path, *, with_paper: bool = True) -> Path:
-    """tables.png: one panel per table, bars per planner grouped by scheduler, 95 % CI whiskers, paper as dots."""
+    """tables.png: one panel per table, bars per planner grouped by scheduler, 95 % CI whiskers, paper as dots.
+
+    Axes start at 0; whiskers that would go below 0 are clipped there, and the figure says so.
+    """
     schedulers = _order(summary["scheduler"])
     planners = list(dict.fromkeys(summary["planner"]))
-    fig, axes = plt.subplots(1, len(TABLES), figsize=(5.2 * len(TABLES), 4.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, len(TABLES), figsize=(5.2 * len(TABLES), 4.6), constrained_layout=True)
     width = 0.8 / max(1, len(planners))
     x = np.arange(len(schedulers))
+    clipped = False
     for ax, (num, col, title, key) in zip(axes, TABLES, strict=True):
         for k, p in enumerate(planners):
             ivs = [t_interval(summary.loc[(summary.scheduler == s) & (summary.planner == p), col]) for s in schedulers]
             means = np.array([iv.mean for iv in ivs])
-            err = np.array([0.0 if np.isnan(iv.low) else iv.half_width for iv in ivs])
+            low, high, cut = _whiskers(ivs)
+            clipped |= cut
             pos = x - 0.4 + width * (k + 0.5)
-            ax.bar(pos, means, width, yerr=err, capsize=3, label=p)
+            ax.bar(pos, means, width, yerr=[low, high], capsize=3, label=p)
             if with_paper:
                 pv = [paper_value(key, s, p) for s in schedulers]
                 ax.plot(pos, [np.nan if v is None else v for v in pv], "D", color="crimson", markersize=5,
                         label="paper (one run)" if k == 0 else None, zorder=3)
         ax.set_xticks(x, [PAPER_ROWS.get(s, s) for s in schedulers], rotation=20, ha="right")
-        ax.set_title(f"Table {num}", fontsize=10)
-        ax.set_ylabel(title, fontsize=8)
-        lo = np.nanmin(summary[col]) if len(summary) else 0
-        ax.set_ylim(bottom=max(0.0, 0.8 * lo))
+        ax.set_title(f"Table {num}: {title.split(' (s)')[0]}", fontsize=9, wrap=True)
+        ax.set_ylabel(_YLABELS.get(num, col), fontsize=9)
+        ax.set_ylim(bottom=0.0)
     axes[0].legend(fontsize=8)
+    n = summary.groupby(["planner", "scheduler"])["seed"].nunique()
+    note = f"bars: mean over {_seeds_note(n)} of the sum over a run's tasks; whiskers: 95 % t-interval"
+    fig.suptitle(note + ("; whiskers clipped at 0" if clipped else ""), fontsize=9)
     path = out / "tables.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -66,6 +91,7 @@ def plot_waiting_by_group(tasks: pd.DataFrame, out: Path) -> Path:
     fig, axes = plt.subplots(1, len(planners), figsize=(5.5 * len(planners), 4), squeeze=False,
                              constrained_layout=True)
     width = 0.8 / max(1, len(schedulers))
+    clipped = False
     for ax, p in zip(axes[0], planners, strict=True):
         sub = tasks[tasks.planner == p]
         # Mean over the tasks of a run, then mean ± CI over seeds.
@@ -73,14 +99,19 @@ def plot_waiting_by_group(tasks: pd.DataFrame, out: Path) -> Path:
         for k, s in enumerate(schedulers):
             ivs = [t_interval(_values(per_seed, s, g)) for g in groups]
             means = [iv.mean for iv in ivs]
-            err = [0.0 if np.isnan(iv.low) else iv.half_width for iv in ivs]
-            ax.bar(np.arange(len(groups)) - 0.4 + width * (k + 0.5), means, width, yerr=err, capsize=2,
+            low, high, cut = _whiskers(ivs)
+            clipped |= cut
+            ax.bar(np.arange(len(groups)) - 0.4 + width * (k + 0.5), means, width, yerr=[low, high], capsize=2,
                    label=PAPER_ROWS.get(s, s))
         ax.set_xticks(np.arange(len(groups)), [f"Ψ{g} (P{g})" for g in groups])
         ax.set_ylabel("mean waiting per task (s)")
-        ax.set_title(f"waiting by robot group · {p}", fontsize=10)
+        ax.set_ylim(bottom=0.0)
+        ax.set_title(f"Mean waiting per task by robot group · {p}", fontsize=10)
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5), fontsize=8)
+    n = tasks.groupby(["planner", "scheduler"])["seed"].nunique()
+    fig.suptitle(f"bars: mean over {_seeds_note(n)}\nwhiskers: 95 % t-interval"
+                 + (", clipped at 0" if clipped else ""), fontsize=9)
     path = out / "waiting_by_group.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -112,7 +143,7 @@ def plot_estimates(estimates: pd.DataFrame, truth: pd.DataFrame, out: Path) -> P
             ax.plot(m.index, m.to_numpy(), color=c, label=f"Ψ{g}")
             tr = truth[truth.group == g].sort_values("task")
             ax.plot(tr["task"], tr["p"], color=c, linestyle="--", linewidth=1)
-        ax.set_title(f"{s} · {planner} (dashed: true p)", fontsize=9)
+        ax.set_title(f"Demand estimate per group · {s} · {planner} (dashed: true p)", fontsize=9)
         ax.set_xlabel("task")
     axes[0][0].set_ylabel("estimated pickup probability")
     axes[0][0].legend(fontsize=8)

@@ -172,11 +172,16 @@ def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_
         for k, v in meta.items():
             lines.append(f"- **{k}**: {v}")
         lines.append("")
+    from mrsched.bench.grid import FEW_SEEDS, seeds_text
+
     lines += [
-        f"Cells: mean over {int(n_seeds.min())}–{int(n_seeds.max())} seeds of the sum over the tasks of a run, "
+        f"Cells: mean over {seeds_text(int(n_seeds.min()), int(n_seeds.max()))} of the sum over the tasks of a run, "
         "± half-width of the 95 % t-interval across seeds. *paper*: the paper's single run (no interval).",
         "",
     ]
+    if int(n_seeds.min()) < FEW_SEEDS:
+        lines += [f"> **Few seeds**: with fewer than {FEW_SEEDS} seeds per cell the intervals are wide and unstable "
+                  "and the paired tests have little power; run `--seeds 0-9` or more before comparing.", ""]
     for num, _col, title, _key in TABLES:
         rows, cols, by = _layout(cells, num)
         lines += [f"## Table {num}: {title}", ""]

@@ -42,6 +42,7 @@ def register(app: typer.Typer) -> None:
         """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""
         from mrsched.bench import make_grid, run_grid, write_outputs
         from mrsched.bench.executors import check_executor
+        from mrsched.bench.grid import FEW_SEEDS, seeds_text
         from mrsched.bench.tables import markdown
         from mrsched.cli.run import check_out_dir
         from mrsched.world.overrides import format_value
@@ -57,6 +58,10 @@ def register(app: typer.Typer) -> None:
                       + "".join(f"{k} ({len(v)} values) × " for k, v in grid.sweep.items())
                       + f"{len(grid.seeds)} seeds, {grid.tasks} tasks, "
                       f"{executor} executor, {n_workers} workers → {out}")
+        if len(grid.seeds) < FEW_SEEDS:
+            console.print(f"[yellow]warning:[/yellow] {seeds_text(len(grid.seeds), len(grid.seeds))}: the 95 % "
+                          "intervals and paired tests need more to compare schedulers (e.g. --seeds 0-9)",
+                          highlight=False)
         t0 = time.perf_counter()
         with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
                       TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.description}"),

@@ -70,6 +70,8 @@ class TaskRecord:
     transfer_end_s: float | None = None
     p_pickup: float = 0.0  # true generation probability of the pickup point (for DAPI only)
     p_task: float = 0.0  # p_i * q_ij
+    reallocations: int = 0  # times it went back to the auction (a robot broke down, or the operator moved it)
+    fault_wait_s: float = 0.0  # seconds its robot or drop point was held up by a fault while it was on it
 
     @property
     def waiting_s(self) -> float:

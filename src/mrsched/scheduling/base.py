@@ -65,6 +65,16 @@ class Scheduler(ABC):
         """The human overrides applied so far (JSON-able dicts); a plain scheduler applies none."""
         return []
 
+    def on_demand_shift(self, true_p: Sequence[float]) -> None:  # noqa: B027
+        """The generator's true demand changed (a non-stationary scenario). Only an oracle may use it."""
+
+    def on_drop_status(self, drop: int, up: bool, t: float) -> None:  # noqa: B027
+        """The fixed-base robot of ``drop`` went down (``up`` False) or came back (True) at ``t``."""
+
+    def applied_overrides(self) -> list[dict[str, Any]]:
+        """The human overrides applied so far (JSON-able dicts); a plain scheduler applies none."""
+        return []
+
     def snapshot(self) -> dict[str, Any]:
         """What the scheduler believes now (e.g. κ and demand estimates), recorded over time; JSON-able."""
         return {}

@@ -64,6 +64,10 @@ class OverrideScheduler(Scheduler):
         """Pass a change of the true demand on to the base scheduler (the oracle uses it)."""
         self.base.on_demand_shift(true_p)
 
+    def on_drop_status(self, drop: int, up: bool, t: float) -> None:
+        """Tell the base scheduler that a fixed-base robot went down or came back."""
+        self.base.on_drop_status(drop, up, t)
+
     def applied_overrides(self) -> list[dict[str, Any]]:
         """Every override applied so far, with the base scheduler's own choice at that moment."""
         with self._lock:

@@ -22,6 +22,7 @@ class SimConfig:
     seed: int = 0
     planner_options: dict[str, Any] = field(default_factory=dict)
     scheduler_options: dict[str, Any] = field(default_factory=dict)
+    allocator: str = "auction"  # docs/design.md §4: "auction" or "demand"
     max_time_s: int | None = None  # safety bound; default: generous multiple of the last arrival
 
     def check(self) -> None:
@@ -43,3 +44,10 @@ def run_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator, np
     """
     tasks_ss, sched_ss, sim_ss = np.random.SeedSequence(seed).spawn(3)
     return np.random.default_rng(tasks_ss), np.random.default_rng(sched_ss), np.random.default_rng(sim_ss)
+
+
+def extra_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The imperfect world's generators (execution model, faults): children 4 and 5 of the seed, after the three
+    of :func:`run_streams`, which ``spawn`` keeps identical, so adding them changes no existing run."""
+    exec_ss, fault_ss = np.random.SeedSequence(seed).spawn(5)[3:]
+    return np.random.default_rng(exec_ss), np.random.default_rng(fault_ss)

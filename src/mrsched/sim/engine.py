@@ -17,8 +17,11 @@ from mrsched.planning import make_planner
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest
 from mrsched.scheduling import make_scheduler
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot
-from mrsched.sim.config import SimConfig, run_streams
+from mrsched.sim.adg import DependencyGraph, allowed_moves
+from mrsched.sim.config import SimConfig, extra_streams, run_streams
+from mrsched.sim.disruption import Disruptions
 from mrsched.sim.errors import SimulationError
+from mrsched.sim.feeds import expected_arrivals, make_allocator
 from mrsched.sim.metrics import RunInfo, RunResult, summarize
 from mrsched.sim.moves import occupancy_problem, resolve_moves
 from mrsched.sim.view import (
@@ -32,7 +35,7 @@ from mrsched.sim.view import (
     WaitingView,
     freeze_counters,
 )
-from mrsched.tasks.allocation import Bidder, SequentialAuction
+from mrsched.tasks.allocation import Bidder
 from mrsched.tasks.stream import generate_tasks, true_pickup_probability
 from mrsched.types import Deadline, Status, Task, TaskRecord
 from mrsched.world.builtin import load_scenario
@@ -45,7 +48,7 @@ HOLD, TO_DROP, IN_BAY, SERVING = RobotState.HOLDING, RobotState.TO_DROP, RobotSt
 DEADLOCK_STEPS = 3  # a robot blocked this many steps in a row replans around the robots in its way
 
 
-class Simulation:
+class Simulation(Disruptions):
     """One run of the warehouse; ``step()`` advances one second, ``run()`` until every task is done.
 
     ``scheduler`` and ``planner`` replace the ones ``cfg`` names; ``wrap_scheduler`` wraps the scheduler built
@@ -113,9 +116,9 @@ class Simulation:
             cycle.append(float(int(self._dist_to_load[r][home]) + sc.load_time_s + to_drop + sc.service_time_s + back))
         self.backlog = [0] * n
         self.ctx = SchedulerContext(n_groups=len(sc.groups), n_drops=nd, robot_group=list(self.robot_group),
-                                    cycle_time_s=cycle, backlog=self.backlog)
+                                    cycle_time_s=cycle, backlog=self.backlog, incoming=expected_arrivals(self))
         self.scheduler.reset(self.ctx, rng_sched)
-        self.auction = SequentialAuction(self._travel, sc.load_time_s, sc.service_time_s)
+        self.auction = make_allocator(cfg.allocator, self)  # docs/design.md §4: auction (default) or demand
 
         self.records = [
             TaskRecord(id=tk.id, created_s=tk.created_s, pickup=tk.pickup, drop=tk.drop, group=tk.pickup,
@@ -131,6 +134,14 @@ class Simulation:
         self._stuck: set[int] = set()
         last = self.tasks[-1].created_s if self.tasks else 0.0
         self.max_time_s = cfg.max_time_s or int(last + 200 * (len(self.tasks) + 50) + 10_000)
+
+        # The imperfect world (issue 10): off unless the scenario's [execution] and [faults] tables say so. Its
+        # draws come from streams of their own, so the task stream and the scheduler's draws never change.
+        self.execution = sc.execution
+        self._rng_exec, rng_faults = extra_streams(cfg.seed)
+        self.init_disruptions(rng_faults)
+        self._adg: DependencyGraph | None = None  # robust execution of the last coordinated plan
+        self._plan_t = 0
 
     # --- auction helpers -----------------------------------------------------------------------------
     def _travel(self, robot: int, cell: int, pickup: int, drop: int) -> tuple[int, int]:
@@ -210,8 +221,7 @@ class Simulation:
             shift = self.scenario.shift
             if shift is not None and task.id == shift.after_tasks:
                 self.scheduler.on_demand_shift(shift.p)  # only the oracle uses it
-            bidders = [self._bidder(r) for r in self.group_robots[task.pickup]]
-            robot, _bid = self.auction.allocate(task, bidders, float(t))
+            robot, _bid = self.auction.allocate(task, self.bidders(task.pickup), float(t))
             rec = self.records[task.id]
             rec.robot, rec.allocated_s = robot, float(t)
             self.queue[robot].append(task.id)
@@ -225,6 +235,10 @@ class Simulation:
         t = self.t
         for r in range(self.n):
             st = self.state[r]
+            if self.broken[r]:  # a broken robot does nothing; its loading waits for the repair
+                if st == LOADING:
+                    self.timer[r] += 1
+                continue
             if st in (IDLE, RETURN):
                 if self.queue[r]:
                     self._start_next(r)
@@ -235,7 +249,7 @@ class Simulation:
             if st == TO_PICKUP and self.pos[r] == self.goal[r]:
                 self.records[self.cur_task[r]].pickup_arrival_s = float(t)
                 self.state[r] = LOADING
-                self.timer[r] = t + self.scenario.load_time_s
+                self.timer[r] = t + self.execution.load_time.draw(self.scenario.load_time_s, self._rng_exec)
                 st = LOADING
             if st == LOADING and t >= self.timer[r]:
                 self.records[self.cur_task[r]].loaded_s = float(t)
@@ -252,6 +266,10 @@ class Simulation:
         t = self.t
         for j in range(len(self.waiting)):
             r = self.serving[j]
+            if self.drop_down[j]:  # the fixed-base robot is down: its transfer pauses, nobody new is served
+                if r >= 0:
+                    self.serve_end[j] += 1
+                continue
             if r >= 0 and t >= self.serve_end[j]:
                 k = self.cur_task[r]
                 self.records[k].transfer_end_s = float(t)
@@ -265,17 +283,20 @@ class Simulation:
                 self._grant_bays(j)
             if self.serving[j] < 0 and self.waiting[j]:
                 w = self.choose(j)
+                if w is None:  # the scheduler idles for a robot on its way (darts:lookahead)
+                    continue
                 self.waiting[j].remove(w)
                 self.serving[j] = w.robot
                 self.serve_start[j] = t
-                self.serve_end[j] = t + self.scenario.service_time_s
+                self.serve_end[j] = t + self.execution.transfer_time.draw(self.scenario.service_time_s,
+                                                                           self._rng_exec, low=1)
                 self.state[w.robot] = SERVING
                 self.records[w.task].transfer_start_s = float(t)
 
-    def choose(self, j: int) -> WaitingRobot:
-        """Ask the scheduler which waiting robot drop point ``j`` serves next, and check the answer."""
+    def choose(self, j: int) -> WaitingRobot | None:
+        """Ask the scheduler which waiting robot drop point ``j`` serves next (None: idle), and check the answer."""
         w = self.scheduler.choose(j, list(self.waiting[j]), float(self.t))
-        if w not in self.waiting[j]:
+        if w is not None and w not in self.waiting[j]:
             raise SimulationError(f"scheduler {self.scheduler.name!r} chose robot {getattr(w, 'robot', w)} "
                                   f"which is not waiting at drop point {j + 1}")
         return w
@@ -283,8 +304,15 @@ class Simulation:
     # --- planning ------------------------------------------------------------------------------------
     def _plan(self) -> None:
         """Replan the moving robots whose goal changed; in ``astar`` mode also re-route deadlocked robots."""
-        moving = [r for r in range(self.n) if self.pos[r] != self.goal[r]]
+        held = self.held
+        moving = [r for r in range(self.n) if self.pos[r] != self.goal[r] and not held(r)]
         moving_set = set(moving)
+        if self._adg is not None and self._behind_plan():
+            self._replan_all = True
+            self.count.delay_replans += 1
+        if self._replan_all:  # a fault changed the map or the fleet: everyone moving plans again
+            self._changed |= moving_set
+            self._replan_all = False
         changed, stuck = self._changed & moving_set, self._stuck & moving_set
         self._changed, self._stuck = set(), set()
         if not changed and not stuck:
@@ -292,7 +320,7 @@ class Simulation:
         for r in range(self.n):  # robots that arrived or stand still: their path is just their cell
             if r not in moving_set:
                 self.path[r], self.pidx[r] = [self.pos[r]], 0
-        stationary = frozenset(self.pos[r] for r in range(self.n) if r not in moving_set)
+        stationary = frozenset(self.pos[r] for r in range(self.n) if r not in moving_set) | self.cell_blocked
         if self.planner.coordinated:
             changed |= stuck  # a coordinated planner re-plans everyone from where they stand
             stuck = set()
@@ -309,7 +337,7 @@ class Simulation:
                 continue
             rerouted.add(r)
             self.count.deadlock_replans += 1
-            others = frozenset(self.pos[o] for o in range(self.n) if o != r)
+            others = frozenset(self.pos[o] for o in range(self.n) if o != r) | self.cell_blocked
             self._call_planner([r], {r}, {}, others)
             if len(self.path[r]) == 1:
                 self._sidestep(r)
@@ -328,19 +356,33 @@ class Simulation:
         c.replans += len(changed)
         if res.fallback:
             c.fallbacks += 1
+        c.planner_expansions += res.expanded
+        # Planning costs simulated time (an option): the re-planned robots hold still while it is computed.
+        hold = int(round(res.expanded / 1000.0 * self.execution.planning_latency_s_per_kexp))
         for r, p in res.paths.items():
             if not p or p[0] != self.pos[r]:
                 raise SimulationError(f"planner {self.planner.name!r} returned a path for robot {r} that does not "
                                       f"start at its cell {self.grid.xy(self.pos[r])}")
-            self.path[r], self.pidx[r] = p, 0
+            self.path[r], self.pidx[r] = ([p[0]] * hold + p if hold else p), 0
+        if self.planner.coordinated:
+            self._adg = DependencyGraph({r: self.path[r] for r in res.paths})
+            self._plan_t = self.t
         if res.status != Status.SOLVED:
             for r in res.paths:
                 if len(self.path[r]) == 1 and self.pos[r] != self.goal[r]:
                     self._stuck.add(r)  # left waiting (no route, or a fallback): try again next step
 
+    def _behind_plan(self) -> bool:
+        """Whether a robot of the last coordinated plan is ``replan_delay_s`` or more behind its schedule."""
+        limit = self.execution.replan_delay_s
+        if not limit or self._adg is None:
+            return False
+        late = self.t - self._plan_t
+        return any(late - self.pidx[r] >= limit for r in self._adg.robots if self.pidx[r] < len(self.path[r]) - 1)
+
     def _sidestep(self, r: int) -> None:
         """A boxed-in robot steps to a random free neighbouring cell and re-plans next step."""
-        free = [c for c in self.grid.neighbors[self.pos[r]] if self.occ[c] < 0]
+        free = [c for c in self.grid.neighbors[self.pos[r]] if self.occ[c] < 0 and c not in self.cell_blocked]
         if free:
             c = free[int(self.rng.integers(len(free)))]
             self.path[r], self.pidx[r] = [self.pos[r], c], 0
@@ -359,6 +401,20 @@ class Simulation:
                     want[r] = p[i + 1]
                 else:
                     self.pidx[r] = i + 1  # a planned wait
+        if self.faulty:
+            self.hold_faulted(want)
+        if self.execution.delay_prob > 0:  # a move fails with this probability and the robot stays
+            rng, q = self._rng_exec, self.execution.delay_prob
+            for r in range(n):
+                if want[r] >= 0 and rng.random() < q:
+                    want[r] = -1
+                    self.count.delayed_moves += 1
+        if self._adg is not None:  # robust execution: keep the plan's order of visits to every cell
+            ok = allowed_moves(self._adg, want, self.pidx)
+            for r in range(n):
+                if want[r] >= 0 and not ok[r]:
+                    want[r] = -1
+                    self.count.adg_waits += 1
         out = resolve_moves(want, occ)
         for r in out.refused:
             self._refuse(r)
@@ -382,6 +438,8 @@ class Simulation:
             pos[r] = c
             self.pidx[r] += 1
             self.blocked[r] = 0
+            if self.slow_every[r] > 1:
+                self._next_move_t[r] = self.t + self.slow_every[r]
         self.count.moves += len(moved)
         if len(moved) > 1:
             edges = {(src[r], want[r]) for r in moved}
@@ -413,6 +471,7 @@ class Simulation:
         """Advance one second; returns ``False`` once every task is done."""
         if self.finished:
             return False
+        self.apply_faults()
         self._release_tasks()
         self._update_robots()
         self._update_drops()
@@ -421,9 +480,12 @@ class Simulation:
         self._plan()
         self._move()
         self.check_invariants()
+        if self.faulty:
+            self.account_faults()
         self.t += 1
         if self.t > self.max_time_s:
-            raise SimulationError(f"{len(self.tasks) - self.done} tasks not done after {self.max_time_s} s")
+            raise SimulationError(f"{len(self.tasks) - self.done} tasks not done after {self.max_time_s} s: "
+                                  + "; ".join(f"task {u['task']} {u['reason']}" for u in self.unfinished()))
         return True
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> RunResult:
@@ -445,12 +507,14 @@ class Simulation:
                        scenario=self.scenario.name, sim_time_s=self.t)
         summary = summarize(self.records, self.counters(), info, wall_s)
         summary["overrides"] = len(overrides)
+        summary["tasks_lost"] = self.tasks_lost()
         return RunResult(records=list(self.records), summary=summary, estimates=list(self.estimates),
-                         overrides=overrides)
+                         overrides=overrides, faults=self.fault_log(), operator=list(self.operator_log))
 
     # --- the public read model ----------------------------------------------------------------------
     def counters(self) -> RunCounters:
         """The run's counters so far (a frozen copy)."""
+        self.count.downtime_s = self.book.downtime_s(self.t)
         return freeze_counters(self.count)
 
     def view(self) -> SimView:
@@ -458,7 +522,8 @@ class Simulation:
         robots = tuple(
             RobotView(id=r, cell=self.pos[r], state=self.state[r], group=self.robot_group[r], task=self.cur_task[r],
                       drop=self.tasks[self.cur_task[r]].drop if self.cur_task[r] >= 0 else -1,
-                      queue=tuple(self.queue[r]), goal=self.goal[r])
+                      queue=tuple(self.queue[r]), goal=self.goal[r], broken=self.broken[r],
+                      slow_every=self.slow_every[r])
             for r in range(self.n))
         drops = []
         for j, d in enumerate(self.scenario.drops):
@@ -470,9 +535,10 @@ class Simulation:
                 id=j, serving=serving, bay=tuple(d.bay), bay_free=tuple(self.bay_free[j]),
                 waiting=tuple(WaitingView(robot=w.robot, group=w.group, task=w.task, arrival_s=w.arrival_s)
                               for w in self.waiting[j]),
-                holding=tuple(self.bay_requests[j])))
+                holding=tuple(self.bay_requests[j]), down=self.drop_down[j]))
         return SimView(t=self.t, released=self.next_task, done=self.done, total=len(self.tasks), robots=robots,
-                       drops=tuple(drops), counters=self.counters(), scheduler=dict(self.scheduler.snapshot()))
+                       drops=tuple(drops), counters=self.counters(), scheduler=dict(self.scheduler.snapshot()),
+                       blocked_cells=tuple(sorted(self.cell_blocked)))
 
 
 def run(cfg: SimConfig, progress: Callable[[int, int], None] | None = None) -> RunResult:

@@ -15,7 +15,7 @@ from mrsched.types import TaskRecord
 TASK_COLUMNS = (
     "id", "robot", "robot_name", "group", "pickup", "drop", "created_s", "allocated_s", "start_s",
     "pickup_arrival_s", "loaded_s", "bay_granted_s", "drop_arrival_s", "transfer_start_s", "transfer_end_s",
-    "held_s", "waiting_s", "completion_s", "p_pickup", "p_task",
+    "held_s", "waiting_s", "completion_s", "p_pickup", "p_task", "reallocations",
 )
 
 
@@ -27,6 +27,8 @@ class RunResult:
     summary: dict[str, Any]
     estimates: list[dict[str, Any]] = field(default_factory=list)
     overrides: list[dict[str, Any]] = field(default_factory=list)
+    faults: list[dict[str, Any]] | None = None  # every fault that happened (None: the run could have none)
+    operator: list[dict[str, Any]] = field(default_factory=list)  # operator fault commands, as overrides are logged
 
 
 def task_row(rec: TaskRecord) -> dict[str, Any]:
@@ -53,6 +55,7 @@ def task_row(rec: TaskRecord) -> dict[str, Any]:
         "completion_s": round(rec.completion_s, 3) if done else None,
         "p_pickup": rec.p_pickup,
         "p_task": round(rec.p_task, 6),
+        "reallocations": rec.reallocations,
     }
 
 
@@ -128,6 +131,17 @@ def summarize(records: list[TaskRecord], counters: RunCounters, info: RunInfo, w
         "fallbacks": c.fallbacks,
         "planner_calls": c.planner_calls,
         "planner_time_s": round(c.planner_time_s, 3),
+        "planner_expansions": c.planner_expansions,
+        "delayed_moves": c.delayed_moves,
+        "adg_waits": c.adg_waits,
+        "delay_replans": c.delay_replans,
+        "robot_faults": c.robot_faults,
+        "drop_faults": c.drop_faults,
+        "cell_faults": c.cell_faults,
+        "slowdowns": c.slowdowns,
+        "reallocations": c.reallocations,
+        "downtime_s": round(c.downtime_s, 3),
+        "mean_fault_wait_s": round(sum(r.fault_wait_s for r in records) / len(records), 3) if records else 0.0,
         "sim_time_s": info.sim_time_s,
         "wall_s": round(wall_s, 3),
         "seed": info.seed,
@@ -147,3 +161,7 @@ def write_run(out: Path, result: RunResult) -> None:
         (out / "estimates.json").write_text(json.dumps(result.estimates) + "\n")
     if result.overrides:
         (out / "overrides.json").write_text(json.dumps(result.overrides, indent=2) + "\n")
+    if result.faults is not None:
+        (out / "faults.json").write_text(json.dumps(result.faults, indent=2) + "\n")
+    if result.operator:
+        (out / "operator.json").write_text(json.dumps(result.operator, indent=2) + "\n")

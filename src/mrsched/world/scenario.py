@@ -16,6 +16,7 @@ import numpy as np
 from mrsched.errors import InputError
 from mrsched.fields import check_fields
 from mrsched.types import Cell
+from mrsched.world import execution as _ex
 from mrsched.world.grid import Grid
 from mrsched.world.movingai import parse_map, read_map
 
@@ -74,6 +75,8 @@ class Scenario:
     load_time_s: int = 5
     shift: DemandShift | None = None
     description: str = ""
+    execution: _ex.ExecutionModel = field(default_factory=_ex.ExecutionModel)  # [execution]: off by default
+    faults: _ex.FaultSpec = field(default_factory=_ex.FaultSpec)  # [faults]: none by default
 
     @property
     def n_robots(self) -> int:
@@ -337,6 +340,9 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
         description=_text(data.get("description", ""), f"{source}: description"),
     )
     sc.validate(source)
+    sc.execution = _ex.execution_from_dict(data.get("execution"), source)
+    sc.faults = _ex.faults_from_dict(data.get("faults"), source, n_robots=sc.n_robots, n_drops=len(sc.drops),
+                                     width=grid.width, height=grid.height, free=grid.free)
     return sc
 
 
@@ -378,7 +384,7 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     }
     if sc.shift is not None:
         task["shift"] = {"after_tasks": sc.shift.after_tasks, "p": list(sc.shift.p)}
-    return {
+    out = {
         "name": sc.name,
         "description": sc.description,
         "map": {"rows": rows},
@@ -387,6 +393,11 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         "drops": [{"name": d.name, "base": xy(d.base), "bay": xy(d.bay)} for d in sc.drops],
         "groups": [{"name": gr.name, "parking": xy(gr.parking)} for gr in sc.groups],
     }
+    for key, table in (("execution", _ex.execution_to_dict(sc.execution)),
+                       ("faults", _ex.faults_to_dict(sc.faults, g.width))):
+        if table:  # only when set, so a perfect-world scenario's TOML is as before
+            out[key] = table
+    return out
 
 
 def scenario_to_toml(sc: Scenario) -> str:

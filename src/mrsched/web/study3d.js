@@ -148,11 +148,18 @@ function select(ray) {
   else press(hit.panel.id);
 }
 camera.onClick = (ray) => select(ray);
+camera.onHover = (ray) => {
+  const h = S.arena && S.arena.pick(ray);
+  S.hover = h ? h.panel.id : null;
+  $("view").style.cursor = h && canPress() ? "pointer" : "";
+};
 
 // ---------------------------------------------------------------- drawing
 function statusText() {
   const st = S.state, c = S.current;
   if (!c) return null;
+  const err = $("error").textContent;
+  if (err) return wrap(`Problem: ${err}`, 70);  // in a headset the page's text is out of sight
   const label = c.label || `Case ${c.case}`;
   if (!st) return label;
   let t = `${label} · trial ${Math.min(st.trials_done + 1, st.trials)} of ${st.trials} · your total ${st.total_reward.toFixed(1)}`;
@@ -176,7 +183,7 @@ function drawScene(view, proj, viewport, eye, rays) {
   if (!S.arena) return;
   const items = S.arena.items(performance.now() / 1000, {
     state: S.state, enabled: canPress(), showNext: showNext() && !!xr.session, hover: S.hover,
-    status: statusText(), rays });
+    status: statusText(), rays, additive: !!(xr.session && xr.session.environmentBlendMode === "additive") });
   renderer.render(items, view, proj, viewport, eye);
   S.frames++;
 }

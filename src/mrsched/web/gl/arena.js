@@ -105,9 +105,11 @@
       return best;
     }
 
-    // Everything to draw. ui: {state, enabled, showNext, hover (panel id), status (text), rays}
+    // Everything to draw. ui: {state, enabled, showNext, hover (panel id), status (text), rays, additive}
     items(now, ui) {
-      const s = this.cell, rgb = Geometry.rgb, out = [{ mesh: this.floor, model: M3.ident() }];
+      // an additive display (HoloLens) shows dark as see-through: the floor is brightened there
+      const s = this.cell, rgb = Geometry.rgb, floor = ui.additive ? [2.4, 2.4, 2.4, 1] : [1, 1, 1, 1];
+      const out = [{ mesh: this.floor, model: M3.ident(), color: floor }];
       const label = (text, pos, h, style) => {
         const l = this.labels.get(text, style);
         out.push({ billboard: { pos, w: h * l.aspect, h }, tex: l.tex });

@@ -7,10 +7,11 @@
       Object.assign(this, { canvas, target, yaw, pitch, distance, fovy, near: 0.02, far: 100 });
       this.dragged = false;
       this.onClick = null;  // (ray) => void: a click that was not a drag
+      this.onHover = null;  // (ray) => void: the mouse moved without a button down
       let down = null;
       canvas.addEventListener("pointerdown", (e) => { down = [e.clientX, e.clientY, this.yaw, this.pitch]; this.dragged = false; });
       canvas.addEventListener("pointermove", (e) => {
-        if (!down) return;
+        if (!down) { if (this.onHover) this.onHover(this.ray(e.clientX, e.clientY)); return; }
         const dx = e.clientX - down[0], dy = e.clientY - down[1];
         if (Math.hypot(dx, dy) > 4) this.dragged = true;
         if (!this.dragged) return;

@@ -195,11 +195,16 @@ def test_simulation_is_deterministic_given_the_seed(tmp_path):
         db = tmp_path / name
         simulate_study(db, 3, seed=seed, pace=1000.0)
         con = sqlite3.connect(db)
-        return con.execute("SELECT participant_id, case_no, trial, station, reward, distance, agent_station,"
-                           " agent_reward FROM trials ORDER BY 1, 2, 3").fetchall()
+        return (con.execute("SELECT participant_id, case_no, trial, station, reward, distance, agent_station,"
+                            " agent_reward FROM trials ORDER BY 1, 2, 3").fetchall()
+                + con.execute("SELECT participant_id, session_id, instrument, item, value FROM answers"
+                              " ORDER BY 1, 2, 3, 4").fetchall()
+                + con.execute("SELECT participant_id, case_no, seed, permutation, rewards FROM sessions"
+                              " ORDER BY 1, 2").fetchall()
+                + con.execute("SELECT id, case_order, demographics FROM participants ORDER BY 1").fetchall())
 
     a, b, c = run("a.sqlite", 5), run("b.sqlite", 5), run("c.sqlite", 6)
-    assert len(a) == 3 * (3 * 15 + 3)
+    assert len(a) == 3 * (3 * 15 + 3) + 3 * (3 * 6 + 12 + 10) + 3 * 4 + 3
     assert a == b
     assert a != c
 
@@ -285,3 +290,56 @@ def test_export_columns_match_the_codebook(study, tmp_path):
                        by_hand.sort_index())
     # a trial's own time never exceeds its duration; regret is never negative
     assert (trials["own_time"] <= trials["both_time"] + 1e-9).all() and (trials["regret"] >= 0).all()
+
+
+def test_questionnaire_tests_match_scipy_and_a_hand_holm(study):
+    db, _, st = study
+    con = sqlite3.connect(db)
+    rows = con.execute("SELECT a.participant_id, s.case_no, AVG(a.value) FROM answers a JOIN sessions s"
+                       " ON s.id = a.session_id WHERE a.instrument = 'tlx' GROUP BY 1, 2").fetchall()
+    by = defaultdict(dict)
+    for pid, case, v in rows:
+        by[pid][case] = v
+    y = np.array([[by[p][c] for c in (1, 2, 3)] for p in sorted(by)])
+    fr = stats.friedmanchisquare(y[:, 0], y[:, 1], y[:, 2])
+    got = st["questionnaires"]["raw_tlx"]["friedman"]
+    assert got["chi2"] == pytest.approx(fr.statistic) and got["p"] == pytest.approx(fr.pvalue)
+    assert got["kendalls_w"] == pytest.approx(fr.statistic / (len(y) * 2))
+    raw = [stats.wilcoxon(y[:, i], y[:, j]).pvalue for i, j in ((0, 1), (0, 2), (1, 2))]
+    order = np.argsort(raw)
+    holm, running = [0.0] * 3, 0.0
+    for rank, idx in enumerate(order):  # Holm step-down: (m − rank) · p, made monotone, capped at 1
+        running = max(running, min(1.0, (3 - rank) * raw[idx]))
+        holm[idx] = running
+    assert [pr["wilcoxon_p_holm"] for pr in got["pairs"]] == pytest.approx(holm)
+    assert [pr["wilcoxon_p"] for pr in got["pairs"]] == pytest.approx(raw)
+    rm = st["questionnaires"]["raw_tlx"]["rm_anova"]
+    assert rm["partial_eta2"] == pytest.approx(rm["F"] * 2 / (rm["F"] * 2 + rm["df_den"]))
+    # the trust and SUS descriptions are the per-participant scores' mean
+    sus = st["questionnaires"]["sus"]
+    assert sus["n"] == 6 and 0 <= sus["mean"] <= 100
+
+
+def test_measures_follow_their_definitions(study):
+    db, _, st = study
+    con = sqlite3.connect(db)
+    # following: case-2 trials from 2 on whose station is the agent's station of the trial before
+    follow = defaultdict(lambda: [0, 0])
+    for pid, sid in con.execute("SELECT participant_id, id FROM sessions WHERE case_no = 2"):
+        tr = con.execute("SELECT station, agent_station FROM trials WHERE session_id = ? ORDER BY trial",
+                         (sid,)).fetchall()
+        for (st_now, _), (_, agent_before) in zip(tr[1:], tr[:-1], strict=True):
+            follow[pid][0] += st_now == agent_before
+            follow[pid][1] += 1
+    got = {r["participant_id"]: r for r in st["follow_agent"]["per_participant"]}
+    for pid, (k, n) in follow.items():
+        assert (got[pid]["followed"], got[pid]["trials"]) == (k, n) and n == 14
+    # regret: the session's best mean minus the chosen station's mean, from the stored distributions
+    regrets = defaultdict(list)
+    for case, station, rewards in con.execute(
+            "SELECT t.case_no, t.station, s.rewards FROM trials t JOIN sessions s ON s.id = t.session_id"
+            " WHERE t.case_no > 0"):
+        means = [r["mean"] for r in json.loads(rewards)]
+        regrets[case].append(max(means) - means[station])
+    for case in (1, 2, 3):
+        assert st["regret_by_case"][str(case)]["mean"] == pytest.approx(np.mean(regrets[case]))

@@ -142,3 +142,27 @@ def test_case2_stores_both_arrivals_when_the_agent_is_slower(make_server):
     assert (case2["own_time"] <= case2["both_time"]).all()
     assert (case2.loc[case2["agent_distance"] > case2["distance"], "own_time"]
             < case2.loc[case2["agent_distance"] > case2["distance"], "both_time"]).all()
+
+
+def test_a_resumed_case2_session_continues_as_if_uninterrupted(make_server, tmp_path):
+    """The agent's posterior and its generator are rebuilt from the stored trials: a session played 3 + 3
+    trials across two servers gives the same agent choices and rewards as one played 6 in a row."""
+    cfg = StudyConfig(pace=400.0, seed=21, trials=6, practice_trials=0, questionnaires=())
+    rows = []
+    for split in (False, True):
+        db = tmp_path / f"resume{split}.sqlite"
+        server = make_server(cfg, db=db)
+        with RosbridgeClient(server.url) as c:
+            p = admin(c, server, order=[2, 1, 3])
+            ready(c, p["key"])
+            sid = p["sessions"][0]["session"]
+            play(c, p["key"], sid, [1, 2, 3] if split else [1, 2, 3, 4, 0, 1])
+        if split:  # a second server on the same database knows nothing of the run in memory
+            again = make_server(cfg, db=db)
+            with RosbridgeClient(again.url) as c:
+                assert c.call("/study/start", {"key": p["key"], "session": sid})["trials_done"] == 3
+                play(c, p["key"], sid, [4, 0, 1])
+            server = again
+        rows.append([(t.station, t.reward, t.agent_station, t.agent_reward, t.distance, t.agent_distance)
+                     for t in server.store.session_trials(sid)])
+    assert len(rows[0]) == 6 and rows[0] == rows[1]

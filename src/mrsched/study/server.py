@@ -33,7 +33,7 @@ def build_study_server(
     db: str | Path, config: StudyConfig | None = None, token: str | None = None, *,
     max_queue: int = 256, max_message_bytes: int = 4 * 1024 * 1024,
 ) -> StudyServer:
-    """Everything ``mrsched serve`` runs for the study; ``cli/serve.py`` plugs the live supervisor into the same ``hub``."""
+    """Everything ``mrsched serve`` runs for the study; ``cli/serve.py`` plugs the live supervisor into ``hub``."""
     hub = Hub(max_queue=max_queue, max_message_bytes=max_message_bytes)
     install_rosapi(hub)
     guard = TokenGuard(token or new_token())

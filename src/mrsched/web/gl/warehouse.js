@@ -35,12 +35,15 @@
       const raised = new Map();  // "x,y" → [height, colour] of shelves and drop bases
       for (const p of m.pickups) for (const [x, y] of p.shelf) raised.set(`${x},${y}`, [0.7, rgb(colour(p.id))]);
       for (const d of m.drops) for (const [x, y] of d.base) raised.set(`${x},${y}`, [1.0, rgb(C.base)]);
-      b.box(M3.trs([L.centre[0], L.centre[1] - 0.012, L.centre[2]], 0, 0, [s * (m.width + 0.6), 0.02, s * (m.height + 0.6)]), rgb(C.plate));
+      // a big map (MovingAI-sized) gets one floor plate instead of a tile per free cell, to stay light
+      const tiles = m.width * m.height <= 6000;
+      b.box(M3.trs([L.centre[0], L.centre[1] - 0.012, L.centre[2]], 0, 0, [s * (m.width + 0.6), 0.02, s * (m.height + 0.6)]),
+        rgb(tiles ? C.plate : C.floor));
       m.rows.forEach((row, y) => [...row].forEach((ch, x) => {
-        const k = `${x},${y}`, up = raised.get(k);
+        const k = `${x},${y}`, up = raised.get(k), t = tint.get(k);
         if (up) b.box(M3.trs(this.world(x, y, up[0] * s / 2), 0, 0, [s * 0.96, up[0] * s, s * 0.96]), up[1]);
         else if (ch === "@") b.box(M3.trs(this.world(x, y, 0.4 * s), 0, 0, [s, 0.8 * s, s]), rgb(C.wall));
-        else b.box(M3.trs(this.world(x, y, -0.002), 0, 0, [s * 0.94, 0.004, s * 0.94]), tint.get(k) || rgb(C.floor));
+        else if (tiles || t) b.box(M3.trs(this.world(x, y, -0.002), 0, 0, [s * 0.94, 0.004, s * 0.94]), t || rgb(C.floor));
       }));
       this.floor = this.r.mesh(b.build());
     }

@@ -69,7 +69,7 @@ QUESTIONNAIRES = ("tlx", "trust", "sus")
 DEFAULT_CONSENT = (
     "You are invited to take part in a study of how people choose among robot tasks. You will press buttons "
     "that send a robot to one of five stations; each station gives a reward, and you try to collect as much "
-    "reward as you can. The session takes about 20 minutes. We record your button presses, their times, "
+    "reward as you can. We record your button presses, their times, "
     "your answers to short questionnaires and the demographic answers you give. The data carry no name and "
     "are used for research only. Taking part is voluntary: you may stop at any time without giving a reason. "
     "By pressing \"I agree\" you confirm that you are 18 or older, have read this text and agree to take part."

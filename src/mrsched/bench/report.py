@@ -12,6 +12,7 @@ from typing import Any
 import pandas as pd
 
 from mrsched.bench import plots, tables
+from mrsched.bench.bound import percent_above, run_bound
 from mrsched.bench.executors import Done, execute
 from mrsched.bench.grid import SUMMARY_COLUMNS, Grid
 from mrsched.machine import machine_info
@@ -27,9 +28,27 @@ class BenchResult:
     wall_s: float
 
 
+#: Columns the offline bound adds to summary.csv (docs/design.md §7): the least DAPI the run's bay arrivals allow,
+#: whether it is the proven optimum (else a valid lower bound), and how far the run's DAPI lies above it.
+BOUND_COLUMNS = ("dapi_bound", "dapi_bound_exact", "dapi_above_bound_pct")
+
+
+def bound_columns(task_rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The offline bound of one run from its task rows (drop, drop_arrival_s, transfer times, p_pickup)."""
+    done = [r for r in task_rows if r.get("transfer_end_s") is not None and r.get("drop_arrival_s") is not None]
+    if not done:
+        return {"dapi_bound": None, "dapi_bound_exact": None, "dapi_above_bound_pct": None}
+    durations = {round(float(r["transfer_end_s"]) - float(r["transfer_start_s"]), 6) for r in done}
+    # varying transfer times (an execution model): the shortest makes the problem a relaxation, still a bound
+    b = run_bound(done, min(durations))
+    dapi = sum(float(r["waiting_s"]) * float(r["p_pickup"]) for r in done)
+    return {"dapi_bound": round(b.value, 3), "dapi_bound_exact": b.exact and len(durations) == 1,
+            "dapi_above_bound_pct": round(percent_above(dapi, b.value), 3)}
+
+
 def collect(results: list[dict[str, Any]], wall_s: float) -> BenchResult:
-    """Frames from the executors' per-run dicts, summary columns in the documented order."""
-    summary = pd.DataFrame([r["summary"] for r in results])
+    """Frames from the executors' per-run dicts, summary columns in the documented order, the bound added."""
+    summary = pd.DataFrame([{**r["summary"], **bound_columns(r["tasks"])} for r in results])
     cols = [c for c in SUMMARY_COLUMNS if c in summary] + [c for c in summary if c not in SUMMARY_COLUMNS]
     summary = summary[cols]
     tasks = pd.DataFrame([row for r in results for row in r["tasks"]])

@@ -47,6 +47,7 @@ class Paired:
     p_t: float
     p_wilcoxon: float
     wins: int  # seeds where a < b (a better, lower is better for every metric here)
+    mde: float = math.nan  # smallest mean difference this many seeds detect (two-sided 5 %, power 80 %)
 
 
 def paired(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> Paired:
@@ -64,4 +65,18 @@ def paired(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> 
         t_stat, p_t = float(res.statistic), float(res.pvalue)
     if d.size >= 2 and np.any(d != 0):
         p_w = float(stats.wilcoxon(x, y).pvalue)
-    return Paired(ci, t_stat, p_t, p_w, int(np.sum(d < 0)))
+    return Paired(ci, t_stat, p_t, p_w, int(np.sum(d < 0)), detectable_effect(d))
+
+
+def detectable_effect(diff: Sequence[float], alpha: float = 0.05, power: float = 0.8) -> float:
+    """The smallest true mean difference a paired t-test on ``diff`` detects with ``power`` at level ``alpha``.
+
+    (t_{1−α/2, n−1} + t_{power, n−1}) · sd(diff) / √n, the usual normal-approximation formula with t quantiles;
+    NaN with fewer than two pairs.
+    """
+    d = np.asarray(diff, dtype=float)
+    n = int(d.size)
+    if n < 2:
+        return math.nan
+    q = float(stats.t.ppf(1.0 - alpha / 2.0, n - 1)) + float(stats.t.ppf(power, n - 1))
+    return q * float(d.std(ddof=1)) / math.sqrt(n)

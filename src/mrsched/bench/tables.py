@@ -162,6 +162,32 @@ def _phase_lines(phases: pd.DataFrame, after_tasks: int, reference: str = "darts
     return lines
 
 
+def _bound_lines(summary: pd.DataFrame) -> list[str]:
+    """The offline bound: each scheduler's DAPI in % above the least DAPI its own run's arrivals allow."""
+    if "dapi_above_bound_pct" not in summary or summary["dapi_above_bound_pct"].isna().all():
+        return []
+    schedulers = _row_order(list(dict.fromkeys(summary["scheduler"])))
+    planners = list(dict.fromkeys(summary["planner"]))
+    exact = summary["dapi_bound_exact"].astype(bool)
+    lines = ["## DAPI above the offline bound (%)", "",
+             "Per run and drop point, the bound is the least Σ waiting × p any service order could give for the bay "
+             "arrivals *of that run* (a single machine, non-preemptive, release times; docs/design.md §7). The "
+             "arrivals themselves depend on the schedule, so this measures the ordering at the drop points, not the "
+             "best DAPI reachable. Cells: mean ± 95 % CI over seeds of (DAPI − bound) / bound. "
+             f"Bounds proven optimal in {int(exact.sum())} of {len(summary)} runs; the others are valid lower "
+             "bounds (HiGHS' dual bound).", "",
+             "| scheduler ↓ planner → | " + " | ".join(planners) + " |",
+             "|" + "|".join(["---"] + ["---:"] * len(planners)) + "|"]
+    for s in schedulers:
+        row = [_row_name(s)]
+        for p in planners:
+            vals = summary.loc[(summary["scheduler"] == s) & (summary["planner"] == p), "dapi_above_bound_pct"]
+            row.append(_cell_text(t_interval(vals.dropna().to_numpy())) if len(vals) else "not run")
+        lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    return lines
+
+
 def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_paper: bool = True,
              phases: pd.DataFrame | None = None, after_tasks: int | None = None) -> str:
     """tables.md: run metadata, Tables II–IV (ours ± 95 % CI next to the paper's), paired comparisons."""
@@ -203,18 +229,22 @@ def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_
     if comps:
         lines += ["## Paired comparisons: DARTS − other scheduler, per planner (negative = DARTS lower = better)", "",
                   "Paired by seed (identical task streams). CI: 95 % t-interval of the mean difference; p: paired "
-                  "t-test and Wilcoxon signed-rank test (two-sided); wins: seeds where DARTS is lower.", ""]
+                  "t-test and Wilcoxon signed-rank test (two-sided); wins: seeds where DARTS is lower; "
+                  "MDE: the smallest true mean difference these seeds detect with 80 % power at the 5 % level "
+                  "(from the spread of the paired differences).", ""]
         for p in dict.fromkeys(c.planner for c in comps):
-            lines += [f"### {p}", "", "| metric | vs | mean diff | 95 % CI | t | p (t-test) | p (Wilcoxon) | wins |",
-                      "|---|---|---:|---:|---:|---:|---:|---:|"]
+            lines += [f"### {p}", "",
+                      "| metric | vs | mean diff | 95 % CI | t | p (t-test) | p (Wilcoxon) | wins | MDE |",
+                      "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
             for c in comps:
                 if c.planner != p:
                     continue
                 r = c.result
                 ci = f"[{_fmt(r.diff.low)}, {_fmt(r.diff.high)}]"
                 lines.append(f"| {c.metric} | {_row_name(c.other)} | {_fmt(r.diff.mean)} | {ci} | {_fmt(r.t)} | "
-                             f"{_fmt_p(r.p_t)} | {_fmt_p(r.p_wilcoxon)} | {r.wins}/{r.diff.n} |")
+                             f"{_fmt_p(r.p_t)} | {_fmt_p(r.p_wilcoxon)} | {r.wins}/{r.diff.n} | {_fmt(r.mde)} |")
             lines.append("")
+    lines += _bound_lines(summary)
     if phases is not None and after_tasks is not None and not phases.empty:
         lines += _phase_lines(phases, after_tasks)
     return "\n".join(lines)
@@ -238,7 +268,7 @@ def comparisons_frame(summary: pd.DataFrame) -> pd.DataFrame:
         r = c.result
         rows.append({"planner": c.planner, "metric": c.metric, "reference": c.reference, "other": c.other,
                      "mean_diff": r.diff.mean, "ci_low": r.diff.low, "ci_high": r.diff.high, "n": r.diff.n,
-                     "t": r.t, "p_ttest": r.p_t, "p_wilcoxon": r.p_wilcoxon, "wins": r.wins})
+                     "t": r.t, "p_ttest": r.p_t, "p_wilcoxon": r.p_wilcoxon, "wins": r.wins, "mde_80": r.mde})
     return pd.DataFrame(rows)
 
 

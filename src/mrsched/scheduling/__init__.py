@@ -34,11 +34,11 @@ ALIASES: dict[str, str] = {
 # Options each scheduler accepts through make_scheduler (the CLI passes them as strings).
 _OPTIONS: dict[str, tuple[str, ...]] = {
     "fcfs": (),
-    "rm": (),
+    "rm": ("period",),
     "mi": (),
-    "darts": ("agents", "epsilon", "prior", "discount", "shared", "history"),
-    "darts-full": ("prior", "discount", "history"),
-    "oracle": ("history",),
+    "darts": ("agents", "epsilon", "prior", "discount", "shared", "history", "scope", "lookahead"),
+    "darts-full": ("prior", "discount", "history", "scope", "lookahead"),
+    "oracle": ("history", "lookahead"),
 }
 
 

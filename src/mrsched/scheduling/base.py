@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -34,6 +34,8 @@ class SchedulerContext:
     robot_group: list[int]
     cycle_time_s: list[float]  # nominal home → pickup → drop → home, from grid distances, per robot
     backlog: list[int] = field(default_factory=list)
+    # robots on their way to a drop point holding a bay cell, ``arrival_s`` = expected arrival (darts:lookahead)
+    incoming: Callable[[int], Sequence[WaitingRobot]] | None = None
 
 
 def fcfs_key(w: WaitingRobot) -> tuple[float, int]:

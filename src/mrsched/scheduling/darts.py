@@ -10,6 +10,7 @@ with one agent per fixed-base robot, learning from every allocation (``on_task_a
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
@@ -21,6 +22,9 @@ from mrsched.bandits.full_info import FullInformation, KnownDemand
 from mrsched.errors import InputError
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
 from mrsched.types import Task
+
+#: darts:scope values: one posterior for the warehouse (today) or one per fixed-base robot.
+SCOPES = ("global", "drop")
 
 
 def darts_order(waiting: Sequence[WaitingRobot], kappa: Sequence[int]) -> list[WaitingRobot]:
@@ -36,6 +40,29 @@ def darts_order(waiting: Sequence[WaitingRobot], kappa: Sequence[int]) -> list[W
     listed = set(kappa)
     lam.extend(w for w in queue if w.group not in listed)
     return lam
+
+
+def lookahead_order(
+    waiting: Sequence[WaitingRobot], coming: Sequence[WaitingRobot], kappa: Sequence[int]
+) -> list[WaitingRobot]:
+    """Algorithm 1's λ over the robots in the bay and those on their way (``arrival_s`` = expected arrival).
+
+    Within a group the robots in the bay come first (they arrived before anyone still driving), then the
+    incoming ones by expected arrival; so an incoming robot heads λ only if its group ranks above every
+    waiting robot's group in κ.
+    """
+    queue = sorted(waiting, key=fcfs_key) + sorted(coming, key=fcfs_key)
+    lam: list[WaitingRobot] = []
+    for psi in kappa:
+        lam.extend(w for w in queue if w.group == psi)
+    listed = set(kappa)
+    lam.extend(w for w in queue if w.group not in listed)
+    return lam
+
+
+def _order(est: Sequence[float]) -> list[int]:
+    """Groups by estimate, highest first, ties to the lower index (the rule of ``DemandEstimator.priority``)."""
+    return sorted(range(len(est)), key=lambda g: (-float(est[g]), g))
 
 
 def _opt_float(value: Any, name: str) -> float | None:
@@ -73,6 +100,11 @@ class DartsScheduler(Scheduler):
 
     Options: ``agents`` (default: one per fixed-base robot, ``ctx.n_drops``), ``epsilon`` (0.1), ``prior``
     ((1, 1)), ``discount`` (None), ``shared`` (True; False makes drop point j use agent j's own κ).
+    ``scope``: ``global`` (one posterior fed by every allocation, today's reading) or ``drop`` (the paper's
+    "a priority order κ_i" at each fixed-base robot r_i: drop point j's agent learns only from the tasks
+    allocated to D_j and keeps its own κ_j). ``lookahead`` S seconds (0: order only the robots in the bay):
+    Algorithm 1 over "the tasks allocated to" the drop point, idling for a higher-priority robot that holds a
+    bay cell and is expected within S seconds (docs/design.md §5, "Our reading").
     ``estimator`` replaces the bandit by any DemandEstimator (the full-information ablation, the oracle).
     """
 
@@ -88,6 +120,8 @@ class DartsScheduler(Scheduler):
         discount: float | None = None,
         shared: bool = True,
         history: bool = True,
+        scope: str = "global",
+        lookahead: float = 0.0,
     ) -> None:
         n_agents = _opt_float(agents, "agents")
         if n_agents is not None and (n_agents != int(n_agents) or n_agents < 1):
@@ -100,12 +134,24 @@ class DartsScheduler(Scheduler):
         self.discount = _opt_float(discount, "discount")
         self.shared = _bool(shared, "shared")
         self.record_history = _bool(history, "history")
+        self.scope = str(scope).strip().lower()
+        if self.scope not in SCOPES:
+            raise InputError(f"scope must be one of {', '.join(SCOPES)}, got {scope!r}")
+        if self.scope == "drop" and (self.agents is not None or not self.shared):
+            raise InputError("scope=drop gives each fixed-base robot one agent of its own; "
+                             "it does not combine with agents or shared")
+        look = _opt_float(lookahead, "lookahead")
+        if look is None or not look >= 0:
+            raise InputError(f"lookahead must be a number of seconds >= 0, got {lookahead!r}")
+        self.lookahead = float(look)
         self._fixed_estimator = estimator
         # built now so that bad numbers fail where the user gave them; rebuilt per run in reset()
         self.estimator: DemandEstimator = estimator or self._make_bandit(self.agents or 1)
+        self.drop_estimators: list[DemandEstimator] = []
         self.history: list[dict[str, Any]] = []
+        self._idle_since: dict[tuple[int, int], float] = {}  # (drop, task) → when the drop point began to idle for it
 
-    def _make_bandit(self, agents: int) -> CooperativeThompson:
+    def _make_bandit(self, agents: int) -> DemandEstimator:
         return CooperativeThompson(
             agents,
             epsilon=self.epsilon,
@@ -114,36 +160,75 @@ class DartsScheduler(Scheduler):
             shared=self.shared,
         )
 
+    def _make_drop_estimator(self) -> DemandEstimator:
+        """One fixed-base robot's own estimator (scope=drop): a single agent, or a copy of the given estimator."""
+        if self._fixed_estimator is not None:
+            return copy.deepcopy(self._fixed_estimator)
+        return self._make_bandit(1)
+
     def reset(self, ctx: SchedulerContext, rng: np.random.Generator) -> None:
-        """Start a run: a fresh estimator at the prior, drawing only from ``rng``."""
+        """Start a run: a fresh estimator at the prior (one per drop point with scope=drop), drawing from ``rng``."""
         super().reset(ctx, rng)
         if self._fixed_estimator is None:
             self.estimator = self._make_bandit(self.agents or max(1, ctx.n_drops))
-        self.estimator.reset(ctx.n_groups, rng)
+        if self.scope == "drop":
+            self.drop_estimators = [self._make_drop_estimator() for _ in range(ctx.n_drops)]
+            for est in self.drop_estimators:
+                est.reset(ctx.n_groups, rng)
+        else:
+            self.drop_estimators = []
+            self.estimator.reset(ctx.n_groups, rng)
         self.history = []
+        self._idle_since = {}
+
+    def _estimates(self) -> list[float]:
+        """The posterior means shown as "the" estimates: the common ones, or the drop agents' average."""
+        if self.drop_estimators:
+            return [float(x) for x in np.mean([e.estimates() for e in self.drop_estimators], axis=0)]
+        return [float(x) for x in self.estimator.estimates()]
 
     def on_task_allocated(self, task: Task, group: int, t: float) -> None:
-        """The environment's feedback: the estimator learns that ``task`` needed ``group``."""
-        self.estimator.observe(group)
+        """The environment's feedback: the estimator (of the task's drop point, scope=drop) learns ``group``."""
+        if self.drop_estimators:
+            self.drop_estimators[task.drop % len(self.drop_estimators)].observe(group)
+        else:
+            self.estimator.observe(group)
         if self.record_history:
-            est = [float(x) for x in self.estimator.estimates()]
-            self.history.append({"t": float(t), "task": task.id, "group": int(group), "estimates": est})
+            self.history.append({"t": float(t), "task": task.id, "group": int(group), "estimates": self._estimates()})
 
     def kappa(self, drop: int) -> list[int]:
-        """κ used at ``drop``: the common order, or agent ``drop``'s own order when agents do not share."""
+        """κ used at ``drop``: the common order, or the drop point's own (scope=drop, or unshared agents)."""
+        if self.drop_estimators:
+            return self.drop_estimators[drop % len(self.drop_estimators)].priority()
         est = self.estimator
         if isinstance(est, CooperativeThompson) and not est.shared:
             return est.priority(agent=drop)
         return est.priority()
 
-    def choose(self, drop: int, waiting: Sequence[WaitingRobot], t: float) -> WaitingRobot:
-        """The front of Algorithm 1's λ for this drop point's κ."""
-        return darts_order(waiting, self.kappa(drop))[0]
+    def choose(self, drop: int, waiting: Sequence[WaitingRobot], t: float) -> WaitingRobot | None:
+        """The front of Algorithm 1's λ for this drop point's κ; ``None`` (idle) when lookahead waits for a robot."""
+        kappa = self.kappa(drop)
+        if self.lookahead > 0 and self.ctx.incoming is not None:
+            coming = [w for w in self.ctx.incoming(drop) if w.arrival_s <= t + self.lookahead]
+            # a robot is waited for at most ``lookahead`` seconds in all, so a late robot never stalls the queue
+            coming = [w for w in coming if t - self._idle_since.get((drop, w.task), t) < self.lookahead]
+            if coming:
+                first = lookahead_order(waiting, coming, kappa)[0]
+                if first not in waiting:
+                    self._idle_since.setdefault((drop, first.task), t)
+                    return None
+        return darts_order(waiting, kappa)[0]
 
     def snapshot(self) -> dict[str, Any]:
-        """κ, the demand estimates and the estimator's own state (pulls, last choices), JSON-able."""
+        """κ, the posterior means per group (not normalised: they need not sum to 1) and the estimator's state."""
         est = self.estimator
         out: dict[str, Any] = {"estimator": est.name}
+        if self.drop_estimators:
+            out["estimates"] = self._estimates()
+            out["estimates_by_drop"] = [[float(x) for x in e.estimates()] for e in self.drop_estimators]
+            out["kappa"] = _order(out["estimates"])
+            out["kappa_by_drop"] = [self.kappa(j) for j in range(len(self.drop_estimators))]
+            return out
         state = getattr(est, "state", None)
         out.update(state() if callable(state) else {"estimates": [float(x) for x in est.estimates()]})
         out["kappa"] = [int(g) for g in est.priority()]
@@ -163,9 +248,12 @@ class DartsFullScheduler(DartsScheduler):
         prior: tuple[float, float] | Sequence[float] | str = (1.0, 1.0),
         discount: float | None = None,
         history: bool = True,
+        scope: str = "global",
+        lookahead: float = 0.0,
     ) -> None:
         p, d = _prior(prior), _opt_float(discount, "discount")
-        super().__init__(estimator=FullInformation(prior=p, discount=d), prior=p, history=history)
+        super().__init__(estimator=FullInformation(prior=p, discount=d), prior=p, history=history, scope=scope,
+                         lookahead=lookahead)
 
 
 class OracleScheduler(DartsScheduler):
@@ -173,10 +261,10 @@ class OracleScheduler(DartsScheduler):
 
     name = "oracle"
 
-    def __init__(self, true_p: Sequence[float], *, history: bool = False) -> None:
+    def __init__(self, true_p: Sequence[float], *, history: bool = False, lookahead: float = 0.0) -> None:
         if true_p is None:
             raise InputError("the oracle scheduler needs the true pickup probabilities (true_p)")
-        super().__init__(estimator=KnownDemand(true_p), history=history)
+        super().__init__(estimator=KnownDemand(true_p), history=history, lookahead=lookahead)
 
     def on_demand_shift(self, true_p: Sequence[float]) -> None:
         """The generator's demand changed (a non-stationary scenario): the oracle knows at once."""

@@ -73,8 +73,8 @@ class OverrideScheduler(Scheduler):
         with self._lock:
             return list(self.log)
 
-    def choose(self, drop: int, waiting: Sequence[WaitingRobot], t: float) -> WaitingRobot:
-        """Apply a pending pin, else a live order, else the base scheduler's choice; log any override."""
+    def choose(self, drop: int, waiting: Sequence[WaitingRobot], t: float) -> WaitingRobot | None:
+        """Apply a pending pin, else a live order, else the base scheduler's choice (None: it idles); log overrides."""
         with self._lock:
             base_choice = self.base.choose(drop, waiting, t)
             pins = self._pins.get(drop, [])
@@ -160,7 +160,7 @@ class OverrideScheduler(Scheduler):
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _applied(
-        self, cmd: dict[str, Any], drop: int, chosen: WaitingRobot, base_choice: WaitingRobot, t: float
+        self, cmd: dict[str, Any], drop: int, chosen: WaitingRobot, base_choice: WaitingRobot | None, t: float
     ) -> WaitingRobot:
         entry = {
             "t": float(t),
@@ -170,9 +170,9 @@ class OverrideScheduler(Scheduler):
             "robot": int(chosen.robot),
             "task": int(chosen.task),
             "group": int(chosen.group),
-            "base_robot": int(base_choice.robot),
-            "base_task": int(base_choice.task),
-            "overrode": chosen.robot != base_choice.robot,
+            "base_robot": -1 if base_choice is None else int(base_choice.robot),  # -1: the base would idle
+            "base_task": -1 if base_choice is None else int(base_choice.task),
+            "overrode": base_choice is None or chosen.robot != base_choice.robot,
             "commanded_t": cmd["t"],
         }
         if cmd["what"] == "order":

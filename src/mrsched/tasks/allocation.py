@@ -1,9 +1,10 @@
-"""Allocation: the sequential single-item auction of docs/design.md §4 behind the Allocator interface."""
+"""Allocation behind the Allocator interface (docs/design.md §4): the sequential single-item auction (default)
+and its demand-aware variant, which also counts the waiting expected at the task's drop point."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from mrsched.errors import InputError
@@ -57,4 +58,113 @@ class SequentialAuction(Allocator):
         return best.robot, self.bid(best, task, t)
 
 
-ALLOCATORS = {"auction": SequentialAuction}
+@dataclass(frozen=True)
+class DropLoad:
+    """What stands between a new arrival and the fixed-base robot at one drop point, at time ``t``.
+
+    ``free_at_s``: when the current transfer ends (``t`` if none); ``queue``: (group, expected arrival in the
+    bay) of every robot already in the bay or carrying its current task there.
+    """
+
+    free_at_s: float
+    queue: tuple[tuple[int, float], ...]
+
+
+def replay_waits(load: DropLoad, kappa: Sequence[int] | None, service_time_s: float,
+                 new: tuple[int, float] | None = None) -> list[tuple[int, float, bool]]:
+    """(group, waiting, is_new) of every robot of ``load`` (and ``new`` = (group, arrival)), replaying the drop point.
+
+    Whenever the fixed-base robot is free it serves, of the robots arrived by then, the one whose group ranks
+    first in κ (Algorithm 1; FCFS inside a group, the new robot after earlier equals; no κ: FCFS), else it waits
+    for the next arrival.
+    """
+    rank = {g: i for i, g in enumerate(kappa or ())}
+    jobs = [(a, g, False) for g, a in load.queue] + ([(new[1], new[0], True)] if new is not None else [])
+    jobs.sort(key=lambda j: j[0])
+    t, out = load.free_at_s, []
+    while jobs:
+        t = max(t, jobs[0][0])
+        best = min((j for j in jobs if j[0] <= t), key=lambda j: (rank.get(j[1], len(rank)), j[0], j[2]))
+        jobs.remove(best)
+        out.append((best[1], t - best[0], best[2]))
+        t += service_time_s
+    return out
+
+
+def expected_wait(load: DropLoad, group: int, arrival_s: float, kappa: Sequence[int] | None,
+                  service_time_s: float) -> float:
+    """Waiting of a robot of ``group`` arriving at ``arrival_s`` at a drop point run by Algorithm 1 over ``κ``."""
+    return next(w for _, w, is_new in replay_waits(load, kappa, service_time_s, (group, arrival_s)) if is_new)
+
+
+class DemandAwareAuction(SequentialAuction):
+    """The auction whose bid adds the demand-weighted waiting the task adds at its drop point.
+
+    bid = the auction's completion estimate + Σ d̂_g · W over the robots at the task's drop point D_j with the
+    task − the same sum without it, replayed under the scheduler's current κ_j (FCFS order for schedulers
+    without one). The new robot's own term is d̂_i × its expected waiting; the rest is the delay it causes the
+    robots already carrying loads to D_j. d̂_g is the share of allocations that needed group Ψg so far
+    (Beta(1, 1)-smoothed: the allocator sees every task's group, never the generator's p).
+
+    Why the others' delay is in the bid: all bidders carry the same task to the same drop point, and a robot's
+    waiting falls by at most one second per second it arrives later, so the auction's estimate plus only its
+    own d̂_i × waiting (d̂_i ≤ 1) still rises with the arrival time and never changes the winner. What does
+    differ between bidders is whom their arrival delays. The paper's future work: "demand-aware multi-robot
+    task allocation".
+    """
+
+    name = "demand"
+
+    def __init__(self, travel_s, load_time_s: int, service_time_s: int, *, n_groups: int,
+                 drop_load: Callable[[int], DropLoad], kappa: Callable[[int], Sequence[int] | None]) -> None:
+        super().__init__(travel_s, load_time_s, service_time_s)
+        self.drop_load = drop_load
+        self.kappa = kappa
+        self.counts = [0] * int(n_groups)
+        self._load: DropLoad | None = None
+        self._kappa: Sequence[int] | None = None
+        self._before = 0.0
+
+    def demand(self, group: int) -> float:
+        """The smoothed share of allocations so far that needed ``group``."""
+        return (self.counts[group] + 1.0) / (sum(self.counts) + len(self.counts))
+
+    def _weighted(self, waits: list[tuple[int, float, bool]]) -> float:
+        return sum(self.demand(g) * w for g, w, _ in waits)
+
+    def added_cost(self, task: Task, arrival_s: float) -> float:
+        """Σ d̂ · W at the task's drop point with the task arriving at ``arrival_s``, minus without it."""
+        if self._load is None:
+            return 0.0
+        waits = replay_waits(self._load, self._kappa, self.service_time_s, (task.pickup, arrival_s))
+        return self._weighted(waits) - self._before
+
+    def bid(self, b: Bidder, task: Task, t: float) -> float:
+        base = super().bid(b, task, t)
+        return base + self.added_cost(task, t + base - self.service_time_s)  # arrival in the bay
+
+    def allocate(self, task: Task, bidders: Sequence[Bidder], t: float) -> tuple[int, float]:
+        self._load, self._kappa = self.drop_load(task.drop), self.kappa(task.drop)
+        self._before = self._weighted(replay_waits(self._load, self._kappa, self.service_time_s))
+        try:
+            robot, bid = super().allocate(task, bidders, t)
+        finally:
+            self._load = self._kappa = None
+        self.counts[task.pickup] += 1
+        return robot, bid
+
+
+ALLOCATORS: dict[str, type[Allocator]] = {"auction": SequentialAuction, "demand": DemandAwareAuction}
+
+
+def check_allocator(name: str) -> str:
+    """The registry key for ``name``; InputError listing the valid ones."""
+    key = str(name).strip().lower()
+    if key not in ALLOCATORS:
+        raise InputError(f"unknown allocator {name!r}; valid names: {', '.join(sorted(ALLOCATORS))}",
+                         where="--allocator")
+    return key
+
+
+__all__ = ["ALLOCATORS", "Allocator", "Bidder", "DemandAwareAuction", "DropLoad", "SequentialAuction",
+           "check_allocator", "expected_wait", "replay_waits"]

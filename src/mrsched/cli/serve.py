@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 from pathlib import Path
@@ -9,6 +10,18 @@ from pathlib import Path
 import typer
 
 from mrsched.errors import InputError
+
+
+def _check_host(host: str) -> None:
+    """``--host`` must be an IP address or a name that resolves: say so before trying to bind."""
+    import socket
+
+    try:
+        socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as e:
+        reason = e.strerror if isinstance(e, socket.gaierror) else "not a valid host name"
+        raise InputError(f"not an address of this machine or a name that resolves: {reason}",
+                         where=f"--host {host}") from None
 
 
 def register(app: typer.Typer) -> None:
@@ -30,12 +43,14 @@ def register(app: typer.Typer) -> None:
         scheduler: str = typer.Option("darts", help="Live run: fcfs, rm, mi, darts, darts-full or oracle."),
         tasks: int = typer.Option(200, help="Live run: number of tasks."),
         seed: int = typer.Option(0, help="Live run: seed."),
-        speed: float = typer.Option(1.0, help="Live run: simulated seconds per wall second (1-100)."),
+        speed: float = typer.Option(
+            1.0, help="Live run: simulated seconds per wall second (0.1–1000; the console offers 1–100)."),
         paused: bool = typer.Option(False, "--paused", help="Live run: start paused."),
         run_out: Path | None = typer.Option(None, "--run-out", help="Live run: directory the run is saved to."),
         hide_truth: bool = typer.Option(False, "--hide-truth", help="Live run: study mode, true demand hidden."),
     ) -> None:
         """Serve the user study (participant and admin pages) and the rosbridge protocol."""
+        from mrsched.live.topics import check_speed
         from mrsched.rosbridge.server import bind_socket, uvicorn_config
         from mrsched.study.config import StudyConfig, load_config
         from mrsched.study.server import build_study_server
@@ -45,13 +60,21 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"unknown log level {log_level!r}", where="--log-level")
         if not 0 <= port <= 65535:
             raise InputError(f"must be in 0..65535, got {port}", where="--port")
+        check_speed(speed)  # checked even without --scenario: help and check agree, before any work
+        if tasks < 1:
+            raise InputError(f"must be a positive integer, got {tasks}", where="--tasks")
+        if seed < 0:
+            raise InputError(f"must be a non-negative integer, got {seed}", where="--seed")
+        _check_host(host)
         cfg = load_config(study_config) if study_config else StudyConfig()
         if pace is not None:
             cfg = cfg.replace(pace=pace)
         try:
             sock = bind_socket(host, port)
         except OSError as e:
-            raise InputError(f"cannot bind {host}:{port}: {e.strerror}", where="--port") from None
+            # An address this machine does not have is the host's fault; a taken or privileged port the port's.
+            flag = "--host" if e.errno == errno.EADDRNOTAVAIL else "--port"
+            raise InputError(f"cannot bind {host}:{port}: {e.strerror}", where=flag) from None
         try:
             built = build_study_server(db, cfg, token or os.environ.get("MRSCHED_TOKEN") or None)
         except BaseException:

@@ -81,6 +81,9 @@ def register(app: typer.Typer) -> None:
             sock.close()
             raise
         logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+        from mrsched.rosbridge.auth import redact_tokens_in_logs
+
+        redact_tokens_in_logs()  # a ?token= in a page URL never reaches the access log
         from mrsched.live.run_action import install_run_action
 
         install_run_action(built.hub)  # the ROS 2 action /mrsched/run (docs/rosbridge.md)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import inspect
 import logging
+import re
 import secrets
 from typing import Any
 
@@ -60,3 +61,36 @@ class TokenGuard:
             return handler(args, ctx)
 
         return guarded
+
+
+_TOKEN_IN_URL = re.compile(r"(?i)([?&#;]token=)[^&#\s\"']*")
+#: Loggers that print request URLs: uvicorn's access log (path with query) and its WebSocket lines.
+URL_LOGGERS = ("uvicorn.access", "uvicorn.error")
+
+
+def redact_token(text: str) -> str:
+    """``/supervisor.html?token=abc&ws=…`` → ``/supervisor.html?token=***&ws=…``."""
+    return _TOKEN_IN_URL.sub(r"\1***", text)
+
+
+class RedactTokenFilter(logging.Filter):
+    """Blanks a ``token=`` in every logged URL, so an operator token put in a page's query never reaches a log.
+
+    The pages take the token from the URL fragment (``#token=``), which browsers never send; this covers a
+    ``?token=`` typed by hand or kept in an old bookmark.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if isinstance(record.args, tuple) and record.args:
+            record.args = tuple(redact_token(a) if isinstance(a, str) else a for a in record.args)
+        if isinstance(record.msg, str):
+            record.msg = redact_token(record.msg)
+        return True
+
+
+def redact_tokens_in_logs() -> None:
+    """Install :class:`RedactTokenFilter` on the loggers that print request URLs (idempotent)."""
+    for name in URL_LOGGERS:
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, RedactTokenFilter) for f in logger.filters):
+            logger.addFilter(RedactTokenFilter())

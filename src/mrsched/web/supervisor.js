@@ -282,9 +282,26 @@ function onOverrides(o) {
 }
 
 // ---------------------------------------------------------------- wiring
+// The operator token comes in the URL fragment (supervisor.html#token=…), which the browser never sends to the
+// server, so it stays out of access logs; a ?token=… query still works (the server redacts it from its log).
+// Either way it is taken off the address bar at once, so it is not bookmarked or shared with the link.
+function tokenFromUrl() {
+  const hash = new URLSearchParams(location.hash.slice(1));
+  const query = new URLSearchParams(location.search);
+  const token = hash.get("token") || query.get("token");
+  if (hash.has("token") || query.has("token")) {
+    hash.delete("token");
+    query.delete("token");
+    const q = query.toString(), h = hash.toString();
+    history.replaceState(null, "", location.pathname + (q ? `?${q}` : "") + (h ? `#${h}` : ""));
+  }
+  return token;
+}
+
 async function main() {
   const params = new URLSearchParams(location.search);
-  if (params.get("token")) $("token").value = params.get("token");
+  const token = tokenFromUrl();
+  if (token) $("token").value = token;
   try {
     S.ros = await Rosbridge.connect(params.get("ws") || Rosbridge.defaultUrl());
   } catch (e) {

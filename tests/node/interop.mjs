@@ -89,29 +89,53 @@ try {
   }
 
   // 5. every type of /rosapi/topics_and_raw_types parses with @foxglove/rosmsg (ROS 2 syntax), and a
-  //    message received on each topic has exactly the fields of its definition
+  //    message received on each topic has exactly the fields of its definition, at every depth
   if (sections.has("definitions")) {
-  const raw_types = await call(a, "/rosapi/topics_and_raw_types", "rosapi/TopicsAndRawTypes", {});
-  report.definitions = {};
-  for (let i = 0; i < raw_types.topics.length; i++) {
-    const topic = raw_types.topics[i], type = raw_types.types[i], text = raw_types.typedefs_full_text[i];
-    const entry = { type, parsed: false };
-    try {
-      const defs = parse(text, { ros2: true });
-      entry.parsed = true;
-      entry.fields = defs[0].definitions.filter((d) => !d.isConstant).map((d) => d.name);
-      entry.types = defs.length;
-    } catch (e) { entry.error = String(e.message || e); }
-    report.definitions[topic] = entry;
-  }
-  const samples = {};
-  for (const topic of raw_types.topics) {
-    if (topic === "/rosout" || topic.startsWith("/interop/")) continue;
-    const t = new Topic({ ros: a, name: topic, messageType: raw_types.types[raw_types.topics.indexOf(topic)] });
-    t.subscribe((m) => { if (!(topic in samples)) samples[topic] = Object.keys(m); });
-  }
-  await sleep(1500);
-  report.samples = samples;
+    const raw_types = await call(a, "/rosapi/topics_and_raw_types", "rosapi/TopicsAndRawTypes", {});
+    report.raw_types = raw_types;
+    report.definitions = {};
+    const parsed = {};
+    for (let i = 0; i < raw_types.topics.length; i++) {
+      const topic = raw_types.topics[i], type = raw_types.types[i], text = raw_types.typedefs_full_text[i];
+      const entry = { type, parsed: false };
+      try {
+        const defs = parse(text, { ros2: true });
+        entry.parsed = true;
+        entry.fields = defs[0].definitions.filter((d) => !d.isConstant).map((d) => d.name);
+        entry.types = defs.map((d) => d.name || "(root)");
+        parsed[topic] = defs;
+      } catch (e) { entry.error = String(e.message || e); }
+      report.definitions[topic] = entry;
+    }
+    // the fields a message has that its definition lacks, and those it lacks ("path: extra x" / "path: missing y")
+    const mismatches = (msg, def, defs, path, out) => {
+      const fields = def.definitions.filter((d) => !d.isConstant);
+      const want = new Set(fields.map((f) => f.name));
+      for (const k of Object.keys(msg)) if (!want.has(k)) out.push(`${path}: extra ${k}`);
+      for (const f of fields) {
+        if (!(f.name in msg)) { out.push(`${path}: missing ${f.name}`); continue; }
+        if (!f.isComplex) continue;
+        const norm = (n) => (n || "").replace("/msg/", "/");
+        const sub = defs.find((d) => norm(d.name) === norm(f.type))
+          || defs.find((d) => !f.type.includes("/") && norm(d.name).endsWith("/" + f.type));
+        if (!sub) { out.push(`${path}.${f.name}: no definition of ${f.type}`); continue; }
+        const values = f.isArray ? msg[f.name] : [msg[f.name]];
+        values.slice(0, 50).forEach((v, i) => mismatches(v, sub, defs, `${path}.${f.name}${f.isArray ? `[${i}]` : ""}`, out));
+      }
+      return out;
+    };
+    const samples = {};
+    for (let i = 0; i < raw_types.topics.length; i++) {
+      const topic = raw_types.topics[i];
+      if (topic === "/rosout" || !(topic in parsed)) continue;
+      const t = new Topic({ ros: a, name: topic, messageType: raw_types.types[i] });
+      t.subscribe((m) => {
+        if (topic in samples) return;
+        samples[topic] = { keys: Object.keys(m), mismatches: mismatches(m, parsed[topic][0], parsed[topic], topic, []) };
+      });
+    }
+    await sleep(1500);
+    report.samples = samples;
   }
 
   a.close(); b.close();

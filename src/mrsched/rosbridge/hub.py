@@ -32,6 +32,7 @@ from typing import Any
 
 from mrsched.rosbridge.actions import ActionOps, _Action, _Goal
 from mrsched.rosbridge.connection import Connection, Subscription
+from mrsched.rosbridge.msgdefs import MessageDefinitions, packaged
 from mrsched.rosbridge.ops import TopicServiceOps
 from mrsched.rosbridge.wire import (
     SERVER,
@@ -71,6 +72,7 @@ class _Topic:
     latch: bool = False
     hidden: bool = False  # left out of /rosapi/topics (per-session topics with a secret in their name)
     exclusive: bool = False  # only server-side code may publish (clients' publishes are refused)
+    typed: bool = False  # messages are conformed to the type's definition (listed by topics_and_raw_types)
     latched: JsonDict | None = None
     advertisers: set[str] = field(default_factory=set)
     subscribers: dict[str, Subscription] = field(default_factory=dict)
@@ -93,11 +95,13 @@ class _Service:
 class Hub(TopicServiceOps, ActionOps):
     """Topics, services, actions and params shared by every connection and every server-side app."""
 
-    def __init__(self, *, max_queue: int = 256, max_message_bytes: int = 4 * 1024 * 1024) -> None:
+    def __init__(self, *, max_queue: int = 256, max_message_bytes: int = 4 * 1024 * 1024,
+                 definitions: MessageDefinitions | None = None) -> None:
         self.max_queue = max_queue
         self.max_message_bytes = max_message_bytes
         self.params: dict[str, Any] = {}
-        self.raw_encoder: RawEncoder | None = None  # (type, msg) -> CDR bytes, for "cbor-raw" subscribers
+        self._definitions = definitions
+        self.raw_encoder: RawEncoder | None = self._cdr  # (type, msg) -> CDR bytes, for "cbor-raw" subscribers
         self._topics: dict[str, _Topic] = {}
         self._services: dict[str, _Service] = {}
         self._actions: dict[str, _Action] = {}
@@ -120,6 +124,22 @@ class Hub(TopicServiceOps, ActionOps):
     def loop(self) -> asyncio.AbstractEventLoop | None:
         return self._loop
 
+    @property
+    def definitions(self) -> MessageDefinitions:
+        """The message definitions rosapi serves and typed topics follow (the packaged ones unless given)."""
+        if self._definitions is None:
+            self._definitions = packaged()
+        return self._definitions
+
+    def _cdr(self, type_: str, msg: JsonDict) -> bytes | None:
+        if type_ not in self.definitions:
+            return None
+        try:
+            return self.definitions.cdr(type_, msg)
+        except ProtocolError as e:
+            log.warning("no CDR encoding: %s", e)
+            return None
+
     def _in_loop(self) -> bool:
         return self._loop is None or threading.get_ident() == self._loop_thread
 
@@ -140,19 +160,25 @@ class Hub(TopicServiceOps, ActionOps):
 
     # ================================================================ server-side API
     def advertise(self, topic: str, type_: str | None = None, *, latch: bool = False,
-                  hidden: bool = False, exclusive: bool = False) -> None:
+                  hidden: bool = False, exclusive: bool = False, typed: bool = False) -> None:
         """Declare a topic published by server-side code.
 
         ``hidden`` keeps it out of ``/rosapi/topics``; ``exclusive`` refuses (and logs) client publishes on it,
-        so nobody can inject fake messages into, say, a state topic.
+        so nobody can inject fake messages into, say, a state topic. ``typed`` promises that its messages follow
+        the definition of ``type_`` (which must be known): each message is conformed to it (exactly its fields,
+        defaults for what is left out; a message that does not fit is refused and logged), and the topic is
+        listed by ``/rosapi/topics_and_raw_types``, so ROS tools such as Foxglove can decode it.
         """
         name = norm_name(topic)
+        if typed and type_ not in self.definitions:
+            raise ProtocolError(f"advertise {name}: no definition of type {type_!r} for a typed topic")
 
         def add() -> None:
             self._advertise(SERVER, name, type_, latch)
             t = self._topics[name]
             t.hidden = t.hidden or hidden
             t.exclusive = t.exclusive or exclusive
+            t.typed = t.typed or typed
 
         self.call_soon(add)
 
@@ -197,6 +223,11 @@ class Hub(TopicServiceOps, ActionOps):
     def topic_names(self) -> list[tuple[str, str]]:
         """``(name, type)`` of every live topic, sorted; the type is ``""`` when unknown."""
         return sorted((t.name, t.type or "") for t in self._topics.values() if not (t.idle() or t.hidden))
+
+    def typed_topic_names(self) -> list[tuple[str, str]]:
+        """``(name, type)`` of every live typed topic (its messages follow the type's definition), sorted."""
+        return sorted((t.name, t.type or "") for t in self._topics.values()
+                      if t.typed and not (t.idle() or t.hidden))
 
     def service_names(self) -> list[tuple[str, str]]:
         return sorted((s.name, s.type or "") for s in self._services.values())
@@ -356,6 +387,8 @@ class Hub(TopicServiceOps, ActionOps):
         if t is None:
             t = self._topic(name)
         latched = t.latch if latch is None else latch
+        if t.typed and t.type:
+            body = self.definitions.conform(t.type, body, f"publish on {name}")
         try:  # refuse a message that cannot be sent before it is latched or fanned out
             first = encode({"op": "publish", "topic": name, "msg": body})
         except (TypeError, ValueError) as e:

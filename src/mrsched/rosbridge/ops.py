@@ -59,7 +59,11 @@ class TopicServiceOps:
         t = self._topics.get(name)
         if t is not None and t.exclusive:
             raise ProtocolError(f"advertise {name}: only the server publishes on this topic")
-        self._advertise(conn.id, name, msg.get("type"), bool(msg.get("latch", False)))
+        type_ = msg.get("type")
+        self._advertise(conn.id, name, type_, bool(msg.get("latch", False)))
+        t = self._topics[name]
+        if type_ and type_ in self.definitions and SERVER not in t.advertisers:
+            t.typed = True  # as rosbridge_suite fills a ROS message from the JSON (server topics opt in)
         conn.advertised.add(name)
 
     def _op_unadvertise(self: Hub, conn: Connection, msg: JsonDict) -> None:

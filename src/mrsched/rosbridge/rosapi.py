@@ -1,7 +1,11 @@
-"""The rosapi services rosbridge clients call on connect (roslibjs, roslibpy, ROS#), served from the hub.
+"""The rosapi services rosbridge clients call on connect (roslibjs, roslibpy, ROS#, Foxglove), served from the hub.
 
 Params hold JSON strings on the wire, as in rosapi: ``set_param`` takes ``value`` as a JSON text and
 ``get_param`` answers one (``default`` too is a JSON text; a missing param with no default is ``"null"``).
+``/rosout`` is reported with its ROS 2 type ``rcl_interfaces/msg/Log`` (Foxglove tells ROS 2 from ROS 1 by it).
+``/rosapi/topics_and_raw_types`` lists the typed topics only (see :meth:`Hub.advertise`): a topic whose
+messages follow no definition could not be decoded by one, so it is left out there (``/rosapi/topics`` lists
+every topic).
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ from typing import Any
 
 from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError, norm_name
 
-ROSOUT = ("/rosout", "rosgraph_msgs/Log")
+ROSOUT = ("/rosout", "rcl_interfaces/msg/Log")
 NODES = ["/rosapi", "/rosbridge_websocket", "/mrsched"]
 
 
@@ -65,6 +69,23 @@ def install_rosapi(hub: Hub) -> None:
     def action_servers(args: JsonDict, ctx: CallContext) -> JsonDict:
         return {"action_servers": [n for n, _ in hub.action_names()]}
 
+    def ros2_type(type_: str) -> str:
+        d = hub.definitions.get(type_)
+        return d.ros2_name if d is not None else type_
+
+    def topics_and_raw_types(args: JsonDict, ctx: CallContext) -> JsonDict:
+        pairs = dict(hub.typed_topic_names())
+        pairs.setdefault(*ROSOUT)
+        names = sorted(pairs)
+        return {"topics": names, "types": [ros2_type(pairs[n]) for n in names],
+                "typedefs_full_text": [hub.definitions.full_text(pairs[n]) for n in names]}
+
+    def message_details(args: JsonDict, ctx: CallContext) -> JsonDict:
+        type_ = args.get("type")
+        if not isinstance(type_, str) or type_ not in hub.definitions:
+            raise ServiceError(f"unknown message type {type_!r}")
+        return {"typedefs": hub.definitions.details(type_)}
+
     def nodes(args: JsonDict, ctx: CallContext) -> JsonDict:
         return {"nodes": list(NODES)}
 
@@ -104,6 +125,8 @@ def install_rosapi(hub: Hub) -> None:
         "service_type": (service_type, "rosapi/ServiceType"),
         "nodes": (nodes, "rosapi/Nodes"),
         "action_servers": (action_servers, "rosapi/GetActionServers"),
+        "topics_and_raw_types": (topics_and_raw_types, "rosapi/TopicsAndRawTypes"),
+        "message_details": (message_details, "rosapi/MessageDetails"),
         "get_time": (get_time, "rosapi/GetTime"),
         "get_param": (get_param, "rosapi/GetParam"),
         "set_param": (set_param, "rosapi/SetParam"),

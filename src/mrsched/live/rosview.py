@@ -1,0 +1,204 @@
+"""The run as ROS 2 messages: typed topics for ROS tools (Foxglove, RViz, ``ros2 bag``) and for MCAP bags.
+
+The supervisor console's own topics (``/mrsched/robots`` …) carry JSON shaped for its page. These carry standard
+ROS 2 types where one fits and ``mrsched_msgs`` types otherwise (definitions in ``mrsched/msgs``), built from the
+simulation's view by pure functions:
+
+========================  =====================================  ==========================================
+topic (under the prefix)  type                                   what
+========================  =====================================  ==========================================
+``poses``                 ``geometry_msgs/msg/PoseArray``        robot ``i`` at index ``i`` (x = column)
+``plans``                 ``mrsched_msgs/msg/PlanArray``         each robot's planned cells
+``markers``               ``visualization_msgs/msg/MarkerArray`` robots, bays, fixed-base robots (3-D panel)
+``markers/static``        ``visualization_msgs/msg/MarkerArray`` walls, stations, labels (latched, once)
+``drops``                 ``mrsched_msgs/msg/DropPointStateArray`` transfers, bays, waiting and held robots
+``metrics``               ``mrsched_msgs/msg/Metrics``           the paper's sums so far, counters
+``map``                   ``nav_msgs/msg/OccupancyGrid``         the grid (latched, once)
+========================  =====================================  ==========================================
+
+:class:`RosViewPublisher` publishes them on a hub as typed topics (``/mrsched/ros/…``); it steps in for the
+simulation it watches (``step()`` then publish, at most ``rate_hz`` times per wall second), so it can be put
+between a :class:`~mrsched.sim.realtime.RealtimeRunner` and its simulation: see :func:`attach_ros_view`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from mrsched.live.markers import header, markers_msg, stamp, static_markers_msg
+from mrsched.sim.metrics import summarize_records
+from mrsched.sim.view import SimView
+from mrsched.world.grid import Grid
+from mrsched.world.scenario import Scenario
+
+JsonDict = dict[str, Any]
+PREFIX = "/mrsched/ros"
+ROS_TYPES = {
+    "poses": "geometry_msgs/msg/PoseArray",
+    "plans": "mrsched_msgs/msg/PlanArray",
+    "markers": "visualization_msgs/msg/MarkerArray",
+    "markers/static": "visualization_msgs/msg/MarkerArray",
+    "drops": "mrsched_msgs/msg/DropPointStateArray",
+    "metrics": "mrsched_msgs/msg/Metrics",
+    "map": "nav_msgs/msg/OccupancyGrid",
+}
+PER_SECOND = ("poses", "plans", "markers", "drops", "metrics")  # what changes with the run
+STATIC = ("map", "markers/static")  # what does not: sent once (latched)
+IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+
+
+def _pose(grid: Grid, cell: int) -> JsonDict:
+    x, y = grid.xy(cell)
+    return {"position": {"x": float(x), "y": float(y), "z": 0.0}, "orientation": dict(IDENTITY)}
+
+
+def poses_msg(grid: Grid, view: SimView) -> JsonDict:
+    """``geometry_msgs/PoseArray``: robot ``i``'s cell at index ``i``."""
+    return {"header": header(view.t), "poses": [_pose(grid, rv.cell) for rv in view.robots]}
+
+
+def remaining_plans(sim: Any, view: SimView) -> list[Sequence[int]]:
+    """Each robot's cells from now on: the view's ``plan`` if it has one, else the engine's current path."""
+    out = []
+    for rv in view.robots:
+        plan = getattr(rv, "plan", None)
+        if plan is None:
+            path, i = sim.path[rv.id], sim.pidx[rv.id]
+            plan = path[i:] if i < len(path) else [rv.cell]
+        out.append(plan)
+    return out
+
+
+def plans_msg(grid: Grid, view: SimView, plans: Sequence[Sequence[int]]) -> JsonDict:
+    """``mrsched_msgs/PlanArray``: per robot its planned cells from now on, one per simulated second."""
+    out = []
+    for rv, cells in zip(view.robots, plans, strict=True):
+        pts = []
+        for c in cells:
+            x, y = grid.xy(c)
+            pts.append({"x": float(x), "y": float(y), "z": 0.0})
+        out.append({"robot": f"M{rv.id + 1}", "group": rv.group, "state": rv.state.label, "task": rv.task,
+                    "cells": pts})
+    return {"header": header(view.t), "plans": out}
+
+
+def drops_msg(sc: Scenario, view: SimView) -> JsonDict:
+    """``mrsched_msgs/DropPointStateArray``: each drop point's transfer, bay and queues."""
+    t = view.t
+    out = []
+    for dv, d in zip(view.drops, sc.drops, strict=True):
+        s = dv.serving
+        span = 0.0 if s is None else max(1e-9, s.end_s - s.start_s)
+        out.append({
+            "id": dv.id, "name": d.name,
+            "serving_robot": "" if s is None else f"M{s.robot + 1}",
+            "serving_task": -1 if s is None else s.task,
+            "transfer_start_s": 0.0 if s is None else float(s.start_s),
+            "transfer_end_s": 0.0 if s is None else float(s.end_s),
+            "transfer_progress": 0.0 if s is None else round(min(1.0, max(0.0, (t - s.start_s) / span)), 4),
+            "bay_cells": len(d.bay), "bay_free": len(dv.bay_free),
+            "waiting_robots": [f"M{w.robot + 1}" for w in dv.waiting],
+            "waiting_since_s": [float(w.arrival_s) for w in dv.waiting],
+            "holding_robots": [f"M{r + 1}" for r in dv.holding],
+            "down": bool(dv.down),
+        })
+    return {"header": header(t), "drops": out}
+
+
+def metrics_msg(view: SimView, records: Sequence[Any]) -> JsonDict:
+    """``mrsched_msgs/Metrics``: the sums over the tasks completed so far and the run's counters."""
+    m = summarize_records(list(records))
+    c = view.counters
+    return {
+        "header": header(view.t), "tasks": view.total, "released": view.released, "tasks_done": view.done,
+        "completion_s": float(m.get("completion_s", 0.0)), "waiting_s": float(m.get("waiting_s", 0.0)),
+        "dapi": float(m.get("dapi", 0.0)), "mean_completion_s": float(m.get("mean_completion_s") or 0.0),
+        "mean_waiting_s": float(m.get("mean_waiting_s") or 0.0),
+        "waiting_now": sum(len(d.waiting) for d in view.drops), "collisions": c.collisions,
+        "blocked_moves": c.blocked_moves, "fallbacks": c.fallbacks, "replans": c.replans,
+    }
+
+
+def occupancy_msg(grid: Grid) -> JsonDict:
+    """``nav_msgs/OccupancyGrid``: free 0, obstacle 100; cell (x, y) is centred on (x, y)."""
+    return {
+        "header": header(0.0),
+        "info": {"map_load_time": stamp(0.0), "resolution": 1.0, "width": grid.width, "height": grid.height,
+                 "origin": {"position": {"x": -0.5, "y": -0.5, "z": 0.0}, "orientation": dict(IDENTITY)}},
+        "data": [0 if f else 100 for f in grid.free.tolist()],
+    }
+
+
+def static_messages(sim: Any) -> dict[str, JsonDict]:
+    """The messages sent once: the occupancy grid and the static markers."""
+    return {"map": occupancy_msg(sim.scenario.grid), "markers/static": static_markers_msg(sim.scenario)}
+
+
+def view_messages(sim: Any, view: SimView | None = None) -> dict[str, JsonDict]:
+    """Every per-second topic's message for ``sim`` as it stands (call between steps)."""
+    view = view if view is not None else sim.view()
+    sc, grid = sim.scenario, sim.scenario.grid
+    plans = remaining_plans(sim, view)
+    return {
+        "poses": poses_msg(grid, view),
+        "plans": plans_msg(grid, view, plans),
+        "markers": markers_msg(sc, view, plans),
+        "drops": drops_msg(sc, view),
+        "metrics": metrics_msg(view, sim.records),
+    }
+
+
+class RosViewPublisher:
+    """Publishes the ROS view of ``sim`` on ``hub`` as typed, latched topics under ``prefix``.
+
+    It is itself steppable: ``step()`` steps ``sim`` and publishes when ``1 / rate_hz`` wall seconds have
+    passed since the last publish, or when the run ends.
+    """
+
+    def __init__(self, hub: Any, sim: Any, *, prefix: str = PREFIX, rate_hz: float = 2.0) -> None:
+        self.hub = hub
+        self.sim = sim
+        self.prefix = "/" + prefix.strip("/")
+        self.period = 1.0 / rate_hz
+        self._last = float("-inf")
+        self.published = 0
+
+    def topic(self, name: str) -> str:
+        return f"{self.prefix}/{name}"
+
+    def install(self) -> RosViewPublisher:
+        for name, type_ in ROS_TYPES.items():
+            self.hub.advertise(self.topic(name), type_, latch=True, typed=True)
+        for name, msg in static_messages(self.sim).items():
+            self.hub.publish(self.topic(name), msg)
+        self.publish()
+        return self
+
+    def publish(self) -> None:
+        for name, msg in view_messages(self.sim).items():
+            self.hub.publish(self.topic(name), msg)
+        self._last = time.monotonic()
+        self.published += 1
+
+    def step(self) -> bool:
+        more = self.sim.step()
+        if not more or time.monotonic() - self._last >= self.period:
+            self.publish()
+        return more
+
+    def __getattr__(self, name: str) -> Any:  # everything else is the simulation's
+        return getattr(self.sim, name)
+
+
+def attach_ros_view(run: Any, *, prefix: str = PREFIX, rate_hz: float = 2.0) -> RosViewPublisher:
+    """Publish a live run's ROS view: the run's pacer steps the publisher, which steps the simulation.
+
+    ``run`` is a :class:`~mrsched.live.app.LiveRun` (anything with ``hub`` and a ``runner`` whose ``sim`` it
+    steps). The publisher runs on the run's own thread, between two steps, so every message is one consistent
+    moment of the run.
+    """
+    pub = RosViewPublisher(run.hub, run.runner.sim, prefix=prefix, rate_hz=rate_hz).install()
+    run.runner.sim = pub
+    return pub

@@ -1,0 +1,3 @@
+# Poses in one frame, at one time.
+std_msgs/Header header
+Pose[] poses

@@ -1,0 +1,4 @@
+# A direction and magnitude in 3-D space.
+float64 x
+float64 y
+float64 z

@@ -1,0 +1,3 @@
+# Every drop point at one simulated time.
+std_msgs/Header header
+DropPointState[] drops

@@ -117,3 +117,46 @@ def test_declining_consent_stores_nothing(browser, make_server):
         info = c.call("/study/join", {"key": p["key"]})
     assert not info["consented"] and info["next_step"] == 0
     assert errors == []
+
+
+def click_panel(page, i: int, done: int) -> None:
+    page.wait_for_function("window.study3d.state && !window.study3d.state.busy && !window.study3d.pressing")
+    x, y = page.evaluate(f"window.study3d.project(window.study3d.panelInfo()[{i}].centre)")
+    page.mouse.click(x, y)
+    page.wait_for_function(f"window.study3d.state.trials_done === {done} && !window.study3d.state.busy")
+
+
+def test_resume_on_the_3d_page_after_the_2d_page_then_case_3(browser, make_server):
+    """A participant starts the practice on the 2-D page and resumes it on the 3-D page; case 3 has no robots."""
+    server = make_server(StudyConfig(pace=60.0, seed=7, trials=2, practice_trials=2))
+    with RosbridgeClient(server.url) as c:
+        p = c.call("/study/admin/create_participant", {"token": server.token, "label": "both", "order": [3, 1, 2]})
+        c.call("/study/consent", {"key": p["key"], "agree": True})
+        c.call("/study/demographics", {"key": p["key"], **DEMOGRAPHICS})
+    errors: list[str] = []
+    page = browser.new_page()
+    page.set_default_timeout(15_000)
+    page.goto(f"{server.http}/study.html?key={p['key']}")
+    page.click("#start")
+    page.click("#station-0")
+    page.wait_for_function("document.getElementById('status').dataset.trialsDone === '1'")
+    page.close()
+    page = open_page(browser, server, p["key"], errors)
+    page.wait_for_selector("#start")
+    assert page.inner_text("#start") == "Resume"
+    page.click("#start")
+    page.wait_for_function("window.study3d.state && window.study3d.state.trials_done === 1")
+    assert page.evaluate("window.study3d.state.shown[0].user") is not None  # the 2-D page's trial is shown
+    click_panel(page, 4, 2)
+    page.click("#next")
+    page.wait_for_selector("#start")
+    page.click("#start")
+    page.wait_for_function("window.study3d.state && window.study3d.current.case === 3")
+    assert page.evaluate("window.study3d.robotInfo()") == []
+    click_panel(page, 1, 1)
+    assert page.evaluate("window.study3d.state.shown[1].user") is not None
+    practice, case3 = p["sessions"][0]["session"], p["sessions"][1]["session"]
+    assert [t.station for t in server.store.session_trials(practice)] == [0, 4]
+    (t,) = server.store.session_trials(case3)
+    assert t.station == 1 and t.distance == 0
+    assert errors == []

@@ -1,4 +1,5 @@
-"""run.json: what a run was made of (scenario, ``--set`` overrides, planner, scheduler, options, tasks, seed).
+"""run.json: what a run was made of (scenario, ``--set`` overrides, planner, scheduler, options, allocator, tasks,
+seed).
 
 Written beside tasks.csv and summary.json so that a run can be told apart from another and replayed: building
 ``SimConfig`` from these fields (the scenario through ``load_scenario(scenario, overrides)``) reruns it.
@@ -19,8 +20,11 @@ RUN_JSON_VERSION = 1
 
 def run_record(*, scenario: str, overrides: dict[str, Any], planner: str, scheduler: str,
                planner_options: dict[str, Any], scheduler_options: dict[str, Any], tasks: int, seed: int,
-               command: str | None = None) -> dict[str, Any]:
-    """The run.json dict. ``scenario`` is a built-in name or a scenario file (made absolute, to rerun anywhere)."""
+               allocator: str = "auction", command: str | None = None, **extra: Any) -> dict[str, Any]:
+    """The run.json dict. ``scenario`` is a built-in name or a scenario file (made absolute, to rerun anywhere).
+
+    ``extra`` holds any further field a rerun needs (JSON values), written as given.
+    """
     from mrsched import __version__
     from mrsched.world.builtin import BUILTIN
 
@@ -33,8 +37,10 @@ def run_record(*, scenario: str, overrides: dict[str, Any], planner: str, schedu
         "planner": planner,
         "scheduler": scheduler,
         "options": {"planner": dict(planner_options), "scheduler": dict(scheduler_options)},
+        "allocator": allocator,
         "tasks": tasks,
         "seed": seed,
+        **extra,
     }
     if command:
         rec["command"] = command

@@ -6,24 +6,13 @@ from pathlib import Path
 
 import pytest
 
+from bagtools import trace
 from mrsched.bag import BagRecorder, check_bag_path, record_run
 from mrsched.errors import InputError
 from mrsched.sim import SimConfig, Simulation
 
 VARYING = ("wall_s", "planner_time_s")
 POSES = "/mrsched/ros/poses"
-
-
-def trace(cfg: SimConfig) -> dict[int, list[tuple[int, int]]]:
-    """Every robot's (x, y) at the end of each simulated second, from a run of its own."""
-    sim = Simulation(cfg)
-    xy = sim.scenario.grid.xy
-    out = {sim.t: [xy(rv.cell) for rv in sim.view().robots]}
-    while True:
-        more = sim.step()
-        out[sim.t] = [xy(rv.cell) for rv in sim.view().robots]
-        if not more:
-            return out
 
 
 @pytest.fixture(scope="module")

@@ -48,6 +48,8 @@ def register(app: typer.Typer) -> None:
         paused: bool = typer.Option(False, "--paused", help="Live run: start paused."),
         run_out: Path | None = typer.Option(None, "--run-out", help="Live run: directory the run is saved to."),
         hide_truth: bool = typer.Option(False, "--hide-truth", help="Live run: study mode, true demand hidden."),
+        bag: Path | None = typer.Option(
+            None, "--bag", help="Live run: record it as an MCAP bag (ROS 2 messages, one per topic per second)."),
     ) -> None:
         """Serve the user study (participant and admin pages) and the rosbridge protocol."""
         from mrsched.live.topics import check_speed
@@ -66,6 +68,12 @@ def register(app: typer.Typer) -> None:
         if seed < 0:
             raise InputError(f"must be a non-negative integer, got {seed}", where="--seed")
         _check_host(host)
+        if bag is not None:
+            from mrsched.bag import check_bag_path
+
+            if scenario is None:
+                raise InputError("records a live run: give --scenario too", where="--bag")
+            check_bag_path(bag)
         cfg = load_config(study_config) if study_config else StudyConfig()
         if pace is not None:
             cfg = cfg.replace(pace=pace)
@@ -87,7 +95,7 @@ def register(app: typer.Typer) -> None:
         from mrsched.live.run_action import install_run_action
 
         install_run_action(built.hub)  # the ROS 2 action /mrsched/run (docs/rosbridge.md)
-        live = None
+        live = recorder = None
         if scenario is not None:
             from mrsched.live.app import host_live_run
 
@@ -95,6 +103,13 @@ def register(app: typer.Typer) -> None:
                 live = host_live_run(built.hub, built.guard, scenario=scenario, planner=planner,
                                      scheduler=scheduler, tasks=tasks, seed=seed, speed=speed, paused=paused,
                                      run_out=run_out, hide_truth=hide_truth)
+                from mrsched.live.rosview import attach_ros_view
+
+                attach_ros_view(live)  # typed ROS 2 topics under /mrsched/ros for Foxglove (docs/rosbridge.md)
+                if bag is not None:
+                    from mrsched.bag import attach_bag
+
+                    recorder = attach_bag(live, bag)
             except BaseException:
                 sock.close()
                 built.store.close()
@@ -116,4 +131,6 @@ def register(app: typer.Typer) -> None:
         finally:
             if live is not None:
                 live.stop()
+            if recorder is not None:
+                typer.echo(f"mrsched serve: recorded {recorder.close()}")
             built.store.close()

@@ -343,3 +343,20 @@ def test_measures_follow_their_definitions(study):
         regrets[case].append(max(means) - means[station])
     for case in (1, 2, 3):
         assert st["regret_by_case"][str(case)]["mean"] == pytest.approx(np.mean(regrets[case]))
+
+
+def test_order_effect_and_demographics(study):
+    db, _, st = study
+    con = sqlite3.connect(db)
+    by_pos = defaultdict(list)
+    for pos, total in con.execute("SELECT s.position, SUM(t.reward) FROM trials t JOIN sessions s"
+                                  " ON s.id = t.session_id WHERE t.case_no > 0 GROUP BY t.session_id"):
+        by_pos[pos].append(total)
+    oe = st["order_effect_reward"]
+    assert {int(k): v for k, v in oe["means_by_position"].items()} == pytest.approx(
+        {k: np.mean(v) for k, v in by_pos.items()})
+    assert oe["n_participants"] == 6 and 0 <= oe["p"] <= 1
+    demo = [json.loads(r[0]) for r in con.execute("SELECT demographics FROM participants")]
+    for field, counts in st["demographics"].items():
+        assert sum(counts.values()) == 6
+        assert all(counts[d[field]] >= 1 for d in demo)

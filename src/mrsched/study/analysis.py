@@ -23,7 +23,7 @@ import pandas as pd
 
 from mrsched.errors import InputError
 from mrsched.study import figures
-from mrsched.study.data import MEASURES, cumulative, follow_rate, load, load_trials, totals, tradeoff
+from mrsched.study.data import MEASURES, cumulative, demographics, follow_rate, load, load_trials, totals, tradeoff
 from mrsched.study.inference import _f, describe, friedman_posthoc, one_way_anova, paired_t, rm_anova
 
 __all__ = ["MEASURES", "analyze", "load_trials", "paired_t", "render_markdown", "totals"]
@@ -48,6 +48,17 @@ def _questionnaire_stats(scores: pd.DataFrame) -> dict[str, Any]:
         if not sub.empty:
             out[name] = describe(sub["value"])
     return out
+
+
+def _order_effect(tot: pd.DataFrame) -> dict[str, Any]:
+    """Total reward by the session's place in the participant's order (1st, 2nd, 3rd case played), whatever
+    the case: a learning carry-over shows as a position effect, which counterbalancing spreads over cases."""
+    if "position" not in tot:
+        return {"error": "no positions"}
+    by_pos = tot.drop(columns=["case"]).rename(columns={"position": "case"})
+    res = rm_anova(by_pos, "reward") | {"factor": "position in the case order"}
+    res["means_by_position"] = {str(k): _f(v) for k, v in by_pos.groupby("case")["reward"].mean().items()}
+    return res
 
 
 def analyze(db: str | Path, out: str | Path) -> dict[str, Any]:
@@ -85,6 +96,8 @@ def analyze(db: str | Path, out: str | Path) -> dict[str, Any]:
         "regret_by_case": {str(c): describe(analysed.loc[analysed["case_no"] == c, "regret"]) for c in (1, 2, 3)},
         "follow_agent": {"per_participant": fol.to_dict("records"), "overall": describe(fol["fraction"].dropna())},
         "questionnaires": _questionnaire_stats(data.scores),
+        "order_effect_reward": _order_effect(tot),
+        "demographics": demographics(data.participants),
     }
     tot.to_csv(out / "totals.csv", index=False)
     tr.to_csv(out / "tradeoff.csv", index=False)
@@ -201,6 +214,13 @@ def render_markdown(stats: dict[str, Any], tot: pd.DataFrame) -> str:
               f"Fraction of case-2 trials (from trial 2) in which the participant pressed the station the agent "
               f"chose in the trial before: mean {_fmt(fo.get('mean'))}, sd {_fmt(fo.get('sd'))} over "
               f"{fo.get('n', 0)} participants (chance: 0.2).", ""]
+    oe = stats["order_effect_reward"]
+    if "error" not in oe:
+        means = ", ".join(f"{k}: {_fmt(v, 1)}" for k, v in oe["means_by_position"].items())
+        lines += ["## Order (carry-over) check", "",
+                  f"Total reward by the place of the case in the participant's order (means {means}). "
+                  + _rm_line(oe)[2:] + ". With permuted stations per session, a position effect means general "
+                  "practice with the task, not knowledge of the stations.", ""]
     q = stats["questionnaires"]
     if q:
         lines += ["## Questionnaires", ""]
@@ -223,6 +243,12 @@ def render_markdown(stats: dict[str, Any], tot: pd.DataFrame) -> str:
                 d = q[name]
                 lines.append(f"- {title}: mean {_fmt(d.get('mean'), 2)}, sd {_fmt(d.get('sd'), 2)}, "
                              f"median {_fmt(d.get('median'), 2)}, n = {d['n']}")
+        lines.append("")
+    demo = stats["demographics"]
+    if any(sum(v.values()) for v in demo.values()):
+        lines += ["## Participants", ""]
+        for k, counts in demo.items():
+            lines.append(f"- {k.replace('_', ' ')}: " + ", ".join(f"{o} {n}" for o, n in counts.items() if n))
         lines.append("")
     lines += ["Figures: `fig7_reward.png`, `fig8_time.png` (own time and time until both arrived), "
               "`fig9_distance.png`, `tradeoff.png` (reward vs distance per participant), `learning.png` "

@@ -79,6 +79,7 @@ def load(db: str | Path) -> StudyData:
         conn.close()
     config = json.loads(row[0]) if row else {}
     trials = trial_times(trials, sessions)
+    trials["position"] = trials["session_id"].map(sessions.set_index("id")["position"]).astype("Int64")
     trials.attrs["trials_per_case"] = int(config.get("trials", 15))
     return StudyData(trials, sessions, participants, answers, score_table(answers), config)
 
@@ -127,11 +128,21 @@ def totals(trials: pd.DataFrame, trials_per_case: int | None = None) -> pd.DataF
     if t.empty:
         return pd.DataFrame(columns=cols)
     g = t.groupby(["participant_id", "participant", "case_no"], sort=True)
+    extra = {"position": ("position", "first")} if "position" in t else {}
     out = g.agg(reward=("reward", "sum"), own_time=("own_time", "sum"), both_time=("both_time", "sum"),
-                distance=("distance", "sum"), trials=("trial", "count")).reset_index().rename(
+                distance=("distance", "sum"), trials=("trial", "count"), **extra).reset_index().rename(
         columns={"case_no": "case"})
     out["distance"] = out["distance"].astype(float)
-    return out[cols]
+    return out[cols + (["position"] if extra else [])]
+
+
+def demographics(participants: pd.DataFrame) -> dict[str, dict[str, int]]:
+    """Counts per answer of each demographics field (participants who filled in the form)."""
+    rows = [json.loads(d) for d in participants["demographics"] if isinstance(d, str) and d]
+    out: dict[str, dict[str, int]] = {}
+    for k, (_, options) in qn.DEMOGRAPHICS.items():
+        out[k] = {o: sum(1 for r in rows if r.get(k) == o) for o in options}
+    return out
 
 
 def follow_rate(trials: pd.DataFrame) -> pd.DataFrame:

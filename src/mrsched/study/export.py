@@ -102,7 +102,8 @@ def tables(data: StudyData) -> dict[str, pd.DataFrame]:
     t = data.trials.copy()
     names = [s["name"] for s in data.config.get("stations", [])] or list("ABCDE")
     sessions = data.sessions.set_index("id")
-    t = t.join(sessions[["position"]], on="session_id")
+    if "position" not in t:
+        t = t.join(sessions[["position"]], on="session_id")
     t["station_name"] = [names[int(i)] for i in t["station"]]
     means = {int(i): [r["mean"] for r in json.loads(v)] for i, v in sessions["rewards"].items()}
     t["station_mean"] = [means[int(s)][int(st)] for s, st in zip(t["session_id"], t["station"], strict=True)]

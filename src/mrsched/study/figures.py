@@ -66,25 +66,35 @@ def times(tot: pd.DataFrame, path: Path) -> None:
 
 
 def tradeoff(tr: pd.DataFrame, path: Path) -> None:
-    """Mean reward per trial against mean distance per trial: one point per participant and case, a
-    participant's cases joined by a line."""
+    """Left: mean reward per trial against mean distance per trial, one point per participant and case, a
+    participant's cases joined by a line. Right: reward per cell travelled, bars per participant (Figs 7–9)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12.0, 4.5), gridspec_kw={"width_ratios": [1, 1.2]})
     for _, g in tr[tr["case_no"].isin([1, 2])].groupby("participant_id"):
         g = g.sort_values("case_no")
         ax.plot(g["mean_distance"], g["mean_reward"], color="#999", lw=0.8, zorder=1)
-    for c in (1, 2):
+    labels = list(dict.fromkeys(tr.sort_values("participant_id")["participant"]))
+    x = np.arange(len(labels))
+    for i, c in enumerate((1, 2)):
         sub = tr[tr["case_no"] == c]
         ax.scatter(sub["mean_distance"], sub["mean_reward"], label=CASE_NAMES[c], color=COLOURS[c], zorder=2)
         for r in sub.itertuples():
             ax.annotate(r.participant, (r.mean_distance, r.mean_reward), fontsize=6, xytext=(3, 3),
                         textcoords="offset points")
+        per = sub.set_index("participant")
+        vals = [float(per.loc[lab, "mean_reward"] / per.loc[lab, "mean_distance"])
+                if lab in per.index and per.loc[lab, "mean_distance"] > 0 else np.nan for lab in labels]
+        bx.bar(x + (i - 0.5) * 0.4, vals, 0.4, label=CASE_NAMES[c], color=COLOURS[c])
     ax.set_xlabel("mean distance per trial (cells)")
     ax.set_ylabel("mean reward per trial")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
-    ax.set_title("Reward vs distance per participant (lines join a participant's cases)")
+    ax.set_title("reward vs distance (lines join a participant's cases)")
     ax.legend(fontsize="small")
+    bx.set_xticks(x, labels, rotation=30, ha="right")
+    bx.set_ylabel("reward per cell travelled")
+    bx.set_ylim(bottom=0)
+    bx.set_title("reward per cell travelled, per participant")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

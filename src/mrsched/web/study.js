@@ -218,13 +218,16 @@ async function showQuestionnaire() {
       const r = document.createElement("input");
       r.type = "radio"; r.name = item.id; r.value = String(v); r.id = `q-${item.id}-${v}`;
       lab.appendChild(r);
-      if (max - min <= 10 || v % 25 === 0) lab.appendChild(document.createTextNode(String(v)));
+      const tick = document.createElement("span");  // every option has a tick line, labelled or blank
+      tick.textContent = max - min <= 10 || v % 25 === 0 ? String(v) : "\u00a0";
+      lab.appendChild(tick);
       row.appendChild(lab);
     }
     const hi = document.createElement("span"); hi.className = "anchor"; hi.textContent = item.anchors[1];
     row.appendChild(hi);
     form.appendChild(row);
   }
+  form.onchange = () => showError("");
   show("questionnaire");
 }
 

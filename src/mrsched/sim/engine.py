@@ -142,6 +142,7 @@ class Simulation(Disruptions):
         self.init_disruptions(rng_faults)
         self._adg: DependencyGraph | None = None  # robust execution of the last coordinated plan
         self._plan_t = 0
+        self._latency_s = 0.0  # planning time owed, below one step
 
     # --- auction helpers -----------------------------------------------------------------------------
     def _travel(self, robot: int, cell: int, pickup: int, drop: int) -> tuple[int, int]:
@@ -358,7 +359,10 @@ class Simulation(Disruptions):
             c.fallbacks += 1
         c.planner_expansions += res.expanded
         # Planning costs simulated time (an option): the re-planned robots hold still while it is computed.
-        hold = int(round(res.expanded / 1000.0 * self.execution.planning_latency_s_per_kexp))
+        # Fractions of a second carry over to the next call, so many small searches add up as one big one would.
+        self._latency_s += res.expanded / 1000.0 * self.execution.planning_latency_s_per_kexp
+        hold = int(self._latency_s)
+        self._latency_s -= hold
         for r, p in res.paths.items():
             if not p or p[0] != self.pos[r]:
                 raise SimulationError(f"planner {self.planner.name!r} returned a path for robot {r} that does not "

@@ -73,3 +73,12 @@ def test_allocator_names():
 def test_a_run_with_the_demand_allocator_finishes_every_task():
     res = run(SimConfig(scheduler="darts", tasks=40, seed=1, allocator="demand"))
     assert res.summary["tasks_done"] == 40
+
+
+def test_bench_grid_takes_the_allocator_for_every_run():
+    from mrsched.bench import make_grid
+
+    grid = make_grid(planners="astar", schedulers="fcfs", seeds="0", tasks=5, allocator="demand")
+    assert {r.allocator for r in grid.runs()} == {"demand"}
+    with pytest.raises(InputError, match="--allocator"):
+        make_grid(planners="astar", schedulers="fcfs", seeds="0", tasks=5, allocator="greedy")

@@ -13,7 +13,7 @@ import typer
 
 from mrsched.errors import InputError
 
-COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study")
+COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study", "plot")
 
 app = typer.Typer(
     name="mrsched",

@@ -108,6 +108,8 @@ def register(app: typer.Typer) -> None:
         w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
         time_limit: float = typer.Option(
             10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
+        allocator: str = typer.Option("auction", help="Task allocator: auction or demand (docs/design.md §4)."),
+        trace: bool = typer.Option(False, "--trace", help="Also write trace.parquet: every robot's cell each second."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
@@ -135,7 +137,7 @@ def register(app: typer.Typer) -> None:
             popts["w"] = w
         sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
         cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
-                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts))
+                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts), allocator=allocator)
         sim = Simulation(cfg)  # validates everything before anything is written
         if out is None:
             out = fresh_run_dir(DEFAULT_RUNS_DIR, planner, sched_name, seed)
@@ -144,11 +146,20 @@ def register(app: typer.Typer) -> None:
                       TimeElapsedColumn(), console=console, transient=fmt == "json",
                       disable=not console.is_terminal and fmt == "json") as bar:
             job = bar.add_task("run", total=cfg.tasks)
-            result = sim.run(lambda done, total: bar.update(job, completed=done))
+            if trace:
+                from mrsched.sim.trace import run_traced
+
+                result, trace_frame = run_traced(sim, lambda done, total: bar.update(job, completed=done))
+            else:
+                result = sim.run(lambda done, total: bar.update(job, completed=done))
         _save(out, result, run_record(
             scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name, planner_options=popts,
             scheduler_options=dict(sched_opts), tasks=tasks, seed=seed,
             command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None))
+        if trace:
+            from mrsched.sim.trace import write_trace
+
+            write_trace(out, trace_frame)
         s = result.summary
         if fmt == "json":
             typer.echo(json.dumps(s, ensure_ascii=False))

@@ -1,0 +1,108 @@
+"""Every robot's cell over time (trace.parquet), recorded from the simulation's public view between steps.
+
+The recorder is fed from outside the step loop: once before the first step and after every ``step()``, it reads
+``Simulation.view()``, so row ``t`` holds where each robot stands at the start of second ``t`` — the cell in which
+the step of second ``t`` finds it (a task's ``loaded_s = t`` means its robot is at its loading cell in row ``t``).
+This is what ``mrsched plot trajectories`` draws, like the paper's Figure 6.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+
+from mrsched.sim.view import SimView
+
+if TYPE_CHECKING:
+    from mrsched.sim.engine import Simulation
+    from mrsched.sim.metrics import RunResult
+
+#: trace.parquet columns: second, robot id (0-based; M1 = 0), its group (0-based), cell (x, y), state, task (-1).
+TRACE_COLUMNS = ("t", "robot", "group", "x", "y", "state", "task")
+
+
+class TraceRecorder:
+    """Collects one row per robot per recorded view; ``frame()`` gives the trace as a DataFrame."""
+
+    def __init__(self, width: int) -> None:
+        self.width = int(width)
+        self._t: list[int] = []
+        self._robot: list[int] = []
+        self._group: list[int] = []
+        self._cell: list[int] = []
+        self._state: list[int] = []
+        self._task: list[int] = []
+        self._last_t: int | None = None
+
+    def record(self, view: SimView) -> None:
+        """Append the robots of ``view`` (a second already recorded is skipped)."""
+        if self._last_t == view.t:
+            return
+        self._last_t = view.t
+        for rv in view.robots:
+            self._t.append(view.t)
+            self._robot.append(rv.id)
+            self._group.append(rv.group)
+            self._cell.append(rv.cell)
+            self._state.append(int(rv.state))
+            self._task.append(rv.task)
+
+    def frame(self) -> pd.DataFrame:
+        """The trace, cells as (x, y) = (column, row), state as its name."""
+        from mrsched.sim.view import RobotState
+
+        cell = np.asarray(self._cell, dtype=np.int64)
+        names = {int(s): s.label for s in RobotState}
+        return pd.DataFrame({
+            "t": np.asarray(self._t, dtype=np.int32),
+            "robot": np.asarray(self._robot, dtype=np.int16),
+            "group": np.asarray(self._group, dtype=np.int16),
+            "x": (cell % self.width).astype(np.int16),
+            "y": (cell // self.width).astype(np.int16),
+            "state": pd.Categorical([names[s] for s in self._state], categories=list(names.values())),
+            "task": np.asarray(self._task, dtype=np.int32),
+        })
+
+
+def run_traced(sim: Simulation, progress: Callable[[int, int], None] | None = None) -> tuple[RunResult, pd.DataFrame]:
+    """Run ``sim`` to the end as ``Simulation.run`` does, recording the trace; returns (result, trace)."""
+    rec = TraceRecorder(sim.grid.width)
+    wall = time.perf_counter()
+    rec.record(sim.view())
+    last = -1
+    while sim.step():
+        rec.record(sim.view())
+        if progress is not None and sim.done != last:
+            last = sim.done
+            progress(sim.done, len(sim.tasks))
+    if progress is not None:
+        progress(sim.done, len(sim.tasks))
+    return sim.result(wall_s=time.perf_counter() - wall), rec.frame()
+
+
+def write_trace(out: Path, trace: pd.DataFrame) -> Path:
+    """Write ``out/trace.parquet`` through a temporary file, so a failure leaves no half-written trace."""
+    out = Path(out)
+    fd, tmp = tempfile.mkstemp(prefix=".trace-", suffix=".parquet", dir=out)
+    os.close(fd)
+    try:
+        trace.to_parquet(tmp, index=False)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out / "trace.parquet")
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out / "trace.parquet"
+
+
+def read_trace(path: Path) -> pd.DataFrame:
+    """trace.parquet of a run directory (or the file itself)."""
+    path = Path(path)
+    return pd.read_parquet(path / "trace.parquet" if path.is_dir() else path)

@@ -43,6 +43,8 @@ def test_steps_are_walked_in_order_and_questionnaires_stored_per_item(make_serve
         with pytest.raises(RosbridgeError, match="age_band must be one of"):
             c.call("/study/demographics", {"key": key, **DEMO, "age_band": "12"})
         c.call("/study/demographics", {"key": key, **DEMO})
+        with pytest.raises(RosbridgeError, match="already filled in"):
+            c.call("/study/demographics", {"key": key, **DEMO, "gender": "man"})
         with pytest.raises(RosbridgeError, match="finish practice"):
             c.call("/study/start", {"key": key, "session": s2})
         play(c, key, practice, [0])

@@ -146,6 +146,8 @@ class StudyApp:
         p = self._participant(args)
         if p["consent_time"] is None:
             raise ServiceError("give consent first (/study/consent)")
+        if p["demographics"] is not None:
+            raise ServiceError("the demographics form is already filled in")
         try:
             answers = qn.check_demographics(args)
         except InputError as e:

@@ -16,12 +16,23 @@ Path = list[Cell]
 
 
 class Status(StrEnum):
-    """Outcome of a planner call: never an empty list in place of a reason."""
+    """Outcome of a planner call: never an empty list in place of a reason; one status per limit."""
 
     SOLVED = "solved"
-    TIMEOUT = "timeout"
-    INFEASIBLE = "infeasible"
-    BUDGET = "node_budget"
+    TIMEOUT = "timeout"  # the wall-clock deadline passed
+    INFEASIBLE = "infeasible"  # proved: no plan exists
+    NODE_BUDGET = "node_budget"  # the high-level node budget (max_nodes) ran out
+    EXPANSION_BUDGET = "expansion_budget"  # the low-level expansion budget (max_expansions) ran out
+    MEMORY = "memory"  # the resident-memory guard (max_memory_mb) fired
+    INCOMPLETE = "incomplete"  # an incomplete method gave up without proof (e.g. prioritized planning)
+
+    @property
+    def limited(self) -> bool:
+        """Whether a limit (time, budget, memory) ended the search, as opposed to a verdict."""
+        return self in _LIMITS
+
+
+_LIMITS = frozenset({Status.TIMEOUT, Status.NODE_BUDGET, Status.EXPANSION_BUDGET, Status.MEMORY})
 
 
 @dataclass

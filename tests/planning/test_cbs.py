@@ -132,7 +132,9 @@ def tiny_instances(draw):
     return g, starts, goals
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomized: the same examples every run (a fixed seed), so the suite cannot pass or fail by chance
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
+          database=None)
 @given(tiny_instances())
 def test_cbs_matches_exhaustive_search(inst):
     g, starts, goals = inst
@@ -151,7 +153,7 @@ def test_cbs_matches_exhaustive_search(inst):
         assert e.lower_bound <= opt <= e.sum_of_costs <= w * e.lower_bound + 1e-9
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True, database=None)
 @given(tiny_instances(), st.booleans(), st.booleans(), st.booleans(), st.booleans())
 def test_every_cbs_improvement_keeps_optimality(inst, prio, byp, heur, target):
     g, starts, goals = inst
@@ -209,6 +211,19 @@ def test_deadline_and_node_budget(mapf_instance):
     r = cbs(Domain(grid), starts, goals, deadline=Deadline(0.3))
     assert r.status is Status.TIMEOUT and r.paths is None and r.runtime_s < 2.0
     r = cbs(Domain(grid), starts, goals, max_nodes=3)
-    assert r.status is Status.BUDGET and r.paths is None
+    assert r.status is Status.NODE_BUDGET and r.paths is None
+    r = cbs(Domain(grid), starts, goals, max_expansions=2_000)
+    assert r.status is Status.EXPANSION_BUDGET and r.paths is None
     r = cbs(Domain(grid), starts, goals, max_memory_mb=1.0)  # the memory guard stops the search
-    assert r.status is Status.BUDGET and r.paths is None
+    assert r.status is Status.MEMORY and r.paths is None
+    assert "memory" in r.reason
+
+
+def test_options_that_do_not_apply_are_refused():
+    g = Grid.from_lines(["...."])
+    with pytest.raises(TypeError, match="bypass"):
+        ecbs(Domain(g), [0], [3], w=1.5, bypass=False)
+    with pytest.raises(TypeError, match="w"):
+        cbs(Domain(g), [0], [3], w=1.5)
+    with pytest.raises(ValueError, match="w must be >= 1"):
+        ecbs(Domain(g), [0], [3], w=0.9)

@@ -22,11 +22,12 @@ def mrsched(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True, timeout=120)
 
 
-@pytest.mark.parametrize("planner", ["astar", "cbs", "ecbs"])
+@pytest.mark.parametrize("planner", ["prioritized", "cbs", "ecbs"])
 def test_plan_json_contract(planner, tmp_path):
     out = tmp_path / "paths.txt"
+    w = ["--w", "1.5"] if planner == "ecbs" else []
     p = mrsched("plan", "--map", str(MAP), "--scen", str(SCEN), "--agents", "12", "--planner", planner,
-                "--w", "1.5", "--time-limit", "30", "--json", "--out", str(out))
+                *w, "--time-limit", "30", "--json", "--out", str(out))
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
     for key in ("status", "sum_of_costs", "makespan", "lower_bound", "runtime_s", "high_level_expanded",
@@ -61,6 +62,8 @@ def test_plan_readable_summary():
     (["--map", str(MAP), "--scen", str(SCEN), "--agents", "100000"], "asked for 100000 agents"),
     (["--map", str(MAP), "--scen", str(SCEN), "--planner", "lacam"], "unknown planner"),
     (["--map", str(MAP), "--scen", str(SCEN), "--w", "0.5", "--planner", "ecbs"], "--w"),
+    (["--map", str(MAP), "--scen", str(SCEN), "--w", "1.5", "--planner", "cbs"], "--w: applies to ecbs only"),
+    (["--map", str(MAP), "--scen", str(SCEN), "--planner", "astar"], "'astar' is now 'prioritized'"),
     (["--map", str(SCEN), "--scen", str(SCEN)], "malformed header"),
 ])
 def test_plan_bad_input_is_one_line_exit_2(args, msg):

@@ -72,7 +72,8 @@ def requests(draw):
     return starts, goals, changed, obstacles
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
+          database=None)
 @given(requests(), st.sampled_from(["cbs", "ecbs"]), st.sampled_from([1, 5, 50_000]))
 def test_joint_plan_is_always_conflict_free(req, name, max_nodes):
     starts, goals, changed, obstacles = req

@@ -51,7 +51,7 @@ def test_infeasible_is_proved_by_exhaustion():
 def test_budget_and_deadline_statuses():
     big = Grid.from_lines(["." * 40] * 40)
     dom = Domain(big)
-    assert astar(AgentSpace(dom, 0, 1599), max_expansions=5).status is Status.BUDGET
+    assert astar(AgentSpace(dom, 0, 1599), max_expansions=5).status is Status.EXPANSION_BUDGET
     d = Deadline(0.0)
     assert focal_astar(AgentSpace(dom, 0, 1599), 1.0, max_expansions=10**6, deadline=d).status in (
         Status.TIMEOUT, Status.SOLVED)

@@ -1,7 +1,15 @@
 """The paper's benchmark (docs/design.md §7): planners × schedulers × seeds, local or Ray executors, tables, plots."""
 
 from mrsched.bench.executors import EXECUTORS, execute
-from mrsched.bench.grid import DETERMINISTIC_COLUMNS, Grid, RunSpec, SchedulerSpec, make_grid, parse_seeds, run_one
+from mrsched.bench.grid import (
+    DETERMINISTIC_COLUMNS,
+    ExperimentGrid,
+    RunSpec,
+    SchedulerSpec,
+    make_grid,
+    parse_seeds,
+    run_one,
+)
 from mrsched.bench.report import BenchResult, run_grid, write_outputs
 from mrsched.bench.stats import paired, t_interval
 
@@ -9,7 +17,7 @@ __all__ = [
     "DETERMINISTIC_COLUMNS",
     "EXECUTORS",
     "BenchResult",
-    "Grid",
+    "ExperimentGrid",
     "RunSpec",
     "SchedulerSpec",
     "execute",

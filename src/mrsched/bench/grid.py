@@ -68,12 +68,11 @@ class RunSpec:
     overrides: tuple[tuple[str, Any], ...] = ()
     #: The swept keys of ``overrides`` and their values here: one summary.csv column each.
     sweep: tuple[tuple[str, Any], ...] = ()
-    allocator: str = "auction"  # docs/design.md §4
 
 
 @dataclass
-class Grid:
-    """A validated benchmark grid: the runs in a fixed order (planner, scheduler, seed)."""
+class ExperimentGrid:
+    """A validated benchmark grid of experiments: the runs in a fixed order (planner, scheduler, seed)."""
 
     scenario: str
     planners: list[str]
@@ -83,7 +82,6 @@ class Grid:
     planner_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     overrides: dict[str, Any] = field(default_factory=dict)  # --set, applied to every run
     sweep: dict[str, list[Any]] = field(default_factory=dict)  # --sweep axes, in the order given
-    allocator: str = "auction"  # --allocator, for every run
 
     def sweep_points(self) -> list[tuple[tuple[str, Any], ...]]:
         """Every combination of the swept values (one empty point without a sweep), first axis slowest."""
@@ -116,7 +114,7 @@ class Grid:
         """planner × scheduler × sweep point × seed, seeds innermost."""
         return [
             RunSpec(self.scenario, p, s, seed, self.tasks, tuple(sorted(self.planner_options.get(p, {}).items())),
-                    tuple({**self.overrides, **dict(point)}.items()), point, self.allocator)
+                    tuple({**self.overrides, **dict(point)}.items()), point)
             for p in self.planners for s in self.schedulers for point in self.sweep_points() for seed in self.seeds
         ]
 
@@ -171,12 +169,11 @@ def default_planners() -> list[str]:
     return [p for p in DEFAULT_PLANNERS if p in PLANNERS]
 
 
-def default_planner_options(planner: str, time_limit_s: float = 10.0, w: float = 1.5) -> dict[str, Any]:
-    """Planner options as ``mrsched run`` passes them: a per-call deadline, and ECBS' bound w."""
-    opts: dict[str, Any] = {"time_limit_s": time_limit_s}
-    if planner == "ecbs":
-        opts["w"] = w
-    return opts
+def default_planner_options(planner: str, time_limit_s: float = 10.0, w: float | None = None) -> dict[str, Any]:
+    """Planner options as ``mrsched run`` passes them (built by :func:`mrsched.planning.options.planner_options`)."""
+    from mrsched.planning.options import planner_options
+
+    return planner_options(planner, time_limit_s=time_limit_s, w=w)
 
 
 def make_grid(
@@ -187,25 +184,22 @@ def make_grid(
     seeds: str | list[int] = "0-9",
     tasks: int = 200,
     time_limit_s: float = 10.0,
-    w: float = 1.5,
+    w: float | None = None,
     sets: list[str] | None = None,
     sweeps: list[str] | None = None,
-    allocator: str = "auction",
-) -> Grid:
+) -> ExperimentGrid:
     """Parse and validate every name and value of a grid before anything runs; InputError on the first problem.
 
     ``sets`` are ``--set KEY=VALUE`` scenario overrides for every run; ``sweeps`` are ``--sweep KEY=V1,V2``
     axes (mrsched.world.overrides). Every sweep point's scenario is built and validated here.
     """
     from mrsched.planning import PLANNERS, make_planner
+    from mrsched.planning.options import grid_planner_options
     from mrsched.scheduling import make_scheduler
-    from mrsched.tasks.allocation import check_allocator
     from mrsched.world.builtin import load_scenario
 
     if not isinstance(tasks, int) or isinstance(tasks, bool) or tasks < 1:
         raise InputError(f"must be a positive integer, got {tasks!r}", where="--tasks")
-    if not time_limit_s > 0:
-        raise InputError(f"must be positive, got {time_limit_s!r}", where="--time-limit")
     from mrsched.world.overrides import parse_sets, parse_sweep
 
     overrides = parse_sets(sets)
@@ -229,7 +223,8 @@ def make_grid(
     if unknown:
         raise InputError(f"unknown planner(s) {', '.join(unknown)}; registered: {', '.join(sorted(PLANNERS))}",
                          where="--planners")
-    popts = {p: default_planner_options(p, time_limit_s, w) for p in plist}
+    # --w goes to the planners that take it (ECBS); one that no planner of the grid takes is refused
+    popts = grid_planner_options(plist, time_limit_s=time_limit_s, w=w)
     for p in plist:
         make_planner(p, **popts[p])
     slist = _split_names(schedulers) if isinstance(schedulers, str) else list(schedulers or DEFAULT_SCHEDULERS)
@@ -246,9 +241,8 @@ def make_grid(
     seed_list = parse_seeds(seeds) if isinstance(seeds, str) else sorted(set(seeds))
     if not seed_list or any(not isinstance(s, int) or s < 0 for s in seed_list):
         raise InputError(f"seeds must be non-negative integers, got {seeds!r}", where="--seeds")
-    return Grid(scenario=scenario, planners=_dedup(plist), schedulers=_dedup(specs), seeds=seed_list,
-                tasks=tasks, planner_options=popts, overrides=overrides, sweep=sweep,
-                allocator=check_allocator(allocator))
+    return ExperimentGrid(scenario=scenario, planners=_dedup(plist), schedulers=_dedup(specs), seeds=seed_list,
+                tasks=tasks, planner_options=popts, overrides=overrides, sweep=sweep)
 
 
 def _check_point(scenario: str, overrides: dict[str, Any], key: str, value: Any) -> None:
@@ -290,11 +284,11 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     scenario = load_scenario(spec.scenario, dict(spec.overrides)) if spec.overrides else spec.scenario
     cfg = SimConfig(scenario=scenario, planner=spec.planner, scheduler=spec.scheduler.name, tasks=spec.tasks,
                     seed=spec.seed, planner_options=dict(spec.planner_options),
-                    scheduler_options=spec.scheduler.options_dict, allocator=spec.allocator)
+                    scheduler_options=spec.scheduler.options_dict)
     res = run(cfg)
     ident = {"planner": spec.planner, "scheduler": spec.scheduler.label, "seed": spec.seed,
              "scenario": spec.scenario, **{k: _cell_value(v) for k, v in spec.sweep}}
-    summary = {**res.summary, **ident, "allocator": spec.allocator}
+    summary = {**res.summary, **ident}
     rows = [{**ident, **task_row(rec)} for rec in res.records]
     estimates = [
         {**ident, "t": e["t"], "task": e["task"], "group": g + 1, "estimate": float(v)}

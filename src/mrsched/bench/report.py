@@ -14,7 +14,7 @@ import pandas as pd
 from mrsched.bench import plots, tables
 from mrsched.bench.bound import percent_above, run_bound
 from mrsched.bench.executors import Done, execute
-from mrsched.bench.grid import SUMMARY_COLUMNS, Grid
+from mrsched.bench.grid import SUMMARY_COLUMNS, ExperimentGrid
 from mrsched.machine import machine_info
 
 
@@ -57,7 +57,7 @@ def collect(results: list[dict[str, Any]], wall_s: float) -> BenchResult:
     return BenchResult(summary, tasks, est, wall_s)
 
 
-def run_grid(grid: Grid, executor: str = "local", workers: int | None = None, address: str | None = None,
+def run_grid(grid: ExperimentGrid, executor: str = "local", workers: int | None = None, address: str | None = None,
              on_done: Done | None = None) -> BenchResult:
     """Execute every run of ``grid`` and gather the results in grid order."""
     t0 = time.perf_counter()
@@ -77,7 +77,7 @@ def truth_frame(scenario: str, n_tasks: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def write_outputs(res: BenchResult, grid: Grid, out: Path, meta: dict[str, Any] | None = None) -> list[Path]:
+def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[str, Any] | None = None) -> list[Path]:
     """Write everything into a temp dir next to ``out``, then move the files in; returns the files written."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

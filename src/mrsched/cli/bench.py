@@ -30,7 +30,8 @@ def register(app: typer.Typer) -> None:
         address: str = typer.Option(None, help="Ray cluster to join (ray executor); a local one otherwise."),
         time_limit: float = typer.Option(
             10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
-        w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
+        w: float | None = typer.Option(
+            None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5); goes to the planners that take it."),
         sets: list[str] | None = typer.Option(
             None, "--set", metavar="KEY=VALUE",
             help="Override a scenario field in every run, e.g. task.arrival_rate_per_s=0.02 (repeatable)."),
@@ -38,7 +39,6 @@ def register(app: typer.Typer) -> None:
             None, "--sweep", metavar="KEY=V1,V2,...",
             help="Add an axis to the grid: run every value of a scenario field, e.g. "
                  "task.arrival_rate_per_s=0.02,0.03 (repeatable; summary.csv gets a column per key)."),
-        allocator: str = typer.Option("auction", help="Task allocator for every run: auction or demand."),
     ) -> None:
         """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""
         from mrsched.bench import make_grid, run_grid, write_outputs
@@ -49,7 +49,7 @@ def register(app: typer.Typer) -> None:
         from mrsched.world.overrides import format_value
 
         grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
-                         time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps, allocator=allocator)
+                         time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps)
         n_workers = check_executor(executor, workers, address)
         check_out_dir(out)
         specs = grid.runs()
@@ -75,7 +75,7 @@ def register(app: typer.Typer) -> None:
             res = run_grid(grid, executor, n_workers, address, done)
         meta = {"command": "mrsched bench " + _args_text(scenario, planners, schedulers, seeds, tasks, executor,
                                                           n_workers, sets, sweeps),
-                "executor": f"{executor}, {n_workers} workers", "allocator": grid.allocator}
+                "executor": f"{executor}, {n_workers} workers"}
         if grid.overrides:
             meta["overrides"] = ", ".join(f"{k}={format_value(v)}" for k, v in grid.overrides.items())
         if grid.sweep:

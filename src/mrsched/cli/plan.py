@@ -1,4 +1,4 @@
-"""``mrsched plan``: solve one MovingAI instance with A* (prioritized), CBS or ECBS and report the plan."""
+"""``mrsched plan``: solve one MovingAI instance with prioritized planning, CBS or ECBS and report the plan."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from rich.table import Table
 
 from mrsched.errors import InputError
 
-PLANNER_CHOICES = ("astar", "cbs", "ecbs")
+PLANNER_CHOICES = ("prioritized", "cbs", "ecbs")
 
 
 def register(app: typer.Typer) -> None:
@@ -20,36 +20,40 @@ def register(app: typer.Typer) -> None:
         map_file: Path = typer.Option(..., "--map", help="MovingAI .map file."),
         scen_file: Path = typer.Option(..., "--scen", help="MovingAI .scen file (the first N rows are used)."),
         agents: int | None = typer.Option(None, "--agents", help="Number of agents N (default: every row)."),
-        planner: str = typer.Option("cbs", "--planner", help="astar (prioritized), cbs or ecbs."),
-        w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound (>= 1)."),
+        planner: str = typer.Option("cbs", "--planner", help="prioritized, cbs or ecbs."),
+        w: float | None = typer.Option(None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5; ecbs only)."),
         time_limit: float = typer.Option(60.0, "--time-limit", help="Deadline in seconds."),
         max_nodes: int = typer.Option(1_000_000, "--max-nodes", help="High-level node budget."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
         out: Path | None = typer.Option(None, "--out", help="Write the paths as 't:(x,y),...' lines."),
     ) -> None:
         """Solve a MAPF instance; statistics use stable names (see docs/planning.md)."""
+        from mrsched.planning.options import check_value
         from mrsched.planning.solve import solve
         from mrsched.world.movingai import format_paths, read_map, read_scen
 
         if planner not in PLANNER_CHOICES:
             valid = ", ".join(PLANNER_CHOICES)
-            raise InputError(f"unknown planner {planner!r}; valid: {valid}", where="--planner")
+            hint = " ('astar' is now 'prioritized': prioritized planning)" if planner == "astar" else ""
+            raise InputError(f"unknown planner {planner!r}{hint}; valid: {valid}", where="--planner")
         if agents is not None and agents < 1:
             raise InputError(f"must be at least 1, got {agents}", where="--agents")
-        if w < 1.0:
-            raise InputError(f"must be >= 1, got {w}", where="--w")
-        if time_limit <= 0:
-            raise InputError(f"must be positive, got {time_limit}", where="--time-limit")
+        if w is not None and planner != "ecbs":
+            raise InputError(f"applies to ecbs only, not {planner}", where="--w")
+        check_value("w", w if w is not None else 1.5)
+        check_value("time_limit_s", time_limit)
+        check_value("max_nodes", max_nodes)
+        w_used = (1.5 if w is None else w) if planner == "ecbs" else None
         grid = read_map(map_file)
         entries = read_scen(scen_file, grid, agents)
         starts = [e.start for e in entries]
         goals = [e.goal for e in entries]
-        res = solve(grid, starts, goals, planner, w=w, time_limit_s=time_limit, max_nodes=max_nodes)
+        res = solve(grid, starts, goals, planner, w=w_used, time_limit_s=time_limit, max_nodes=max_nodes)
         paths_xy = None if res.paths is None else [[list(grid.xy(c)) for c in p] for p in res.paths]
         doc = {
             "status": res.status.value,
             "planner": planner,
-            "w": w if planner == "ecbs" else None,
+            "w": w_used,
             "map": str(map_file),
             "scen": str(scen_file),
             "agents": len(entries),
@@ -76,7 +80,7 @@ def register(app: typer.Typer) -> None:
         if as_json:
             typer.echo(json.dumps(doc))
             return
-        label = f"ecbs({w})" if planner == "ecbs" else planner
+        label = f"ecbs({w_used})" if planner == "ecbs" else planner
         table = Table(title=f"{label} · {map_file.name} · {len(entries)} agents")
         table.add_column("statistic")
         table.add_column("value", justify="right")

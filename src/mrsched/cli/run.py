@@ -105,15 +105,15 @@ def register(app: typer.Typer) -> None:
             None, "--set", metavar="KEY=VALUE",
             help="Override a scenario field by its TOML path, e.g. task.arrival_rate_per_s=0.02 (repeatable)."),
         fmt: str = typer.Option("table", "--format", help="table or json (summary on stdout)."),
-        w: float = typer.Option(1.5, "--w", help="ECBS suboptimality bound."),
+        w: float | None = typer.Option(
+            None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5); refused for planners without w."),
         time_limit: float = typer.Option(
             10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
-        allocator: str = typer.Option("auction", help="Task allocator: auction or demand (docs/design.md §4)."),
-        trace: bool = typer.Option(False, "--trace", help="Also write trace.parquet: every robot's cell each second."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
 
+        from mrsched.planning.options import planner_options
         from mrsched.scheduling import parse_scheduler_spec
         from mrsched.sim import SimConfig, Simulation
         from mrsched.sim.record import run_record
@@ -124,20 +124,16 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"must be table or json, got {fmt!r}", where="--format")
         if not (math.isfinite(time_limit) and time_limit > 0):
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
-        if not (math.isfinite(w) and w >= 1.0):
-            raise InputError(f"must be a number >= 1, got {w}", where="--w")
         overrides = parse_sets(sets)
         sc = load_scenario(scenario, overrides)  # the scenario and every --set checked before anything runs
         if out is None:
             check_out_dir(DEFAULT_RUNS_DIR)
         else:
             check_out_dir(out)
-        popts: dict = {"time_limit_s": time_limit}
-        if planner == "ecbs":
-            popts["w"] = w
+        popts = planner_options(planner, time_limit_s=time_limit, w=w)  # one builder: docs/planning.md
         sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
         cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
-                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts), allocator=allocator)
+                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts))
         sim = Simulation(cfg)  # validates everything before anything is written
         if out is None:
             out = fresh_run_dir(DEFAULT_RUNS_DIR, planner, sched_name, seed)
@@ -146,20 +142,11 @@ def register(app: typer.Typer) -> None:
                       TimeElapsedColumn(), console=console, transient=fmt == "json",
                       disable=not console.is_terminal and fmt == "json") as bar:
             job = bar.add_task("run", total=cfg.tasks)
-            if trace:
-                from mrsched.sim.trace import run_traced
-
-                result, trace_frame = run_traced(sim, lambda done, total: bar.update(job, completed=done))
-            else:
-                result = sim.run(lambda done, total: bar.update(job, completed=done))
+            result = sim.run(lambda done, total: bar.update(job, completed=done))
         _save(out, result, run_record(
             scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name, planner_options=popts,
             scheduler_options=dict(sched_opts), tasks=tasks, seed=seed,
             command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None))
-        if trace:
-            from mrsched.sim.trace import write_trace
-
-            write_trace(out, trace_frame)
         s = result.summary
         if fmt == "json":
             typer.echo(json.dumps(s, ensure_ascii=False))

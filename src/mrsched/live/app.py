@@ -388,6 +388,8 @@ def host_live_run(
     Call it before the server starts: the run thread waits for the hub's loop before its first step, so the
     run's clock starts when the server does. Bad names and values raise InputError before anything starts.
     """
+    from mrsched.planning.options import planner_options  # the one options builder run and bench use
+
     cfg = SimConfig(scenario=scenario, planner=planner, scheduler=scheduler, tasks=tasks, seed=seed,
-                    planner_options={"time_limit_s": float(time_limit_s)})
+                    planner_options=planner_options(planner, time_limit_s=float(time_limit_s)))
     return LiveRun(hub, cfg, guard, **options).install().start()

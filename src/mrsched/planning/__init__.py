@@ -12,10 +12,17 @@ PLANNERS: dict[str, type[LifelongPlanner]] = {"astar": AStarPlanner, "cbs": CBSP
 
 
 def make_planner(name: str, **options: Any) -> LifelongPlanner:
-    """Build the lifelong planner registered as ``name``; unknown names raise ``InputError``."""
+    """Build the lifelong planner registered as ``name``; ``InputError`` for an unknown name, an option it does
+    not take or a bad value (checked by :func:`mrsched.planning.options.planner_options`).
+
+    To add a planner, put its class in :data:`PLANNERS` (see docs/writing-a-planner.md).
+    """
+    from mrsched.planning.options import planner_options
+
     cls = PLANNERS.get(name)
     if cls is None:
         raise InputError(f"unknown planner {name!r}; valid: {', '.join(sorted(PLANNERS))}")
+    options = planner_options(name, **options)
     try:
         return cls(**options)
     except (TypeError, ValueError) as e:

@@ -8,7 +8,7 @@ Focal A* (Pearl & Kim 1982, as used by ECBS, Barer et al. 2014) expands, among o
 termination, a true lower bound on the agent's optimal cost under its constraints.
 
 What a search needs from its space: ``start``, ``goal``, ``h`` (distance table), ``goal_min_t``,
-``t_static``, the constraints, and the domain's neighbour lists.
+``t_static`` and ``successors`` (the moves its constraints allow); the searches test no constraint themselves.
 """
 
 from __future__ import annotations
@@ -103,16 +103,12 @@ def astar(
     """Optimal space-time A*; ties on ``f`` go to fewer conflicts in ``cat`` (if given), then larger ``t``."""
     if _trivial_infeasible(space):
         return SearchResult(Status.INFEASIBLE, None, -1, INF, 0)
-    dom = space.dom
-    n = dom.n
-    nb = dom.neighbors
+    n = space.dom.n
+    succ = space.successors
     hd = space.h
     goal = space.goal
     gmin = space.goal_min_t
     ts = space.t_static
-    vc = space.cons.vertex
-    ec = space.cons.edge
-    bf = space.cons.block_from
     count = cat.count if cat is not None else None
     s = space.start
     h0 = max(hd[s], gmin)
@@ -131,22 +127,16 @@ def astar(
         closed.add(ck)
         expanded += 1
         if expanded >= max_expansions:
-            return SearchResult(Status.BUDGET, None, -1, f, expanded)
+            return SearchResult(Status.EXPANSION_BUDGET, None, -1, f, expanded)
         if not expanded & 1023 and deadline is not None and deadline.expired():
             return SearchResult(Status.TIMEOUT, None, -1, f, expanded)
         t1 = t + 1
         base = t1 * n
         pkey = t * n + c
         ct1 = (t1 if t1 < ts else ts) * n
-        for v in nb[c] + (c,):
+        for v in succ(c, t1):
             key = base + v
             if key in parent:
-                continue
-            if vc and key in vc:
-                continue
-            if bf and bf.get(v, INF) <= t1:
-                continue
-            if ec and (base + c) * n + v in ec:
                 continue
             hv = hd[v]
             if hv >= INF or ct1 + v in closed:
@@ -168,16 +158,12 @@ def focal_astar(
     """Bounded-suboptimal focal A*: cost ``<= w * lb`` where ``lb`` is the minimum ``f`` over OPEN."""
     if _trivial_infeasible(space):
         return SearchResult(Status.INFEASIBLE, None, -1, INF, 0)
-    dom = space.dom
-    n = dom.n
-    nb = dom.neighbors
+    n = space.dom.n
+    succ = space.successors
     hd = space.h
     goal = space.goal
     gmin = space.goal_min_t
     ts = space.t_static
-    vc = space.cons.vertex
-    ec = space.cons.edge
-    bf = space.cons.block_from
     count = cat.count if cat is not None else None
     s = space.start
     f0 = max(hd[s], gmin)
@@ -202,22 +188,16 @@ def focal_astar(
             closed[ck] = t
             expanded += 1
             if expanded >= max_expansions:
-                return SearchResult(Status.BUDGET, None, -1, fmin, expanded)
+                return SearchResult(Status.EXPANSION_BUDGET, None, -1, fmin, expanded)
             if not expanded & 1023 and deadline is not None and deadline.expired():
                 return SearchResult(Status.TIMEOUT, None, -1, fmin, expanded)
             t1 = t + 1
             base = t1 * n
             pkey = t * n + c
             ct1 = (t1 if t1 < ts else ts) * n
-            for v in nb[c] + (c,):
+            for v in succ(c, t1):
                 key = base + v
                 if key in parent:
-                    continue
-                if vc and key in vc:
-                    continue
-                if bf and bf.get(v, INF) <= t1:
-                    continue
-                if ec and (base + c) * n + v in ec:
                     continue
                 hv = hd[v]
                 if hv >= INF:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 from collections import OrderedDict
 
-from mrsched.planning.cbs import ConflictSearch, MAPFResult
+from mrsched.planning.cbs import MAPFResult, conflict_search
 from mrsched.planning.conflicts import pair_conflicts, validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.lowlevel import SearchResult, astar
@@ -161,7 +161,7 @@ class ConflictBasedPlanner(LifelongPlanner):
         max_expansions: int = 500_000,
         search_share: float = 0.75,
     ) -> None:
-        if w is not None and w < 1.0:
+        if w is not None and not w >= 1.0:
             raise ValueError(f"w must be >= 1, got {w}")
         self.time_limit_s = time_limit_s
         self.w = w
@@ -179,7 +179,7 @@ class ConflictBasedPlanner(LifelongPlanner):
         robots = sorted(req.starts)
         starts = [req.starts[r] for r in robots]
         goals = [req.goals[r] for r in robots]
-        search = ConflictSearch(
+        search = conflict_search(
             dom, starts, goals, w=self.w, deadline=Deadline(deadline.remaining() * self.search_share),
             max_nodes=self.max_nodes, max_expansions=self.max_expansions,
         )
@@ -234,13 +234,14 @@ class ConflictBasedPlanner(LifelongPlanner):
 
 
 class CBSPlanner(ConflictBasedPlanner):
-    """Lifelong optimal CBS (per call) with the prioritized fallback."""
+    """Lifelong optimal CBS (per call) with the prioritized fallback; it takes no ``w``."""
 
     name = "cbs"
 
-    def __init__(self, time_limit_s: float = 10.0, **options: object) -> None:
-        options.pop("w", None)
-        super().__init__(time_limit_s=time_limit_s, w=None, **options)  # type: ignore[arg-type]
+    def __init__(self, time_limit_s: float = 10.0, max_nodes: int = 50_000, max_expansions: int = 500_000,
+                 search_share: float = 0.75) -> None:
+        super().__init__(time_limit_s=time_limit_s, w=None, max_nodes=max_nodes, max_expansions=max_expansions,
+                         search_share=search_share)
 
 
 class ECBSPlanner(ConflictBasedPlanner):
@@ -248,5 +249,7 @@ class ECBSPlanner(ConflictBasedPlanner):
 
     name = "ecbs"
 
-    def __init__(self, time_limit_s: float = 10.0, w: float = 1.5, **options: object) -> None:
-        super().__init__(time_limit_s=time_limit_s, w=w, **options)  # type: ignore[arg-type]
+    def __init__(self, time_limit_s: float = 10.0, w: float = 1.5, max_nodes: int = 50_000,
+                 max_expansions: int = 500_000, search_share: float = 0.75) -> None:
+        super().__init__(time_limit_s=time_limit_s, w=w, max_nodes=max_nodes, max_expansions=max_expansions,
+                         search_share=search_share)

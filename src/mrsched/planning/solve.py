@@ -4,26 +4,28 @@ from __future__ import annotations
 
 import time
 
-from mrsched.planning.cbs import MAPFResult, cbs, ecbs, precheck
+from mrsched.planning.cbs import MAPFResult, cbs, ecbs
 from mrsched.planning.conflicts import validate
 from mrsched.planning.planners import prioritized_fallback
 from mrsched.planning.space import Domain
 from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import Grid
 
-ONE_SHOT = ("astar", "cbs", "ecbs", "cbs-plain")
+#: One-shot planners. ``prioritized`` is prioritized planning (it was called ``astar`` here, which in lifelong
+#: use means independent A*; the old name is refused with a pointer to the new one).
+ONE_SHOT = ("prioritized", "cbs", "ecbs", "cbs-plain")
 PLAIN = {"prioritize": False, "bypass": False, "heuristic": False, "target_reasoning": False}
 
 
 def prioritized(dom: Domain, starts: list[Cell], goals: list[Cell], deadline: Deadline | None = None) -> MAPFResult:
     """Prioritized space-time A* (Silver 2005): agents in order, each avoiding those before it.
 
-    Incomplete: when an agent cannot be routed the status is ``BUDGET`` (no proof of infeasibility).
+    Incomplete: when an agent cannot be routed the status is ``incomplete`` (no proof of infeasibility).
     ``lower_bound`` is the sum of the agents' individual shortest distances.
     """
     t0 = time.perf_counter()
     lb = float(sum(dom.dist(g)[s] for s, g in zip(starts, goals, strict=True))) if starts else 0.0
-    reason = precheck(dom, starts, goals)
+    reason = dom.precheck(starts, goals)
     if reason is not None:
         return MAPFResult(Status.INFEASIBLE, None, reason=reason, runtime_s=time.perf_counter() - t0)
     counts: dict[str, int] = {}
@@ -36,7 +38,7 @@ def prioritized(dom: Domain, starts: list[Cell], goals: list[Cell], deadline: De
     if waiting:
         timed_out = deadline is not None and deadline.expired()
         return MAPFResult(
-            Status.TIMEOUT if timed_out else Status.BUDGET, None, lower_bound=lb, runtime_s=rt,
+            Status.TIMEOUT if timed_out else Status.INCOMPLETE, None, lower_bound=lb, runtime_s=rt,
             high_level_expanded=searches, low_level_expanded=expanded,
             reason=f"prioritized planning could not route agents {waiting[:10]} (it is incomplete)",
         )
@@ -53,30 +55,34 @@ def solve(
     goals: list[Cell],
     planner: str = "cbs",
     *,
-    w: float = 1.5,
+    w: float | None = None,
     time_limit_s: float | None = 60.0,
     max_nodes: int = 1_000_000,
     max_expansions: int = 200_000_000,
 ) -> MAPFResult:
-    """Solve one instance with ``astar`` (prioritized), ``cbs``, ``ecbs`` or ``cbs-plain``; validated.
+    """Solve one instance with ``prioritized``, ``cbs``, ``ecbs`` or ``cbs-plain``; validated.
 
     ``cbs-plain`` is CBS without its improvements (Sharon et al. 2015 as published; CAT tie-breaking kept),
-    the baseline the benchmark compares against.
+    the baseline the benchmark compares against. ``w`` is ECBS's bound (1.5 when not given) and is refused for
+    the other planners (``ValueError``), as is an unknown planner.
     """
+    if planner not in ONE_SHOT:
+        hint = " ('astar' is now 'prioritized')" if planner == "astar" else ""
+        raise ValueError(f"unknown one-shot planner {planner!r}{hint}; valid: {', '.join(ONE_SHOT)}")
+    if w is not None and planner != "ecbs":
+        raise ValueError(f"w applies to ecbs only, not {planner}")
     dom = Domain(grid)
     deadline = Deadline(time_limit_s)
-    if planner == "astar":
+    if planner == "prioritized":
         res = prioritized(dom, starts, goals, deadline)
     elif planner == "cbs":
         res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions)
     elif planner == "cbs-plain":
         res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
                   **PLAIN)
-    elif planner == "ecbs":
-        res = ecbs(dom, starts, goals, w=w, deadline=deadline, max_nodes=max_nodes,
-                   max_expansions=max_expansions)
     else:
-        raise ValueError(f"unknown one-shot planner {planner!r}; valid: {', '.join(ONE_SHOT)}")
+        res = ecbs(dom, starts, goals, w=1.5 if w is None else w, deadline=deadline, max_nodes=max_nodes,
+                   max_expansions=max_expansions)
     if res.paths is not None:
         errors = validate(grid, starts, goals, res.paths)
         res.stats["valid"] = not errors

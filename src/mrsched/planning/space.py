@@ -2,6 +2,10 @@
 
 Every low-level search gets an :class:`AgentSpace` built for one agent and one set of constraints; nothing is
 mutated between calls (unlike libMultiRobotPlanning's ``setLowLevelContext``), so searches are re-entrant.
+The grid questions live here, not in the searches: which moves a constrained agent may make
+(:meth:`AgentSpace.successors`, the one neighbour-and-constraint test), the cell-time keys
+(:meth:`Domain.vertex_key`, :meth:`Domain.edge_key`), corridors (:meth:`Domain.corridor_order_problem`) and
+MDD layers (:meth:`AgentSpace.mdd`).
 
 Encodings (ints only, for speed): a space-time vertex is ``t * n + cell``; a move ``u -> v`` arriving at
 time ``t`` is ``(t * n + u) * n + v``, with ``n`` the number of grid cells.
@@ -21,7 +25,7 @@ INF = 1 << 60
 class Domain:
     """A grid with extra permanently blocked cells, free 4-neighbours and cached BFS distances (lists)."""
 
-    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "_dist")
+    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist")
 
     def __init__(self, grid: Grid, obstacles: Iterable[Cell] = ()) -> None:
         self.grid = grid
@@ -33,7 +37,17 @@ class Domain:
             self.neighbors = [tuple(v for v in nb if v not in obs) for nb in grid.neighbors]
         else:
             self.neighbors = grid.neighbors
+        #: ``moves[c]``: the cells an agent at ``c`` may be at one step later (its free neighbours, then ``c``).
+        self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
         self._dist: dict[Cell, list[int]] = {}
+
+    def vertex_key(self, t: int, c: Cell) -> int:
+        """The space-time vertex ``(c, t)`` as one int."""
+        return t * self.n + c
+
+    def edge_key(self, t: int, u: Cell, v: Cell) -> int:
+        """The move ``u -> v`` arriving at time ``t`` as one int."""
+        return (t * self.n + u) * self.n + v
 
     def is_free(self, c: Cell) -> bool:
         return 0 <= c < self.n and bool(self.grid.free[c]) and c not in self.obstacles
@@ -57,6 +71,63 @@ class Domain:
                             push(v)
             self._dist[goal] = table
         return table
+
+    def precheck(self, starts: list[Cell], goals: list[Cell]) -> str | None:
+        """Reasons an instance is infeasible that are cheap to see (shared cell, blocked or unreachable goal)."""
+        if len(starts) != len(goals):
+            return f"{len(starts)} starts but {len(goals)} goals"
+        xy = self.grid.xy
+        for what, cells in (("start", starts), ("goal", goals)):
+            seen: dict[Cell, int] = {}
+            for i, c in enumerate(cells):
+                if not self.is_free(c):
+                    return f"agent {i}: {what} {xy(c) if 0 <= c < self.n else c} is not a free cell"
+                if c in seen:
+                    return f"agents {seen[c]} and {i} share the {what} {xy(c)}"
+                seen[c] = i
+        for i, (s, g) in enumerate(zip(starts, goals, strict=True)):
+            if self.dist(g)[s] >= INF:
+                return f"agent {i}: goal {xy(g)} is unreachable from {xy(s)}"
+        return self.corridor_order_problem(starts, goals)
+
+    def corridor_order_problem(self, starts: list[Cell], goals: list[Cell]) -> str | None:
+        """Agents in a component that is a simple path (a corridor) cannot pass each other: order must match."""
+        nb = self.neighbors
+        comp_of: dict[Cell, int] = {}
+        for s in starts:
+            if s in comp_of:
+                continue
+            # collect the component; give up as soon as it is not a simple path
+            cells = [s]
+            comp_of[s] = s
+            stack = [s]
+            is_path = True
+            while stack:
+                c = stack.pop()
+                if len(nb[c]) > 2:
+                    is_path = False
+                for v in nb[c]:
+                    if v not in comp_of:
+                        comp_of[v] = s
+                        cells.append(v)
+                        stack.append(v)
+            if not is_path:
+                continue
+            ends = [c for c in cells if len(nb[c]) <= 1]
+            if not ends:
+                continue  # a cycle: agents can rotate, nothing to conclude cheaply
+            order: dict[Cell, int] = {}
+            prev, cur = -1, ends[0]
+            while cur >= 0:
+                order[cur] = len(order)
+                nxt = [v for v in nb[cur] if v != prev]
+                prev, cur = cur, (nxt[0] if nxt else -1)
+            members = [i for i, c in enumerate(starts) if comp_of.get(c) == s]
+            by_start = sorted(members, key=lambda i: order[starts[i]])
+            by_goal = sorted(members, key=lambda i: order[goals[i]])
+            if by_start != by_goal:
+                return f"agents {by_start} are in a corridor and cannot pass each other to reach their goals"
+        return None
 
 
 class Constraints:
@@ -138,21 +209,57 @@ class AgentSpace:
         self.goal_min_t = gmin
         self.t_static = tmax + 1
 
+    def successors(self, c: Cell, t1: int) -> list[Cell] | tuple[Cell, ...]:
+        """The cells the agent may be at at time ``t1`` coming from ``c`` (neighbours first, then waiting).
+
+        The one neighbour-and-constraint test: vertex constraints, range (``block_from``) constraints and edge
+        constraints. The order is fixed (the domain's neighbour order, then ``c``): searches break ties by it.
+        """
+        mv = self.dom.moves[c]
+        cons = self.cons
+        vc, ec, bf = cons.vertex, cons.edge, cons.block_from
+        if not (vc or ec or bf):
+            return mv
+        n = self.dom.n
+        base = t1 * n
+        ebase = (base + c) * n
+        out = []
+        for v in mv:
+            if vc and base + v in vc:
+                continue
+            if bf and bf.get(v, INF) <= t1:
+                continue
+            if ec and ebase + v in ec:
+                continue
+            out.append(v)
+        return out
+
     def valid_path(self, path: list[Cell]) -> bool:
         """Whether ``path`` satisfies this space's constraints and moves (used by tests and assertions)."""
-        n = self.dom.n
-        cons = self.cons
         if not path or path[0] != self.start or path[-1] != self.goal:
             return False
         if len(path) - 1 < self.goal_min_t:
             return False
-        nb = self.dom.neighbors
-        for t in range(1, len(path)):
-            u, v = path[t - 1], path[t]
-            if v != u and v not in nb[u]:
-                return False
-            if t * n + v in cons.vertex or (t * n + u) * n + v in cons.edge:
-                return False
-            if cons.block_from.get(v, INF) <= t:
-                return False
-        return cons.block_from.get(self.goal, INF) == INF
+        if any(path[t] not in self.successors(path[t - 1], t) for t in range(1, len(path))):
+            return False
+        return self.cons.block_from.get(self.goal, INF) == INF
+
+    def mdd(self, cost: int) -> list[set[Cell]] | None:
+        """Multi-valued decision diagram: per time step, the cells on some path of exactly ``cost`` steps."""
+        hd = self.h
+        levels: list[set[Cell]] = [{self.start}]
+        for t in range(1, cost + 1):
+            nxt: set[Cell] = set()
+            rem = cost - t
+            for c in levels[-1]:
+                for v in self.successors(c, t):
+                    if v not in nxt and hd[v] <= rem:
+                        nxt.add(v)
+            levels.append(nxt)
+        if self.goal not in levels[cost]:
+            return None
+        levels[cost] = {self.goal}
+        for t in range(cost - 1, -1, -1):
+            after = levels[t + 1]
+            levels[t] = {c for c in levels[t] if any(v in after for v in self.successors(c, t + 1))}
+        return levels

@@ -1,0 +1,272 @@
+"""The part of conflict-based search that CBS and ECBS share: nodes, splitting, children, limits, results.
+
+A high-level node holds one path and one constraint set per agent plus the conflicts between the paths.
+:class:`HighLevel` builds the root, splits a conflict into two constrained children (re-planning one agent
+each with the low-level search) and enforces the limits, each with its own status: ``node_budget``
+(``max_nodes`` generated nodes), ``expansion_budget`` (``max_expansions`` low-level expansions), ``memory``
+(the process's resident memory above ``max_memory_mb``) and ``timeout``. The node order — what makes a search
+CBS (:mod:`mrsched.planning.cbs`) or ECBS (:mod:`mrsched.planning.ecbs`) — is each subclass's ``_search``.
+Grid questions (cell-time keys, MDD layers) are asked of the :class:`~mrsched.planning.space.Domain` and the
+per-agent :class:`~mrsched.planning.space.AgentSpace`.
+Sum-of-costs: an agent's cost is the time of its last arrival at its goal (path length - 1).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from mrsched.planning.conflicts import EDGE, VERTEX, Conflict, all_conflicts, pair_conflicts
+from mrsched.planning.lowlevel import ConflictTable, SearchResult
+from mrsched.planning.space import EMPTY, AgentSpace, Constraints, Domain
+from mrsched.types import Cell, Deadline, Status
+
+
+@dataclass
+class MAPFResult:
+    """Outcome of a one-shot MAPF search, with statistics under stable names."""
+
+    status: Status
+    paths: list[list[Cell]] | None
+    sum_of_costs: int = -1
+    makespan: int = -1
+    lower_bound: float = 0.0
+    runtime_s: float = 0.0
+    high_level_expanded: int = 0
+    high_level_generated: int = 0
+    low_level_expanded: int = 0
+    reason: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+class Node:
+    """A high-level node: one path and one constraint set per agent, plus its conflicts."""
+
+    __slots__ = ("paths", "cons", "lbs", "conflicts", "cost", "lb", "h", "mdds", "id", "classes")
+
+    def __init__(self) -> None:
+        self.paths: list[list[Cell]] = []
+        self.cons: list[Constraints] = []
+        self.lbs: list[int] = []
+        self.conflicts: list[Conflict] = []
+        self.cost = 0
+        self.lb = 0
+        self.h = 0
+        self.mdds: dict[int, list[set[Cell]] | None] = {}
+        self.id = 0
+        self.classes: list[int] | None = None
+
+
+class HighLevel:
+    """The shared high level; subclasses give the node order (``_search``) and the low-level call (``_plan``)."""
+
+    def __init__(
+        self,
+        dom: Domain,
+        starts: list[Cell],
+        goals: list[Cell],
+        *,
+        deadline: Deadline | None = None,
+        max_nodes: int = 200_000,
+        max_expansions: int = 20_000_000,
+        target_reasoning: bool = True,
+        max_memory_mb: float = 1536.0,
+    ) -> None:
+        self.dom = dom
+        self.max_memory_mb = max_memory_mb
+        self.starts = list(starts)
+        self.goals = list(goals)
+        self.k = len(starts)
+        self.deadline = deadline or Deadline()
+        self.max_nodes = max_nodes
+        self.max_expansions = max_expansions
+        self.target_reasoning = target_reasoning
+        self.ll_expanded = 0
+        self.generated = 0
+        self.expanded = 0
+        self._ids = 0
+        self.stats_bypass = 0
+        self._lb_on_stop = 0.0
+
+    # --- low level ------------------------------------------------------------------------------
+    def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
+        raise NotImplementedError
+
+    def _search(self, root: Node, t0: float) -> MAPFResult:
+        raise NotImplementedError
+
+    def _cat(self, paths: list[list[Cell]]) -> ConflictTable:
+        """The conflict table of a node's paths, built once per expansion and shared by its children."""
+        cat = ConflictTable(self.dom.n)
+        for p in paths:
+            if p:
+                cat.add(p)
+        return cat
+
+    def _space(self, i: int, cons: Constraints) -> AgentSpace:
+        return AgentSpace(self.dom, self.starts[i], self.goals[i], cons)
+
+    def _low(self, i: int, cons: Constraints, cat: ConflictTable) -> SearchResult:
+        """Plan agent ``i`` under ``cons``; ``cat`` holds the other agents' paths (not agent ``i``'s)."""
+        res = self._plan(self._space(i, cons), cat, max(1, self.max_expansions - self.ll_expanded))
+        self.ll_expanded += res.expanded
+        return res
+
+    def _mdd(self, node: Node, i: int) -> list[set[Cell]] | None:
+        if i not in node.mdds:
+            node.mdds[i] = self._space(i, node.cons[i]).mdd(len(node.paths[i]) - 1)
+        return node.mdds[i]
+
+    # --- conflicts and splitting ----------------------------------------------------------------
+    def _agent_conflicts(self, i: int, paths: list[list[Cell]]) -> list[Conflict]:
+        out: list[Conflict] = []
+        pi = paths[i]
+        for j, pj in enumerate(paths):
+            if j != i:
+                out.extend(pair_conflicts(i, pi, j, pj))
+        return out
+
+    def _branches(self, c: Conflict) -> list[tuple[int, str, int, int]]:
+        """The two constraints a conflict splits on: (agent, kind, key, extra)."""
+        kind, a, b, t, u, v = c
+        dom = self.dom
+        if kind == VERTEX:
+            return [(a, "v", dom.vertex_key(t, u), 0), (b, "v", dom.vertex_key(t, u), 0)]
+        if kind == EDGE:
+            return [(a, "e", dom.edge_key(t, u, v), 0), (b, "e", dom.edge_key(t, v, u), 0)]
+        if self.target_reasoning:
+            # either a's last arrival is after t, or a rests on u from t on and b must never be there again
+            return [(a, "l", t + 1, 0), (b, "b", u, t)]
+        return [(a, "v", dom.vertex_key(t, u), 0), (b, "v", dom.vertex_key(t, u), 0)]
+
+    def _child(self, node: Node, branch: tuple[int, str, int, int], cat: ConflictTable) -> Node | None:
+        i, kind, key, extra = branch
+        cons = node.cons[i]
+        if kind == "v":
+            new = cons.with_vertex(key)
+        elif kind == "e":
+            new = cons.with_edge(key)
+        elif kind == "l":
+            new = cons.with_min_arrival(key)
+        else:
+            new = cons.with_block(key, extra)
+        cat.add(node.paths[i], -1)
+        try:
+            res = self._low(i, new, cat)
+        finally:
+            cat.add(node.paths[i])
+        if res.path is None:
+            if res.status.limited:
+                raise _Stop(res.status)
+            return None
+        child = Node()
+        child.paths = list(node.paths)
+        child.paths[i] = res.path
+        child.cons = list(node.cons)
+        child.cons[i] = new
+        # the child's constraints include the parent's, so the parent's bound for agent i still holds
+        lb_i = max(res.lb, node.lbs[i])
+        child.lbs = list(node.lbs)
+        child.lbs[i] = lb_i
+        child.cost = node.cost - (len(node.paths[i]) - 1) + res.cost
+        child.lb = node.lb - node.lbs[i] + lb_i
+        child.conflicts = [c for c in node.conflicts if c[1] != i and c[2] != i]
+        child.conflicts.extend(self._agent_conflicts(i, child.paths))
+        child.mdds = {a: m for a, m in node.mdds.items() if a != i}
+        self._ids += 1
+        child.id = self._ids
+        self.generated += 1
+        return child
+
+    # --- main loop ------------------------------------------------------------------------------
+    def solve(self) -> MAPFResult:
+        t0 = time.perf_counter()
+        reason = self.dom.precheck(self.starts, self.goals)
+        if reason is not None:
+            return self._result(Status.INFEASIBLE, None, 0.0, t0, reason)
+        try:
+            try:
+                root = self._root()
+            except _Infeasible as e:
+                return self._result(Status.INFEASIBLE, None, 0.0, t0, str(e))
+            return self._search(root, t0)
+        except _Stop as stop:
+            return self._result(stop.status, None, self._lb_on_stop, t0, f"limit reached ({stop.status.value})")
+
+    def _root(self) -> Node:
+        root = Node()
+        root.paths = [[] for _ in range(self.k)]
+        root.cons = [EMPTY] * self.k
+        root.lbs = [0] * self.k
+        # plan agents one by one, each avoiding the already-planned ones when it is free to (CAT)
+        cat = ConflictTable(self.dom.n)
+        for i in range(self.k):
+            res = self._low(i, EMPTY, cat)
+            if res.path is None:
+                if res.status.limited:
+                    raise _Stop(res.status)
+                raise _Infeasible(f"agent {i} has no path")
+            root.paths[i] = res.path
+            root.lbs[i] = res.lb
+            cat.add(res.path)
+        root.cost = sum(len(p) - 1 for p in root.paths)
+        root.lb = sum(root.lbs)
+        found = all_conflicts(root.paths, self.dom.n)
+        pairs = sorted({(min(c[1], c[2]), max(c[1], c[2])) for c in found})
+        for a, b in pairs:
+            root.conflicts.extend(pair_conflicts(a, root.paths[a], b, root.paths[b]))
+        self.generated = 1
+        return root
+
+    def _check_limits(self) -> None:
+        if self.deadline.expired():
+            raise _Stop(Status.TIMEOUT)
+        if self.generated >= self.max_nodes:
+            raise _Stop(Status.NODE_BUDGET)
+        if self.ll_expanded >= self.max_expansions:
+            raise _Stop(Status.EXPANSION_BUDGET)
+        if not self.expanded & 63 and _rss_mb() > self.max_memory_mb:
+            raise _Stop(Status.MEMORY)
+
+    def _result(
+        self, status: Status, paths: list[list[Cell]] | None, lb: float, t0: float, reason: str = ""
+    ) -> MAPFResult:
+        soc = sum(len(p) - 1 for p in paths) if paths is not None else -1
+        mk = max((len(p) - 1 for p in paths), default=0) if paths is not None else -1
+        return MAPFResult(
+            status=status,
+            paths=[list(p) for p in paths] if paths is not None else None,
+            sum_of_costs=soc,
+            makespan=mk,
+            lower_bound=lb,
+            runtime_s=time.perf_counter() - t0,
+            high_level_expanded=self.expanded,
+            high_level_generated=self.generated,
+            low_level_expanded=self.ll_expanded,
+            reason=reason,
+            stats={"bypasses": self.stats_bypass},
+        )
+
+
+def _rss_mb() -> float:
+    """Resident memory of this process in MiB (0 where /proc is unavailable)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * _PAGE / 1048576
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+_PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
+
+
+class _Stop(Exception):
+    def __init__(self, status: Status) -> None:
+        super().__init__(status.value)
+        self.status = status
+
+
+class _Infeasible(Exception):
+    pass

@@ -1,0 +1,114 @@
+"""Planner options, built and checked in one place for ``mrsched run``, ``mrsched bench`` and the live supervisor.
+
+The rule that tells defaults from choices: a value of ``None`` means "not given", and the planner's own default
+applies; a value that is given must be one the planner takes, or it is refused with one line (``InputError``
+naming the flag) — never dropped. So ``mrsched run --planner cbs`` works (``--w`` is not given), and
+``mrsched run --planner cbs --w 1.2`` is refused. ``time_limit_s`` (the per-call safety deadline, which the
+simulator also uses) is taken by every lifelong planner. Which options a planner takes is read from its
+constructor's signature, so a newly registered planner needs no entry here; the values of the options listed in
+:data:`OPTIONS` are checked here, any other option by the planner itself.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from mrsched.errors import InputError
+
+
+@dataclass(frozen=True)
+class Option:
+    """A planner option the command line sets: its flag and what a valid value is."""
+
+    flag: str
+    ok: Callable[[Any], bool]
+    expect: str
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _count(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 1
+
+
+OPTIONS: dict[str, Option] = {
+    "w": Option("--w", lambda v: _number(v) and v >= 1.0, "a number >= 1"),
+    "time_limit_s": Option("--time-limit", lambda v: _number(v) and v > 0, "a positive number of seconds"),
+    "max_nodes": Option("--max-nodes", _count, "a positive integer"),
+    "max_expansions": Option("--max-expansions", _count, "a positive integer"),
+    "search_share": Option("--search-share", lambda v: _number(v) and 0 < v <= 1, "a number in (0, 1]"),
+}
+
+
+def _flag(name: str) -> str:
+    opt = OPTIONS.get(name)
+    return opt.flag if opt is not None else name
+
+
+def accepted_options(planner: str) -> frozenset[str] | None:
+    """The option names the lifelong planner ``planner`` takes (``None``: it takes any keyword)."""
+    from mrsched.planning import PLANNERS
+
+    cls = PLANNERS.get(planner)
+    if cls is None:
+        raise InputError(f"unknown planner {planner!r}; valid: {', '.join(sorted(PLANNERS))}", where="--planner")
+    params = inspect.signature(cls.__init__).parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+        return None
+    return frozenset(p.name for p in params if p.name != "self" and p.kind is not inspect.Parameter.VAR_POSITIONAL)
+
+
+def check_value(name: str, value: Any) -> None:
+    """``InputError`` naming the flag if ``value`` is not a valid value of option ``name``."""
+    opt = OPTIONS.get(name)
+    if opt is not None and not opt.ok(value):
+        raise InputError(f"must be {opt.expect}, got {value!r}", where=opt.flag)
+
+
+def planner_options(planner: str, **given: Any) -> dict[str, Any]:
+    """The validated options of lifelong planner ``planner`` from ``given`` (``None`` values = not given).
+
+    Raises ``InputError`` for an unknown planner, a value out of range, or an option the planner does not take.
+    """
+    accepted = accepted_options(planner)
+    out: dict[str, Any] = {}
+    for name, value in given.items():
+        if value is None:
+            continue
+        if accepted is not None and name not in accepted:
+            takes = ", ".join(_flag(a) for a in sorted(accepted)) or "no options"
+            raise InputError(f"does not apply to planner {planner!r} (it takes {takes})", where=_flag(name))
+        check_value(name, value)
+        out[name] = value
+    return out
+
+
+def grid_planner_options(planners: Iterable[str], **given: Any) -> dict[str, dict[str, Any]]:
+    """Options for each planner of a benchmark grid: a given option goes to every planner that takes it.
+
+    In a grid the planners differ, so an option applies where it can (``--w`` to ECBS, not to CBS); an option
+    that no planner of the grid takes is refused (``InputError``), as is a bad value.
+    """
+    plist = list(planners)
+    out: dict[str, dict[str, Any]] = {p: {} for p in plist}
+    for name, value in given.items():
+        if value is None:
+            continue
+        check_value(name, value)
+        takers = [p for p in plist if (acc := accepted_options(p)) is None or name in acc]
+        if not takers:
+            raise InputError(f"applies to none of the planners {', '.join(plist)}", where=_flag(name))
+        for p in takers:
+            out[p][name] = value
+    return out
+
+
+def check_options(planner: str, options: dict[str, Any]) -> dict[str, Any]:
+    """``planner_options`` for an options dict already assembled (a SimConfig's, a scenario file's)."""
+    return planner_options(planner, **options)

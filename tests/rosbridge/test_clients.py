@@ -22,8 +22,7 @@ def _wait(pred, timeout=5.0):
 
 
 def subscribers(server, topic: str) -> int:
-    t = server.hub._topics.get(topic)
-    return len(t.subscribers) if t else 0
+    return server.hub.subscribers(topic)
 
 
 @pytest.fixture
@@ -50,7 +49,7 @@ def test_roslibpy_topics_services_and_rosapi(ros_pair, server):
     assert _wait(lambda: subscribers(server, "/py_chatter") == 2)
     pub = roslibpy.Topic(a, "/py_chatter", "std_msgs/String")
     pub.advertise()
-    assert _wait(lambda: server.hub._topics["/py_chatter"].advertisers)
+    assert _wait(lambda: server.hub.advertisers("/py_chatter") == 1)
     for i in range(3):
         pub.publish(roslibpy.Message({"data": f"m{i}"}))
     assert _wait(lambda: len(got_a) == 3 and len(got_b) == 3)
@@ -81,6 +80,9 @@ def test_roslibpy_topics_services_and_rosapi(ros_pair, server):
     res = roslibpy.Service(a, "/py_add_falsy", "rospy_tutorials/AddTwoInts").call(
         roslibpy.ServiceRequest({"a": 1, "b": 2}), timeout=5)
     assert res["sum"] == 3
+    res = roslibpy.Service(b, "/py_add_falsy", "rospy_tutorials/AddTwoInts").call(  # the provider's own call
+        roslibpy.ServiceRequest({"a": 2, "b": 40}), timeout=5)
+    assert res["sum"] == 42
 
     # rosapi: time and params (JSON strings on the wire)
     t = a.get_time()

@@ -146,3 +146,16 @@ def test_foxglove_rosmsg_parses_every_listed_definition_and_messages_match_them(
         assert sample["mismatches"] == [], (topic, sample["mismatches"][:5])
     assert json.dumps(rep["definitions"]["/rosout"]["fields"]) == json.dumps(
         ["stamp", "level", "name", "msg", "file", "function", "line"])
+
+
+def test_cbor_raw_without_a_definition_falls_back_to_cbor_and_says_so_once(server, raw, hub_log):
+    server.hub.advertise("/untyped/state", "x/State")
+    c = raw()
+    c.send({"op": "subscribe", "topic": "/untyped/state", "compression": "cbor-raw"})
+    c.call("/rosapi/get_time")
+    for i in range(3):
+        server.hub.publish("/untyped/state", {"i": i})
+    got = [cbor2.loads(c.ws.recv(timeout=3)) for _ in range(3)]
+    assert [m["msg"] for m in got] == [{"i": 0}, {"i": 1}, {"i": 2}]
+    warnings = [r.getMessage() for r in hub_log.records if "instead of cbor-raw" in r.getMessage()]
+    assert len(warnings) == 1 and "/untyped/state" in warnings[0]

@@ -105,9 +105,9 @@ def test_slow_client_cannot_grow_a_backlog(make_server):
         th.start()
         th.join(10)
         time.sleep(0.3)
-        conns = list(srv.hub._conns.values())
-        assert all(len(c.queue) <= 20 for c in conns)
-        assert sum(c.dropped for c in conns) > 0
+        queues = srv.hub.stats()["queues"].values()
+        assert all(q["depth"] <= 20 for q in queues)
+        assert sum(q["dropped"] for q in queues) > 0
         got = fast.quiet(0.5)
         assert got and got[-1]["msg"]["i"] == 1999, "the reading client still gets the newest message"
         assert fast.call("/rosapi/get_time", cid="still")["result"]

@@ -107,6 +107,7 @@ class Hub(TopicServiceOps, ActionOps):
         self._actions: dict[str, _Action] = {}
         self._goals: dict[str, _Goal] = {}
         self._goal_tasks: set[asyncio.Task] = set()
+        self._raw_warned: set[str] = set()  # topics already warned about for cbor-raw
         self._conns: dict[str, Connection] = {}
         self._pending: dict[str, tuple[asyncio.Future, str]] = {}  # forwarded call id -> (future, provider)
         self._ids = itertools.count(1)
@@ -136,8 +137,8 @@ class Hub(TopicServiceOps, ActionOps):
             return None
         try:
             return self.definitions.cdr(type_, msg)
-        except ProtocolError as e:
-            log.warning("no CDR encoding: %s", e)
+        except ProtocolError as e:  # the message does not fit the definition (an untyped topic): plain CBOR
+            log.debug("no CDR encoding: %s", e)
             return None
 
     def _in_loop(self) -> bool:
@@ -231,6 +232,16 @@ class Hub(TopicServiceOps, ActionOps):
 
     def service_names(self) -> list[tuple[str, str]]:
         return sorted((s.name, s.type or "") for s in self._services.values())
+
+    def subscribers(self, topic: str) -> int:
+        """How many connections subscribe to ``topic`` now."""
+        t = self._topics.get(norm_name(topic))
+        return len(t.subscribers) if t else 0
+
+    def advertisers(self, topic: str) -> int:
+        """How many publishers (connections, and server-side code as one) advertise ``topic`` now."""
+        t = self._topics.get(norm_name(topic))
+        return len(t.advertisers) if t else 0
 
     def topic_type(self, topic: str) -> str:
         t = self._topics.get(norm_name(topic))
@@ -374,10 +385,11 @@ class Hub(TopicServiceOps, ActionOps):
         obj: JsonDict = {"op": "publish", "topic": spelling, "msg": body}
         if compression == "cbor-raw":
             raw = self.raw_encoder(t.type or "", body) if (self.raw_encoder and t.type) else None
-            if raw is None:
+            if raw is None and t.name not in self._raw_warned:
+                self._raw_warned.add(t.name)
                 log.warning("topic %s: no CDR encoding for type %r; sending cbor instead of cbor-raw",
                             t.name, t.type)
-            else:
+            if raw is not None:
                 secs, nsecs = divmod(time.time_ns(), 1_000_000_000)
                 obj["msg"] = {"secs": secs, "nsecs": nsecs, "bytes": raw}
         return render(obj, compression, fragment_size, text)

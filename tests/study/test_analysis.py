@@ -162,6 +162,10 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
     StudyStore(empty).close()
     cases.append(["study", "analyze", str(empty), "--out", str(tmp_path / "o")])
     cases.append(["serve", "--db", str(tmp_path / "no" / "such" / "dir.sqlite")])
+    (tmp_path / "afile").write_text("x")
+    cases.append(["study", "export", str(empty), "--out", str(tmp_path / "afile")])
+    cases.append(["study", "simulate", "--db", str(tmp_path / "x.sqlite"), "--think", "2,1"])
+    cases.append(["study", "simulate", "--db", str(tmp_path / "x.sqlite"), "--think", "fast"])
     import socket
 
     busy = socket.socket()
@@ -360,3 +364,21 @@ def test_order_effect_and_demographics(study):
     for field, counts in st["demographics"].items():
         assert sum(counts.values()) == 6
         assert all(counts[d[field]] >= 1 for d in demo)
+
+
+def test_thinking_bots_make_the_same_choices_and_show_decision_time(tmp_path):
+    """--think adds a decision time to every trial (own time grows by it) and changes no choice or reward."""
+    from mrsched.study.data import load_trials
+
+    dbs = []
+    for name, think in (("fast", "0,0"), ("slow", "0.02,0.05")):
+        db = tmp_path / f"{name}.sqlite"
+        r = mrsched("study", "simulate", "--participants", "2", "--db", str(db), "--seed", "4", "--pace", "1000",
+                    "--think", think)
+        assert r.returncode == 0, r.stderr
+        dbs.append(load_trials(db))
+    fast, slow = dbs
+    cols = ["participant_id", "case_no", "trial", "station", "reward", "agent_station"]
+    pd.testing.assert_frame_equal(fast[cols], slow[cols])
+    assert (slow["decision_time"] >= 0.02 - 0.005).all() and fast["decision_time"].median() < 0.02
+    assert (slow["own_time"] >= slow["decision_time"]).all()

@@ -76,6 +76,7 @@ def simulate_cmd(
     order: str = typer.Option("full", help="Case order: full, latin or a permutation like 2,1,3."),
     strategies: str = typer.Option("greedy,epsilon,thompson", help="Bot strategies, assigned in turn."),
     study_config: Path | None = typer.Option(None, "--study-config", help="JSON/TOML study config."),
+    think: str = typer.Option("0,0", "--think", help="Bots' decision time per trial, uniform MIN,MAX seconds."),
 ) -> None:
     """Fill a study with bots playing through the rosbridge protocol against an in-process server."""
     from mrsched.study.bots import STRATEGIES, simulate_study
@@ -94,6 +95,12 @@ def simulate_cmd(
         raise InputError(f"must be an integer in [1, 500], got {participants}", where="--participants")
     if not (0 < pace <= 1000):
         raise InputError(f"must be in (0, 1000] cells/s, got {pace}", where="--pace")
+    try:
+        lo, hi = (float(x) for x in think.split(","))
+    except ValueError:
+        raise InputError(f"must be MIN,MAX seconds, got {think!r}", where="--think") from None
+    if not 0 <= lo <= hi <= 60:
+        raise InputError(f"must be 0 <= MIN <= MAX <= 60 seconds, got {think!r}", where="--think")
     _writable_db(db)
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -102,7 +109,7 @@ def simulate_cmd(
                   TimeElapsedColumn(), console=Console(stderr=True)) as bar:
         job = bar.add_task("bots", total=participants)
         res = simulate_study(db, participants, seed=seed, pace=pace, config=cfg, order=order, strategies=strat,
-                             progress=lambda done, total: bar.update(job, completed=done))
+                             think=(lo, hi), progress=lambda done, total: bar.update(job, completed=done))
     typer.echo(f"simulated {len(res)} participants x {len(res[0]['sessions'])} sessions into {db}")
 
 

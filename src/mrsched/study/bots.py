@@ -32,6 +32,7 @@ from mrsched.study.config import StudyConfig
 from mrsched.study.server import build_study_server
 
 STRATEGIES = ("greedy", "epsilon", "thompson")
+THINK_STREAM = 7  # generator key of a bot's decision times: [seed, bot, this]
 
 
 @dataclass
@@ -100,11 +101,13 @@ class Bot:
     """One scripted participant."""
 
     def __init__(self, url: str, key: str, strategy: str, rng: np.random.Generator,
-                 think: tuple[float, float] = (0.0, 0.0), timeout: float = 60.0) -> None:
+                 think: tuple[float, float] = (0.0, 0.0), timeout: float = 60.0,
+                 think_rng: np.random.Generator | None = None) -> None:
         if strategy not in STRATEGIES:
             raise InputError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
         self.url, self.key, self.strategy, self.rng = url, key, strategy, rng
         self.think, self.timeout = think, timeout
+        self.think_rng = think_rng or np.random.default_rng()  # apart from ``rng``: choices do not depend on it
 
     def run(self) -> dict[str, Any]:
         with RosbridgeClient(self.url) as c:
@@ -147,7 +150,7 @@ class Bot:
         try:
             for trial in range(start["trials_done"] + 1, start["trials"] + 1):
                 if self.think[1] > 0:
-                    threading.Event().wait(self.rng.uniform(*self.think))
+                    threading.Event().wait(self.think_rng.uniform(*self.think))
                 station = chooser.choose()
                 c.call("/study/press", {"key": self.key, "session": sid, "station": station})
                 with cond:
@@ -206,7 +209,8 @@ def simulate_study(
         def play(i: int) -> None:
             try:
                 rng = np.random.default_rng([seed, i])
-                results[i] = Bot(srv.url, keys[i], strategies[i % len(strategies)], rng, think, timeout).run()
+                results[i] = Bot(srv.url, keys[i], strategies[i % len(strategies)], rng, think, timeout,
+                                 think_rng=np.random.default_rng([seed, i, THINK_STREAM])).run()
             except BaseException as e:  # reported below
                 errors.append(e)
                 return

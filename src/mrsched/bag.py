@@ -111,6 +111,9 @@ class BagRecorder:
                 self._flush()
             self._writer.finish()
             self._file.close()
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self._tmp, 0o666 & ~umask)  # as a plain open() would have made it, not mkstemp's 0600
             os.replace(self._tmp, self.path)
             self.closed = True
         log.info("bag %s: %d messages, %d seconds", self.path, self.messages, self.seconds)

@@ -161,3 +161,19 @@ def test_action_ops_from_strangers_are_refused(raw, hub_log):
     assert sum("unknown goal id" in e or "not advertised by this client" in e or "no goal" in e
                for e in hub_log.errors()) == 3
     assert "/mine" in b.call("/rosapi/action_servers", cid="2")["values"]["action_servers"]
+
+
+def test_server_shutdown_stops_a_running_goal(tmp_path):
+    from mrsched.rosbridge.hub import Hub
+    from mrsched.rosbridge.server import ServerThread, create_app
+    from servertools import RawClient
+
+    hub = Hub()
+    install_run_action(hub)
+    srv = ServerThread(create_app(hub, static_dir=False), hub).start()
+    c = RawClient(srv.url)
+    c.send({"op": "send_action_goal", "id": "long", "action": "/mrsched/run", "args": {"tasks": 5000}})
+    c.expect(lambda m: m.get("op") == "action_feedback", timeout=30)
+    t0 = time.monotonic()
+    srv.stop(timeout=20)
+    assert not srv.thread.is_alive() and time.monotonic() - t0 < 10

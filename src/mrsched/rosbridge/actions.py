@@ -107,6 +107,15 @@ class ActionOps:
         canon = norm_name(name, "action")
         self.call_soon(self._drop_action, canon, "action was unadvertised")
 
+    def cancel_all_goals(self: Hub) -> int:
+        """Ask every running server-side goal to stop (the server is shutting down); how many were asked."""
+        n = 0
+        for goal in list(self._goals.values()):
+            if goal.handle is not None and not goal.handle.cancel_requested:
+                goal.handle._cancel.set()
+                n += 1
+        return n
+
     def action_names(self: Hub) -> list[tuple[str, str]]:
         """``(name, type)`` of every action served, sorted."""
         return sorted((a.name, a.type or "") for a in self._actions.values())

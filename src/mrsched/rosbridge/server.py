@@ -96,6 +96,8 @@ def create_app(
             if asyncio.iscoroutine(res):
                 await res
         yield
+        if hub.cancel_all_goals():  # a goal's worker thread would otherwise hold the shutdown until it ends
+            log.info("shutting down: running action goals were asked to stop")
 
     async def ws(websocket: WebSocket) -> None:
         await serve_connection(hub, websocket)

@@ -134,3 +134,13 @@ def test_bench_out_under_a_file_is_refused_before_any_run(tmp_path):
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert "--out afile/sub" in p.stderr and "runs" not in p.stderr
     assert (tmp_path / "afile").read_text() == "keep me" and [f.name for f in tmp_path.iterdir()] == ["afile"]
+
+
+def test_bench_truth_and_demand_shift_follow_set():
+    from mrsched.bench.report import _shift_after, truth_frame
+
+    t = truth_frame("paper-shift", 60, {"task.shift.after_tasks": 50})
+    p1 = dict(zip(t[t.group == 1].task, t[t.group == 1].p, strict=True))
+    assert p1[49] == 0.30 and p1[50] == 0.05
+    assert _shift_after("paper-shift", {"task.shift.after_tasks": 50}) == 50
+    assert _shift_after("paper-shift") == 100

@@ -65,11 +65,11 @@ def run_grid(grid: ExperimentGrid, executor: str = "local", workers: int | None 
     return collect(results, time.perf_counter() - t0)
 
 
-def truth_frame(scenario: str, n_tasks: int) -> pd.DataFrame:
+def truth_frame(scenario: str, n_tasks: int, overrides: dict[str, Any] | None = None) -> pd.DataFrame:
     """The generator's pickup probability per task index and group (after a demand shift where there is one)."""
     from mrsched.world.builtin import load_scenario
 
-    sc = load_scenario(scenario)
+    sc = load_scenario(scenario, overrides)
     rows = []
     for k in range(n_tasks):
         p = sc.shift.p if (sc.shift is not None and k >= sc.shift.after_tasks) else sc.p
@@ -93,7 +93,7 @@ def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[
         info.setdefault("scenario", grid.scenario)
         info.setdefault("tasks per run", str(grid.tasks))
         info.setdefault("seeds", _seed_text(grid.seeds))
-        shift = _shift_after(grid.scenario)
+        shift = _shift_after(grid.scenario, grid.overrides)
         phases = tables.phase_frame(res.tasks, shift) if shift is not None and not res.tasks.empty else None
         if phases is not None:
             phases.to_csv(tmp / "phases.csv", index=False)
@@ -102,7 +102,7 @@ def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[
         tables.cells_frame(res.summary, with_paper=with_paper).to_csv(tmp / "tables.csv", index=False)
         tables.comparisons_frame(res.summary).to_csv(tmp / "comparisons.csv", index=False)
         (tmp / "tables.tex").write_text(tables.latex(res.summary, with_paper=with_paper) + "\n")
-        write_plots(res, grid.scenario, grid.tasks, tmp, with_paper=with_paper)
+        write_plots(res, grid.scenario, grid.tasks, tmp, with_paper=with_paper, overrides=grid.overrides)
         out.mkdir(parents=True, exist_ok=True)
         written = []
         for f in sorted(tmp.iterdir()):
@@ -113,12 +113,13 @@ def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def write_plots(res: BenchResult, scenario: str, n_tasks: int, out: Path, with_paper: bool | None = None) -> list[Path]:
+def write_plots(res: BenchResult, scenario: str, n_tasks: int, out: Path, with_paper: bool | None = None,
+                overrides: dict[str, Any] | None = None) -> list[Path]:
     """tables.png, waiting_by_group.png and estimates.png of a benchmark into ``out``."""
     paths = [plots.plot_tables(res.summary, out, with_paper=scenario == "paper" if with_paper is None else with_paper)]
     if not res.tasks.empty:
         paths.append(plots.plot_waiting_by_group(res.tasks, out))
-    est = plots.plot_estimates(res.estimates, truth_frame(scenario, n_tasks), out)
+    est = plots.plot_estimates(res.estimates, truth_frame(scenario, n_tasks, overrides), out)
     return paths + ([est] if est else [])
 
 
@@ -130,10 +131,10 @@ def load_outputs(out: Path) -> BenchResult:
                        pd.read_parquet(est) if est.is_file() else pd.DataFrame(), wall_s=float("nan"))
 
 
-def _shift_after(scenario: str) -> int | None:
+def _shift_after(scenario: str, overrides: dict[str, Any] | None = None) -> int | None:
     from mrsched.world.builtin import load_scenario
 
-    sc = load_scenario(scenario)
+    sc = load_scenario(scenario, overrides)
     return sc.shift.after_tasks if sc.shift is not None else None
 
 

@@ -144,3 +144,13 @@ def test_bench_truth_and_demand_shift_follow_set():
     assert p1[49] == 0.30 and p1[50] == 0.05
     assert _shift_after("paper-shift", {"task.shift.after_tasks": 50}) == 50
     assert _shift_after("paper-shift") == 100
+
+
+def test_scenario_show_and_export_take_set(tmp_path):
+    p = mrsched("scenario", "export", "paper", "--set", "task.load_time_s=9", "--out", "p.toml", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "load_time_s = 9  #" in (tmp_path / "p.toml").read_text()
+    p = mrsched("scenario", "show", "paper", "--set", "task.arrival_rate_per_s=0.01", cwd=tmp_path)
+    assert p.returncode == 0 and "arrival rate 0.01 tasks/s" in p.stdout, p.stderr
+    p = mrsched("scenario", "export", "paper", "--set", "task.lod_time_s=9", "--out", "q.toml", cwd=tmp_path)
+    assert p.returncode == 2 and "did you mean load_time_s" in p.stderr and not (tmp_path / "q.toml").exists()

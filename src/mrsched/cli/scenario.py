@@ -31,16 +31,21 @@ def _ascii_map(sc) -> str:
     return "\n".join("".join(r) for r in rows)
 
 
+_SET_HELP = "Override a field by its TOML path, e.g. task.arrival_rate_per_s=0.02 (repeatable)."
+
+
 def register(app: typer.Typer) -> None:
     sub = typer.Typer(help="Inspect and validate scenarios.", no_args_is_help=True)
     app.add_typer(sub, name="scenario")
 
     @sub.command("show")
-    def show(name: str = typer.Argument("paper", help="Built-in name or .toml file.")) -> None:
+    def show(name: str = typer.Argument("paper", help="Built-in name or .toml file."),
+             sets: list[str] | None = typer.Option(None, "--set", metavar="KEY=VALUE", help=_SET_HELP)) -> None:
         """Print a scenario: map, stations, groups, probabilities, arrival rate."""
         from mrsched.world.builtin import load_scenario
+        from mrsched.world.overrides import parse_sets
 
-        sc = load_scenario(name)
+        sc = load_scenario(name, parse_sets(sets))
         con = Console()
         con.print(f"[bold]{sc.name}[/bold] — {sc.description}")
         con.print(f"map {sc.grid.width}×{sc.grid.height}, {int(sc.grid.free.sum())} free cells; "
@@ -70,12 +75,14 @@ def register(app: typer.Typer) -> None:
                    f"{len(sc.pickups)} pickup points, {len(sc.drops)} drop points")
 
     @sub.command("export")
-    def export(name: str = typer.Argument("paper"), out: Path = typer.Option(..., help="Output .toml file.")) -> None:
+    def export(name: str = typer.Argument("paper"), out: Path = typer.Option(..., help="Output .toml file."),
+               sets: list[str] | None = typer.Option(None, "--set", metavar="KEY=VALUE", help=_SET_HELP)) -> None:
         """Write a scenario as a TOML file, a starting point for your own warehouse."""
         from mrsched.world.builtin import load_scenario
+        from mrsched.world.overrides import parse_sets
         from mrsched.world.scenario_toml import scenario_to_toml_text
 
-        sc = load_scenario(name)
+        sc = load_scenario(name, parse_sets(sets))
         try:
             out.write_text(scenario_to_toml_text(sc))
         except OSError as e:

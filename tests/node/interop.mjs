@@ -27,65 +27,65 @@ try {
 
   // 1. the /mrsched/run action: feedback while it runs, the summary as its result
   if (sections.has("action")) {
-  const action = new Action({ ros: a, name: "/mrsched/run", actionType: "mrsched_msgs/action/Run" });
-  const feedback = [];
-  report.action = await new Promise((resolve, reject) => {
-    action.sendGoal({ scenario: "paper", planner: "astar", scheduler: "rm", tasks: 12, seed: 4 },
-      resolve, (f) => feedback.push(f), (e) => reject(new Error(e)));
-  });
-  report.action_feedback = feedback;
+    const action = new Action({ ros: a, name: "/mrsched/run", actionType: "mrsched_msgs/action/Run" });
+    const feedback = [];
+    report.action = await new Promise((resolve, reject) => {
+      action.sendGoal({ scenario: "paper", planner: "astar", scheduler: "rm", tasks: 12, seed: 4 },
+        resolve, (f) => feedback.push(f), (e) => reject(new Error(e)));
+    });
+    report.action_feedback = feedback;
   }
 
   // 2. a throttled subscription: B publishes every 20 ms for 1.5 s, A asked for one message per 100 ms
   if (sections.has("throttle")) {
-  const arrivals = [];
-  const throttled = new Topic({ ros: a, name: "/interop/tick", messageType: "std_msgs/UInt32", throttle_rate: 100 });
-  throttled.subscribe((m) => arrivals.push([Date.now(), m.data]));
-  const tick = new Topic({ ros: b, name: "/interop/tick", messageType: "std_msgs/UInt32" });
-  tick.advertise();
-  await sleep(200);
-  const t0 = Date.now();
-  let n = 0;
-  while (Date.now() - t0 < 1500) { tick.publish({ data: n++ }); await sleep(20); }
-  await sleep(400);
-  report.throttle = { sent: n, published_ms: Date.now() - t0 - 400, arrivals };
+    const arrivals = [];
+    const throttled = new Topic({ ros: a, name: "/interop/tick", messageType: "std_msgs/UInt32", throttle_rate: 100 });
+    throttled.subscribe((m) => arrivals.push([Date.now(), m.data]));
+    const tick = new Topic({ ros: b, name: "/interop/tick", messageType: "std_msgs/UInt32" });
+    tick.advertise();
+    await sleep(200);
+    const t0 = Date.now();
+    let n = 0;
+    while (Date.now() - t0 < 1500) { tick.publish({ data: n++ }); await sleep(20); }
+    await sleep(400);
+    report.throttle = { sent: n, published_ms: Date.now() - t0 - 400, arrivals };
   }
 
   // 3. a CBOR subscription: the message decodes to exactly what was published
   if (sections.has("cbor")) {
-  const sent = { data: "héllo ✓", values: [1.5, -2.25, 1e-9, 12345678.125], count: 2 ** 40, ok: true };
-  const cborGot = [];
-  new Topic({ ros: a, name: "/interop/cbor", messageType: "mrsched_msgs/Interop", compression: "cbor" })
-    .subscribe((m) => cborGot.push(m));
-  const cborPub = new Topic({ ros: b, name: "/interop/cbor", messageType: "mrsched_msgs/Interop" });
-  cborPub.advertise();
-  await sleep(200);
-  cborPub.publish(sent);
-  await sleep(300);
-  report.cbor = { sent, got: cborGot };
+    const sent = { data: "héllo ✓", values: [1.5, -2.25, 1e-9, 12345678.125], count: 2 ** 40, ok: true };
+    const cborGot = [];
+    new Topic({ ros: a, name: "/interop/cbor", messageType: "mrsched_msgs/Interop", compression: "cbor" })
+      .subscribe((m) => cborGot.push(m));
+    const cborPub = new Topic({ ros: b, name: "/interop/cbor", messageType: "mrsched_msgs/Interop" });
+    cborPub.advertise();
+    await sleep(200);
+    cborPub.publish(sent);
+    await sleep(300);
+    report.cbor = { sent, got: cborGot };
   }
 
   // 4. a fragmented message: roslib reassembles it; a raw socket sees the fragment ops
   if (sections.has("fragments")) {
-  const big = { data: "x".repeat(5000) + "end" };
-  const bigGot = [];
-  a.on("/interop/big", (m) => bigGot.push(m.msg));
-  a.callOnConnection({ op: "subscribe", topic: "/interop/big", type: "std_msgs/String", fragment_size: 700 });
-  const raw = new WebSocket(url);
-  const rawFrames = [];
-  await new Promise((r) => raw.on("open", r));
-  raw.on("message", (d) => rawFrames.push(JSON.parse(String(d))));
-  raw.send(JSON.stringify({ op: "subscribe", topic: "/interop/big", fragment_size: 700 }));
-  const bigPub = new Topic({ ros: b, name: "/interop/big", messageType: "std_msgs/String" });
-  bigPub.advertise();
-  await sleep(300);
-  bigPub.publish(big);
-  await sleep(400);
-  raw.close();
-  report.fragments = {
-    equal: bigGot.length === 1 && JSON.stringify(bigGot[0]) === JSON.stringify(big),
-    raw_ops: rawFrames.map((f) => f.op), raw_sizes: rawFrames.map((f) => (f.data || "").length),
-  };
+    const big = { data: "x".repeat(5000) + "end" };
+    const bigGot = [];
+    a.on("/interop/big", (m) => bigGot.push(m.msg));
+    a.callOnConnection({ op: "subscribe", topic: "/interop/big", type: "std_msgs/String", fragment_size: 700 });
+    const raw = new WebSocket(url);
+    const rawFrames = [];
+    await new Promise((r) => raw.on("open", r));
+    raw.on("message", (d) => rawFrames.push(JSON.parse(String(d))));
+    raw.send(JSON.stringify({ op: "subscribe", topic: "/interop/big", fragment_size: 700 }));
+    const bigPub = new Topic({ ros: b, name: "/interop/big", messageType: "std_msgs/String" });
+    bigPub.advertise();
+    await sleep(300);
+    bigPub.publish(big);
+    await sleep(400);
+    raw.close();
+    report.fragments = {
+      equal: bigGot.length === 1 && JSON.stringify(bigGot[0]) === JSON.stringify(big),
+      raw_ops: rawFrames.map((f) => f.op), raw_sizes: rawFrames.map((f) => (f.data || "").length),
+    };
   }
 
   // 5. every type of /rosapi/topics_and_raw_types parses with @foxglove/rosmsg (ROS 2 syntax), and a

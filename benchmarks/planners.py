@@ -5,8 +5,10 @@ baseline): success within the time limit, runtime, sum of costs,
 lower bound, expansions and the peak memory of the process that solved it (one fresh process per run, two
 at a time on a 2-core machine). Agent counts stop growing for a planner once no scenario is solved.
 
-Run: ``python benchmarks/planners.py [--time-limit 60] [--jobs 2] [--quick]``. Prints a table; writes
-``docs/results/planners.csv`` (summary), ``planners.runs.csv`` (every run) and ``planners.json`` (machine).
+Run: ``python benchmarks/planners.py [--data DIR] [--time-limit 60] [--jobs 2] [--quick]``. The MovingAI maps and
+scenarios are read from ``--data`` or, if not given, the directory in the environment variable ``MRSCHED_MOVINGAI``.
+Prints a table; writes ``docs/results/planners.csv`` (summary), ``planners.runs.csv`` (every run) and
+``planners.json`` (machine).
 """
 
 from __future__ import annotations
@@ -14,18 +16,21 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import resource
 import statistics
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import NoReturn
 
 from rich.console import Console
 from rich.table import Table
 
 from mrsched.machine import machine_info, machine_line
 
-DATA = Path("/work/shared/data/movingai")
+ENV_DATA = "MRSCHED_MOVINGAI"
 OUT = Path(__file__).resolve().parent.parent / "docs" / "results"
 
 PLANNERS = [("cbs-plain", None), ("cbs", None), ("ecbs", 1.1), ("ecbs", 1.5)]
@@ -39,17 +44,36 @@ QUICK = {
 }
 
 
-def run_one(job: tuple[str, int, int, str, float | None, float]) -> dict:
+def data_dir(given: Path | None, maps: list[str], scens: list[int]) -> Path:
+    """The MovingAI directory (``--data`` or ``$MRSCHED_MOVINGAI``), with every file this run needs; exit 2 if not."""
+    if given is None:
+        env = os.environ.get(ENV_DATA)
+        if not env:
+            _fail(f"no MovingAI data directory: pass --data DIR or set {ENV_DATA}")
+        given = Path(env)
+    need = [given / f"{m}.map" for m in maps] + [given / f"{m}-random-{s}.scen" for m in maps for s in scens]
+    missing = [p for p in need if not p.is_file()]
+    if missing:
+        _fail(f"{missing[0]}: no such file (MovingAI data directory {given})")
+    return given
+
+
+def _fail(msg: str) -> NoReturn:
+    print(f"error: {msg}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def run_one(job: tuple[Path, str, int, int, str, float | None, float]) -> dict:
     """Solve one instance in this (fresh) process and report its statistics and peak memory."""
     from mrsched.planning.solve import solve
     from mrsched.world.movingai import read_map, read_scen
 
-    mapname, scen, agents, planner, w, limit = job
-    grid = read_map(DATA / f"{mapname}.map")
-    entries = read_scen(DATA / f"{mapname}-random-{scen}.scen", grid, agents)
+    data, mapname, scen, agents, planner, w, limit = job
+    grid = read_map(data / f"{mapname}.map")
+    entries = read_scen(data / f"{mapname}-random-{scen}.scen", grid, agents)
     t0 = time.perf_counter()
     res = solve(grid, [e.start for e in entries], [e.goal for e in entries], planner,
-                w=w or 1.0, time_limit_s=limit, max_nodes=2_000_000)
+                w=w, time_limit_s=limit, max_nodes=2_000_000)
     wall = time.perf_counter() - t0
     return {
         "map": mapname, "scen": scen, "agents": agents, "planner": planner, "w": w or "",
@@ -83,6 +107,7 @@ def summarise(runs: list[dict], limit: float) -> list[dict]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--data", type=Path, default=None, help=f"MovingAI maps and scenarios (default: ${ENV_DATA})")
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scens", type=int, nargs="+", default=[1, 2, 3])
@@ -91,6 +116,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args()
     counts = QUICK if args.quick else AGENTS
+    data = data_dir(args.data, args.maps, args.scens)
     console = Console(width=150)
     machine = machine_info()
     runs: list[dict] = []
@@ -98,7 +124,7 @@ def main() -> None:
         for m in args.maps:
             for planner, w in PLANNERS:
                 for k in counts[m][planner]:
-                    jobs = [(m, s, k, planner, w, args.time_limit) for s in args.scens]
+                    jobs = [(data, m, s, k, planner, w, args.time_limit) for s in args.scens]
                     batch = list(pool.map(run_one, jobs))
                     runs.extend(batch)
                     solved = sum(r["status"] == "solved" for r in batch)

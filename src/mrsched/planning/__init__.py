@@ -29,4 +29,15 @@ def make_planner(name: str, **options: Any) -> LifelongPlanner:
         raise InputError(f"bad options for planner {name!r}: {e}") from None
 
 
-__all__ = ["PLANNERS", "LifelongPlanner", "PlanRequest", "PlanResult", "make_planner"]
+def register_planner(name: str, cls: type[LifelongPlanner]) -> None:
+    """Make ``cls`` buildable as ``make_planner(name, **options)``; a name already registered is refused."""
+    if not isinstance(name, str) or not name or name != name.strip():
+        raise InputError(f"a planner name must be a non-empty string without spaces, got {name!r}")
+    if name in PLANNERS:
+        raise InputError(f"planner {name!r} is already registered")
+    if not (isinstance(cls, type) and issubclass(cls, LifelongPlanner)):
+        raise InputError(f"{cls!r} is not a LifelongPlanner subclass")
+    PLANNERS[name] = cls
+
+
+__all__ = ["PLANNERS", "LifelongPlanner", "PlanRequest", "PlanResult", "make_planner", "register_planner"]

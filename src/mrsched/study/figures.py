@@ -47,7 +47,7 @@ def times(tot: pd.DataFrame, path: Path) -> None:
     plt = _plt()
     labels = list(dict.fromkeys(tot.sort_values("participant_id")["participant"]))
     x = np.arange(len(labels))
-    fig, axes = plt.subplots(1, 2, figsize=(max(10.0, 1.4 * len(labels) + 3), 4.0), sharey=True)
+    fig, axes = plt.subplots(2, 1, figsize=(max(7.0, 0.7 * len(labels) + 2), 7.0), sharey=True, sharex=True)
     for ax, measure, title in ((axes[0], "own_time", "own time (decision + own robot)"),
                                (axes[1], "both_time", "time until both robots arrived")):
         for i, c in enumerate((1, 2, 3)):
@@ -57,8 +57,9 @@ def times(tot: pd.DataFrame, path: Path) -> None:
         ax.set_xticks(x, labels, rotation=30, ha="right")
         ax.set_title(title)
         ax.set_ylim(bottom=0)
-    axes[0].set_ylabel("total time over the case (s)")
-    axes[0].legend(fontsize="small")
+    for ax in axes:
+        ax.set_ylabel("total over the case (s)")
+    axes[0].legend(fontsize="small", ncol=3)
     fig.suptitle("Fig. 8: total time per participant")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

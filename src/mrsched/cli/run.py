@@ -90,6 +90,30 @@ def _next_step(planner: str, scheduler: str) -> str:
     return "--planner cbs (coordinated paths)" if planner == "astar" else "another --seed"
 
 
+def _replay(run_dir: Path, out: Path | None, fmt: str) -> None:
+    """``mrsched run --replay DIR``: rerun a saved run (no pacing) and save it like a new run."""
+    from mrsched.sim.record import read_run_record
+    from mrsched.sim.replay import replay
+
+    if not (run_dir / "run.json").exists():
+        raise InputError("no run.json here (not a saved run)", where=f"--replay {run_dir}")
+    rec = read_run_record(run_dir)
+    out = out if out is not None else run_dir / "replay"
+    check_out_dir(out)
+    console = Console(stderr=True)
+    with Progress(TextColumn("[bold]replaying"), BarColumn(), MofNCompleteColumn(), TextColumn("tasks"),
+                  TimeElapsedColumn(), console=console, transient=fmt == "json",
+                  disable=not console.is_terminal and fmt == "json") as bar:
+        job = bar.add_task("run", total=int(rec["tasks"]))
+        result = replay(run_dir, lambda done, total: bar.update(job, completed=done))
+    _save(out, result, {**rec, "replay_of": str(run_dir.resolve())})
+    if (run_dir / "commands.json").exists():
+        shutil.copy(run_dir / "commands.json", out / "commands.json")
+    if fmt == "json":
+        typer.echo(json.dumps(result.summary, ensure_ascii=False))
+    console.print(f"replayed {run_dir} into {out}/ (tasks.csv, summary.json, run.json)")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_cmd(
@@ -105,6 +129,9 @@ def register(app: typer.Typer) -> None:
             None, "--set", metavar="KEY=VALUE",
             help="Override a scenario field by its TOML path, e.g. task.arrival_rate_per_s=0.02 (repeatable)."),
         fmt: str = typer.Option("table", "--format", help="table or json (summary on stdout)."),
+        replay: Path | None = typer.Option(
+            None, "--replay", metavar="DIR",
+            help="Rerun the run saved in DIR from its records (run.json, commands.json); writes --out."),
         w: float | None = typer.Option(
             None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5); refused for planners without w."),
         time_limit: float = typer.Option(
@@ -122,6 +149,9 @@ def register(app: typer.Typer) -> None:
 
         if fmt not in ("table", "json"):
             raise InputError(f"must be table or json, got {fmt!r}", where="--format")
+        if replay is not None:
+            _replay(replay, out, fmt)
+            return
         if not (math.isfinite(time_limit) and time_limit > 0):
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
         overrides = parse_sets(sets)

@@ -54,6 +54,7 @@ from mrsched.sim.engine import Simulation
 from mrsched.sim.errors import SimulationError
 from mrsched.sim.metrics import RunResult, summarize_records, write_run
 from mrsched.sim.realtime import RealtimeRunner
+from mrsched.sim.record import run_record, write_run_record
 from mrsched.sim.view import SimView
 
 __all__ = ["STATE_TOPICS", "LiveRun", "check_speed", "host_live_run"]
@@ -213,19 +214,41 @@ class LiveRun:
             self._cond.notify_all()
         return s
 
+    # Commands that act on the run are applied between two steps (under the run lock) and logged with the
+    # simulated second before which they took effect, so ``mrsched run --replay`` applies them at the same point.
     def pin(self, drop: int, robot: int, who: str = "supervisor") -> None:
         """Serve ``robot`` next at ``drop`` (the wrapper applies it at that drop point's next service)."""
-        self.override.pin(drop, robot, who=who, t=float(self.sim.t))
-        self._log_command({"what": "pin", "drop": int(drop), "robot": int(robot), "who": who})
+        with self._cond:
+            self.override.pin(drop, robot, who=who, t=float(self.sim.t))
+            self._log_command({"what": "pin", "drop": int(drop), "robot": int(robot), "who": who})
 
     def set_order(self, drop: int, kappa: list[int], services: int | None = None, who: str = "supervisor") -> None:
-        self.override.set_order(drop, kappa, services, who=who, t=float(self.sim.t))
-        self._log_command({"what": "order", "drop": int(drop), "kappa": [int(g) for g in kappa],
-                           "services": services, "who": who})
+        with self._cond:
+            self.override.set_order(drop, kappa, services, who=who, t=float(self.sim.t))
+            self._log_command({"what": "order", "drop": int(drop), "kappa": [int(g) for g in kappa],
+                               "services": services, "who": who})
 
     def clear(self, drop: int | None = None, who: str = "supervisor") -> None:
-        self.override.clear(drop, who=who, t=float(self.sim.t))
-        self._log_command({"what": "clear", "drop": drop, "who": who})
+        with self._cond:
+            self.override.clear(drop, who=who, t=float(self.sim.t))
+            self._log_command({"what": "clear", "drop": drop, "who": who})
+
+    def operator_fault(self, kind: str, target: Any, on: bool, who: str = "supervisor") -> dict[str, Any]:
+        """Break/repair a robot, close/open a drop point, block/unblock cells (``[x, y]`` pairs) now."""
+        with self._cond:
+            if kind == "cells":
+                entry = self.sim.inject_fault("cells", list(target), on, who=who)
+            else:
+                entry = self.sim.inject_fault(kind, target, on, who=who)
+            self._log_command(dict(entry, t=float(self.sim.t)))
+            return entry
+
+    def move_task(self, task: int, robot: int, who: str = "supervisor") -> dict[str, Any]:
+        """Move a queued task to another robot of the same group."""
+        with self._cond:
+            entry = self.sim.move_task(task, robot, who=who)
+            self._log_command(dict(entry))
+            return entry
 
     def save(self, out: Path | None = None) -> Path:
         """Write the run as it stands (records, summary, overrides, commands) to ``out`` or ``run_out``."""
@@ -236,11 +259,27 @@ class LiveRun:
             result = self._result()
             commands = list(self.commands)
         write_run(target, result)
+        write_run_record(target, self._run_record(target))
         (target / "commands.json").write_text(json.dumps(commands, indent=2) + "\n")
         if not result.overrides:  # the file exists in every saved live run, empty or not
             (target / "overrides.json").write_text("[]\n")
+        if result.faults is None:
+            (target / "faults.json").write_text("[]\n")
         self.saved_to = target
         return target
+
+    def _run_record(self, target: Path) -> dict[str, Any]:
+        """run.json for ``mrsched run --replay``; a scenario given as an object is saved beside it."""
+        cfg = self.cfg
+        scenario = cfg.scenario
+        if not isinstance(scenario, str):
+            from mrsched.world.scenario import scenario_to_toml
+
+            (target / "scenario.toml").write_text(scenario_to_toml(scenario))
+            scenario = str(target / "scenario.toml")
+        return run_record(scenario=scenario, overrides={}, planner=cfg.planner, scheduler=cfg.scheduler,
+                          planner_options=cfg.planner_options, scheduler_options=cfg.scheduler_options,
+                          tasks=cfg.tasks, seed=cfg.seed, allocator=cfg.allocator, supervised=True)
 
     def _result(self) -> RunResult:
         res = self.sim.result(wall_s=self.runner.running_wall_s)
@@ -344,6 +383,7 @@ class LiveRun:
             "scheduler": messages.scheduler_msg(sc, self.override.base.name, view.scheduler, self.hide_truth),
             "metrics": messages.metrics_msg(view, t, self._running_summary(view), self._status()),
             "overrides": {"t": t, "applied": self.override.applied_overrides(), "commands": list(self.commands)},
+            "faults": messages.faults_msg(sc.grid, view, sim.fault_log() or []),
         }
 
     def _running_summary(self, view: SimView) -> dict[str, Any]:

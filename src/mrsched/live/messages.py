@@ -143,3 +143,15 @@ def metrics_msg(view: SimView, t: float, summary: JsonDict, run: JsonDict) -> Js
     return {"t": t, **{k: summary.get(k) for k in METRIC_KEYS}, "released": view.released,
             "waiting_now": sum(len(d.waiting) for d in view.drops),
             "collisions": view.counters.collisions, "fallbacks": view.counters.fallbacks, **run}
+
+
+def faults_msg(grid: Grid, view: SimView, log: Sequence[JsonDict]) -> JsonDict:
+    """``faults``: broken and slow robots, closed drop points, blocked cells (``[x, y]``) and every fault so far."""
+    return {
+        "t": float(view.t),
+        "broken": [rv.id for rv in view.robots if rv.broken],
+        "slow": [{"robot": rv.id, "every": rv.slow_every} for rv in view.robots if rv.slow_every > 1],
+        "closed_drops": [dv.id for dv in view.drops if dv.down],
+        "blocked_cells": cells_xy(grid, view.blocked_cells),
+        "log": list(log),
+    }

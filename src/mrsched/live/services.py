@@ -68,6 +68,13 @@ class SupervisorServices:
             "resume": self.resume,
             "set_speed": self.set_speed,
             "save": self.save,
+            "fault/break_robot": self.break_robot,
+            "fault/repair_robot": self.repair_robot,
+            "fault/block_cells": self.block_cells,
+            "fault/unblock_cells": self.unblock_cells,
+            "fault/close_drop": self.close_drop,
+            "fault/open_drop": self.open_drop,
+            "fault/move_task": self.move_task,
         }
 
     def install(self, hub: Hub, guard: TokenGuard, topic: Callable[[str], str]) -> None:
@@ -131,3 +138,39 @@ class SupervisorServices:
         except (InputError, OSError) as e:
             raise ServiceError(str(e)) from None
         return {"ok": True, "path": str(path)}
+
+    # -- faults (issue 10) --------------------------------------------------------------------------
+    def break_robot(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        robot = int_arg(args, "robot")
+        self._call(self.run.operator_fault, "robot", robot, True, who=who(args, ctx))
+        return self._ok()
+
+    def repair_robot(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        robot = int_arg(args, "robot")
+        self._call(self.run.operator_fault, "robot", robot, False, who=who(args, ctx))
+        return self._ok()
+
+    def block_cells(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        cells = cells_arg(args)
+        self._call(self.run.operator_fault, "cells", cells, True, who=who(args, ctx))
+        return self._ok()
+
+    def unblock_cells(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        cells = cells_arg(args)
+        self._call(self.run.operator_fault, "cells", cells, False, who=who(args, ctx))
+        return self._ok()
+
+    def close_drop(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        drop = int_arg(args, "drop")
+        self._call(self.run.operator_fault, "drop", drop, True, who=who(args, ctx))
+        return self._ok()
+
+    def open_drop(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        drop = int_arg(args, "drop")
+        self._call(self.run.operator_fault, "drop", drop, False, who=who(args, ctx))
+        return self._ok()
+
+    def move_task(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        task, robot = int_arg(args, "task"), int_arg(args, "robot")
+        self._call(self.run.move_task, task, robot, who=who(args, ctx))
+        return self._ok()

@@ -10,7 +10,7 @@ from mrsched.rosbridge.hub import Hub
 
 MIN_SPEED = 0.1
 MAX_SPEED = 1000.0  # 1×–100× is the console's range; more is accepted for tests and demos
-STATE_TOPICS = ("robots", "robots/poses", "drops", "scheduler", "metrics", "overrides")
+STATE_TOPICS = ("robots", "robots/poses", "drops", "scheduler", "metrics", "overrides", "faults")
 STATIC_TOPICS = ("map", "map/grid")
 TYPES = {
     "robots": "mrsched_msgs/FleetState",
@@ -19,6 +19,7 @@ TYPES = {
     "scheduler": "mrsched_msgs/SchedulerState",
     "metrics": "mrsched_msgs/RunMetrics",
     "overrides": "mrsched_msgs/OverrideLog",
+    "faults": "mrsched_msgs/FaultState",
     "map": "mrsched_msgs/WarehouseMap",
     "map/grid": "nav_msgs/OccupancyGrid",
 }

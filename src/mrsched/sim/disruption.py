@@ -266,7 +266,7 @@ class Disruptions:
         x, y = c
         if not (0 <= x < g.width and 0 <= y < g.height):
             raise InputError(f"cell [{x}, {y}] is off the {g.width}×{g.height} map")
-        cell = g.cell(x, y)
+        cell = y * g.width + x
         if not g.free[cell]:
             raise InputError(f"cell [{x}, {y}] is a wall")
         return cell

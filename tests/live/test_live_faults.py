@@ -1,0 +1,82 @@
+"""Operator fault commands over rosbridge: break/repair a robot, close/open a drop point, block/unblock cells,
+move a queued task; each needs the token, is logged like the overrides, saved, and replays byte-identically."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from mrsched.live.app import LiveRun
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
+from mrsched.rosbridge.hub import Hub
+from mrsched.rosbridge.server import ServerThread, create_app
+from mrsched.sim import SimConfig, tasks_csv
+from mrsched.sim.replay import replay
+
+TOKEN = "fault-test-token"
+
+
+@pytest.fixture
+def served(tmp_path):
+    made = []
+
+    def make(cfg, **kw):
+        hub = Hub()
+        run = LiveRun(hub, cfg, TokenGuard(TOKEN), run_out=tmp_path / "run", **kw)
+        srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
+        made.append((srv, run))
+        return run, srv
+
+    yield make
+    for srv, run in made:
+        run.stop()
+        srv.stop()
+
+
+def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(served):
+    run, srv = served(SimConfig(scheduler="darts", tasks=30, seed=1), speed=50, paused=True)
+    with RosbridgeClient(srv.url) as c:
+        with pytest.raises(RosbridgeError, match="token"):
+            c.call("/mrsched/fault/break_robot", {"robot": 3})
+        c.call("/mrsched/resume", {"token": TOKEN})
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not any(rv.queue for rv in run.sim.view().robots):
+            time.sleep(0.02)
+        c.call("/mrsched/pause", {"token": TOKEN})
+        busy = max(run.sim.view().robots, key=lambda r: len(r.queue))
+        assert busy.queue, "a robot should have queued tasks by now"
+        queued = list(busy.queue)
+        c.call("/mrsched/fault/break_robot", {"token": TOKEN, "robot": busy.id, "who": "op"})
+        c.call("/mrsched/fault/close_drop", {"token": TOKEN, "drop": 2})
+        c.call("/mrsched/fault/block_cells", {"token": TOKEN, "cells": [[12, 8], [12, 9]]})
+        for bad, field in (({"drop": 7}, "drop"), ({"cells": [[0, 0]]}, "wall"), ({"cells": [[99, 1]]}, "off")):
+            svc = "/mrsched/fault/close_drop" if "drop" in bad else "/mrsched/fault/block_cells"
+            with pytest.raises(RosbridgeError, match=field):
+                c.call(svc, {"token": TOKEN, **bad})
+        view = run.sim.view()
+        assert view.robots[busy.id].broken and view.drops[2].down and len(view.blocked_cells) == 2
+        for k in queued:
+            rec = run.sim.records[k]
+            assert rec.robot != busy.id and run.sim.robot_group[rec.robot] == busy.group
+        c.call("/mrsched/resume", {"token": TOKEN})
+        time.sleep(0.3)
+        c.call("/mrsched/fault/repair_robot", {"token": TOKEN, "robot": busy.id})
+        c.call("/mrsched/fault/open_drop", {"token": TOKEN, "drop": 2})
+        c.call("/mrsched/fault/unblock_cells", {"token": TOKEN, "cells": [[12, 8], [12, 9]]})
+        assert run.join(60)
+    out = run.saved_to
+    faults = json.loads((out / "faults.json").read_text())
+    assert [f["kind"] for f in faults] == ["robot", "drop", "cell"]
+    assert faults[0]["source"] == "operator" and faults[0]["who"].startswith("op@")
+    commands = json.loads((out / "commands.json").read_text())
+    whats = [c["what"] for c in commands]
+    assert whats[:2] == ["resume", "pause"] and "break_robot" in whats and "unblock_cells" in whats
+    brk = next(c for c in commands if c["what"] == "break_robot")
+    assert {r["task"] for r in brk["reallocated"]} >= set(queued)  # what the system did with its tasks
+    rows = (out / "tasks.csv").read_text().splitlines()
+    assert rows[0].endswith(",reallocations") and any(not r.endswith(",0") for r in rows[1:])
+    again = replay(out)
+    assert tasks_csv(again.records) == (out / "tasks.csv").read_text()

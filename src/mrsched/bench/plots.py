@@ -119,7 +119,10 @@ def plot_waiting_by_group(tasks: pd.DataFrame, out: Path) -> Path:
 
 
 def plot_estimates(estimates: pd.DataFrame, truth: pd.DataFrame, out: Path) -> Path | None:
-    """estimates.png: each DARTS-family scheduler's demand estimate per group over tasks (mean over seeds) vs truth.
+    """estimates.png: each DARTS-family scheduler's posterior mean per group over tasks (mean over seeds) vs truth.
+
+    The posterior means are separate per-group estimates, not a distribution: they need not sum to 1, and the
+    plot shows them as they are (not normalised) and says what they sum to.
 
     ``truth`` has columns task, group, p (the generator's probability for that task index).
     """
@@ -143,9 +146,11 @@ def plot_estimates(estimates: pd.DataFrame, truth: pd.DataFrame, out: Path) -> P
             ax.plot(m.index, m.to_numpy(), color=c, label=f"Ψ{g}")
             tr = truth[truth.group == g].sort_values("task")
             ax.plot(tr["task"], tr["p"], color=c, linestyle="--", linewidth=1)
-        ax.set_title(f"Demand estimate per group · {s} · {planner} (dashed: true p)", fontsize=9)
+        last = mean.groupby(level=0).last()
+        ax.set_title(f"Posterior mean per group · {s} · {planner} (dashed: true p)\n"
+                     f"not normalised: they sum to {float(last.sum()):.2f} at the last task", fontsize=9)
         ax.set_xlabel("task")
-    axes[0][0].set_ylabel("estimated pickup probability")
+    axes[0][0].set_ylabel("posterior mean α/(α+β) per group")
     axes[0][0].legend(fontsize=8)
     path = out / "estimates.png"
     fig.savefig(path, dpi=110)

@@ -382,3 +382,20 @@ def test_thinking_bots_make_the_same_choices_and_show_decision_time(tmp_path):
     pd.testing.assert_frame_equal(fast[cols], slow[cols])
     assert (slow["decision_time"] >= 0.02 - 0.005).all() and fast["decision_time"].median() < 0.02
     assert (slow["own_time"] >= slow["decision_time"]).all()
+
+
+def test_a_database_of_the_old_layout_is_refused_in_one_line(tmp_path, capsys):
+    old = tmp_path / "old.sqlite"
+    con = sqlite3.connect(old)  # the first layout: no schema_version, no answers table
+    con.executescript("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+                      "CREATE TABLE participants (id INTEGER PRIMARY KEY);"
+                      "CREATE TABLE sessions (id INTEGER PRIMARY KEY);"
+                      "CREATE TABLE trials (session_id INTEGER, trial INTEGER);")
+    con.close()
+    for argv in (["study", "analyze", str(old), "--out", str(tmp_path / "o")],
+                 ["study", "simulate", "--db", str(old), "--participants", "1"],
+                 ["study", "admin", "create", "--db", str(old)]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and str(old) in err[0] and ("older layout" in err[0] or "not a study" in err[0]), err
+    assert not (tmp_path / "o").exists()

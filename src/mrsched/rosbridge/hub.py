@@ -26,14 +26,14 @@ import itertools
 import logging
 import threading
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from mrsched.rosbridge.actions import ActionOps, _Action, _Goal
 from mrsched.rosbridge.connection import Connection, Subscription
 from mrsched.rosbridge.msgdefs import MessageDefinitions, packaged
-from mrsched.rosbridge.ops import TopicServiceOps
+from mrsched.rosbridge.ops import ServiceHandler, TopicServiceOps, _Service
 from mrsched.rosbridge.wire import (
     SERVER,
     JsonDict,
@@ -48,12 +48,11 @@ from mrsched.rosbridge.wire import (
     render,
 )
 
-__all__ = ["SERVER", "CallContext", "Connection", "Hub", "JsonDict", "ProtocolError", "ServiceError", "encode",
-           "norm_name", "norm_type"]
+__all__ = ["SERVER", "CallContext", "Connection", "Hub", "JsonDict", "ProtocolError", "ServiceError",
+           "ServiceHandler", "encode", "norm_name", "norm_type"]
 
 log = logging.getLogger(__name__)
 
-ServiceHandler = Callable[[JsonDict, "CallContext"], JsonDict | None | Awaitable[JsonDict | None]]
 
 
 @dataclass
@@ -80,16 +79,6 @@ class _Topic:
 
     def idle(self) -> bool:
         return not (self.advertisers or self.subscribers or self.callbacks)
-
-
-@dataclass
-class _Service:
-    name: str
-    type: str | None
-    provider: str  # SERVER or a connection id
-    spelling: str  # the provider's spelling (used when forwarding calls)
-    handler: ServiceHandler | None = None
-    threaded: bool = False
 
 
 class Hub(TopicServiceOps, ActionOps):

@@ -10,6 +10,8 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from mrsched.rosbridge.connection import Connection, SubOptions, Subscription
@@ -25,9 +27,21 @@ from mrsched.rosbridge.wire import (
 )
 
 if TYPE_CHECKING:
-    from mrsched.rosbridge.hub import Hub
+    from mrsched.rosbridge.hub import CallContext, Hub
 
 log = logging.getLogger("mrsched.rosbridge.hub")
+
+ServiceHandler = Callable[[JsonDict, "CallContext"], JsonDict | None | Awaitable[JsonDict | None]]
+
+
+@dataclass
+class _Service:
+    name: str
+    type: str | None
+    provider: str  # SERVER or a connection id
+    spelling: str  # the provider's spelling (used when forwarding calls)
+    handler: ServiceHandler | None = None
+    threaded: bool = False
 
 
 def msg_id(msg: JsonDict) -> Any:
@@ -179,8 +193,6 @@ class TopicServiceOps:
             fut.set_result((ok, values))
 
     def _op_advertise_service(self: Hub, conn: Connection, msg: JsonDict) -> None:
-        from mrsched.rosbridge.hub import _Service
-
         spelling = msg.get("service")
         name = norm_name(spelling, "service")
         old = self._services.get(name)

@@ -61,6 +61,17 @@ def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(served):
         for k in queued:
             rec = run.sim.records[k]
             assert rec.robot != busy.id and run.sim.robot_group[rec.robot] == busy.group
+        # Move a queued task to another robot of its group (and a robot of another group is refused).
+        owner = next((rv for rv in run.sim.view().robots if rv.queue and not rv.broken), None)
+        moved = None
+        if owner is not None:
+            moved = owner.queue[-1]
+            mates = [o for o in run.sim.group_robots[owner.group] if o != owner.id]
+            stranger = next(o for o in range(run.sim.n) if run.sim.robot_group[o] != owner.group)
+            with pytest.raises(RosbridgeError, match="not in group"):
+                c.call("/mrsched/fault/move_task", {"token": TOKEN, "task": moved, "robot": stranger})
+            c.call("/mrsched/fault/move_task", {"token": TOKEN, "task": moved, "robot": mates[0]})
+            assert moved in run.sim.view().robots[mates[0]].queue
         c.call("/mrsched/resume", {"token": TOKEN})
         time.sleep(0.3)
         c.call("/mrsched/fault/repair_robot", {"token": TOKEN, "robot": busy.id})
@@ -78,5 +89,7 @@ def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(served):
     assert {r["task"] for r in brk["reallocated"]} >= set(queued)  # what the system did with its tasks
     rows = (out / "tasks.csv").read_text().splitlines()
     assert rows[0].endswith(",reallocations") and any(not r.endswith(",0") for r in rows[1:])
+    if moved is not None:
+        assert any(c["what"] == "move_task" and c["task"] == moved for c in commands)
     again = replay(out)
     assert tasks_csv(again.records) == (out / "tasks.csv").read_text()

@@ -9,7 +9,8 @@ const $ = (id) => document.getElementById(id);
 
 // Everything the page knows; exposed for tests and the browser console.
 const S = (window.supervisor = {
-  ros: null, map: null, robots: [], drops: null, scheduler: null, metrics: null, overrides: null,
+  ros: null, map: null, robots: [], drops: null, scheduler: null, metrics: null, overrides: null, faults: null,
+  drag: null,
   frames: 0, messages: 0, anim: { prev: new Map(), cur: new Map(), at: 0, dur: 100 },
 });
 
@@ -88,8 +89,8 @@ function drawMap() {
   }
   const drops = S.drops ? S.drops.drops : m.drops;
   for (const d of drops) {
-    fillCells(d.base, "#222");
-    fillCells(d.bay, "#ffe9a8");
+    fillCells(d.base, d.down ? "#c62828" : "#222");
+    fillCells(d.bay, d.down ? "#ddd" : "#ffe9a8");
     const [bx, by] = d.base[0];
     label(d.name, bx, by, "#fff");
     const sv = d.serving;
@@ -99,6 +100,20 @@ function drawMap() {
       ctx.fillRect(x + cell * 0.7, top + h * (1 - sv.progress), cell * 0.25, h * sv.progress);
     }
   }
+  // Blocked cells (a spill) and the cells being dragged over: hatched red.
+  const hatch = (cells, style) => {
+    ctx.strokeStyle = style;
+    ctx.lineWidth = 2;
+    for (const [x, y] of cells) {
+      ctx.strokeRect(x * cell + 1, y * cell + 1, cell - 3, cell - 3);
+      ctx.beginPath();
+      ctx.moveTo(x * cell + 2, y * cell + cell - 2);
+      ctx.lineTo(x * cell + cell - 2, y * cell + 2);
+      ctx.stroke();
+    }
+  };
+  if (S.faults) hatch(S.faults.blocked_cells, "#c62828");
+  if (S.drag) hatch(S.drag.cells, S.drag.mode === "block" ? "#ef6c00" : "#2e7d32");
   // Robots, interpolated between the last two states.
   const a = S.anim, k = Math.min(1, (performance.now() - a.at) / a.dur);
   for (const r of S.robots) {
@@ -109,7 +124,15 @@ function drawMap() {
     ctx.arc(x * cell + cell / 2, y * cell + cell / 2, cell * 0.42, 0, 2 * Math.PI);
     ctx.fillStyle = colour(r.group);
     ctx.fill();
-    if (r.state === "serving" || r.state === "in_bay") {
+    if (r.broken) {  // a broken robot: a red ring and a cross
+      ctx.lineWidth = 3;
+      ctx.strokeStyle = "#c62828";
+      ctx.stroke();
+      const cx = x * cell + cell / 2, cy = y * cell + cell / 2, d = cell * 0.3;
+      ctx.beginPath();
+      ctx.moveTo(cx - d, cy - d); ctx.lineTo(cx + d, cy + d); ctx.moveTo(cx + d, cy - d); ctx.lineTo(cx - d, cy + d);
+      ctx.stroke();
+    } else if (r.state === "serving" || r.state === "in_bay") {
       ctx.lineWidth = 2;
       ctx.strokeStyle = r.state === "serving" ? "#000" : "#c90";
       ctx.stroke();
@@ -135,6 +158,8 @@ function onMap(m) {
   lg.replaceChildren(...m.groups.map((g) => el("span", { class: "chip" },
     el("i", { style: `background:${colour(g.id)}` }), `${g.name}: ${g.robots.map((r) => "M" + (r + 1)).join(" ")}`)));
   $("run-info").textContent = `${m.scenario} · ${m.tasks} tasks`;
+  $("fault-robot").replaceChildren(...m.robots.map((r) => el("option", { value: r.id }, `${r.name} (${gname(r.group)})`)));
+  $("fault-drop").replaceChildren(...m.drops.map((d) => el("option", { value: d.id }, d.name)));
 }
 
 function onRobots(msg) {
@@ -146,7 +171,68 @@ function onRobots(msg) {
   a.at = now;
   S.robots = msg.robots;
   S.messages++;
+  refreshMoveTask();
 }
+
+// ---------------------------------------------------------------- faults (operator)
+function refreshMoveTask() {
+  const sel = $("move-task"), keep = sel.value;
+  const opts = [];
+  for (const r of S.robots) for (const k of r.queue || []) opts.push(el("option", { value: k }, `task ${k} (M${r.id + 1})`));
+  sel.replaceChildren(...opts);
+  if ([...sel.options].some((o) => o.value === keep)) sel.value = keep;
+  const k = Number(sel.value), owner = S.robots.find((r) => (r.queue || []).includes(k));
+  const rsel = $("move-robot"), rkeep = rsel.value;
+  rsel.replaceChildren(...(owner ? S.robots.filter((r) => r.group === owner.group && r.id !== owner.id) : [])
+    .map((r) => el("option", { value: r.id }, `M${r.id + 1}`)));
+  if ([...rsel.options].some((o) => o.value === rkeep)) rsel.value = rkeep;
+}
+
+function onFaults(f) {
+  S.faults = f;
+  $("fault-summary").textContent = `${f.broken.length} broken · ${f.closed_drops.length} drop points closed · ` +
+    `${f.blocked_cells.length} cells blocked`;
+  const items = f.log.slice(-15).reverse().map((e) => el("li", { class: e.end_s === null ? "open" : "" },
+    `t=${e.t_s}${e.end_s === null ? "–" : `–${e.end_s}`} ${e.kind} ${e.target}` +
+    (e.cells ? ` (${e.cells.length} cells)` : "") + ` · ${e.source}${e.who ? " " + e.who : ""}`));
+  $("fault-log").replaceChildren(...items);
+}
+
+const robotArg = () => ({ robot: Number($("fault-robot").value) });
+const dropArg = () => ({ drop: Number($("fault-drop").value) });
+$("break-robot").addEventListener("click", () => command("fault/break_robot", robotArg()));
+$("repair-robot").addEventListener("click", () => command("fault/repair_robot", robotArg()));
+$("close-drop").addEventListener("click", () => command("fault/close_drop", dropArg()));
+$("open-drop").addEventListener("click", () => command("fault/open_drop", dropArg()));
+$("move-task").addEventListener("change", refreshMoveTask);
+$("move-task-btn").addEventListener("click", () => command("fault/move_task",
+  { task: Number($("move-task").value), robot: Number($("move-robot").value) }));
+
+function cellAt(ev) {
+  const r = $("map").getBoundingClientRect();
+  return [Math.floor((ev.clientX - r.left) / cell), Math.floor((ev.clientY - r.top) / cell)];
+}
+function freeCell([x, y]) { return S.map && y >= 0 && y < S.map.height && x >= 0 && x < S.map.width && S.map.rows[y][x] === "."; }
+$("map").addEventListener("mousedown", (ev) => {
+  const mode = document.querySelector("input[name=drag]:checked").value;
+  const c = cellAt(ev);
+  if (mode === "none") {  // a click on a robot selects it for break/repair
+    const hit = S.robots.find((r) => r.x === c[0] && r.y === c[1]);
+    if (hit) $("fault-robot").value = String(hit.id);
+    return;
+  }
+  S.drag = { mode, cells: freeCell(c) ? [c] : [] };
+});
+$("map").addEventListener("mousemove", (ev) => {
+  if (!S.drag) return;
+  const c = cellAt(ev);
+  if (freeCell(c) && !S.drag.cells.some(([x, y]) => x === c[0] && y === c[1])) S.drag.cells.push(c);
+});
+window.addEventListener("mouseup", () => {
+  const d = S.drag;
+  S.drag = null;
+  if (d && d.cells.length) command(d.mode === "block" ? "fault/block_cells" : "fault/unblock_cells", { cells: d.cells });
+});
 
 // ---------------------------------------------------------------- drop points
 function dropPanel(d) {
@@ -318,6 +404,7 @@ async function main() {
   S.ros.subscribe(`${P}/scheduler`, onScheduler, "mrsched_msgs/SchedulerState");
   S.ros.subscribe(`${P}/metrics`, onMetrics, "mrsched_msgs/RunMetrics");
   S.ros.subscribe(`${P}/overrides`, onOverrides, "mrsched_msgs/OverrideLog");
+  S.ros.subscribe(`${P}/faults`, onFaults, "mrsched_msgs/FaultState");
   requestAnimationFrame(loop);
 }
 main();

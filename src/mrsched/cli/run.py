@@ -136,6 +136,10 @@ def register(app: typer.Typer) -> None:
             None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5); refused for planners without w."),
         time_limit: float = typer.Option(
             10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
+        allocator: str = typer.Option("auction", help="Task allocator: auction or demand (docs/design.md §4)."),
+        trace: bool = typer.Option(False, "--trace", help="Also write trace.parquet: every robot's cell each second."),
+        bag: Path | None = typer.Option(
+            None, "--bag", help="Also record the run as an MCAP bag (ROS 2 messages, one per topic per second)."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
@@ -160,10 +164,16 @@ def register(app: typer.Typer) -> None:
             check_out_dir(DEFAULT_RUNS_DIR)
         else:
             check_out_dir(out)
+        if bag is not None:
+            from mrsched.bag import check_bag_path
+
+            if trace:
+                raise InputError("cannot be combined with --trace (record one or the other)", where="--bag")
+            check_bag_path(bag)
         popts = planner_options(planner, time_limit_s=time_limit, w=w)  # one builder: docs/planning.md
         sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
         cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
-                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts))
+                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts), allocator=allocator)
         sim = Simulation(cfg)  # validates everything before anything is written
         if out is None:
             out = fresh_run_dir(DEFAULT_RUNS_DIR, planner, sched_name, seed)
@@ -172,11 +182,25 @@ def register(app: typer.Typer) -> None:
                       TimeElapsedColumn(), console=console, transient=fmt == "json",
                       disable=not console.is_terminal and fmt == "json") as bar:
             job = bar.add_task("run", total=cfg.tasks)
-            result = sim.run(lambda done, total: bar.update(job, completed=done))
+            if bag is not None:
+                from mrsched.bag import record_run
+
+                result = record_run(sim, bag, lambda done, total: bar.update(job, completed=done))
+                console.print(f"recorded {bag} (MCAP: ROS 2 messages under /mrsched/ros, one per topic per second)")
+            elif trace:
+                from mrsched.sim.trace import run_traced
+
+                result, trace_frame = run_traced(sim, lambda done, total: bar.update(job, completed=done))
+            else:
+                result = sim.run(lambda done, total: bar.update(job, completed=done))
         _save(out, result, run_record(
             scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name, planner_options=popts,
             scheduler_options=dict(sched_opts), tasks=tasks, seed=seed,
             command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None))
+        if trace:
+            from mrsched.sim.trace import write_trace
+
+            write_trace(out, trace_frame)
         s = result.summary
         if fmt == "json":
             typer.echo(json.dumps(s, ensure_ascii=False))

@@ -154,3 +154,14 @@ def test_scenario_show_and_export_take_set(tmp_path):
     assert p.returncode == 0 and "arrival rate 0.01 tasks/s" in p.stdout, p.stderr
     p = mrsched("scenario", "export", "paper", "--set", "task.lod_time_s=9", "--out", "q.toml", cwd=tmp_path)
     assert p.returncode == 2 and "did you mean load_time_s" in p.stderr and not (tmp_path / "q.toml").exists()
+
+
+def test_run_json_records_the_allocator_and_replays(tmp_path):
+    p = mrsched("run", "--tasks", "15", "--allocator", "demand", "--set", "task.load_time_s=7", "--out", "a",
+                cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    rec = json.loads((tmp_path / "a" / "run.json").read_text())
+    assert rec["allocator"] == "demand" and rec["overrides"] == {"task.load_time_s": 7}
+    p = mrsched("run", "--replay", "a", "--out", "b", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "a" / "tasks.csv").read_bytes() == (tmp_path / "b" / "tasks.csv").read_bytes()

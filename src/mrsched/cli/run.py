@@ -195,7 +195,7 @@ def register(app: typer.Typer) -> None:
                 result = sim.run(lambda done, total: bar.update(job, completed=done))
         _save(out, result, run_record(
             scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name, planner_options=popts,
-            scheduler_options=dict(sched_opts), tasks=tasks, seed=seed,
+            scheduler_options=dict(sched_opts), tasks=tasks, seed=seed, allocator=allocator,
             command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None))
         if trace:
             from mrsched.sim.trace import write_trace

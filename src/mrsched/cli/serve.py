@@ -95,7 +95,7 @@ def register(app: typer.Typer) -> None:
         from mrsched.live.run_action import install_run_action
 
         install_run_action(built.hub)  # the ROS 2 action /mrsched/run (docs/rosbridge.md)
-        live = recorder = None
+        live = recorder = console_bag = None
         if scenario is not None:
             from mrsched.live.app import host_live_run
 
@@ -106,6 +106,9 @@ def register(app: typer.Typer) -> None:
                 from mrsched.live.rosview import attach_ros_view
 
                 attach_ros_view(live)  # typed ROS 2 topics under /mrsched/ros for Foxglove (docs/rosbridge.md)
+                from mrsched.live.bag_control import install_bag_control
+
+                console_bag = install_bag_control(live, built.guard, run_out)  # /mrsched/bag/start, /stop
                 if bag is not None:
                     from mrsched.bag import attach_bag
 
@@ -133,4 +136,6 @@ def register(app: typer.Typer) -> None:
                 live.stop()
             if recorder is not None:
                 typer.echo(f"mrsched serve: recorded {recorder.close()}")
+            if console_bag is not None and (done := console_bag.close()) is not None:
+                typer.echo(f"mrsched serve: recorded {done['path']}")
             built.store.close()

@@ -177,6 +177,10 @@ def test_admin_needs_the_token_and_counterbalances(make_server, hub_log):
         assert c.call("/study/admin/config", {"token": server.token})["config"]["stations"][0]["mean"] == 3.0
         csv = c.call("/study/admin/export", {"token": server.token})["csv"]
         assert csv.splitlines()[0].startswith("participant_id,participant,session_id,case_no,practice,trial")
+        files = c.call("/study/admin/export", {"token": server.token, "all": True})["files"]
+        assert sorted(files) == ["answers.csv", "codebook.md", "participants.csv", "scores.csv", "sessions.csv",
+                                 "trials.csv"]
+        assert files["participants.csv"].count("\n") == 1 + 9 and "## trials.csv" in files["codebook.md"]
 
 
 def test_config_files_and_validation(tmp_path):

@@ -177,6 +177,14 @@ def test_admin_page_needs_the_token_creates_and_exports(server):
                 page.click("#export")
             text = open(dl.value.path()).read()
             assert text.startswith("participant_id,participant,session_id,case_no,practice,trial")
+            names = []
+            page.on("download", lambda d: names.append(d.suggested_filename))
+            page.click("#export-all")
+            page.wait_for_function("document.getElementById('msg').textContent.includes('exported 6 files')")
+            page.wait_for_timeout(500)
+            assert sorted(names) == sorted(f"study-{n}" for n in ("trials.csv", "answers.csv", "scores.csv",
+                                                                   "participants.csv", "sessions.csv",
+                                                                   "codebook.md")), names
             page.screenshot(path=str(ARTIFACTS / "study-admin.png"))
         finally:
             browser.close()

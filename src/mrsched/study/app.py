@@ -393,7 +393,13 @@ class StudyApp:
             for p in self.store.participants()]}
 
     def admin_export(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        return {"csv": self.store.export_csv()}
+        """The trials as CSV (``csv``) and, with ``all: true``, every file of ``mrsched study export``."""
+        out: JsonDict = {"csv": self.store.export_csv()}
+        if args.get("all") is True:
+            from mrsched.study.export import export_texts
+
+            out["files"] = export_texts(self.store.path)
+        return out
 
     def admin_config(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         return {"config": self.cfg.to_dict()}

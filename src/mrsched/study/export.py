@@ -142,6 +142,13 @@ def codebook_markdown() -> str:
     return "\n".join(lines)
 
 
+def export_texts(db: str | Path) -> dict[str, str]:
+    """The export's files as text, {file name: content} (the admin service's answer)."""
+    out = {name: df.to_csv(index=False, lineterminator="\n") for name, df in tables(load(db)).items()}
+    out["codebook.md"] = codebook_markdown()
+    return out
+
+
 def export(db: str | Path, out: str | Path) -> dict[str, Any]:
     """Write the CSVs and ``codebook.md`` to directory ``out``; returns {file: rows}."""
     data = load(db)

@@ -1,6 +1,7 @@
 """The supervisor's warehouse in the 3-D view (warehouse3d.html) on a live run, in headless chromium with WebGL
 through SwiftShader: the map's shelves, drop points and bays are drawn where the page projects them, the robots
-move and are drawn in their group's colour, and the page only subscribes (it sends no command)."""
+move and are drawn in their group's colour, faults the operator injects show, and the page only subscribes (it
+sends no command)."""
 
 from __future__ import annotations
 
@@ -99,12 +100,34 @@ def test_warehouse3d_renders_a_live_run(live):
                 x, y = page.evaluate(f"window.warehouse3d.projectRobot({r['id']})")
                 seen += near_hue(patch(img, x, y, 1), GROUP_COLOURS[r["group"] % 8])
             assert seen >= 0.7 * len(robots), (seen, len(robots))
+
+            # faults, injected by the operator: the page shows a broken robot, a blocked cell, a closed drop point
+            free = next((x, y) for y, row in enumerate(m["rows"]) for x, ch in enumerate(row)
+                        if ch == "." and y == m["height"] // 2 and x > m["width"] // 2
+                        and all([x, y] not in d["bay"] for d in m["drops"]))
+            victim = robots[0]["id"]
+            with RosbridgeClient(srv.url) as c:
+                c.call("/mrsched/fault/break_robot", {"token": TOKEN, "robot": victim})
+                c.call("/mrsched/fault/block_cells", {"token": TOKEN, "cells": [list(free)]})
+                c.call("/mrsched/fault/close_drop", {"token": TOKEN, "drop": 1})
+            page.wait_for_function(f"(f => f && f.broken.includes({victim}) && f.blocked_cells.length === 1 && "
+                                   "f.closed_drops.includes(1))(window.warehouse3d.faults)")
+            page.wait_for_timeout(300)
+            img = png_rgb(page.screenshot(path=str(ARTIFACTS / "warehouse3d-faults.png")))
+            red = lambda c: c[0] > 150 and c[0] > c[1] + 70 and c[0] > c[2] + 70  # noqa: E731
+            assert red(patch(img, *proj(*free, 0.3), 1)), patch(img, *proj(*free, 0.3), 1)
+            x, y = page.evaluate(f"window.warehouse3d.projectRobot({victim})")
+            assert not near_hue(patch(img, x, y, 1), GROUP_COLOURS[robots[0]["group"] % 8])  # greyed
+            texts = page.evaluate("window.warehouse3d.scene.items(0).filter(i => i.billboard).length")
+            assert texts > 0 and page.evaluate(
+                "[...window.warehouse3d.scene.labels.cache.keys()].some(k => k.includes('closed'))")
             assert errors == []
         finally:
             browser.close()
     ops = {f["op"] for f in sent}
     assert ops == {"subscribe"}, ops  # read-only
-    assert {f["topic"] for f in sent} == {"/mrsched/map", "/mrsched/robots", "/mrsched/drops", "/mrsched/metrics"}
+    assert {f["topic"] for f in sent} == {"/mrsched/map", "/mrsched/robots", "/mrsched/drops", "/mrsched/faults",
+                                          "/mrsched/metrics"}
 
 
 def test_warehouse3d_in_a_fake_vr_session(live):

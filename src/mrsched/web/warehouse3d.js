@@ -1,11 +1,11 @@
 // The supervisor's warehouse in the 3-D view (and in WebXR): subscribes to the live console's topics (map,
-// robots, drops, metrics under /mrsched, or ?prefix=) and draws them with the project's WebGL renderer. Read-only:
+// robots, drops, faults, metrics under /mrsched, or ?prefix=) and draws them with the project's WebGL renderer. Read-only:
 // it sends no commands (the supervisor console, supervisor.html, does that).
 "use strict";
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
 const P = params.get("prefix") || "/mrsched";
-const W = (window.warehouse3d = { ros: null, map: null, robots: [], drops: null, metrics: null, scene: null,
+const W = (window.warehouse3d = { ros: null, map: null, robots: [], drops: null, faults: null, metrics: null, scene: null,
   frames: 0, messages: 0, lastAt: 0, dur: 0.1 });
 
 const renderer = new Renderer($("view"));
@@ -39,6 +39,7 @@ function onMap(m) {
   W.map = m;
   W.scene = new WarehouseScene(renderer, labels, m);
   if (W.drops) W.scene.drops = W.drops;
+  if (W.faults) W.scene.faults = W.faults;
   if (W.robots.length) W.scene.setRobots(W.robots, performance.now() / 1000, 0);
   $("run-info").textContent = `${m.scenario} · ${m.robots.length} robots · ${m.tasks} tasks`;
 }
@@ -53,6 +54,7 @@ function onRobots(msg) {
 }
 
 function onDrops(msg) { W.drops = msg; if (W.scene) W.scene.drops = msg; }
+function onFaults(msg) { W.faults = msg; if (W.scene) W.scene.faults = msg; }
 
 function onMetrics(m) {
   W.metrics = m;
@@ -81,6 +83,7 @@ async function main() {
   W.ros.subscribe(`${P}/map`, onMap, "mrsched_msgs/WarehouseMap");
   W.ros.subscribe(`${P}/robots`, onRobots, "mrsched_msgs/FleetState");
   W.ros.subscribe(`${P}/drops`, onDrops, "mrsched_msgs/DropState");
+  W.ros.subscribe(`${P}/faults`, onFaults, "mrsched_msgs/FaultState");
   W.ros.subscribe(`${P}/metrics`, onMetrics, "mrsched_msgs/RunMetrics");
 }
 main();

@@ -1,6 +1,7 @@
-// The supervisor's warehouse as 3-D items, from the live console's topics (map, robots, drops): floor and
-// walls, pickup shelves and cells in their group's colour, each drop point's fixed-base robot (a dark column
-// with its transfer's progress beside it) and waiting bay, and the mobile robots eased between messages.
+// The supervisor's warehouse as 3-D items, from the live console's topics (map, robots, drops, faults): floor
+// and walls, pickup shelves and cells in their group's colour, each drop point's fixed-base robot (a dark column
+// with its transfer's progress beside it) and waiting bay, the mobile robots eased between messages, and the
+// faults: broken robots greyed with a red cap, closed drop points labelled so, blocked cells as red blocks.
 // Same units as the study arena: metres in the WebXR "local" space, a table-top model in front of the eyes.
 "use strict";
 (function () {
@@ -18,6 +19,7 @@
       this.cube = renderer.mesh(Geometry.box());
       this.robots = new Map();  // id → {from, to, t0, dur, group, state}
       this.drops = null;
+      this.faults = null;
       this._build();
     }
 
@@ -52,7 +54,8 @@
       const seen = new Set();
       for (const rb of robots) {
         const old = this.robots.get(rb.id), to = [rb.x, rb.y];
-        this.robots.set(rb.id, { from: old ? this._at(old, now) : to, to, t0: now, dur, group: rb.group, state: rb.state });
+        this.robots.set(rb.id, { from: old ? this._at(old, now) : to, to, t0: now, dur, group: rb.group, state: rb.state,
+          broken: !!rb.broken });
         seen.add(rb.id);
       }
       for (const id of [...this.robots.keys()]) if (!seen.has(id)) this.robots.delete(id);
@@ -81,9 +84,11 @@
         label(p.name, this.world(x, y, 1.5 * s), 1.1 * s, { fg: "#ffffff", bg: colour(p.id) });
       }
       const drops = this.drops ? this.drops.drops : this.map.drops;
+      const f = this.faults || {}, broken = new Set(f.broken || []), closed = new Set(f.closed_drops || []);
       for (const d of drops) {
-        const [x, y] = d.base[0];
-        label(d.name, this.world(x, y, 1.8 * s), 1.1 * s, { fg: "#ffffff", bg: "rgba(34,37,42,0.9)" });
+        const [x, y] = d.base[0], shut = d.down || closed.has(d.id);
+        label(shut ? `${d.name} closed` : d.name, this.world(x, y, 1.8 * s), 1.1 * s,
+          { fg: "#ffffff", bg: shut ? "rgba(214,39,40,0.95)" : "rgba(34,37,42,0.9)" });
         const sv = d.serving;
         if (sv) {  // the transfer's progress: a bar rising beside the fixed-base robot, in the served group's colour
           const h = Math.max(0.02, sv.progress) * 2 * s;
@@ -91,9 +96,14 @@
             color: rgb(colour(sv.group)) });
         }
       }
+      for (const [x, y] of f.blocked_cells || []) {
+        out.push({ mesh: this.cube, model: M3.trs(this.world(x, y, 0.15 * s), 0, 0, [0.9 * s, 0.3 * s, 0.9 * s]), color: rgb("#d62728") });
+      }
       for (const [id, m] of this.robots) {
-        const p = this.robotPos(id, now), col = rgb(colour(m.group));
+        const p = this.robotPos(id, now), off = broken.has(id) || m.broken;
+        const col = off ? mix(rgb(colour(m.group)), rgb("#808080"), 0.75) : rgb(colour(m.group));
         out.push({ mesh: this.cube, model: M3.trs(p, 0, 0, [0.72 * s, 0.5 * s, 0.72 * s]), color: col });
+        if (off) out.push({ mesh: this.cube, model: M3.trs(M3.add(p, [0, 0.3 * s, 0]), 0, 0, [0.5 * s, 0.1 * s, 0.5 * s]), color: rgb("#d62728") });
         if (m.state === "serving" || m.state === "in_bay") {  // a marker on robots at a drop point
           out.push({ mesh: this.cube, model: M3.trs(M3.add(p, [0, 0.32 * s, 0]), 0, 0, [0.3 * s, 0.14 * s, 0.3 * s]),
             color: rgb(m.state === "serving" ? "#111111" : "#cc9900") });

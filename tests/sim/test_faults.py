@@ -109,11 +109,11 @@ def test_a_drop_point_down_serves_nobody_and_tells_the_scheduler():
         def on_drop_status(self, drop, up, t):
             self.told.append((drop, up, t))
 
+    from mrsched.sim import SimConfig, Simulation
+
     sched = Told()
     sc = paper_with(faults={"events": [{"t_s": 300, "kind": "drop", "target": "D2", "duration_s": 500}]})
-    sim = make(sc, tasks=60, seed=4)
-    sim.scheduler = sched
-    sched.reset(sim.ctx, __import__("numpy").random.default_rng(0))
+    sim = Simulation(SimConfig(scenario=sc, tasks=60, seed=4), scheduler=sched)
     res = run_watched(sim)
     _check_done(res)
     assert sched.told == [(1, False, 300.0), (1, True, 800.0)]

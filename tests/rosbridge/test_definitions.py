@@ -159,3 +159,12 @@ def test_cbor_raw_without_a_definition_falls_back_to_cbor_and_says_so_once(serve
     assert [m["msg"] for m in got] == [{"i": 0}, {"i": 1}, {"i": 2}]
     warnings = [r.getMessage() for r in hub_log.records if "instead of cbor-raw" in r.getMessage()]
     assert len(warnings) == 1 and "/untyped/state" in warnings[0]
+
+
+def test_a_ros1_time_is_taken_on_a_typed_topic():
+    """roslibpy's Header/Time send {secs, nsecs}; a typed topic takes them as ROS 2's {sec, nanosec}."""
+    defs = packaged()
+    got = defs.conform("std_msgs/Header", {"stamp": {"secs": 3, "nsecs": 4}, "frame_id": "base"})
+    assert got == {"stamp": {"sec": 3, "nanosec": 4}, "frame_id": "base"}
+    with pytest.raises(ProtocolError, match="no field 'bogus'"):
+        defs.conform("std_msgs/Header", {"stamp": {"secs": 3, "bogus": 1}})

@@ -6,7 +6,8 @@ definition. It gives what rosapi gives: the full definition text with its depend
 80 ``=``, ``MSG: pkg/Name`` and its text) and per-type field tables (``/rosapi/message_details``). It also
 *conforms* a JSON message to its definition (exactly the defined fields; absent or ``null`` fields get their
 defaults; a wrong type or an unknown field is refused), as rosbridge_suite does when it fills a ROS message from
-JSON, and encodes messages as ROS 2 CDR (with ``mcap_ros2``) for ``cbor-raw`` subscribers and bags.
+JSON (a time may come in ROS 1's ``{secs, nsecs}`` spelling, which roslibpy sends). And it encodes messages as
+ROS 2 CDR (with ``mcap_ros2``) for ``cbor-raw`` subscribers and bags.
 
 The definitions of the package live as files in ``mrsched/msgs/<pkg>/msg/<Name>.msg`` (a data directory,
 found as a resource: no other mrsched module is imported).
@@ -34,6 +35,7 @@ FLOATS = ("float32", "float64")
 STRINGS = ("string", "wstring")
 BUILTINS = frozenset((*INT_RANGES, *FLOATS, *STRINGS, "bool"))
 SEPARATOR = "=" * 80
+TIME_TYPES = ("builtin_interfaces/Time", "builtin_interfaces/Duration")  # also take ROS 1's {secs, nsecs}
 _STRING_CONST = re.compile(r"^\s*w?string(?:<=\d+)?\s+\w+\s*=")  # its value runs to the line's end, '#' included
 _FIELD = re.compile(r"^(?P<type>[A-Za-z][\w/]*(?:<=\d+)?)(?P<array>\[(?:<=)?\d*\])?\s+(?P<name>[A-Za-z]\w*)"
                     r"(?:\s*=\s*(?P<const>.+?)|\s+(?P<default>\S.*?))?\s*$")
@@ -242,6 +244,9 @@ class MessageDefinitions:
         # ``where`` is a path kept as nested tuples and spelled out only for an error message
         if not isinstance(msg, dict):
             raise ProtocolError(f"{_path(where)}: expected an object ({d.name}), got {type(msg).__name__}")
+        if d.name in TIME_TYPES and ("secs" in msg or "nsecs" in msg):  # ROS 1 spelling, as roslibpy's Time
+            msg = {"sec": msg.get("secs", msg.get("sec")), "nanosec": msg.get("nsecs", msg.get("nanosec")),
+                   **{k: v for k, v in msg.items() if k not in ("secs", "nsecs", "sec", "nanosec")}}
         names = d.names
         if len(msg) > len(names) or any(k not in names for k in msg):
             extra = next(k for k in msg if k not in names)

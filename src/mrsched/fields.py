@@ -29,7 +29,8 @@ def unknown_field(key: str, known: Iterable[str], where: str | None, path: str =
     hint = nearest(key, known)
     tail = f" (did you mean {hint}?)" if hint else f" (known: {', '.join(sorted(known))})"
     err = InputError(f"unknown field {key!r}{tail}", where=where)
-    err.field = path or key  # type: ignore[attr-defined]
+    if path:
+        err.field = path  # type: ignore[attr-defined]
     return err
 
 

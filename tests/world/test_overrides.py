@@ -103,3 +103,12 @@ def test_unknown_or_mistyped_fields_in_a_file(tmp_path, mutate, needle):
     with pytest.raises(InputError) as e:
         load_scenario_file(f)
     assert str(e.value).startswith(str(f)) and needle in str(e.value), str(e.value)
+
+
+def test_execution_and_faults_tables_take_overrides_and_suggest_keys():
+    sc = load_scenario("paper", {"execution.delay_prob": 0.05})
+    assert sc.execution.delay_prob == 0.05
+    for key, hint in (("execution.delay_prb", "delay_prob"), ("faults.robot_mtbf", "robot_mtbf_s")):
+        with pytest.raises(InputError) as e:
+            load_scenario("paper", {key: 1})
+        assert str(e.value).startswith(f"--set {key}=1: unknown field") and f"did you mean {hint}?" in str(e.value)

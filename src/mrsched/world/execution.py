@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from mrsched.errors import InputError
+from mrsched.fields import unknown_field
 
 EXECUTION_FIELDS = ("delay_prob", "transfer_time", "load_time", "planning_latency_s_per_kexp", "replan_delay_s")
 FAULT_FIELDS = ("robot_mtbf_s", "robot_mttr_s", "drop_mtbf_s", "drop_mttr_s", "carried_load", "events")
@@ -130,8 +131,8 @@ class FaultSpec:
 # --- parsing --------------------------------------------------------------------------------------------------
 def _unknown(table: Mapping[str, Any], known: tuple[str, ...], where: str) -> None:
     for key in table:
-        if key not in known:
-            raise InputError(f"unknown field {key!r}; known: {', '.join(known)}", where=f"{where}.{key}")
+        if key not in known:  # with the nearest known field (mrsched.fields), as every other table
+            raise unknown_field(str(key), known, f"{where}.{key}")
 
 
 def _number(raw: Any, where: str, *, lo: float = 0.0, hi: float = math.inf, lo_open: bool = False) -> float:

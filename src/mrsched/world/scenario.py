@@ -181,7 +181,7 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
 # --- TOML ---------------------------------------------------------------------------------------------
 #: The fields each table knows; any other key is refused with the nearest known one (mrsched.fields).
 #: Extend these when a table gains a field.
-TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups"]
+TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups", "execution", "faults"]
 MAP_FIELDS = ["file", "rows"]
 TASK_FIELDS = ["arrival_rate_per_s", "service_time_s", "load_time_s", "p", "drop_table", "shift"]
 SHIFT_FIELDS = ["after_tasks", "p"]

@@ -11,7 +11,7 @@ from rich.table import Table
 
 from mrsched.errors import InputError
 
-PLANNER_CHOICES = ("prioritized", "cbs", "ecbs")
+PLANNER_CHOICES = ("prioritized", "cbs", "ecbs", "pibt", "lacam")
 
 
 def register(app: typer.Typer) -> None:
@@ -20,7 +20,7 @@ def register(app: typer.Typer) -> None:
         map_file: Path = typer.Option(..., "--map", help="MovingAI .map file."),
         scen_file: Path = typer.Option(..., "--scen", help="MovingAI .scen file (the first N rows are used)."),
         agents: int | None = typer.Option(None, "--agents", help="Number of agents N (default: every row)."),
-        planner: str = typer.Option("cbs", "--planner", help="prioritized, cbs or ecbs."),
+        planner: str = typer.Option("cbs", "--planner", help="prioritized, cbs, ecbs, pibt or lacam."),
         w: float | None = typer.Option(None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5; ecbs only)."),
         time_limit: float = typer.Option(60.0, "--time-limit", help="Deadline in seconds."),
         max_nodes: int = typer.Option(1_000_000, "--max-nodes", help="High-level node budget."),

@@ -6,9 +6,11 @@ from typing import Any
 
 from mrsched.errors import InputError
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
+from mrsched.planning.pibt import PIBTPlanner
 from mrsched.planning.planners import AStarPlanner, CBSPlanner, ECBSPlanner
 
-PLANNERS: dict[str, type[LifelongPlanner]] = {"astar": AStarPlanner, "cbs": CBSPlanner, "ecbs": ECBSPlanner}
+PLANNERS: dict[str, type[LifelongPlanner]] = {"astar": AStarPlanner, "cbs": CBSPlanner, "ecbs": ECBSPlanner,
+                                              "pibt": PIBTPlanner}
 
 
 def make_planner(name: str, **options: Any) -> LifelongPlanner:

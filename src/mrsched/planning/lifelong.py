@@ -43,6 +43,7 @@ class LifelongPlanner(ABC):
 
     name: str = "base"
     coordinated: bool = True  # False: robots plan alone and conflicts are resolved at execution
+    replan_every: int = 0  # k >= 1: also called for every moving robot every k steps (windowed: pibt, wecbs)
 
     @abstractmethod
     def plan(self, req: PlanRequest) -> PlanResult:

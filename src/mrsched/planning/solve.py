@@ -6,6 +6,8 @@ import time
 
 from mrsched.planning.cbs import MAPFResult, cbs, ecbs
 from mrsched.planning.conflicts import validate
+from mrsched.planning.lacam import lacam_solve
+from mrsched.planning.pibt import pibt_solve
 from mrsched.planning.planners import prioritized_fallback
 from mrsched.planning.space import Domain
 from mrsched.types import Cell, Deadline, Status
@@ -13,7 +15,7 @@ from mrsched.world.grid import Grid
 
 #: One-shot planners. ``prioritized`` is prioritized planning (it was called ``astar`` here, which in lifelong
 #: use means independent A*; the old name is refused with a pointer to the new one).
-ONE_SHOT = ("prioritized", "cbs", "ecbs", "cbs-plain")
+ONE_SHOT = ("prioritized", "cbs", "ecbs", "cbs-plain", "pibt", "lacam")
 PLAIN = {"prioritize": False, "bypass": False, "heuristic": False, "target_reasoning": False}
 
 
@@ -60,7 +62,7 @@ def solve(
     max_nodes: int = 1_000_000,
     max_expansions: int = 200_000_000,
 ) -> MAPFResult:
-    """Solve one instance with ``prioritized``, ``cbs``, ``ecbs`` or ``cbs-plain``; validated.
+    """Solve one instance with ``prioritized``, ``cbs``, ``ecbs``, ``cbs-plain``, ``pibt`` or ``lacam``; validated.
 
     ``cbs-plain`` is CBS without its improvements (Sharon et al. 2015 as published; CAT tie-breaking kept),
     the baseline the benchmark compares against. ``w`` is ECBS's bound (1.5 when not given) and is refused for
@@ -73,7 +75,11 @@ def solve(
         raise ValueError(f"w applies to ecbs only, not {planner}")
     dom = Domain(grid)
     deadline = Deadline(time_limit_s)
-    if planner == "prioritized":
+    if planner == "pibt":
+        res = pibt_solve(grid, starts, goals, deadline=deadline)
+    elif planner == "lacam":
+        res = lacam_solve(grid, starts, goals, deadline=deadline, max_nodes=max_nodes)
+    elif planner == "prioritized":
         res = prioritized(dom, starts, goals, deadline)
     elif planner == "cbs":
         res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions)

@@ -319,6 +319,9 @@ class Simulation(Disruptions):
         if self._replan_all:  # a fault changed the map or the fleet: everyone moving plans again
             self._changed |= moving_set
             self._replan_all = False
+        every = self.planner.replan_every
+        if every and self.t % every == 0:  # a windowed planner plans only a few steps ahead
+            self._changed |= moving_set
         changed, stuck = self._changed & moving_set, self._stuck & moving_set
         self._changed, self._stuck = set(), set()
         if not changed and not stuck:

@@ -5,7 +5,7 @@ Usage: ``python benchmarks/paper.py [--seeds 0-29] [--tasks 200] [--out docs/res
 Each grid is one ``mrsched bench`` call, so its tables.md records the machine and the wall time:
 
 - ``OUT/``: planners (astar, cbs, ecbs: whatever is registered) × fcfs, rm, mi, darts — the paper's 12 cells;
-- ``OUT/variants/``: the other readings (docs/design.md): ``rm:period=observed``, ``darts:scope=drop``,
+- ``OUT/variants/``: astar × the other readings (docs/design.md): ``rm:period=observed``, ``darts:scope=drop``,
   ``darts:lookahead=30`` beside today's ``rm`` and ``darts``, and fcfs;
 - ``OUT/allocation/``: astar × the four schedulers with ``--allocator demand`` (compare with ``OUT/``, same seeds);
 - ``OUT/ablation/``: darts against the full-information estimator (darts-full) and the oracle (true demand);
@@ -23,7 +23,8 @@ from mrsched.cli import main
 
 GRIDS = (  # (directory, scenario, schedulers, extra bench arguments)
     ("", "paper", "fcfs,rm,mi,darts", ()),
-    ("variants", "paper", "fcfs,rm,rm:period=observed,darts,darts:scope=drop,darts:lookahead=30", ()),
+    ("variants", "paper", "fcfs,rm,rm:period=observed,darts,darts:scope=drop,darts:lookahead=30",
+     ("--planners", "astar")),
     ("allocation", "paper", "fcfs,rm,mi,darts", ("--allocator", "demand", "--planners", "astar")),
     ("ablation", "paper", "darts,darts-full,oracle", ()),
     ("shift", "paper-shift",

@@ -64,7 +64,8 @@ def run(argv: list[str] | None = None) -> int:
         pd.concat(points.values(), ignore_index=True).to_csv(args.out / "points.csv", index=False)
         m = machine_info()
         head = ["# Paired Δ DAPI (DARTS − baseline) per sweep point", "",
-                f"astar, {args.tasks} tasks per run, seeds {args.seeds}. ρ: the busiest drop point's transfer "
+                f"astar, {args.tasks} tasks per run; the seeds of each point are the n of its wins column (each "
+                "sweep's tables.md gives its command). ρ: the busiest drop point's transfer "
                 "time / makespan, mean over the runs of that point. Δ: mean paired difference over seeds with its 95 % "
                 "CI; p: paired t-test; wins: seeds where DARTS is lower; MDE: smallest difference the seeds detect "
                 "(80 % power, 5 % level).", "",

@@ -39,3 +39,16 @@ def test_any_table_is_written_even_without_comments():
     data = {"name": "x", "extra": {"k": 1, "deep": {"v": [1, 2, 3]}, "events": [{"t_s": 5, "kind": "a"}]},
             "cells": [{"from": [0, 0], "to": [2, 3]}]}
     assert tomllib.loads(dict_to_toml(data)) == data
+
+
+def test_execution_and_faults_are_exported_with_comments(tmp_path):
+    from mrsched.world.builtin import load_scenario
+
+    sc = load_scenario("paper", {"execution.delay_prob": 0.1, "faults.robot_mtbf_s": 3600, "faults.robot_mttr_s": 300,
+                                 "faults.events": [{"t_s": 600, "kind": "robot", "target": "M3", "duration_s": 300}]})
+    text = scenario_to_toml_text(sc)
+    for path in ("execution.delay_prob", "faults.robot_mtbf_s", "faults.events.kind"):
+        assert COMMENTS[path] in text, path
+    f = tmp_path / "f.toml"
+    f.write_text(text)
+    assert scenario_to_dict(load_scenario_file(f)) == scenario_to_dict(sc)

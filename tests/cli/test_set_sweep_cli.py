@@ -165,3 +165,11 @@ def test_run_json_records_the_allocator_and_replays(tmp_path):
     p = mrsched("run", "--replay", "a", "--out", "b", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "a" / "tasks.csv").read_bytes() == (tmp_path / "b" / "tasks.csv").read_bytes()
+
+
+def test_run_explains_fault_metrics_only_when_something_went_wrong(tmp_path):
+    p = mrsched("run", "--tasks", "15", "--set", "execution.delay_prob=0.2", "--out", "a", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "delayed moves" in p.stdout and "moves that failed by chance" in p.stdout and "tasks lost" in p.stdout
+    p = mrsched("run", "--tasks", "15", "--out", "b", cwd=tmp_path)
+    assert p.returncode == 0 and "delayed moves" not in p.stdout

@@ -42,7 +42,21 @@ LEGEND = {
     "blocked_moves": "moves refused because the next cell was taken (robots in each other's way)",
     "fallbacks": "planner calls that ran out of budget and fell back to prioritized planning",
     "wall_s": "real time the run took on this machine (everything else is simulated time)",
+    # Shown only when the scenario's [execution] or [faults] make something go wrong (docs/faults.md):
+    "delayed_moves": "moves that failed by chance ([execution] delay_prob): the robot stayed",
+    "robot_faults": "mobile-robot breakdowns",
+    "drop_faults": "fixed-base robot breakdowns",
+    "reallocations": "tasks re-auctioned after their robot broke down",
+    "downtime_s": "robot and fixed-base robot seconds spent broken",
+    "mean_fault_wait_s": "per task, seconds lost to faults (its robot or drop point down)",
+    "tasks_lost": "tasks neither done nor held by a robot; always 0",
 }
+#: Rows of an imperfect world, shown when any of them is not 0.
+FAULT_ROWS = (
+    ("delayed_moves", "delayed moves"), ("robot_faults", "robot faults"), ("drop_faults", "drop-point faults"),
+    ("reallocations", "reallocations"), ("downtime_s", "downtime (s)"), ("mean_fault_wait_s", "mean fault wait (s)"),
+    ("tasks_lost", "tasks lost"),
+)
 DEFAULT_RUNS_DIR = Path("runs")
 
 
@@ -209,13 +223,14 @@ def register(app: typer.Typer) -> None:
         table = Table(title=f"{s['scenario']} · {s['planner']} · {s['scheduler']} · seed {s['seed']}")
         table.add_column("metric")
         table.add_column("value", justify="right")
-        for key, label in SUMMARY_ROWS:
+        rows = SUMMARY_ROWS + (FAULT_ROWS if any(s.get(k) for k, _ in FAULT_ROWS) else ())
+        for key, label in rows:
             if key in s:
                 table.add_row(label, f"{s[key]:,.2f}" if isinstance(s[key], float) else str(s[key]))
         con = Console()
         con.print(table)
-        width = max(len(label) for key, label in SUMMARY_ROWS if key in LEGEND)
-        for key, label in SUMMARY_ROWS:
+        width = max(len(label) for key, label in rows if key in LEGEND)
+        for key, label in rows:
             if key in s and key in LEGEND:
                 con.print(f"  {label:<{width}}  {LEGEND[key]}", highlight=False, markup=False, soft_wrap=True)
         for line in ("Lower is better for every time (s); compare schedulers on the same seed (docs/design.md §2).",

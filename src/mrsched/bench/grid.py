@@ -68,6 +68,7 @@ class RunSpec:
     overrides: tuple[tuple[str, Any], ...] = ()
     #: The swept keys of ``overrides`` and their values here: one summary.csv column each.
     sweep: tuple[tuple[str, Any], ...] = ()
+    allocator: str = "auction"  # docs/design.md §4
 
 
 @dataclass
@@ -82,6 +83,7 @@ class ExperimentGrid:
     planner_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     overrides: dict[str, Any] = field(default_factory=dict)  # --set, applied to every run
     sweep: dict[str, list[Any]] = field(default_factory=dict)  # --sweep axes, in the order given
+    allocator: str = "auction"  # --allocator, for every run
 
     def sweep_points(self) -> list[tuple[tuple[str, Any], ...]]:
         """Every combination of the swept values (one empty point without a sweep), first axis slowest."""
@@ -114,7 +116,7 @@ class ExperimentGrid:
         """planner × scheduler × sweep point × seed, seeds innermost."""
         return [
             RunSpec(self.scenario, p, s, seed, self.tasks, tuple(sorted(self.planner_options.get(p, {}).items())),
-                    tuple({**self.overrides, **dict(point)}.items()), point)
+                    tuple({**self.overrides, **dict(point)}.items()), point, self.allocator)
             for p in self.planners for s in self.schedulers for point in self.sweep_points() for seed in self.seeds
         ]
 
@@ -187,6 +189,7 @@ def make_grid(
     w: float | None = None,
     sets: list[str] | None = None,
     sweeps: list[str] | None = None,
+    allocator: str = "auction",
 ) -> ExperimentGrid:
     """Parse and validate every name and value of a grid before anything runs; InputError on the first problem.
 
@@ -196,6 +199,7 @@ def make_grid(
     from mrsched.planning import PLANNERS, make_planner
     from mrsched.planning.options import grid_planner_options
     from mrsched.scheduling import make_scheduler
+    from mrsched.tasks.allocation import check_allocator
     from mrsched.world.builtin import load_scenario
 
     if not isinstance(tasks, int) or isinstance(tasks, bool) or tasks < 1:
@@ -242,7 +246,8 @@ def make_grid(
     if not seed_list or any(not isinstance(s, int) or s < 0 for s in seed_list):
         raise InputError(f"seeds must be non-negative integers, got {seeds!r}", where="--seeds")
     return ExperimentGrid(scenario=scenario, planners=_dedup(plist), schedulers=_dedup(specs), seeds=seed_list,
-                tasks=tasks, planner_options=popts, overrides=overrides, sweep=sweep)
+                tasks=tasks, planner_options=popts, overrides=overrides, sweep=sweep,
+                allocator=check_allocator(allocator))
 
 
 def _check_point(scenario: str, overrides: dict[str, Any], key: str, value: Any) -> None:
@@ -284,11 +289,11 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     scenario = load_scenario(spec.scenario, dict(spec.overrides)) if spec.overrides else spec.scenario
     cfg = SimConfig(scenario=scenario, planner=spec.planner, scheduler=spec.scheduler.name, tasks=spec.tasks,
                     seed=spec.seed, planner_options=dict(spec.planner_options),
-                    scheduler_options=spec.scheduler.options_dict)
+                    scheduler_options=spec.scheduler.options_dict, allocator=spec.allocator)
     res = run(cfg)
     ident = {"planner": spec.planner, "scheduler": spec.scheduler.label, "seed": spec.seed,
              "scenario": spec.scenario, **{k: _cell_value(v) for k, v in spec.sweep}}
-    summary = {**res.summary, **ident}
+    summary = {**res.summary, **ident, "allocator": spec.allocator}
     rows = [{**ident, **task_row(rec)} for rec in res.records]
     estimates = [
         {**ident, "t": e["t"], "task": e["task"], "group": g + 1, "estimate": float(v)}

@@ -39,6 +39,7 @@ def register(app: typer.Typer) -> None:
             None, "--sweep", metavar="KEY=V1,V2,...",
             help="Add an axis to the grid: run every value of a scenario field, e.g. "
                  "task.arrival_rate_per_s=0.02,0.03 (repeatable; summary.csv gets a column per key)."),
+        allocator: str = typer.Option("auction", help="Task allocator for every run: auction or demand."),
     ) -> None:
         """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""
         from mrsched.bench import make_grid, run_grid, write_outputs
@@ -49,7 +50,7 @@ def register(app: typer.Typer) -> None:
         from mrsched.world.overrides import format_value
 
         grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
-                         time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps)
+                         time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps, allocator=allocator)
         n_workers = check_executor(executor, workers, address)
         check_out_dir(out)
         specs = grid.runs()
@@ -75,7 +76,7 @@ def register(app: typer.Typer) -> None:
             res = run_grid(grid, executor, n_workers, address, done)
         meta = {"command": "mrsched bench " + _args_text(scenario, planners, schedulers, seeds, tasks, executor,
                                                           n_workers, sets, sweeps),
-                "executor": f"{executor}, {n_workers} workers"}
+                "executor": f"{executor}, {n_workers} workers", "allocator": grid.allocator}
         if grid.overrides:
             meta["overrides"] = ", ".join(f"{k}={format_value(v)}" for k, v in grid.overrides.items())
         if grid.sweep:

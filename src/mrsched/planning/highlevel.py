@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mrsched.planning.conflicts import EDGE, VERTEX, Conflict, all_conflicts, pair_conflicts
-from mrsched.planning.lowlevel import ConflictTable, SearchResult
+from mrsched.planning.lowlevel import ConflictTable, SearchResult, conflict_table
 from mrsched.planning.space import EMPTY, AgentSpace, Constraints, Domain
 from mrsched.types import Cell, Deadline, Status
 
@@ -99,7 +99,7 @@ class HighLevel:
 
     def _cat(self, paths: list[list[Cell]]) -> ConflictTable:
         """The conflict table of a node's paths, built once per expansion and shared by its children."""
-        cat = ConflictTable(self.dom.n)
+        cat = conflict_table(self.dom.n)
         for p in paths:
             if p:
                 cat.add(p)
@@ -201,7 +201,7 @@ class HighLevel:
         root.cons = [EMPTY] * self.k
         root.lbs = [0] * self.k
         # plan agents one by one, each avoiding the already-planned ones when it is free to (CAT)
-        cat = ConflictTable(self.dom.n)
+        cat = conflict_table(self.dom.n)
         for i in range(self.k):
             res = self._low(i, EMPTY, cat)
             if res.path is None:

@@ -15,9 +15,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from heapq import heappop, heappush
+from typing import Any
 
+from mrsched.planning import engine
 from mrsched.planning.space import INF, AgentSpace
 from mrsched.types import Cell, Deadline, Status
+
+#: The native engine's status codes (src/mrsched/planning/native/lowlevel.cpp).
+_STATUS = (Status.SOLVED, Status.INFEASIBLE, Status.EXPANSION_BUDGET, Status.TIMEOUT)
 
 
 class ConflictTable:
@@ -69,6 +74,35 @@ class ConflictTable:
         return c
 
 
+def conflict_table(n: int) -> Any:
+    """An empty conflict table for ``n`` cells, of the engine in use (both have ``add`` and ``count``)."""
+    nat = engine.native()
+    return nat.NativeCAT(n) if nat is not None else ConflictTable(n)
+
+
+def _native_cat(nat: Any, cat: Any) -> Any:
+    if cat is None or not isinstance(cat, ConflictTable):
+        return cat
+    out = nat.NativeCAT(cat.n)  # a pure-Python table handed to the native engine: copy it once
+    out.load(cat.vertex, cat.edge, cat.hold)
+    return out
+
+
+def _native_search(nat: Any, space: AgentSpace, w: float | None, cat: Any, max_expansions: int,
+                   deadline: Deadline | None) -> SearchResult:
+    """Run the native twin of :func:`astar` (``w=None``) or :func:`focal_astar` on the same space."""
+    c = space.cons
+    args = (engine.native_domain(space.dom), space.start, space.goal, list(c.vertex), list(c.edge),
+            list(c.block_from.items()), space.goal_min_t, space.t_static)
+    dl = -1.0 if deadline is None or deadline.seconds is None else deadline.remaining()
+    ncat = _native_cat(nat, cat)
+    if w is None:
+        st, path, cost, lb, expanded, _bytes = nat.astar(*args, ncat, max_expansions, dl)
+    else:
+        st, path, cost, lb, expanded, _bytes = nat.focal_astar(*args, float(w), ncat, max_expansions, dl)
+    return SearchResult(_STATUS[st], path, cost, lb, expanded)
+
+
 @dataclass
 class SearchResult:
     """A low-level result: the path (``None`` unless solved), its cost, a lower bound, and expansions."""
@@ -101,6 +135,9 @@ def astar(
     deadline: Deadline | None = None,
 ) -> SearchResult:
     """Optimal space-time A*; ties on ``f`` go to fewer conflicts in ``cat`` (if given), then larger ``t``."""
+    nat = engine.native()
+    if nat is not None:
+        return _native_search(nat, space, None, cat, max_expansions, deadline)
     if _trivial_infeasible(space):
         return SearchResult(Status.INFEASIBLE, None, -1, INF, 0)
     n = space.dom.n
@@ -156,6 +193,9 @@ def focal_astar(
     deadline: Deadline | None = None,
 ) -> SearchResult:
     """Bounded-suboptimal focal A*: cost ``<= w * lb`` where ``lb`` is the minimum ``f`` over OPEN."""
+    nat = engine.native()
+    if nat is not None:
+        return _native_search(nat, space, w, cat, max_expansions, deadline)
     if _trivial_infeasible(space):
         return SearchResult(Status.INFEASIBLE, None, -1, INF, 0)
     n = space.dom.n

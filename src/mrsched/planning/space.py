@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable
 
+from mrsched.planning import engine
 from mrsched.types import Cell
 from mrsched.world.grid import Grid
 
@@ -25,7 +26,7 @@ INF = 1 << 60
 class Domain:
     """A grid with extra permanently blocked cells, free 4-neighbours and cached BFS distances (lists)."""
 
-    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist")
+    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist", "_native")
 
     def __init__(self, grid: Grid, obstacles: Iterable[Cell] = ()) -> None:
         self.grid = grid
@@ -40,6 +41,7 @@ class Domain:
         #: ``moves[c]``: the cells an agent at ``c`` may be at one step later (its free neighbours, then ``c``).
         self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
         self._dist: dict[Cell, list[int]] = {}
+        self._native = None  # the native engine's twin (engine.native_domain), built on first use
 
     def vertex_key(self, t: int, c: Cell) -> int:
         """The space-time vertex ``(c, t)`` as one int."""
@@ -55,6 +57,8 @@ class Domain:
     def dist(self, goal: Cell) -> list[int]:
         """Shortest 4-connected distance to ``goal`` avoiding obstacles (``INF`` where unreachable)."""
         table = self._dist.get(goal)
+        if table is None and engine.native() is not None:
+            table = self._dist[goal] = engine.native_domain(self).dist(goal)  # the same BFS, compiled
         if table is None:
             table = [INF] * self.n
             if self.is_free(goal):
@@ -180,13 +184,12 @@ class AgentSpace:
     means infeasible).
     """
 
-    __slots__ = ("dom", "start", "goal", "h", "cons", "goal_min_t", "t_static")
+    __slots__ = ("dom", "start", "goal", "cons", "goal_min_t", "t_static")
 
     def __init__(self, dom: Domain, start: Cell, goal: Cell, cons: Constraints = EMPTY) -> None:
         self.dom = dom
         self.start = start
         self.goal = goal
-        self.h = dom.dist(goal)
         self.cons = cons
         n = dom.n
         gmin = cons.min_arrival
@@ -208,6 +211,11 @@ class AgentSpace:
                 gmin = INF  # the agent may never rest at its goal: infeasible
         self.goal_min_t = gmin
         self.t_static = tmax + 1
+
+    @property
+    def h(self) -> list[int]:
+        """The heuristic: distances to the goal (the domain's cached BFS table)."""
+        return self.dom.dist(self.goal)
 
     def successors(self, c: Cell, t1: int) -> list[Cell] | tuple[Cell, ...]:
         """The cells the agent may be at at time ``t1`` coming from ``c`` (neighbours first, then waiting).
@@ -246,6 +254,11 @@ class AgentSpace:
 
     def mdd(self, cost: int) -> list[set[Cell]] | None:
         """Multi-valued decision diagram: per time step, the cells on some path of exactly ``cost`` steps."""
+        nat = engine.native()
+        if nat is not None:
+            c = self.cons
+            return nat.mdd(engine.native_domain(self.dom), self.start, self.goal, list(c.vertex), list(c.edge),
+                           list(c.block_from.items()), cost)
         hd = self.h
         levels: list[set[Cell]] = [{self.start}]
         for t in range(1, cost + 1):

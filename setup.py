@@ -1,0 +1,49 @@
+"""Build hook for the optional native planning engine (docs/planning.md, "Native engine").
+
+Everything else about the package is in pyproject.toml. The C++ low level is compiled with pybind11 when a
+compiler is there; if pybind11 is missing or the compiler fails, the build says so and goes on, ``pip install``
+still succeeds, and mrsched runs on its pure-Python engine (saying so once when it first plans).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from setuptools import setup
+from setuptools.command.build_ext import build_ext
+
+NATIVE = "mrsched.planning._native"
+SOURCE = "src/mrsched/planning/native/lowlevel.cpp"
+
+
+def _say(msg: str) -> None:
+    sys.stderr.write(f"mrsched: {msg}\n")
+
+
+class OptionalBuildExt(build_ext):
+    """build_ext that skips, with a message, an extension it cannot compile instead of failing the install."""
+
+    def run(self) -> None:
+        try:
+            super().run()
+        except Exception as e:  # noqa: BLE001 - any build failure means: install without the native engine
+            _say(f"native planning engine not built ({type(e).__name__}: {e}); the pure-Python engine is used")
+
+    def build_extension(self, ext) -> None:
+        try:
+            super().build_extension(ext)
+        except Exception as e:  # noqa: BLE001
+            _say(f"native planning engine not built ({type(e).__name__}: {e}); the pure-Python engine is used")
+
+
+def _extensions() -> list:
+    try:
+        from pybind11.setup_helpers import Pybind11Extension
+    except ImportError:
+        _say("pybind11 is not available; the native planning engine is not built")
+        return []
+    # -ffp-contract=off: the focal bound int(w * f_min + 1e-9) must round exactly as Python's floats do
+    return [Pybind11Extension(NATIVE, [SOURCE], cxx_std=17, extra_compile_args=["-O2", "-ffp-contract=off"])]
+
+
+setup(ext_modules=_extensions(), cmdclass={"build_ext": OptionalBuildExt})

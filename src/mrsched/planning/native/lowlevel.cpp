@@ -1,0 +1,493 @@
+// The native low level of mrsched's planners: space-time A*, focal A*, the conflict table and MDD construction.
+//
+// A line-for-line port of src/mrsched/planning/lowlevel.py and space.py (AgentSpace.successors, AgentSpace.mdd):
+// the same integer encodings (vertex t*n+c, move (t*n+u)*n+v), the same successor order (neighbours, then
+// waiting), the same heap keys ((f, conflicts, -t, cell) for A*, (conflicts, f, -t, cell) for FOCAL, unique per
+// state, so the pop order is a total order) and the same float arithmetic for the focal bound. The two engines
+// therefore return identical paths; tests/planning checks it on every instance. See docs/planning.md "Native
+// engine" for the data layout, what crosses the Python boundary and how memory is bounded.
+
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <queue>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+namespace py = pybind11;
+using i64 = long long;
+
+static const i64 INF = 1LL << 60;  // mrsched.planning.space.INF
+enum StatusCode { SOLVED = 0, INFEASIBLE = 1, EXPANSION_BUDGET = 2, TIMEOUT = 3 };
+
+// ---- an open-addressing hash map i64 -> i64 for non-negative keys (linear probing, power-of-two capacity) ----
+class FlatMap {
+  public:
+    explicit FlatMap(size_t hint = 16) { rehash(std::max<size_t>(16, next_pow2(hint * 2))); }
+    i64* find(i64 key) {
+        size_t i = slot(key);
+        while (keys_[i] != EMPTY) {
+            if (keys_[i] == key) return &vals_[i];
+            i = (i + 1) & mask_;
+        }
+        return nullptr;
+    }
+    const i64* find(i64 key) const { return const_cast<FlatMap*>(this)->find(key); }
+    bool contains(i64 key) const { return find(key) != nullptr; }
+    // Inserts key with value if absent; returns a reference to the stored value.
+    i64& get_or_insert(i64 key, i64 value) {
+        if ((size_ + 1) * 2 > keys_.size()) rehash(keys_.size() * 2);
+        size_t i = slot(key);
+        while (keys_[i] != EMPTY) {
+            if (keys_[i] == key) return vals_[i];
+            i = (i + 1) & mask_;
+        }
+        keys_[i] = key;
+        vals_[i] = value;
+        ++size_;
+        return vals_[i];
+    }
+    void set(i64 key, i64 value) { get_or_insert(key, value) = value; }
+    bool erase(i64 key) {  // backward-shift deletion keeps probe chains intact
+        size_t i = slot(key);
+        while (keys_[i] != EMPTY && keys_[i] != key) i = (i + 1) & mask_;
+        if (keys_[i] == EMPTY) return false;
+        size_t j = i;
+        for (;;) {
+            j = (j + 1) & mask_;
+            if (keys_[j] == EMPTY) break;
+            size_t home = slot(keys_[j]);
+            bool between = (i <= j) ? (i < home && home <= j) : (i < home || home <= j);
+            if (!between) {
+                keys_[i] = keys_[j];
+                vals_[i] = vals_[j];
+                i = j;
+            }
+        }
+        keys_[i] = EMPTY;
+        --size_;
+        return true;
+    }
+    size_t size() const { return size_; }
+    size_t bytes() const { return keys_.size() * 2 * sizeof(i64); }
+    template <class F> void for_each(F f) const {
+        for (size_t i = 0; i < keys_.size(); ++i)
+            if (keys_[i] != EMPTY) f(keys_[i], vals_[i]);
+    }
+
+  private:
+    static constexpr i64 EMPTY = -1;
+    static size_t next_pow2(size_t x) {
+        size_t p = 1;
+        while (p < x) p <<= 1;
+        return p;
+    }
+    size_t slot(i64 key) const {
+        uint64_t h = static_cast<uint64_t>(key) * 0x9E3779B97F4A7C15ULL;
+        return static_cast<size_t>(h >> 20) & mask_;
+    }
+    void rehash(size_t cap) {
+        std::vector<i64> ok(std::move(keys_)), ov(std::move(vals_));
+        keys_.assign(cap, EMPTY);
+        vals_.assign(cap, 0);
+        mask_ = cap - 1;
+        size_ = 0;
+        for (size_t i = 0; i < ok.size(); ++i)
+            if (ok[i] != EMPTY) get_or_insert(ok[i], ov[i]);
+    }
+    std::vector<i64> keys_, vals_;
+    size_t mask_ = 0, size_ = 0;
+};
+
+// ---- the grid domain: moves in CSR form and cached BFS distance tables ------------------------------------
+struct NativeDomain {
+    int n;
+    std::vector<int> off, mv;  // moves of cell c: mv[off[c] .. off[c+1]) = free neighbours, then c
+    std::vector<char> free;
+    std::unordered_map<int, std::vector<i64>> dist;
+
+    NativeDomain(const std::vector<std::vector<int>>& moves, const std::vector<int>& is_free)
+        : n(static_cast<int>(moves.size())), free(is_free.begin(), is_free.end()) {
+        off.reserve(n + 1);
+        off.push_back(0);
+        for (const auto& m : moves) {
+            mv.insert(mv.end(), m.begin(), m.end());
+            off.push_back(static_cast<int>(mv.size()));
+        }
+    }
+
+    const std::vector<i64>& h(int goal) {
+        auto it = dist.find(goal);
+        if (it != dist.end()) return it->second;
+        std::vector<i64> table(n, INF);
+        if (0 <= goal && goal < n && free[goal]) {
+            table[goal] = 0;
+            std::vector<int> q{goal};
+            for (size_t qi = 0; qi < q.size(); ++qi) {
+                int c = q[qi];
+                i64 d = table[c] + 1;
+                for (int k = off[c]; k < off[c + 1] - 1; ++k) {  // the last move is waiting
+                    int v = mv[k];
+                    if (table[v] == INF) {
+                        table[v] = d;
+                        q.push_back(v);
+                    }
+                }
+            }
+        }
+        return dist.emplace(goal, std::move(table)).first->second;
+    }
+
+    std::vector<i64> dist_py(int goal) { return h(goal); }
+    size_t cached_tables() const { return dist.size(); }
+};
+
+// ---- the conflict table (CAT / focal heuristic): counts per vertex, move and resting cell -----------------
+struct NativeCAT {
+    int n;
+    FlatMap vertex, edge;
+    std::unordered_map<int, std::vector<i64>> hold;  // cell -> times from which some agent rests there
+
+    explicit NativeCAT(int n_) : n(n_), vertex(1024), edge(1024) {}
+
+    void add(const std::vector<int>& path, int sign) {
+        if (path.empty()) return;
+        i64 nn = n;
+        size_t last = path.size() - 1;
+        int prev = path[0];
+        for (size_t t = 0; t < last; ++t) {
+            int c = path[t];
+            vertex.get_or_insert(static_cast<i64>(t) * nn + c, 0) += sign;
+            if (t && c != prev) edge.get_or_insert((static_cast<i64>(t) * nn + prev) * nn + c, 0) += sign;
+            prev = c;
+        }
+        int c = path[last];
+        if (last && c != prev) edge.get_or_insert((static_cast<i64>(last) * nn + prev) * nn + c, 0) += sign;
+        auto& lst = hold[c];
+        if (sign > 0) {
+            lst.push_back(static_cast<i64>(last));
+        } else {
+            auto it = std::find(lst.begin(), lst.end(), static_cast<i64>(last));
+            if (it == lst.end()) throw py::value_error("removing a path that is not in the conflict table");
+            lst.erase(it);
+        }
+    }
+
+    i64 count(int u, int v, i64 t) const {
+        i64 nn = n;
+        const i64* p = vertex.find(t * nn + v);
+        i64 c = p ? *p : 0;
+        auto it = hold.find(v);
+        if (it != hold.end())
+            for (i64 T : it->second)
+                if (T <= t) ++c;
+        if (u != v) {
+            const i64* e = edge.find((t * nn + v) * nn + u);
+            if (e) c += *e;
+        }
+        return c;
+    }
+
+    void load(const py::dict& vx, const py::dict& ed, const py::dict& hd) {
+        for (auto item : vx) vertex.set(item.first.cast<i64>(), item.second.cast<i64>());
+        for (auto item : ed) edge.set(item.first.cast<i64>(), item.second.cast<i64>());
+        for (auto item : hd) hold[item.first.cast<int>()] = item.second.cast<std::vector<i64>>();
+    }
+};
+
+// ---- one agent's constraints, as the searches need them ---------------------------------------------------
+struct Space {
+    NativeDomain& dom;
+    int start, goal;
+    i64 gmin, ts;
+    FlatMap vc, ec, bf;
+    const std::vector<i64>* h;
+
+    Space(NativeDomain& d, int s, int g, const std::vector<i64>& vertex, const std::vector<i64>& edge,
+          const std::vector<std::pair<int, i64>>& block_from, i64 goal_min_t, i64 t_static)
+        : dom(d), start(s), goal(g), gmin(goal_min_t), ts(t_static), vc(vertex.size()), ec(edge.size()),
+          bf(block_from.size()), h(&d.h(g)) {
+        for (i64 k : vertex) vc.set(k, 1);
+        for (i64 k : edge) ec.set(k, 1);
+        for (auto& cb : block_from) bf.set(cb.first, cb.second);
+    }
+
+    i64 block(int v) const {
+        const i64* p = bf.find(v);
+        return p ? *p : INF;
+    }
+
+    // AgentSpace.successors: the moves from c arriving at t1 that no constraint forbids, in domain order.
+    template <class F> void successors(int c, i64 t1, F f) const {
+        i64 nn = dom.n;
+        i64 base = t1 * nn;
+        i64 ebase = (base + c) * nn;
+        bool any_v = vc.size() > 0, any_e = ec.size() > 0, any_b = bf.size() > 0;
+        for (int k = dom.off[c]; k < dom.off[c + 1]; ++k) {
+            int v = dom.mv[k];
+            if (any_v && vc.contains(base + v)) continue;
+            if (any_b && block(v) <= t1) continue;
+            if (any_e && ec.contains(ebase + v)) continue;
+            f(v);
+        }
+    }
+
+    bool trivial_infeasible() const {
+        const i64* p = bf.find(start);
+        return (*h)[start] >= INF || gmin >= INF || (p ? *p : 1) <= 0;
+    }
+};
+
+struct Deadline {
+    bool on;
+    std::chrono::steady_clock::time_point end;
+    explicit Deadline(double seconds) : on(seconds >= 0) {
+        if (on) end = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                              std::chrono::duration<double>(seconds));
+    }
+    bool expired() const { return on && std::chrono::steady_clock::now() >= end; }
+};
+
+static py::object rebuild(const FlatMap& parent, i64 key, i64 n) {
+    std::vector<int> out;
+    while (key >= 0) {
+        out.push_back(static_cast<int>(key % n));
+        key = *parent.find(key);
+    }
+    std::reverse(out.begin(), out.end());
+    return py::cast(out);
+}
+
+struct Entry {  // a heap entry; compared lexicographically on (a, b, c, d)
+    i64 a, b, c;
+    int d;
+    bool operator>(const Entry& o) const {
+        if (a != o.a) return a > o.a;
+        if (b != o.b) return b > o.b;
+        if (c != o.c) return c > o.c;
+        return d > o.d;
+    }
+};
+using MinHeap = std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>>;
+
+// (status, path or None, cost, lb, expanded, peak bytes of the search's tables)
+using Result = py::tuple;
+
+static Result result(int status, py::object path, i64 cost, i64 lb, i64 expanded, size_t bytes) {
+    return py::make_tuple(status, path, cost, lb, expanded, bytes);
+}
+
+static Result astar(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                    const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                    i64 goal_min_t, i64 t_static, const NativeCAT* cat, i64 max_expansions, double deadline_s) {
+    Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
+    if (sp.trivial_infeasible()) return result(INFEASIBLE, py::none(), -1, INF, 0, 0);
+    Deadline deadline(deadline_s);
+    const std::vector<i64>& hd = *sp.h;
+    const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
+    MinHeap heap;
+    FlatMap parent(4096), closed(4096);
+    int s = start;
+    heap.push({std::max(hd[s], gmin), 0, 0, s});
+    parent.set(s, -1);
+    i64 expanded = 0;
+    while (!heap.empty()) {
+        Entry e = heap.top();
+        heap.pop();
+        i64 f = e.a, conf = e.b, t = -e.c;
+        int c = e.d;
+        i64 ck = (t < ts ? t : ts) * n + c;
+        if (closed.contains(ck)) continue;
+        if (c == goal && t >= gmin) {
+            return result(SOLVED, rebuild(parent, t * n + c, n), t, t, expanded, parent.bytes() + closed.bytes());
+        }
+        closed.set(ck, 1);
+        ++expanded;
+        if (expanded >= max_expansions) {
+            return result(EXPANSION_BUDGET, py::none(), -1, f, expanded, parent.bytes() + closed.bytes());
+        }
+        if (!(expanded & 1023) && deadline.expired()) {
+            return result(TIMEOUT, py::none(), -1, f, expanded, parent.bytes() + closed.bytes());
+        }
+        i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
+        sp.successors(c, t1, [&](int v) {
+            i64 key = base + v;
+            if (parent.contains(key)) return;
+            i64 hv = hd[v];
+            if (hv >= INF || closed.contains(ct1 + v)) return;
+            if (gmin - t1 > hv) hv = gmin - t1;
+            parent.set(key, pkey);
+            heap.push({t1 + hv, cat ? conf + cat->count(c, v, t1) : 0, -t1, v});
+        });
+    }
+    return result(INFEASIBLE, py::none(), -1, INF, expanded, parent.bytes() + closed.bytes());
+}
+
+static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                          const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                          i64 goal_min_t, i64 t_static, double w, const NativeCAT* cat, i64 max_expansions,
+                          double deadline_s) {
+    Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
+    if (sp.trivial_infeasible()) return result(INFEASIBLE, py::none(), -1, INF, 0, 0);
+    Deadline deadline(deadline_s);
+    const std::vector<i64>& hd = *sp.h;
+    const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
+    int s = start;
+    i64 f0 = std::max(hd[s], gmin);
+    FlatMap open_count(64);
+    open_count.set(f0, 1);
+    std::unordered_map<i64, std::vector<Entry>> pending;
+    MinHeap focal;
+    focal.push({0, f0, 0, s});
+    FlatMap parent(4096), closed(4096);
+    parent.set(s, -1);
+    i64 fmin = f0;
+    i64 bound = static_cast<i64>(w * static_cast<double>(fmin) + 1e-9);
+    i64 expanded = 0;
+    auto bytes = [&]() { return parent.bytes() + closed.bytes(); };
+    while (!focal.empty()) {
+        Entry e = focal.top();
+        focal.pop();
+        i64 conf = e.a, f = e.b, t = -e.c;
+        int c = e.d;
+        if (c == goal && t >= gmin) {
+            return result(SOLVED, rebuild(parent, t * n + c, n), t, fmin, expanded, bytes());
+        }
+        *open_count.find(f) -= 1;
+        i64 ck = (t < ts ? t : ts) * n + c;
+        const i64* prev = closed.find(ck);
+        if (prev == nullptr || t < *prev) {
+            closed.set(ck, t);
+            ++expanded;
+            if (expanded >= max_expansions) {
+                return result(EXPANSION_BUDGET, py::none(), -1, fmin, expanded, bytes());
+            }
+            if (!(expanded & 1023) && deadline.expired()) {
+                return result(TIMEOUT, py::none(), -1, fmin, expanded, bytes());
+            }
+            i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
+            sp.successors(c, t1, [&](int v) {
+                i64 key = base + v;
+                if (parent.contains(key)) return;
+                i64 hv = hd[v];
+                if (hv >= INF) return;
+                const i64* pc = closed.find(ct1 + v);
+                if (pc != nullptr && *pc <= t1) return;
+                if (gmin - t1 > hv) hv = gmin - t1;
+                parent.set(key, pkey);
+                i64 f1 = t1 + hv;
+                Entry en{cat ? conf + cat->count(c, v, t1) : 0, f1, -t1, v};
+                open_count.get_or_insert(f1, 0) += 1;
+                if (f1 <= bound)
+                    focal.push(en);
+                else
+                    pending[f1].push_back(en);
+            });
+        }
+        // Raise f_min past empty f values and move newly admitted buckets into FOCAL (as lowlevel.py does).
+        const i64* cnt = open_count.find(fmin);
+        if (cnt == nullptr || *cnt == 0) {
+            for (;;) {
+                if (open_count.size() == 0) break;
+                cnt = open_count.find(fmin);
+                if (cnt != nullptr && *cnt != 0) break;
+                open_count.erase(fmin);
+                if (open_count.size() == 0) break;
+                ++fmin;
+            }
+            if (open_count.size() == 0) break;
+            i64 new_bound = static_cast<i64>(w * static_cast<double>(fmin) + 1e-9);
+            for (i64 fv = bound + 1; fv <= new_bound; ++fv) {
+                auto it = pending.find(fv);
+                if (it == pending.end()) continue;
+                for (const Entry& en : it->second) focal.push(en);
+                pending.erase(it);
+            }
+            bound = new_bound;
+        }
+    }
+    return result(INFEASIBLE, py::none(), -1, INF, expanded, bytes());
+}
+
+// AgentSpace.mdd: per time step the cells on some path of exactly `cost` steps (None if there is none).
+static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                      const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost) {
+    Space sp(dom, start, goal, vertex, edge, block_from, 0, 0);
+    const std::vector<i64>& hd = *sp.h;
+    std::vector<std::vector<int>> levels;
+    levels.reserve(cost + 1);
+    levels.push_back({start});
+    std::vector<i64> mark(dom.n, -1);  // mark[v] == t: v already in level t
+    for (i64 t = 1; t <= cost; ++t) {
+        std::vector<int> nxt;
+        i64 rem = cost - t;
+        for (int c : levels.back())
+            sp.successors(c, t, [&](int v) {
+                if (mark[v] != t && hd[v] <= rem) {
+                    mark[v] = t;
+                    nxt.push_back(v);
+                }
+            });
+        levels.push_back(std::move(nxt));
+    }
+    if (std::find(levels[cost].begin(), levels[cost].end(), goal) == levels[cost].end()) return py::none();
+    levels[cost] = {goal};
+    std::vector<char> after(dom.n, 0);
+    for (i64 t = cost - 1; t >= 0; --t) {
+        for (int v : levels[t + 1]) after[v] = 1;
+        std::vector<int> keep;
+        for (int c : levels[t]) {
+            bool ok = false;
+            sp.successors(c, t + 1, [&](int v) { ok = ok || after[v]; });
+            if (ok) keep.push_back(c);
+        }
+        for (int v : levels[t + 1]) after[v] = 0;
+        levels[t] = std::move(keep);
+    }
+    py::list out;
+    for (auto& lv : levels) {
+        py::set st;
+        for (int c : lv) st.add(py::int_(c));
+        out.append(st);
+    }
+    return out;
+}
+
+PYBIND11_MODULE(_native, m) {
+    m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
+    m.attr("INF") = INF;
+    py::class_<NativeDomain>(m, "NativeDomain")
+        .def(py::init<const std::vector<std::vector<int>>&, const std::vector<int>&>(), py::arg("moves"),
+             py::arg("free"))
+        .def_readonly("n", &NativeDomain::n)
+        .def("dist", &NativeDomain::dist_py, py::arg("goal"))
+        .def("cached_tables", &NativeDomain::cached_tables);
+    py::class_<NativeCAT>(m, "NativeCAT")
+        .def(py::init<int>(), py::arg("n"))
+        .def_readonly("n", &NativeCAT::n)
+        .def("add", &NativeCAT::add, py::arg("path"), py::arg("sign") = 1)
+        .def("count", &NativeCAT::count, py::arg("u"), py::arg("v"), py::arg("t"))
+        .def("load", &NativeCAT::load);
+    m.def(
+        "astar",
+        [](NativeDomain& d, int s, int g, const std::vector<i64>& vx, const std::vector<i64>& ed,
+           const std::vector<std::pair<int, i64>>& bf, i64 gmin, i64 ts, const NativeCAT* cat, i64 maxe,
+           double dl) { return astar(d, s, g, vx, ed, bf, gmin, ts, cat, maxe, dl); },
+        py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
+        py::arg("block_from"), py::arg("goal_min_t"), py::arg("t_static"), py::arg("cat").none(true),
+        py::arg("max_expansions"), py::arg("deadline_s"));
+    m.def(
+        "focal_astar",
+        [](NativeDomain& d, int s, int g, const std::vector<i64>& vx, const std::vector<i64>& ed,
+           const std::vector<std::pair<int, i64>>& bf, i64 gmin, i64 ts, double w, const NativeCAT* cat, i64 maxe,
+           double dl) { return focal_astar(d, s, g, vx, ed, bf, gmin, ts, w, cat, maxe, dl); },
+        py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
+        py::arg("block_from"), py::arg("goal_min_t"), py::arg("t_static"), py::arg("w"), py::arg("cat").none(true),
+        py::arg("max_expansions"), py::arg("deadline_s"));
+    m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
+          py::arg("block_from"), py::arg("cost"));
+}

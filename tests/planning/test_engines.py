@@ -1,0 +1,137 @@
+"""The native and pure-Python engines return identical results: paths, costs, lower bounds, statuses, expansions.
+
+Low level (A*, focal A*, MDDs, conflict tables) under random constraints, CBS/ECBS on tiny random instances (the
+exhaustive-oracle instances of test_cbs.py) and on MovingAI instances. The planning tests also run on each
+engine separately (conftest.py); this module compares them directly.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_cbs import tiny_instances
+
+from mrsched.planning import engine
+from mrsched.planning.cbs import ConflictSearch, cbs, ecbs
+from mrsched.planning.lowlevel import ConflictTable, astar, focal_astar
+from mrsched.planning.space import AgentSpace, Constraints, Domain
+from mrsched.world.grid import Grid
+
+COMPARES_ENGINES = True
+
+pytestmark = pytest.mark.skipif(os.environ.get(engine.ENV) == "1", reason=f"{engine.ENV}=1: one engine only")
+
+
+def both(fn):
+    """``fn()`` on the pure-Python engine, then on the native one."""
+    if not engine.available():
+        pytest.fail("the native planning engine is not built (pip install -e .)")
+    try:
+        engine.use("python")
+        a = fn()
+        engine.use("native")
+        b = fn()
+    finally:
+        engine.reset()
+    return a, b
+
+
+def _key(res):
+    return (res.status, res.paths, res.sum_of_costs, res.lower_bound, res.high_level_expanded,
+            res.high_level_generated, res.low_level_expanded, res.reason)
+
+
+@st.composite
+def constrained_spaces(draw):
+    """A small grid with obstacles, an agent, random vertex/edge/range/length constraints and other paths."""
+    h, w = draw(st.integers(2, 5)), draw(st.integers(2, 6))
+    rows = ["".join(draw(st.sampled_from("....@")) for _ in range(w)) for _ in range(h)]
+    g = Grid.from_lines(rows)
+    free = [c for c in range(g.size) if g.free[c]] or [0]
+    if not g.free[free[0]]:
+        g = Grid.from_lines(["." + rows[0][1:]] + rows[1:])
+        free = [c for c in range(g.size) if g.free[c]]
+    n = g.size
+    start, goal = draw(st.sampled_from(free)), draw(st.sampled_from(free))
+    cons = Constraints()
+    for _ in range(draw(st.integers(0, 8))):
+        t = draw(st.integers(1, 12))
+        u = draw(st.sampled_from(free))
+        kind = draw(st.sampled_from("vveb"))
+        if kind == "v":
+            cons = cons.with_vertex(t * n + u)
+        elif kind == "e":
+            nb = g.neighbors[u]
+            if nb:
+                cons = cons.with_edge((t * n + u) * n + draw(st.sampled_from(nb)))
+        elif u != goal:
+            cons = cons.with_block(u, t)
+    if draw(st.booleans()):
+        cons = cons.with_min_arrival(draw(st.integers(0, 10)))
+    others = []
+    for _ in range(draw(st.integers(0, 3))):
+        p = [draw(st.sampled_from(free))]
+        for _ in range(draw(st.integers(0, 8))):
+            p.append(draw(st.sampled_from((*g.neighbors[p[-1]], p[-1]))))
+        others.append(p)
+    return g, start, goal, cons, others
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(constrained_spaces(), st.sampled_from([1.0, 1.25, 1.5, 2.0]))
+def test_low_level_searches_and_mdds_are_identical(inst, w):
+    g, start, goal, cons, others = inst
+
+    def run():
+        dom = Domain(g)
+        space = AgentSpace(dom, start, goal, cons)
+        cat = ConflictTable(dom.n)  # a pure-Python table: the native engine copies it
+        for p in others:
+            cat.add(p)
+        a = astar(space, cat, 5_000)
+        f = focal_astar(space, w, cat, 5_000)
+        plain = astar(space)
+        mdd = space.mdd(a.cost) if a.path is not None else None
+        return ([(r.status, r.path, r.cost, r.lb, r.expanded) for r in (a, f, plain)], mdd)
+
+    py, nat = both(run)
+    assert py == nat
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(tiny_instances(), st.booleans(), st.booleans())
+def test_cbs_and_ecbs_are_identical_on_tiny_instances(inst, prio, target):
+    g, starts, goals = inst
+
+    def run():
+        out = [_key(ConflictSearch(Domain(g), starts, goals, max_nodes=2_000, prioritize=prio, bypass=prio,
+                                   heuristic=prio, target_reasoning=target).solve())]
+        for w in (1.0, 1.2, 2.0):
+            out.append(_key(ecbs(Domain(g), starts, goals, w=w, max_nodes=2_000, target_reasoning=target)))
+        return out
+
+    py, nat = both(run)
+    assert py == nat
+
+
+@pytest.mark.parametrize("mapname,agents,w", [
+    ("random-32-32-20", 20, None), ("random-32-32-20", 50, 1.5), ("random-32-32-20", 50, 1.1),
+    ("warehouse-10-20-10-2-1", 20, None), ("warehouse-10-20-10-2-1", 60, 1.5),
+])
+def test_movingai_instances_are_identical(mapf_instance, mapname, agents, w):
+    grid, entries = mapf_instance(mapname, 1, agents)
+    starts, goals = [e.start for e in entries], [e.goal for e in entries]
+
+    def run():
+        if w is None:
+            return _key(cbs(Domain(grid), starts, goals, max_nodes=20_000))
+        return _key(ecbs(Domain(grid), starts, goals, w=w, max_nodes=20_000))
+
+    py, nat = both(run)
+    assert py[0].value == "solved"
+    assert py == nat

@@ -18,12 +18,16 @@ from typing import Any
 from mrsched.planning.conflicts import EDGE, TARGET, Conflict
 from mrsched.planning.highlevel import HighLevel, MAPFResult, Node
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, astar
-from mrsched.planning.space import AgentSpace, Domain
+from mrsched.planning.space import INF, AgentSpace, Domain
 from mrsched.types import Cell, Deadline, Status
+
+#: A node's ``h`` when WDG finds a pair of its agents with no joint plan (see :data:`mrsched.planning.wdg.DEAD`).
+DEAD = INF
 
 
 class CBS(HighLevel):
-    """Optimal CBS; ``prioritize``, ``bypass``, ``heuristic`` and ``target_reasoning`` switch the improvements."""
+    """Optimal CBS; ``prioritize``, ``bypass``, ``heuristic``, ``target_reasoning`` and ``wdg`` switch the
+    improvements (``wdg``, the WDG heuristic of :mod:`mrsched.planning.wdg`, is off unless asked for)."""
 
     def __init__(
         self,
@@ -38,6 +42,8 @@ class CBS(HighLevel):
         bypass: bool = True,
         heuristic: bool = True,
         target_reasoning: bool = True,
+        wdg: bool = False,
+        wdg_nodes: int = 100,
         max_memory_mb: float = 1536.0,
     ) -> None:
         super().__init__(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
@@ -45,6 +51,11 @@ class CBS(HighLevel):
         self.prioritize = prioritize
         self.bypass = bypass
         self.heuristic = heuristic
+        self.wdg = None
+        if wdg:
+            from mrsched.planning.wdg import PairWeights
+
+            self.wdg = PairWeights(self, wdg_nodes)
 
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
         return astar(space, cat, budget, self.deadline)
@@ -63,15 +74,19 @@ class CBS(HighLevel):
         return t < len(mdd) and mdd[t] == {u}
 
     def _classify(self, node: Node) -> None:
-        """Conflict classes (2 cardinal, 1 semi-cardinal, 0 non-cardinal) and the CG heuristic."""
+        """Conflict classes (2 cardinal, 1 semi-cardinal, 0 non-cardinal) and the CG (or WDG) heuristic."""
         if not self.prioritize:
             node.classes = [0] * len(node.conflicts)
+            if self.wdg is not None:
+                node.h = self._wdg_h(node, node.classes)
             return
         classes = []
         for c in node.conflicts:
             classes.append(int(self._cardinal_side(node, c[1], c)) + int(self._cardinal_side(node, c[2], c)))
         node.classes = classes
-        if self.heuristic:
+        if self.wdg is not None:
+            node.h = self._wdg_h(node, classes)
+        elif self.heuristic:
             matched: set[int] = set()
             m = 0
             for c, cl in zip(node.conflicts, classes, strict=True):
@@ -80,6 +95,12 @@ class CBS(HighLevel):
                     matched.add(c[2])
                     m += 1
             node.h = m
+
+    def _wdg_h(self, node: Node, classes: list[int]) -> int:
+        from mrsched.planning.wdg import wdg_h
+
+        assert self.wdg is not None
+        return wdg_h(self.wdg, node, classes)
 
     def _choose(self, node: Node) -> Conflict:
         if node.classes is None:
@@ -97,6 +118,8 @@ class CBS(HighLevel):
     # --- node order -----------------------------------------------------------------------------
     def _search(self, root: Node, t0: float) -> MAPFResult:
         self._classify(root)
+        if root.h >= DEAD:
+            return self._result(Status.INFEASIBLE, None, 0.0, t0, "two agents have no joint plan (WDG)")
         heap: list[tuple[int, int, int, Node]] = [(root.cost + root.h, len(root.conflicts), root.id, root)]
         while heap:
             self._lb_on_stop = float(heap[0][0])
@@ -138,6 +161,8 @@ class CBS(HighLevel):
                 if ch is None:
                     continue
                 self._classify(ch)
+                if ch.h >= DEAD:
+                    continue  # a pair of its agents has no joint plan: nothing below this child is solvable
                 ch.h = max(ch.h, node.cost + node.h - ch.cost)  # pathmax keeps f monotone
                 heappush(heap, (ch.cost + ch.h, len(ch.conflicts), ch.id, ch))
         return self._result(Status.INFEASIBLE, None, 0.0, t0, "every branch is infeasible")

@@ -1,0 +1,97 @@
+"""The EECBS techniques as options: CBS stays optimal with each one on (exhaustive oracle), ECBS stays within w."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from test_cbs import joint_optimum, tiny_instances
+
+from mrsched.planning.cbs import CBS, cbs, ecbs
+from mrsched.planning.conflicts import validate
+from mrsched.planning.space import Domain
+from mrsched.planning.wdg import PairWeights, min_vertex_cover
+from mrsched.types import Deadline, Status
+from mrsched.world.grid import Grid
+
+CBS_OPTIONS = [
+    {"wdg": True},
+    {"wdg": True, "prioritize": False},
+    {"wdg": True, "bypass": False, "target_reasoning": False},
+]
+
+
+@pytest.mark.parametrize("opts", CBS_OPTIONS, ids=lambda o: ",".join(f"{k}={int(v)}" for k, v in o.items()))
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
+          database=None)
+@given(inst=tiny_instances())
+def test_cbs_with_technique_matches_exhaustive_search(opts, inst):
+    g, starts, goals = inst
+    opt = joint_optimum(g, starts, goals)
+    res = cbs(Domain(g), starts, goals, deadline=Deadline(30), max_nodes=2_000 if opt is None else 100_000, **opts)
+    if opt is None:
+        assert res.status is not Status.SOLVED
+        return
+    assert res.status is Status.SOLVED, res.reason
+    assert validate(g, starts, goals, res.paths) == []
+    assert res.sum_of_costs == opt
+
+
+def test_wdg_solves_with_fewer_nodes_on_a_real_map(mapf_instance):
+    grid, entries = mapf_instance("random-32-32-20", 1, 25)
+    starts = [e.start for e in entries]
+    goals = [e.goal for e in entries]
+    plain = cbs(Domain(grid), starts, goals, deadline=Deadline(60))
+    with_wdg = cbs(Domain(grid), starts, goals, deadline=Deadline(60), wdg=True)
+    assert plain.status is Status.SOLVED and with_wdg.status is Status.SOLVED
+    assert with_wdg.sum_of_costs == plain.sum_of_costs
+    assert validate(grid, starts, goals, with_wdg.paths) == []
+    assert with_wdg.high_level_expanded <= plain.high_level_expanded
+
+
+def test_a_wdg_edge_weight_is_what_the_pair_pays_together_beyond_alone():
+    # a T-junction: two agents swap ends of the bar, one must duck into the pocket
+    g = Grid.from_lines(["@.@", "..."])
+    starts, goals = [3, 5], [5, 3]
+    search = CBS(Domain(g), starts, goals, deadline=Deadline(10), wdg=True)
+    root = search._root()
+    weights = PairWeights(search, max_nodes=1_000)
+    alone = sum(len(p) - 1 for p in root.paths)
+    assert weights.weight(root, 0, 1, cardinal=False) == joint_optimum(g, starts, goals) - alone > 0
+    assert weights.searches == 1
+    weights.weight(root, 0, 1, cardinal=False)
+    assert weights.searches == 1  # cached by the constraint sets
+
+
+@pytest.mark.parametrize("edges,cover", [
+    ({}, 0),
+    ({(0, 1): 1}, 1),
+    ({(0, 1): 2, (1, 2): 2}, 2),  # the middle agent takes both
+    ({(0, 1): 1, (1, 2): 1, (0, 2): 1}, 2),  # a triangle
+    ({(0, 1): 3, (1, 2): 1, (2, 3): 3}, 6),
+    ({(0, 1): 2, (0, 2): 1, (0, 3): 1}, 2),  # a star
+    ({(0, 1): 0, (2, 3): 1}, 1),  # a zero edge needs nothing
+])
+def test_edge_weighted_minimum_vertex_cover(edges, cover):
+    assert min_vertex_cover(edges) == cover
+
+
+def test_large_components_get_a_matching_bound_no_larger_than_the_cover():
+    path = {(i, i + 1): 1 for i in range(15)}  # a path of 16 agents: cover 8, a matching finds 8 too
+    assert min_vertex_cover(path) == 8
+    clique = {(a, b): 1 for a in range(12) for b in range(a + 1, 12)}  # cover 11; matching bound 6
+    assert 6 <= min_vertex_cover(clique) <= 11
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
+          database=None)
+@given(inst=tiny_instances())
+def test_ecbs_stays_within_its_bound_on_oracle_instances(inst):
+    g, starts, goals = inst
+    opt = joint_optimum(g, starts, goals)
+    if opt is None:
+        return
+    for w in (1.0, 1.3, 2.0):
+        r = ecbs(Domain(g), starts, goals, w=w, deadline=Deadline(30), max_nodes=100_000)
+        assert r.status is Status.SOLVED
+        assert validate(g, starts, goals, r.paths) == []
+        assert r.lower_bound <= opt <= r.sum_of_costs <= w * opt + 1e-9

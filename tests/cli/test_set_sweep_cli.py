@@ -173,3 +173,19 @@ def test_run_explains_fault_metrics_only_when_something_went_wrong(tmp_path):
     assert "delayed moves" in p.stdout and "moves that failed by chance" in p.stdout and "tasks lost" in p.stdout
     p = mrsched("run", "--tasks", "15", "--out", "b", cwd=tmp_path)
     assert p.returncode == 0 and "delayed moves" not in p.stdout
+
+
+def test_bench_writes_grid_json_and_refuses_absurd_grids(tmp_path):
+    p = mrsched("bench", "--planners", "astar", "--schedulers", "fcfs", "--seeds", "0", "--tasks", "5",
+                "--set", "task.load_time_s=6", "--sweep", "task.service_time_s=50,60", "--out", "b", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    g = json.loads((tmp_path / "b" / "grid.json").read_text())
+    assert g["overrides"] == {"task.load_time_s": 6} and g["sweep"] == {"task.service_time_s": [50, 60]}
+    assert g["planners"] == ["astar"] and g["schedulers"] == ["fcfs"] and g["seeds"] == [0] and g["tasks"] == 5
+    for args, needle in ((["--seeds", "0-99999999"], "more than 100,000 seeds"),
+                         (["--seeds", "0-99999", "--sweep", "task.load_time_s=1,2,3,4,5,6,7,8,9,10,11"],
+                          "runs (planners × schedulers × sweep values × seeds); at most")):
+        q = mrsched("bench", "--planners", "astar", "--schedulers", "fcfs", "--tasks", "5", *args, "--out", "c",
+                    cwd=tmp_path)
+        assert q.returncode == 2 and needle in q.stderr and len(q.stderr.strip().splitlines()) == 1, q.stderr
+    assert not (tmp_path / "c").exists()

@@ -29,6 +29,10 @@ SUMMARY_COLUMNS = (
 
 DEFAULT_PLANNERS = ("astar", "cbs", "ecbs")
 
+#: Bounds that stop a typo (``--seeds 0-99999999``) from building a grid no machine could run.
+MAX_SEEDS = 100_000
+MAX_RUNS = 1_000_000
+
 #: Below this many seeds per cell a 95 % t-interval is too wide and too unstable to compare schedulers by.
 FEW_SEEDS = 5
 
@@ -85,6 +89,19 @@ class ExperimentGrid:
     sweep: dict[str, list[Any]] = field(default_factory=dict)  # --sweep axes, in the order given
     allocator: str = "auction"  # --allocator, for every run
 
+    def n_runs(self) -> int:
+        n = len(self.planners) * len(self.schedulers) * len(self.seeds)
+        for values in self.sweep.values():
+            n *= len(values)
+        return n
+
+    def to_dict(self) -> dict[str, Any]:
+        """grid.json: everything that defines the grid, so that any cell of summary.csv can be rerun."""
+        return {"scenario": self.scenario, "overrides": dict(self.overrides), "sweep": dict(self.sweep),
+                "planners": list(self.planners), "schedulers": [s.label for s in self.schedulers],
+                "seeds": list(self.seeds), "tasks": self.tasks, "planner_options": dict(self.planner_options),
+                "allocator": self.allocator}
+
     def sweep_points(self) -> list[tuple[tuple[str, Any], ...]]:
         """Every combination of the swept values (one empty point without a sweep), first axis slowest."""
         import itertools
@@ -135,6 +152,8 @@ def parse_seeds(text: str) -> list[int]:
         hi = int(m.group(2)) if m.group(2) is not None else lo
         if hi < lo:
             raise InputError(f"empty range {part!r} (end before start)", where="--seeds")
+        if hi - lo + 1 + len(seeds) > MAX_SEEDS:
+            raise InputError(f"more than {MAX_SEEDS:,} seeds in {text!r}", where="--seeds")
         seeds.update(range(lo, hi + 1))
     return sorted(seeds)
 
@@ -245,9 +264,13 @@ def make_grid(
     seed_list = parse_seeds(seeds) if isinstance(seeds, str) else sorted(set(seeds))
     if not seed_list or any(not isinstance(s, int) or s < 0 for s in seed_list):
         raise InputError(f"seeds must be non-negative integers, got {seeds!r}", where="--seeds")
-    return ExperimentGrid(scenario=scenario, planners=_dedup(plist), schedulers=_dedup(specs), seeds=seed_list,
+    grid = ExperimentGrid(scenario=scenario, planners=_dedup(plist), schedulers=_dedup(specs), seeds=seed_list,
                 tasks=tasks, planner_options=popts, overrides=overrides, sweep=sweep,
                 allocator=check_allocator(allocator))
+    if grid.n_runs() > MAX_RUNS:
+        raise InputError(f"{grid.n_runs():,} runs (planners × schedulers × sweep values × seeds); at most {MAX_RUNS:,}",
+                         where="--seeds")
+    return grid
 
 
 def _check_point(scenario: str, overrides: dict[str, Any], key: str, value: Any) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 import tempfile
 import time
@@ -85,6 +86,7 @@ def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[
     try:
         with_paper = grid.with_paper
         res.summary.to_csv(tmp / "summary.csv", index=False)
+        (tmp / "grid.json").write_text(json.dumps(grid.to_dict(), indent=2, ensure_ascii=False) + "\n")
         res.tasks.to_parquet(tmp / "tasks.parquet", index=False)
         if not res.estimates.empty:
             res.estimates.to_parquet(tmp / "estimates.parquet", index=False)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 
+from mrsched.planning import engine
 from mrsched.types import Cell
 from mrsched.world.grid import Grid
 
@@ -26,6 +27,9 @@ def pair_conflicts(
     a: int, pa: Sequence[Cell], b: int, pb: Sequence[Cell], first: bool = False
 ) -> list[Conflict]:
     """All (or the first) conflicts between agent ``a``'s and agent ``b``'s paths."""
+    nat = engine.native()
+    if nat is not None:
+        return nat.pair_conflicts(a, pa, b, pb, first)
     la, lb = len(pa), len(pb)
     out: list[Conflict] = []
     if pa[0] == pb[0]:
@@ -58,12 +62,28 @@ def pair_conflicts(
     return out
 
 
+def agent_conflicts(i: int, paths: Sequence[Sequence[Cell]]) -> list[Conflict]:
+    """Every conflict of agent ``i``'s path with each other agent's, in agent order."""
+    nat = engine.native()
+    if nat is not None:
+        return nat.agent_conflicts(i, paths)
+    out: list[Conflict] = []
+    pi = paths[i]
+    for j, pj in enumerate(paths):
+        if j != i:
+            out.extend(pair_conflicts(i, pi, j, pj))
+    return out
+
+
 def all_conflicts(paths: Sequence[Sequence[Cell]], n: int) -> list[Conflict]:
     """Conflicts among all paths (``n`` = number of grid cells), found with space-time hash tables.
 
     Every conflicting pair appears at least once (at a resting cell, once per pair), which is what CBS/ECBS
     need to seed their conflict lists; use :func:`pair_conflicts` for a complete per-pair list.
     """
+    nat = engine.native()
+    if nat is not None:
+        return nat.all_conflicts(paths, n)
     occ: dict[int, list[int]] = {}  # t * n + cell -> agents there (while moving)
     visits: dict[Cell, list[tuple[int, int]]] = {}  # cell -> [(t, agent)] while moving
     hold: dict[Cell, list[tuple[int, int]]] = {}  # cell -> [(agent, time it rests there from)]

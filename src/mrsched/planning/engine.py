@@ -82,6 +82,9 @@ def native_domain(dom: Any) -> Any:
     nd = dom._native
     if nd is None:
         assert _module is not None
-        nd = _module.NativeDomain([list(m) for m in dom.moves], [int(dom.is_free(c)) for c in range(dom.n)])
+        free = [bool(f) for f in dom.grid.free]
+        for c in dom.obstacles:
+            free[c] = False
+        nd = _module.NativeDomain([list(m) for m in dom.moves], free)
         dom._native = nd
     return nd

@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from mrsched.planning.conflicts import EDGE, VERTEX, Conflict, all_conflicts, pair_conflicts
+from mrsched.planning.conflicts import EDGE, VERTEX, Conflict, agent_conflicts, all_conflicts, pair_conflicts
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, conflict_table
 from mrsched.planning.space import EMPTY, AgentSpace, Constraints, Domain
 from mrsched.types import Cell, Deadline, Status
@@ -121,12 +121,7 @@ class HighLevel:
 
     # --- conflicts and splitting ----------------------------------------------------------------
     def _agent_conflicts(self, i: int, paths: list[list[Cell]]) -> list[Conflict]:
-        out: list[Conflict] = []
-        pi = paths[i]
-        for j, pj in enumerate(paths):
-            if j != i:
-                out.extend(pair_conflicts(i, pi, j, pj))
-        return out
+        return agent_conflicts(i, paths)
 
     def _branches(self, c: Conflict) -> list[tuple[int, str, int, int]]:
         """The two constraints a conflict splits on: (agent, kind, key, extra)."""

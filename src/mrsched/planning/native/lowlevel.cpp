@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cstdint>
 #include <queue>
+#include <tuple>
 #include <unordered_map>
 #include <utility>
 #include <vector>
@@ -457,6 +458,111 @@ static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<
     return out;
 }
 
+// ---- conflicts (a port of conflicts.py: same conflicts, same order) ----------------------------------------
+enum { VERTEX = 0, EDGE = 1, TARGET = 2 };
+using Conflict = std::tuple<int, int, int, i64, int, int>;
+
+static void pair_conflicts_into(int a, const std::vector<int>& pa, int b, const std::vector<int>& pb, bool first,
+                                std::vector<Conflict>& out) {
+    i64 la = pa.size(), lb = pb.size();
+    if (pa[0] == pb[0]) {
+        out.emplace_back(VERTEX, a, b, 0, pa[0], pa[0]);
+        if (first) return;
+    }
+    i64 ea = la - 1, eb = lb - 1;
+    if (ea == 0 && eb == 0) return;
+    int ga = pa[ea], gb = pb[eb];
+    int prev_a = pa[0], prev_b = pb[0];
+    i64 hi = std::max(la, lb);
+    for (i64 t = 1; t < hi; ++t) {
+        int x = t < la ? pa[t] : ga;
+        int y = t < lb ? pb[t] : gb;
+        if (x == y) {
+            if (t >= ea)
+                out.emplace_back(TARGET, a, b, t, x, x);
+            else if (t >= eb)
+                out.emplace_back(TARGET, b, a, t, x, x);
+            else
+                out.emplace_back(VERTEX, a, b, t, x, x);
+            if (first) return;
+        } else if (x == prev_b && y == prev_a) {
+            out.emplace_back(EDGE, a, b, t, prev_a, x);
+            if (first) return;
+        }
+        prev_a = x;
+        prev_b = y;
+    }
+}
+
+static std::vector<Conflict> pair_conflicts(int a, const std::vector<int>& pa, int b, const std::vector<int>& pb,
+                                            bool first) {
+    std::vector<Conflict> out;
+    pair_conflicts_into(a, pa, b, pb, first, out);
+    return out;
+}
+
+// Conflicts of agent i's path with every other agent's (the list the high level keeps for a re-planned agent).
+static std::vector<Conflict> agent_conflicts(int i, const std::vector<std::vector<int>>& paths) {
+    std::vector<Conflict> out;
+    for (size_t j = 0; j < paths.size(); ++j)
+        if (static_cast<int>(j) != i) pair_conflicts_into(i, paths[i], static_cast<int>(j), paths[j], false, out);
+    return out;
+}
+
+static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& paths, i64 n) {
+    std::unordered_map<i64, std::vector<int>> occ, moves;
+    std::unordered_map<int, std::vector<std::pair<i64, int>>> visits;  // cell -> (t, agent) while moving
+    std::unordered_map<int, std::vector<std::pair<int, i64>>> hold;    // cell -> (agent, rest-from time)
+    std::vector<Conflict> out;
+    for (size_t ii = 0; ii < paths.size(); ++ii) {
+        int i = static_cast<int>(ii);
+        const auto& p = paths[ii];
+        i64 last = static_cast<i64>(p.size()) - 1;
+        std::vector<int> seen_hold;
+        auto seen = [&](int j) { return std::find(seen_hold.begin(), seen_hold.end(), j) != seen_hold.end(); };
+        for (i64 t = 0; t <= last; ++t) {
+            int c = p[t];
+            if (t > 0) {
+                int u = p[t - 1];
+                if (u != c) {
+                    auto it = moves.find((t * n + c) * n + u);
+                    if (it != moves.end())
+                        for (int j : it->second) out.emplace_back(EDGE, j, i, t, c, u);
+                    moves[(t * n + u) * n + c].push_back(i);
+                }
+            }
+            auto ht = hold.find(c);
+            if (ht != hold.end())
+                for (auto& jt : ht->second)
+                    if (jt.second <= t && !seen(jt.first)) {
+                        seen_hold.push_back(jt.first);
+                        out.emplace_back(TARGET, jt.first, i, t, c, c);
+                    }
+            if (t < last) {
+                auto& lst = occ[t * n + c];
+                for (int j : lst) out.emplace_back(VERTEX, j, i, t, c, c);
+                lst.push_back(i);
+                visits[c].emplace_back(t, i);
+            }
+        }
+        int c = p[last];
+        std::vector<int> reported;
+        auto vt = visits.find(c);
+        if (vt != visits.end())
+            for (auto& tj : vt->second)
+                if (tj.first >= last && std::find(reported.begin(), reported.end(), tj.second) == reported.end()) {
+                    reported.push_back(tj.second);
+                    out.emplace_back(TARGET, i, tj.second, tj.first, c, c);
+                }
+        auto ht = hold.find(c);
+        if (ht != hold.end())
+            for (auto& jt : ht->second)
+                if (!seen(jt.first)) out.emplace_back(VERTEX, jt.first, i, std::max(jt.second, last), c, c);
+        hold[c].emplace_back(i, last);
+    }
+    return out;
+}
+
 PYBIND11_MODULE(_native, m) {
     m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
     m.attr("INF") = INF;
@@ -488,6 +594,10 @@ PYBIND11_MODULE(_native, m) {
         py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
         py::arg("block_from"), py::arg("goal_min_t"), py::arg("t_static"), py::arg("w"), py::arg("cat").none(true),
         py::arg("max_expansions"), py::arg("deadline_s"));
+    m.def("pair_conflicts", &pair_conflicts, py::arg("a"), py::arg("pa"), py::arg("b"), py::arg("pb"),
+          py::arg("first") = false);
+    m.def("agent_conflicts", &agent_conflicts, py::arg("i"), py::arg("paths"));
+    m.def("all_conflicts", &all_conflicts, py::arg("paths"), py::arg("n"));
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
 }

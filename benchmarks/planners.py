@@ -1,14 +1,15 @@
-"""One-shot MAPF benchmark: CBS and ECBS(w) on public MovingAI instances (issue #3).
+"""One-shot MAPF benchmark: the native engine against the pure-Python one, on the same MovingAI instances.
 
-For each map, scenario (1-3), agent count and planner (``cbs-plain`` = CBS without its improvements, the
-baseline): success within the time limit, runtime, sum of costs,
-lower bound, expansions and the peak memory of the process that solved it (one fresh process per run, two
-at a time on a 2-core machine). Agent counts stop growing for a planner once no scenario is solved.
+For each map, scenario (1-3), agent count, planner (CBS, ECBS(1.5)) and engine (``native``, ``python``): success
+within the time limit, runtime, sum of costs, lower bound, expansions, and the peak memory of the process that
+solved it (one fresh process per run, ``--jobs`` at a time). Both engines return identical plans (tests/planning),
+so the two columns differ only in time. ``--ablation`` runs CBS on the native engine with each of its techniques
+switched off in turn (conflict prioritisation, bypass, CG heuristic, target reasoning) and all off.
 
-Run: ``python benchmarks/planners.py [--data DIR] [--time-limit 60] [--jobs 2] [--quick]``. The MovingAI maps and
-scenarios are read from ``--data`` or, if not given, the directory in the environment variable ``MRSCHED_MOVINGAI``.
-Prints a table; writes ``docs/results/planners.csv`` (summary), ``planners.runs.csv`` (every run) and
-``planners.json`` (machine).
+Run: ``python benchmarks/planners.py [--data DIR] [--time-limit 30] [--jobs 2] [--quick] [--ablation]``. The MovingAI
+maps and scenarios are read from ``--data`` or, if not given, the directory in the environment variable
+``MRSCHED_MOVINGAI``. Prints tables; writes ``docs/results/planners.csv`` (summary), ``planners.runs.csv`` (every
+run), ``planners.json`` (machine, limits, speed-ups) and, with ``--ablation``, ``planners.ablation.csv``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from mrsched.machine import machine_info, machine_line
@@ -33,15 +35,21 @@ from mrsched.machine import machine_info, machine_line
 ENV_DATA = "MRSCHED_MOVINGAI"
 OUT = Path(__file__).resolve().parent.parent / "docs" / "results"
 
-PLANNERS = [("cbs-plain", None), ("cbs", None), ("ecbs", 1.1), ("ecbs", 1.5)]
+ENGINES = ("native", "python")
+PLANNERS = [("cbs", None), ("ecbs", 1.5)]
 AGENTS = {
-    "random-32-32-20": {"cbs-plain": [20, 30, 40], "cbs": [20, 30, 40, 50, 60], "ecbs": [50, 100, 150, 200]},
-    "warehouse-10-20-10-2-1": {"cbs-plain": [], "cbs": [20, 40, 60, 80], "ecbs": [100, 150, 200, 250]},
+    "random-32-32-20": {"cbs": [30, 40, 50, 60], "ecbs": [30, 40, 50, 60]},
+    "warehouse-10-20-10-2-1": {"cbs": [40, 60, 80, 100], "ecbs": [50, 100, 150, 200, 250]},
 }
 QUICK = {
-    "random-32-32-20": {"cbs-plain": [20], "cbs": [20, 30], "ecbs": [40, 60]},
-    "warehouse-10-20-10-2-1": {"cbs-plain": [], "cbs": [20], "ecbs": [100, 150]},
+    "random-32-32-20": {"cbs": [30], "ecbs": [30, 60]},
+    "warehouse-10-20-10-2-1": {"cbs": [40], "ecbs": [100]},
 }
+#: CBS techniques and the option that switches each off (mrsched.planning.cbs.CBS).
+ABLATION = [("all on", {}), ("no prioritisation", {"prioritize": False}), ("no bypass", {"bypass": False}),
+            ("no CG heuristic", {"heuristic": False}), ("no target reasoning", {"target_reasoning": False}),
+            ("all off", {"prioritize": False, "bypass": False, "heuristic": False, "target_reasoning": False})]
+ABLATION_AGENTS = {"random-32-32-20": [30, 40, 50], "warehouse-10-20-10-2-1": [40, 60]}
 
 
 def data_dir(given: Path | None, maps: list[str], scens: list[int]) -> Path:
@@ -63,21 +71,33 @@ def _fail(msg: str) -> NoReturn:
     raise SystemExit(2)
 
 
-def run_one(job: tuple[Path, str, int, int, str, float | None, float]) -> dict:
-    """Solve one instance in this (fresh) process and report its statistics and peak memory."""
-    from mrsched.planning.solve import solve
+def run_one(job: dict) -> dict:
+    """Solve one instance in this (fresh) process on the engine asked for; statistics and peak memory."""
+    from mrsched.planning import engine
+    from mrsched.planning.cbs import cbs, ecbs
+    from mrsched.planning.conflicts import validate
+    from mrsched.planning.space import Domain
+    from mrsched.types import Deadline
     from mrsched.world.movingai import read_map, read_scen
 
-    data, mapname, scen, agents, planner, w, limit = job
+    engine.use(job["engine"])
+    data, mapname = Path(job["data"]), job["map"]
     grid = read_map(data / f"{mapname}.map")
-    entries = read_scen(data / f"{mapname}-random-{scen}.scen", grid, agents)
+    entries = read_scen(data / f"{mapname}-random-{job['scen']}.scen", grid, job["agents"])
+    starts, goals = [e.start for e in entries], [e.goal for e in entries]
+    opts = {"deadline": Deadline(job["limit"]), "max_nodes": 5_000_000, "max_expansions": 2_000_000_000,
+            "max_memory_mb": 1900.0, **job.get("options", {})}
     t0 = time.perf_counter()
-    res = solve(grid, [e.start for e in entries], [e.goal for e in entries], planner,
-                w=w, time_limit_s=limit, max_nodes=2_000_000)
+    if job["planner"] == "cbs":
+        res = cbs(Domain(grid), starts, goals, **opts)
+    else:
+        res = ecbs(Domain(grid), starts, goals, w=job["w"], **opts)
     wall = time.perf_counter() - t0
+    valid = res.paths is not None and not validate(grid, starts, goals, res.paths)
     return {
-        "map": mapname, "scen": scen, "agents": agents, "planner": planner, "w": w or "",
-        "status": res.status.value, "valid": res.stats.get("valid", ""),
+        "map": mapname, "scen": job["scen"], "agents": job["agents"], "planner": job["planner"],
+        "w": job["w"] or "", "engine": job["engine"], "variant": job.get("variant", ""),
+        "status": res.status.value, "valid": valid if res.paths is not None else "",
         "runtime_s": round(wall, 4), "sum_of_costs": res.sum_of_costs if res.paths else "",
         "lower_bound": res.lower_bound, "high_level_expanded": res.high_level_expanded,
         "low_level_expanded": res.low_level_expanded,
@@ -85,73 +105,175 @@ def run_one(job: tuple[Path, str, int, int, str, float | None, float]) -> dict:
     }
 
 
+def _solved(r: dict, limit: float) -> bool:
+    return r["status"] == "solved" and r["valid"] is True and r["runtime_s"] <= limit
+
+
+def _label(planner: str, w) -> str:
+    return planner if w in (None, "") else f"{planner}({w})"
+
+
 def summarise(runs: list[dict], limit: float) -> list[dict]:
     groups: dict[tuple, list[dict]] = {}
     for r in runs:
-        groups.setdefault((r["map"], r["planner"], r["w"], r["agents"]), []).append(r)
+        groups.setdefault((r["map"], r["planner"], r["w"], r["engine"], r["agents"]), []).append(r)
     out = []
-    for (m, p, w, k), rs in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1], str(kv[0][2]), kv[0][3])):
-        ok = [r for r in rs if r["status"] == "solved" and r["valid"] is True and r["runtime_s"] <= limit]
-        times = [r["runtime_s"] if r in ok else limit for r in rs]
+    for (m, p, w, eng, k), rs in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][4], kv[0][3])):
+        ok = [r for r in rs if _solved(r, limit)]
         out.append({
-            "map": m, "planner": p, "w": w, "agents": k, "runs": len(rs), "solved": len(ok),
-            "success_rate": round(len(ok) / len(rs), 3),
-            "median_runtime_s": round(statistics.median(times), 3),
-            "median_runtime_solved_s": round(statistics.median([r["runtime_s"] for r in ok]), 3) if ok else "",
+            "map": m, "planner": p, "w": w, "engine": eng, "agents": k, "runs": len(rs), "solved": len(ok),
+            "median_runtime_s": round(statistics.median([r["runtime_s"] if r in ok else limit for r in rs]), 3),
             "median_sum_of_costs": statistics.median([r["sum_of_costs"] for r in ok]) if ok else "",
-            "median_lower_bound": statistics.median([r["lower_bound"] for r in ok]) if ok else "",
             "peak_rss_mb": max(r["peak_rss_mb"] for r in rs),
         })
     return out
 
 
+def speedups(runs: list[dict], limit: float) -> dict:
+    """Per planner: median of python/native runtime over instances both engines solved, and success counts."""
+    by: dict[tuple, dict[str, dict]] = {}
+    for r in runs:
+        by.setdefault((r["map"], r["planner"], r["w"], r["agents"], r["scen"]), {})[r["engine"]] = r
+    out: dict[str, dict] = {}
+    for (m, p, w, _k, _s), pair in by.items():
+        if set(pair) != set(ENGINES):
+            continue
+        d = out.setdefault(_label(p, w), {"ratios": [], "native_s": [], "python_s": [], "instances": 0,
+                                          "solved": {e: 0 for e in ENGINES}, "identical_soc": True, "by_map": {}})
+        d["instances"] += 1
+        bm = d["by_map"].setdefault(m, {"instances": 0, **{e: 0 for e in ENGINES}})
+        bm["instances"] += 1
+        for e in ENGINES:
+            if _solved(pair[e], limit):
+                d["solved"][e] += 1
+                bm[e] += 1
+        if _solved(pair["native"], limit) and _solved(pair["python"], limit):
+            d["ratios"].append(pair["python"]["runtime_s"] / max(pair["native"]["runtime_s"], 1e-6))
+            d["native_s"].append(pair["native"]["runtime_s"])
+            d["python_s"].append(pair["python"]["runtime_s"])
+            d["identical_soc"] &= pair["native"]["sum_of_costs"] == pair["python"]["sum_of_costs"]
+    for d in out.values():
+        d["median_speedup"] = round(statistics.median(d["ratios"]), 2) if d["ratios"] else None
+        d["speedup_of_medians"] = (round(statistics.median(d["python_s"]) / max(statistics.median(d["native_s"]), 1e-6),
+                                         2) if d["ratios"] else None)
+        d["both_solved"] = len(d.pop("ratios"))
+        d.pop("native_s")
+        d.pop("python_s")
+    return out
+
+
+def _run_all(jobs: list[dict], n_jobs: int, console: Console, grow: bool) -> list[dict]:
+    """Run jobs grouped by (map, planner, engine, variant); with ``grow``, stop a group's counts once none is solved."""
+    groups: dict[tuple, dict[int, list[dict]]] = {}
+    for j in jobs:
+        groups.setdefault((j["map"], j["planner"], j["engine"], j.get("variant", "")), {}).setdefault(
+            j["agents"], []).append(j)
+    runs: list[dict] = []
+    with ProcessPoolExecutor(max_workers=n_jobs, max_tasks_per_child=1) as pool, Progress(
+            TextColumn("[bold]planners"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+            TextColumn("{task.description}"), console=console) as bar:
+        task = bar.add_task("", total=len(jobs))
+        for (m, p, eng, var), counts in groups.items():
+            for k in sorted(counts):
+                batch = list(pool.map(run_one, counts[k]))
+                runs.extend(batch)
+                bar.update(task, advance=len(batch), description=f"{m} {p} {eng} {var} k={k}")
+                if grow and not any(r["status"] == "solved" for r in batch):
+                    for k2 in sorted(counts):  # larger counts: recorded as not run, counted as unsolved
+                        if k2 > k:
+                            for j in counts[k2]:
+                                runs.append({**{x: j.get(x, "") for x in ("map", "scen", "agents", "planner",
+                                                                           "engine", "variant")},
+                                             "w": j["w"] or "", "status": "not run (smaller count unsolved)",
+                                             "valid": "", "runtime_s": j["limit"], "sum_of_costs": "",
+                                             "lower_bound": "", "high_level_expanded": "", "low_level_expanded": "",
+                                             "peak_rss_mb": 0.0})
+                            bar.update(task, advance=len(counts[k2]))
+                    break
+    return runs
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    with path.open("w", newline="") as fh:
+        wr = csv.DictWriter(fh, fieldnames=list(rows[0]) + ["machine"])
+        wr.writeheader()
+        for row in rows:
+            wr.writerow({**row, "machine": machine_line()})
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--data", type=Path, default=None, help=f"MovingAI maps and scenarios (default: ${ENV_DATA})")
-    ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scens", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--maps", nargs="+", default=list(AGENTS))
+    ap.add_argument("--planners", nargs="+", default=["cbs", "ecbs"], choices=["cbs", "ecbs"])
     ap.add_argument("--quick", action="store_true", help="a few agent counts only")
+    ap.add_argument("--ablation", action="store_true", help="CBS techniques on/off (native engine) instead")
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args()
-    counts = QUICK if args.quick else AGENTS
+    from mrsched.planning import engine
+
+    if not engine.available():
+        _fail("the native planning engine is not built (pip install -e .); nothing to compare")
     data = data_dir(args.data, args.maps, args.scens)
-    console = Console(width=150)
+    console = Console(width=160)
     machine = machine_info()
-    runs: list[dict] = []
-    with ProcessPoolExecutor(max_workers=args.jobs, max_tasks_per_child=1) as pool:
+    base = {"data": str(data), "limit": args.time_limit}
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.ablation:
+        jobs = [{**base, "map": m, "scen": s, "agents": k, "planner": "cbs", "w": None, "engine": "native",
+                 "variant": name, "options": opts}
+                for m in args.maps for name, opts in ABLATION for k in ABLATION_AGENTS[m] for s in args.scens]
+        runs = _run_all(jobs, args.jobs, console, grow=False)
+        table = Table(title=f"CBS ablation, native engine · solved within {args.time_limit:g} s · {machine_line()}")
+        for col in ("map", "variant", "solved", "median s", "median HL nodes"):
+            table.add_column(col, justify="right")
+        rows = []
         for m in args.maps:
-            for planner, w in PLANNERS:
-                for k in counts[m][planner]:
-                    jobs = [(data, m, s, k, planner, w, args.time_limit) for s in args.scens]
-                    batch = list(pool.map(run_one, jobs))
-                    runs.extend(batch)
-                    solved = sum(r["status"] == "solved" for r in batch)
-                    console.log(f"{m} {planner}{'' if w is None else f'({w})'} k={k}: {solved}/{len(batch)} "
-                                f"solved, times {[r['runtime_s'] for r in batch]}")
-                    if solved == 0:
-                        break  # larger counts will not be solved either
+            for name, _ in ABLATION:
+                rs = [r for r in runs if r["map"] == m and r["variant"] == name]
+                ok = [r for r in rs if _solved(r, args.time_limit)]
+                row = {"map": m, "variant": name, "runs": len(rs), "solved": len(ok),
+                       "median_runtime_s": round(statistics.median(
+                           [r["runtime_s"] if r in ok else args.time_limit for r in rs]), 3),
+                       "median_high_level_expanded": statistics.median([r["high_level_expanded"] for r in rs])}
+                rows.append(row)
+                table.add_row(m, name, f"{len(ok)}/{len(rs)}", str(row["median_runtime_s"]),
+                              str(row["median_high_level_expanded"]))
+        console.print(table)
+        _write_csv(args.out / "planners.ablation.csv", rows)
+        _write_csv(args.out / "planners.ablation.runs.csv", runs)
+        console.print(f"wrote {args.out / 'planners.ablation.csv'} and planners.ablation.runs.csv")
+        return
+    counts = QUICK if args.quick else AGENTS
+    jobs = [{**base, "map": m, "scen": s, "agents": k, "planner": p, "w": w, "engine": eng}
+            for m in args.maps for p, w in PLANNERS if p in args.planners for eng in ENGINES
+            for k in counts[m][p] for s in args.scens]
+    runs = _run_all(jobs, args.jobs, console, grow=True)
     summary = summarise(runs, args.time_limit)
-    table = Table(title=f"MAPF planners · success within {args.time_limit:g} s · {machine_line()}")
-    for col in ("map", "planner", "agents", "solved", "median s", "median s (solved)", "median SoC",
-                "peak MB"):
+    table = Table(title=f"MAPF planners · solved within {args.time_limit:g} s · {machine_line()}")
+    for col in ("map", "planner", "agents", "engine", "solved", "median s", "median SoC", "peak MB"):
         table.add_column(col, justify="right")
     for s in summary:
-        name = s["planner"] + (f"({s['w']})" if s["w"] != "" else "")
-        table.add_row(s["map"], name, str(s["agents"]), f"{s['solved']}/{s['runs']}", str(s["median_runtime_s"]),
-                      str(s["median_runtime_solved_s"]), str(s["median_sum_of_costs"]), str(s["peak_rss_mb"]))
+        table.add_row(s["map"], _label(s["planner"], s["w"]), str(s["agents"]), s["engine"],
+                      f"{s['solved']}/{s['runs']}", str(s["median_runtime_s"]), str(s["median_sum_of_costs"]),
+                      str(s["peak_rss_mb"]))
     console.print(table)
-    args.out.mkdir(parents=True, exist_ok=True)
-    for path, rows in ((args.out / "planners.csv", summary), (args.out / "planners.runs.csv", runs)):
-        with path.open("w", newline="") as fh:
-            wr = csv.DictWriter(fh, fieldnames=list(rows[0]) + ["machine"])
-            wr.writeheader()
-            for row in rows:
-                wr.writerow({**row, "machine": machine_line()})
+    sp = speedups(runs, args.time_limit)
+    for name, d in sp.items():
+        console.print(f"{name}: median speed-up native vs python {d['median_speedup']}x over {d['both_solved']} "
+                      f"instances both solved (ratio of medians {d['speedup_of_medians']}x); solved native "
+                      f"{d['solved']['native']}/{d['instances']}, python {d['solved']['python']}/{d['instances']}; "
+                      f"per map {d['by_map']}; same SoC: {d['identical_soc']}")
+    peak = max(r["peak_rss_mb"] for r in runs)
+    console.print(f"peak memory of any run: {peak} MB")
+    _write_csv(args.out / "planners.csv", summary)
+    _write_csv(args.out / "planners.runs.csv", runs)
     (args.out / "planners.json").write_text(json.dumps(
-        {"machine": machine, "time_limit_s": args.time_limit, "scens": args.scens,
-         "agent_counts": {m: counts[m] for m in args.maps}}, indent=2) + "\n")
+        {"machine": machine, "time_limit_s": args.time_limit, "scens": args.scens, "jobs": args.jobs,
+         "agent_counts": {m: counts[m] for m in args.maps}, "speedups": sp, "peak_rss_mb": peak}, indent=2) + "\n")
     console.print(f"wrote {args.out / 'planners.csv'}, planners.runs.csv, planners.json")
 
 

@@ -211,9 +211,9 @@ def faults_from_dict(raw: Any, source: str, *, n_robots: int, n_drops: int, widt
     rates = {}
     for key in ("robot_mtbf_s", "robot_mttr_s", "drop_mtbf_s", "drop_mttr_s"):
         rates[key] = None if key not in raw else _number(raw[key], f"{where}.{key}", lo_open=True)
-    for kind in ("robot", "drop"):
-        if (rates[f"{kind}_mtbf_s"] is None) != (rates[f"{kind}_mttr_s"] is None):
-            raise InputError(f"{kind}_mtbf_s and {kind}_mttr_s go together; give both or neither",
+    for kind in ("robot", "drop"):  # a repair time alone is allowed (it waits for a rate, e.g. in a sweep)
+        if rates[f"{kind}_mtbf_s"] is not None and rates[f"{kind}_mttr_s"] is None:
+            raise InputError(f"{kind}_mtbf_s needs {kind}_mttr_s (the mean time to repair)",
                              where=f"{where}.{kind}_mtbf_s")
     carried = raw.get("carried_load", "wait")
     if carried not in CARRIED_LOAD:

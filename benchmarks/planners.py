@@ -49,7 +49,7 @@ QUICK = {
 ABLATION = [("all on", {}), ("no prioritisation", {"prioritize": False}), ("no bypass", {"bypass": False}),
             ("no CG heuristic", {"heuristic": False}), ("no target reasoning", {"target_reasoning": False}),
             ("all off", {"prioritize": False, "bypass": False, "heuristic": False, "target_reasoning": False})]
-ABLATION_AGENTS = {"random-32-32-20": [30, 40, 50], "warehouse-10-20-10-2-1": [40, 60]}
+ABLATION_AGENTS = {"random-32-32-20": [30, 40], "warehouse-10-20-10-2-1": [40]}
 
 
 def data_dir(given: Path | None, maps: list[str], scens: list[int]) -> Path:

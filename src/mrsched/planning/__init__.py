@@ -8,9 +8,33 @@ from mrsched.errors import InputError
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.pibt import PIBTPlanner
 from mrsched.planning.planners import AStarPlanner, CBSPlanner, ECBSPlanner
+from mrsched.planning.wecbs import WindowedECBSPlanner
 
 PLANNERS: dict[str, type[LifelongPlanner]] = {"astar": AStarPlanner, "cbs": CBSPlanner, "ecbs": ECBSPlanner,
-                                              "pibt": PIBTPlanner}
+                                              "pibt": PIBTPlanner, "wecbs": WindowedECBSPlanner}
+
+
+def parse_planner_spec(text: str) -> tuple[str, dict[str, Any]]:
+    """``"wecbs"`` or ``"wecbs:w=10:h=5"`` (``,`` also separates) → (registry name, options; numbers parsed).
+
+    The same ``name:key=value`` form as the schedulers (:func:`mrsched.scheduling.parse_scheduler_spec`).
+    """
+    head, _, rest = text.partition(":")
+    options: dict[str, Any] = {}
+    for opt in (o.strip() for o in rest.replace(",", ":").split(":") if rest):
+        key, eq, value = opt.partition("=")
+        if not eq or not key.strip() or not value.strip():
+            raise InputError(f"bad planner option {opt!r} in {text!r}; use name:key=value", where="--planner")
+        value = value.strip()
+        for conv in (int, float):
+            try:
+                options[key.strip()] = conv(value)
+                break
+            except ValueError:
+                continue
+        else:
+            options[key.strip()] = value
+    return head.strip(), options
 
 
 def make_planner(name: str, **options: Any) -> LifelongPlanner:
@@ -21,6 +45,8 @@ def make_planner(name: str, **options: Any) -> LifelongPlanner:
     """
     from mrsched.planning.options import planner_options
 
+    name, spec = parse_planner_spec(name)
+    options = {**spec, **options}
     cls = PLANNERS.get(name)
     if cls is None:
         raise InputError(f"unknown planner {name!r}; valid: {', '.join(sorted(PLANNERS))}")

@@ -55,6 +55,7 @@ def accepted_options(planner: str) -> frozenset[str] | None:
     """The option names the lifelong planner ``planner`` takes (``None``: it takes any keyword)."""
     from mrsched.planning import PLANNERS
 
+    planner = planner.partition(":")[0]  # "wecbs:w=10:h=5": the options after the name are the planner's own
     cls = PLANNERS.get(planner)
     if cls is None:
         raise InputError(f"unknown planner {planner!r}; valid: {', '.join(sorted(PLANNERS))}", where="--planner")

@@ -1,0 +1,156 @@
+"""Windowed ECBS in the manner of Rolling-Horizon Collision Resolution (Li et al., AAAI 2021), docs/design.md §3.
+
+Every ``h`` steps all moving robots are planned together with ECBS(``bound``) in which only conflicts within
+the first ``w`` steps count: paths run to the goals, but the search stops splitting as soon as the first ``w``
+steps are conflict-free, which is far cheaper than a full joint plan. Robots then follow the first ``w`` steps
+(the simulator calls again after ``h <= w`` steps). A robot that gets a new goal between two windows is planned
+alone against the others' reserved windows (prioritized), so the joint plan stays conflict-free. The ECBS
+search is bounded by its node and expansion budgets, which makes a run deterministic; when they run out the
+window is planned by prioritized planning with a reservation table (a fallback, counted).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from mrsched.planning.conflicts import validate
+from mrsched.planning.ecbs import ECBS
+from mrsched.planning.highlevel import Node
+from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
+from mrsched.planning.planners import prioritized_fallback
+from mrsched.planning.space import Domain
+from mrsched.types import Cell, Deadline, Status
+
+log = logging.getLogger(__name__)
+
+
+class WindowedECBS(ECBS):
+    """ECBS that ignores conflicts after step ``window`` (RHCR's bounded-horizon collision resolution)."""
+
+    def __init__(self, *args: object, window: int, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self.window = window
+
+    def _agent_conflicts(self, i: int, paths: list[list[Cell]]):  # type: ignore[no-untyped-def]
+        return [c for c in super()._agent_conflicts(i, paths) if c[3] <= self.window]
+
+    def _root(self) -> Node:
+        root = super()._root()
+        root.conflicts = [c for c in root.conflicts if c[3] <= self.window]
+        return root
+
+
+class _SharedDistanceDomain(Domain):
+    """A :class:`Domain` whose distance tables ignore its obstacles (see :func:`_domain_with`)."""
+
+    __slots__ = ()
+
+    def precheck(self, starts: list[Cell], goals: list[Cell]) -> str | None:
+        """Nothing cheap to conclude: distances ignore the obstacles, so a goal they cut off shows in the search."""
+        return None
+
+
+def _domain_with(static: Domain, obstacles: frozenset[Cell]) -> Domain:
+    """``static`` with ``obstacles`` blocked, built in time proportional to the obstacles, not the map.
+
+    Distances are shared with ``static`` (they ignore the obstacles): an admissible heuristic for the search,
+    computed once per goal for the whole run instead of once per call.
+    """
+    dom = _SharedDistanceDomain.__new__(_SharedDistanceDomain)
+    dom.grid, dom.n, dom.width, dom.obstacles = static.grid, static.n, static.width, obstacles
+    nb, moves = list(static.neighbors), list(static.moves)
+    for o in obstacles:
+        nb[o], moves[o] = (), (o,)
+        for v in static.neighbors[o]:
+            if v not in obstacles:
+                nb[v] = tuple(x for x in static.neighbors[v] if x not in obstacles)
+                moves[v] = (*nb[v], v)
+    dom.neighbors, dom.moves = nb, moves
+    dom._dist = static._dist  # noqa: SLF001 - shared on purpose
+    dom._native = None
+    return dom
+
+
+class WindowedECBSPlanner(LifelongPlanner):
+    """``wecbs``: windowed ECBS; options ``w`` (window, steps), ``h`` (re-plan period, ``h <= w``), ``bound``."""
+
+    name = "wecbs"
+    coordinated = True
+
+    def __init__(self, w: int = 10, h: int = 5, bound: float = 1.5, time_limit_s: float = 10.0,
+                 max_nodes: int = 200, max_expansions: int = 200_000) -> None:
+        for key, val in (("w", w), ("h", h), ("max_nodes", max_nodes), ("max_expansions", max_expansions)):
+            if isinstance(val, bool) or not isinstance(val, int) or val < 1:
+                raise ValueError(f"{key} must be a whole number >= 1, got {val!r}")
+        if h > w:
+            raise ValueError(f"h (re-plan period {h}) must not exceed w (window {w})")
+        if not bound >= 1.0:
+            raise ValueError(f"bound must be >= 1, got {bound}")
+        self.w, self.h, self.bound = w, h, float(bound)
+        self.replan_every = h
+        self.time_limit_s = time_limit_s
+        self.max_nodes = max_nodes
+        self.max_expansions = max_expansions
+        self._static: Domain | None = None
+        self.windows = 0  # full windowed searches
+        self.insertions = 0  # robots planned alone between windows
+
+    def plan(self, req: PlanRequest) -> PlanResult:
+        deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
+        if self._static is None or self._static.grid is not req.grid:
+            self._static = Domain(req.grid)
+        for goal in set(req.goals.values()):
+            self._static.dist(goal)  # fill the shared tables from the obstacle-free domain, never from ``dom``
+        dom = _domain_with(self._static, frozenset(req.obstacles))
+        keep = self._keep(req)
+        if req.t % self.h != 0 and keep:
+            return self._insert(req, dom, keep, deadline)
+        return self._window(req, dom, deadline)
+
+    def _window(self, req: PlanRequest, dom, deadline: Deadline) -> PlanResult:  # type: ignore[no-untyped-def]
+        self.windows += 1
+        robots = sorted(req.starts)
+        search = WindowedECBS(dom, [req.starts[r] for r in robots], [req.goals[r] for r in robots],
+                              window=self.w, w=self.bound, deadline=Deadline(deadline.remaining() * 0.75),
+                              max_nodes=self.max_nodes, max_expansions=self.max_expansions)
+        res = search.solve()
+        if res.status is Status.SOLVED and res.paths is not None:
+            paths = {r: p[: self.w + 1] for r, p in zip(robots, res.paths, strict=True)}
+            errors = validate(req.grid, req.starts, None, paths, req.obstacles)
+            if not errors:
+                return PlanResult(paths=paths, status=Status.SOLVED, expanded=res.low_level_expanded)
+            log.error("wecbs returned an invalid window (%s); using the fallback", errors[0])
+        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, {}, deadline)
+        paths = {r: p[: self.w + 1] for r, p in paths.items()}
+        if validate(req.grid, req.starts, None, paths, req.obstacles):
+            paths = {r: [req.starts[r]] for r in robots}
+        status = res.status if res.status is not Status.SOLVED else Status.TIMEOUT
+        return PlanResult(paths=paths, status=status, fallback=True, expanded=res.low_level_expanded)
+
+    def _insert(self, req: PlanRequest, dom, keep: dict[int, list[Cell]],  # type: ignore[no-untyped-def]
+                deadline: Deadline) -> PlanResult:
+        self.insertions += len(req.starts) - len(keep)
+        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, keep, deadline)
+        paths = {r: p if r in keep else p[: self.w + 1] for r, p in paths.items()}
+        status = Status.SOLVED if not waiting else Status("incomplete")
+        return PlanResult(paths=paths, status=status, fallback=False)
+
+    @staticmethod
+    def _keep(req: PlanRequest) -> dict[int, list[Cell]]:
+        """Remaining window paths of the robots without a new goal, clear of the others' start cells.
+
+        They come from one validated joint plan (or were inserted against it), so they are mutually
+        conflict-free; only the start cells of the robots to be planned (which may have to wait) are checked.
+        """
+        cand = {r: p for r, p in sorted(req.current.items())
+                if r not in req.changed and r in req.starts and p and p[0] == req.starts[r]}
+        while True:
+            others = {c for r, c in req.starts.items() if r not in cand}
+            keep: dict[int, list[Cell]] = {}
+            for r, p in cand.items():
+                if any(c in others for c in p[1:]):
+                    continue
+                keep[r] = p
+            if len(keep) == len(cand):
+                return keep
+            cand = keep

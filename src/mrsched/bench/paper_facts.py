@@ -1,4 +1,4 @@
-"""The paper's Tables II–IV (one run each, no interval), copied from paper_facts.json for comparison."""
+"""The paper's Tables II–IV (one run each, no interval), as the paper prints them, for comparison."""
 
 PAPER_TABLES: dict[str, dict[str, dict[str, float]]] = {
     "table_II_completion": {

@@ -221,8 +221,10 @@ def test_deadline_and_node_budget(mapf_instance):
 
 def test_options_that_do_not_apply_are_refused():
     g = Grid.from_lines(["...."])
-    with pytest.raises(TypeError, match="bypass"):
-        ecbs(Domain(g), [0], [3], w=1.5, bypass=False)
+    with pytest.raises(TypeError, match="heuristic"):
+        ecbs(Domain(g), [0], [3], w=1.5, heuristic=False)
+    with pytest.raises(TypeError, match="ees"):
+        cbs(Domain(g), [0], [3], ees=True)
     with pytest.raises(TypeError, match="w"):
         cbs(Domain(g), [0], [3], w=1.5)
     with pytest.raises(ValueError, match="w must be >= 1"):

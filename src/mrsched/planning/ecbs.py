@@ -3,8 +3,16 @@
 Focal search at both levels: the high level's FOCAL holds the nodes with ``cost <= w * LB``, where ``LB`` is
 the minimum lower bound over OPEN, ordered by number of conflicts; the low level is focal A* returning its
 own true lower bound (min f over its OPEN). The parts shared with CBS are in :mod:`mrsched.planning.highlevel`.
-ECBS takes no conflict prioritisation, bypass or CG heuristic (they are CBS's, built on optimal MDDs): passing
-them is refused, not ignored.
+
+What EECBS (Li, Ruml & Koenig, AAAI 2021) adds, each an option and off by default (so the lifelong planners and
+their results are unchanged): ``prioritize`` picks cardinal conflicts first, judged on the MDDs of the agents
+whose path is provably optimal under their constraints (cost = lower bound); ``bypass`` adopts a child's path into
+the node instead of branching when the child keeps ``cost <= w * LB`` and has fewer conflicts (Boyarski et al.
+2015, as adapted by EECBS); ``ees`` replaces FOCAL by explicit estimation search (Thayer & Ruml 2011): OPEN
+ordered by an online-learnt estimate of the solution cost below a node, FOCAL = the nodes within ``w`` of the
+best estimate ordered by conflicts, CLEANUP ordered by lower bound, and a node is taken from the first of the
+three whose choice keeps ``cost <= w * LB``. Every node keeps ``cost <= w * lb(node)``, so the plan returned
+always costs at most ``w`` times the optimum. The CG/WDG heuristics are CBS's: passing them is refused.
 """
 
 from __future__ import annotations
@@ -12,7 +20,7 @@ from __future__ import annotations
 import math
 from heapq import heappop, heappush
 
-from mrsched.planning.conflicts import TARGET
+from mrsched.planning.conflicts import TARGET, Conflict
 from mrsched.planning.highlevel import HighLevel, MAPFResult, Node
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, focal_astar
 from mrsched.planning.space import AgentSpace, Domain
@@ -33,6 +41,9 @@ class ECBS(HighLevel):
         max_nodes: int = 200_000,
         max_expansions: int = 20_000_000,
         target_reasoning: bool = True,
+        prioritize: bool = False,
+        bypass: bool = False,
+        ees: bool = False,
         max_memory_mb: float = 1536.0,
     ) -> None:
         if not (isinstance(w, int | float) and math.isfinite(w) and w >= 1.0):
@@ -40,11 +51,78 @@ class ECBS(HighLevel):
         super().__init__(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
                          target_reasoning=target_reasoning, max_memory_mb=max_memory_mb)
         self.w = float(w)
+        self.prioritize = prioritize
+        self.bypass = bypass
+        self.ees = ees
 
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
         return focal_astar(space, self.w, cat, budget, self.deadline)
 
+    # --- conflict choice and bypass ------------------------------------------------------------------
+    def _cardinal_side(self, node: Node, agent: int, c: Conflict) -> bool:
+        """Whether re-planning ``agent`` around ``c`` must raise its cost: only known for an optimal path."""
+        if len(node.paths[agent]) - 1 != node.lbs[agent]:
+            return False
+        from mrsched.planning.cbs import CBS
+
+        return CBS._cardinal_side(self, node, agent, c)  # type: ignore[arg-type]
+
+    def _choose(self, node: Node) -> tuple[Conflict, int]:
+        """The conflict to split on and its class (2 cardinal, 1 semi-cardinal, 0 non-cardinal or not judged)."""
+        if not self.prioritize:
+            return min(node.conflicts, key=lambda x: (x[3], x[0] != TARGET)), 0
+        best, best_key = None, None
+        for c in node.conflicts:
+            cl = int(self._cardinal_side(node, c[1], c)) + int(self._cardinal_side(node, c[2], c))
+            key = (-cl, c[3], c[0] != TARGET)
+            if best_key is None or key < best_key:
+                best, best_key = c, key
+        assert best is not None and best_key is not None
+        return best, -best_key[0]
+
+    def _expand(self, node: Node, bound: float) -> tuple[list[Node], bool]:
+        """The children of ``node``; with ``bypass``, first adopt children's paths while that is allowed.
+
+        Returns ``(children, bypassed)``; if ``bypassed`` the node itself changed (and may have no conflicts
+        left, in which case it goes back to OPEN instead of being split). A child is adopted when its cost stays
+        ``<= bound`` (``w * LB``) and it has fewer conflicts; the node keeps its constraints and lower bounds
+        (the child's path also satisfies them), so ``cost <= w * lb(node)`` still holds.
+        """
+        cat = self._cat(node.paths)
+        bypassed = False
+        for _ in range(64):
+            c, cl = self._choose(node)
+            branches = self._branches(c)
+            children = [ch for br in branches if (ch := self._child(node, br, cat)) is not None]
+            if not self.bypass or cl == 2:
+                return children, bypassed
+            best = None
+            for ch in children:
+                if ch.cost <= bound and len(ch.conflicts) < len(node.conflicts):
+                    if best is None or (len(ch.conflicts), ch.cost) < (len(best.conflicts), best.cost):
+                        best = ch
+            if best is None:
+                return children, bypassed
+            i = next(a for a in range(self.k) if best.paths[a] is not node.paths[a])
+            cat.add(node.paths[i], -1)
+            cat.add(best.paths[i])
+            node.paths = best.paths
+            node.cost = best.cost
+            node.conflicts = best.conflicts
+            node.mdds.pop(i, None)
+            self.stats_bypass += 1
+            if not bypassed:
+                self._ids += 1
+                node.id = self._ids  # a changed node: entries left in the queues under the old id are stale
+            bypassed = True
+            if not node.conflicts:
+                return [], True
+            self._check_limits()
+        return children, bypassed
+
     def _search(self, root: Node, t0: float) -> MAPFResult:
+        if self.ees:
+            return self._search_ees(root, t0)
         w = self.w
         open_heap: list[tuple[int, int]] = [(root.lb, root.id)]
         nodes: dict[int, Node] = {root.id: root}
@@ -74,12 +152,10 @@ class ECBS(HighLevel):
                 return self._result(Status.SOLVED, node.paths, float(lb_min), t0)
             self._check_limits()
             self.expanded += 1
-            c = min(node.conflicts, key=lambda x: (x[3], x[0] != TARGET))
-            cat = self._cat(node.paths)
-            for br in self._branches(c):
-                ch = self._child(node, br, cat)
-                if ch is None:
-                    continue
+            children, bypassed = self._expand(node, w * lb_min)
+            if bypassed and not node.conflicts:
+                children = [node]  # conflict-free now: back to OPEN and FOCAL, to be returned when chosen
+            for ch in children:
                 nodes[ch.id] = ch
                 heappush(open_heap, (ch.lb, ch.id))
                 if ch.cost <= w * lb_min:
@@ -93,4 +169,72 @@ class ECBS(HighLevel):
             if new_lb != lb_min:
                 lb_min = new_lb
                 admit(w * lb_min)
+        return self._result(Status.INFEASIBLE, None, 0.0, t0, "every branch is infeasible")
+
+    # --- explicit estimation search ---------------------------------------------------------------
+    def _search_ees(self, root: Node, t0: float) -> MAPFResult:
+        """EES over the high-level nodes (EECBS): CLEANUP by ``lb``, OPEN by ``f^``, FOCAL by conflicts.
+
+        ``f^ = cost + h^`` with ``h^ = d^ * e_h`` and ``d^ = d / (1 - e_d)``, ``d`` the node's conflicts; the
+        one-step errors ``e_h`` (cost added by the best child) and ``e_d`` (conflicts it left beyond one fewer)
+        are averaged online over the expansions (Thayer, Dionne & Ruml 2011). The estimate steers which node is
+        taken, never the bound: a node is taken only if its cost is ``<= w * LB``, or it is CLEANUP's head.
+        """
+        w = self.w
+        alive: dict[int, Node] = {root.id: root}
+        cleanup: list[tuple[int, int]] = [(root.lb, root.id)]
+        open_heap: list[tuple[float, int]] = [(float(root.cost), root.id)]
+        focal: list[tuple[int, float, int]] = []  # (conflicts, f^, id) of nodes with f^ <= w * min f^
+        pending: list[tuple[float, int]] = [(float(root.cost), root.id)]  # alive nodes not (or no longer) in FOCAL
+        err_h = err_d = 0.0
+        n_err = 0
+
+        def head(heap: list) -> tuple:
+            while heap[0][-1] not in alive:
+                heappop(heap)
+            return heap[0]
+
+        while alive:
+            lb_min = head(cleanup)[0]
+            self._lb_on_stop = float(lb_min)
+            bound_f = w * head(open_heap)[0] + 1e-9
+            while pending and pending[0][0] <= bound_f:
+                fv, nid = heappop(pending)
+                if nid in alive:
+                    heappush(focal, (len(alive[nid].conflicts), fv, nid))
+            while focal and (focal[0][2] not in alive or focal[0][1] > bound_f):
+                _d, fv, nid = heappop(focal)
+                if nid in alive:  # the best estimate fell: this node waits until it is within w again
+                    heappush(pending, (fv, nid))
+            bound = w * lb_min
+            node = None
+            if focal and alive[focal[0][2]].cost <= bound:
+                node = alive[focal[0][2]]
+            elif alive[head(open_heap)[1]].cost <= bound:
+                node = alive[head(open_heap)[1]]
+            else:
+                node = alive[head(cleanup)[1]]
+            del alive[node.id]
+            if not node.conflicts:
+                self.expanded += 1
+                return self._result(Status.SOLVED, node.paths, float(lb_min), t0)
+            self._check_limits()
+            self.expanded += 1
+            parent_cost, parent_d = node.cost, len(node.conflicts)
+            children, bypassed = self._expand(node, bound)
+            if bypassed and not node.conflicts:
+                children = [node]
+            elif children:
+                best = min(children, key=lambda ch: (ch.cost, len(ch.conflicts)))
+                n_err += 1
+                err_h += (max(0, best.cost - parent_cost) - err_h) / n_err
+                err_d += (max(0, len(best.conflicts) - parent_d + 1) - err_d) / n_err
+            e_d = min(err_d, 0.99)
+            for ch in children:
+                d = len(ch.conflicts)
+                fv = ch.cost + (d / (1.0 - e_d)) * err_h
+                alive[ch.id] = ch
+                heappush(cleanup, (ch.lb, ch.id))
+                heappush(open_heap, (fv, ch.id))
+                heappush(pending, (fv, ch.id))
         return self._result(Status.INFEASIBLE, None, 0.0, t0, "every branch is infeasible")

@@ -18,18 +18,33 @@ from mrsched.planning.ecbs import ECBS
 from mrsched.planning.highlevel import Node
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.planners import prioritized_fallback
-from mrsched.planning.space import Domain
+from mrsched.planning.space import AgentSpace, Constraints, Domain
 from mrsched.types import Cell, Deadline, Status
 
 log = logging.getLogger(__name__)
 
 
 class WindowedECBS(ECBS):
-    """ECBS that ignores conflicts after step ``window`` (RHCR's bounded-horizon collision resolution)."""
+    """ECBS that ignores conflicts after step ``window`` (RHCR's bounded-horizon collision resolution).
 
-    def __init__(self, *args: object, window: int, **kwargs: object) -> None:
+    ``blocked`` cells (stationary robots) are barred for all time by a constraint on every agent, so the
+    search runs on the obstacle-free domain, whose distance tables (and native twin) are built once per run.
+    """
+
+    def __init__(self, *args: object, window: int, blocked: frozenset[Cell] = frozenset(),
+                 **kwargs: object) -> None:
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.window = window
+        self._base = {c: 0 for c in blocked}
+
+    def _space(self, i: int, cons: Constraints) -> AgentSpace:
+        bf = self._base
+        if cons.block_from:
+            bf = dict(bf)
+            for c, t in cons.block_from.items():
+                bf[c] = min(t, bf.get(c, t))
+        return AgentSpace(self.dom, self.starts[i], self.goals[i],
+                          Constraints(cons.vertex, cons.edge, bf, cons.min_arrival))
 
     def _agent_conflicts(self, i: int, paths: list[list[Cell]]):  # type: ignore[no-untyped-def]
         return [c for c in super()._agent_conflicts(i, paths) if c[3] <= self.window]
@@ -40,35 +55,24 @@ class WindowedECBS(ECBS):
         return root
 
 
-class _SharedDistanceDomain(Domain):
-    """A :class:`Domain` whose distance tables ignore its obstacles (see :func:`_domain_with`)."""
+class _WindowDomain(Domain):
+    """The obstacle-free domain of a run, without the per-call infeasibility precheck.
+
+    The corridor check of :meth:`Domain.precheck` walks a start's whole component, i.e. the whole map, on every
+    call; in the simulator starts and goals are distinct by construction, and a goal that cannot be reached shows
+    as a failed search (then the fallback plans the window).
+    """
 
     __slots__ = ()
 
     def precheck(self, starts: list[Cell], goals: list[Cell]) -> str | None:
-        """Nothing cheap to conclude: distances ignore the obstacles, so a goal they cut off shows in the search."""
         return None
 
 
-def _domain_with(static: Domain, obstacles: frozenset[Cell]) -> Domain:
-    """``static`` with ``obstacles`` blocked, built in time proportional to the obstacles, not the map.
-
-    Distances are shared with ``static`` (they ignore the obstacles): an admissible heuristic for the search,
-    computed once per goal for the whole run instead of once per call.
-    """
-    dom = _SharedDistanceDomain.__new__(_SharedDistanceDomain)
-    dom.grid, dom.n, dom.width, dom.obstacles = static.grid, static.n, static.width, obstacles
-    nb, moves = list(static.neighbors), list(static.moves)
-    for o in obstacles:
-        nb[o], moves[o] = (), (o,)
-        for v in static.neighbors[o]:
-            if v not in obstacles:
-                nb[v] = tuple(x for x in static.neighbors[v] if x not in obstacles)
-                moves[v] = (*nb[v], v)
-    dom.neighbors, dom.moves = nb, moves
-    dom._dist = static._dist  # noqa: SLF001 - shared on purpose
-    dom._native = None
-    return dom
+def _stationary(obstacles: frozenset[Cell]) -> dict[int, list[Cell]]:
+    """Stationary robots as kept one-cell paths under ids no robot has: prioritized planning then holds
+    their cells for all time."""
+    return {-1 - k: [c] for k, c in enumerate(sorted(obstacles))}
 
 
 class WindowedECBSPlanner(LifelongPlanner):
@@ -98,10 +102,8 @@ class WindowedECBSPlanner(LifelongPlanner):
     def plan(self, req: PlanRequest) -> PlanResult:
         deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
         if self._static is None or self._static.grid is not req.grid:
-            self._static = Domain(req.grid)
-        for goal in set(req.goals.values()):
-            self._static.dist(goal)  # fill the shared tables from the obstacle-free domain, never from ``dom``
-        dom = _domain_with(self._static, frozenset(req.obstacles))
+            self._static = _WindowDomain(req.grid)
+        dom = self._static
         keep = self._keep(req)
         if req.t % self.h != 0 and keep:
             return self._insert(req, dom, keep, deadline)
@@ -111,7 +113,8 @@ class WindowedECBSPlanner(LifelongPlanner):
         self.windows += 1
         robots = sorted(req.starts)
         search = WindowedECBS(dom, [req.starts[r] for r in robots], [req.goals[r] for r in robots],
-                              window=self.w, w=self.bound, deadline=Deadline(deadline.remaining() * 0.75),
+                              window=self.w, blocked=frozenset(req.obstacles), w=self.bound,
+                              deadline=Deadline(deadline.remaining() * 0.75),
                               max_nodes=self.max_nodes, max_expansions=self.max_expansions)
         res = search.solve()
         if res.status is Status.SOLVED and res.paths is not None:
@@ -120,8 +123,8 @@ class WindowedECBSPlanner(LifelongPlanner):
             if not errors:
                 return PlanResult(paths=paths, status=Status.SOLVED, expanded=res.low_level_expanded)
             log.error("wecbs returned an invalid window (%s); using the fallback", errors[0])
-        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, {}, deadline)
-        paths = {r: p[: self.w + 1] for r, p in paths.items()}
+        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, _stationary(req.obstacles), deadline)
+        paths = {r: p[: self.w + 1] for r, p in paths.items() if r >= 0}
         if validate(req.grid, req.starts, None, paths, req.obstacles):
             paths = {r: [req.starts[r]] for r in robots}
         status = res.status if res.status is not Status.SOLVED else Status.TIMEOUT
@@ -130,8 +133,9 @@ class WindowedECBSPlanner(LifelongPlanner):
     def _insert(self, req: PlanRequest, dom, keep: dict[int, list[Cell]],  # type: ignore[no-untyped-def]
                 deadline: Deadline) -> PlanResult:
         self.insertions += len(req.starts) - len(keep)
-        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, keep, deadline)
-        paths = {r: p if r in keep else p[: self.w + 1] for r, p in paths.items()}
+        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, {**_stationary(req.obstacles), **keep},
+                                              deadline)
+        paths = {r: p if r in keep else p[: self.w + 1] for r, p in paths.items() if r >= 0}
         status = Status.SOLVED if not waiting else Status("incomplete")
         return PlanResult(paths=paths, status=status, fallback=False)
 

@@ -1,0 +1,178 @@
+"""Scale benchmark: robots × planners × schedulers on generated warehouse-20-40-10-2-1 scenarios (issue 11).
+
+Run: ``python benchmarks/scale.py [--robots 20,50,100,200,500] [--planners pibt,wecbs] [--schedulers fcfs,darts]
+[--tasks 400] [--seeds 0] [--max-robots wecbs=200,astar=100] [--executor local|ray] [--address auto]
+[--workers N] [--out docs/results/scale]``.
+
+Each robot count gets one scenario from ``mrsched scenario generate`` (10 pickup points, 10 drop points, the
+busiest drop point at utilisation 0.8, seed 0), written to ``OUT/scenarios/``. Every cell runs in a fresh
+process (a Ray task with ``max_calls=1`` on a cluster), so its peak resident memory is its own. Writes
+``summary.csv``, ``scale.md`` (the table and the machine) and log-log plots ``speed.png``, ``memory.png``,
+``completion.png`` and ``dapi.png``. Timings depend on the machine's load: the table records the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from rich.console import Console
+from rich.progress import Progress
+
+from mrsched.bench.executors import check_executor
+from mrsched.machine import machine_line
+
+MAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "movingai" / "warehouse-20-40-10-2-1.map"
+COLUMNS = ["robots", "planner", "scheduler", "seed", "tasks", "tasks_done", "throughput_per_h", "mean_completion_s",
+           "mean_dapi", "dapi", "fallbacks", "planner_calls", "fallback_share", "collisions", "sim_time_s", "wall_s",
+           "sim_per_wall", "peak_rss_mb", "load_1min"]
+
+
+def make_scenario(robots: int, out_dir: Path, map_file: Path) -> Path:
+    """Generate (once) the scenario for ``robots`` robots; the same arguments always write the same file."""
+    from mrsched.world.generate import GenerateRequest, generate_scenario
+
+    path = out_dir / f"warehouse-20-40-10-2-1-n{robots}.toml"
+    text = generate_scenario(GenerateRequest(map_file=map_file, robots=robots, pickups=10, drops=10, seed=0), path)
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+    return path
+
+
+def scale_cell(cell: dict[str, Any]) -> dict[str, Any]:
+    """Simulate one cell in this (fresh) process; the summary row with the peak memory of the process."""
+    from mrsched.sim import SimConfig, Simulation
+
+    sim = Simulation(SimConfig(scenario=cell["scenario"], planner=cell["planner"], scheduler=cell["scheduler"],
+                               tasks=cell["tasks"], seed=cell["seed"]))
+    t0 = time.perf_counter()
+    res = sim.run()
+    wall = time.perf_counter() - t0
+    s = res.summary
+    calls = max(1, int(s["planner_calls"]))
+    row = {k: s.get(k) for k in COLUMNS if k in s}
+    row.update(robots=cell["robots"], planner=cell["planner"], scheduler=cell["scheduler"], seed=cell["seed"],
+               tasks=cell["tasks"], wall_s=round(wall, 3), sim_per_wall=round(s["sim_time_s"] / wall, 2),
+               fallback_share=round(s["fallbacks"] / calls, 4),
+               peak_rss_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+               load_1min=round(os.getloadavg()[0], 2))
+    return row
+
+
+def run_cells(cells: list[dict[str, Any]], executor: str, workers: int, address: str | None,
+              on_done) -> list[dict[str, Any]]:  # type: ignore[no-untyped-def]
+    """Every cell in its own process: local pool (one task per child) or Ray tasks (``max_calls=1``)."""
+    out: list[dict[str, Any]] = []
+    if executor == "ray":
+        import ray
+
+        if not ray.is_initialized():
+            ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False,
+                     log_to_driver=False)
+        remote = ray.remote(num_cpus=1, max_calls=1)(scale_cell)
+        pending = [remote.remote(c) for c in cells]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                out.append(ray.get(ref))
+                on_done(out[-1])
+        return out
+    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
+        futs = {pool.submit(scale_cell, c) for c in cells}
+        while futs:
+            done, futs = wait(futs, return_when=FIRST_COMPLETED)
+            for f in done:
+                out.append(f.result())
+                on_done(out[-1])
+    return out
+
+
+def markdown_table(df: pd.DataFrame) -> str:
+    """A GitHub markdown table of ``df``."""
+    head = "| " + " | ".join(df.columns) + " |"
+    rule = "|" + "|".join("---:" for _ in df.columns) + "|"
+    body = ["| " + " | ".join(str(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join([head, rule, *body])
+
+
+def plots(df: pd.DataFrame, out: Path) -> list[Path]:
+    """Log-log plots against the number of robots: speed, peak memory, mean completion, DAPI."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = []
+    for col, name, label in (("sim_per_wall", "speed.png", "simulated s per wall s"),
+                             ("peak_rss_mb", "memory.png", "peak resident memory (MB)"),
+                             ("mean_completion_s", "completion.png", "mean task completion (s)"),
+                             ("mean_dapi", "dapi.png", "mean DAPI")):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for (planner, sched), g in df.groupby(["planner", "scheduler"]):
+            g = g.groupby("robots")[col].mean().reset_index()
+            ax.plot(g["robots"], g[col], marker="o", label=f"{planner} · {sched}")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("robots")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=120)
+        plt.close(fig)
+        made.append(out / name)
+    return made
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--robots", default="20,50,100,200,500")
+    ap.add_argument("--planners", default="pibt,wecbs")
+    ap.add_argument("--schedulers", default="fcfs,darts")
+    ap.add_argument("--tasks", type=int, default=400)
+    ap.add_argument("--seeds", default="0")
+    ap.add_argument("--max-robots", default="wecbs=200,astar=100,ecbs=100,cbs=50",
+                    help="skip larger counts for slow planners, e.g. wecbs=200")
+    ap.add_argument("--executor", default="local")
+    ap.add_argument("--address", default=None)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--map", type=Path, default=MAP)
+    ap.add_argument("--out", type=Path, default=Path("docs/results/scale"))
+    args = ap.parse_args()
+    workers = check_executor(args.executor, args.workers, args.address)
+    limits = {k: int(v) for k, v in (kv.split("=") for kv in args.max_robots.split(",") if kv)}
+    robots = [int(r) for r in args.robots.split(",")]
+    (args.out / "scenarios").mkdir(parents=True, exist_ok=True)
+    scen = {n: make_scenario(n, args.out / "scenarios", args.map) for n in robots}
+    cells = [{"robots": n, "scenario": str(scen[n]), "planner": p, "scheduler": s, "seed": int(seed),
+              "tasks": args.tasks}
+             for n in robots for p in args.planners.split(",") if n <= limits.get(p, 10**9)
+             for s in args.schedulers.split(",") for seed in args.seeds.split(",")]
+    cells.sort(key=lambda c: -c["robots"])  # the longest first, so the pool ends evenly
+    con = Console()
+    rows: list[dict[str, Any]] = []
+    with Progress(console=con) as prog:
+        bar = prog.add_task(f"{len(cells)} runs", total=len(cells))
+        rows = run_cells(cells, args.executor, workers, args.address, lambda _r: prog.advance(bar))
+    df = pd.DataFrame(rows)[COLUMNS].sort_values(["planner", "scheduler", "robots", "seed"])
+    df.to_csv(args.out / "summary.csv", index=False)
+    made = plots(df, args.out)
+    table = markdown_table(df)
+    text = (f"# Scale benchmark\n\n`python benchmarks/scale.py --robots {args.robots} --planners {args.planners} "
+            f"--schedulers {args.schedulers} --tasks {args.tasks} --seeds {args.seeds}`\n\n"
+            f"machine: {machine_line()}; {workers} worker(s); load_1min is the 1-minute load average when the "
+            f"run ended (2 cores, shared).\n\n{table}\n")
+    (args.out / "scale.md").write_text(text)
+    con.print(table)
+    con.print(f"machine: {machine_line()}")
+    con.print("wrote " + ", ".join(str(p) for p in [args.out / "summary.csv", args.out / "scale.md", *made]))
+
+
+if __name__ == "__main__":
+    main()

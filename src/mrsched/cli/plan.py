@@ -20,7 +20,9 @@ def register(app: typer.Typer) -> None:
         map_file: Path = typer.Option(..., "--map", help="MovingAI .map file."),
         scen_file: Path = typer.Option(..., "--scen", help="MovingAI .scen file (the first N rows are used)."),
         agents: int | None = typer.Option(None, "--agents", help="Number of agents N (default: every row)."),
-        planner: str = typer.Option("cbs", "--planner", help="prioritized, cbs, ecbs, pibt or lacam."),
+        planner: str = typer.Option("cbs", "--planner", help="prioritized, cbs, ecbs, pibt or lacam; cbs and ecbs "
+                                    "take technique switches as name:key=value, e.g. cbs:wdg=1 or ecbs:ees=1:bypass=1 "
+                                    "(docs/planning-eecbs.md)."),
         w: float | None = typer.Option(None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5; ecbs only)."),
         time_limit: float = typer.Option(60.0, "--time-limit", help="Deadline in seconds."),
         max_nodes: int = typer.Option(1_000_000, "--max-nodes", help="High-level node budget."),
@@ -28,10 +30,13 @@ def register(app: typer.Typer) -> None:
         out: Path | None = typer.Option(None, "--out", help="Write the paths as 't:(x,y),...' lines."),
     ) -> None:
         """Solve a MAPF instance; statistics use stable names (see docs/planning.md)."""
-        from mrsched.planning.options import check_value
+        from mrsched.planning import parse_planner_spec
+        from mrsched.planning.options import check_value, technique_options
         from mrsched.planning.solve import solve
         from mrsched.world.movingai import format_paths, read_map, read_scen
 
+        planner, spec = parse_planner_spec(planner)
+        techniques = technique_options(planner, spec) if planner in PLANNER_CHOICES else {}
         if planner not in PLANNER_CHOICES:
             valid = ", ".join(PLANNER_CHOICES)
             hint = " ('astar' is now 'prioritized': prioritized planning)" if planner == "astar" else ""
@@ -48,12 +53,14 @@ def register(app: typer.Typer) -> None:
         entries = read_scen(scen_file, grid, agents)
         starts = [e.start for e in entries]
         goals = [e.goal for e in entries]
-        res = solve(grid, starts, goals, planner, w=w_used, time_limit_s=time_limit, max_nodes=max_nodes)
+        res = solve(grid, starts, goals, planner, w=w_used, time_limit_s=time_limit, max_nodes=max_nodes,
+                    options=techniques)
         paths_xy = None if res.paths is None else [[list(grid.xy(c)) for c in p] for p in res.paths]
         doc = {
             "status": res.status.value,
             "planner": planner,
             "w": w_used,
+            "techniques": techniques,
             "map": str(map_file),
             "scen": str(scen_file),
             "agents": len(entries),

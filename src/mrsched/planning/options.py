@@ -113,3 +113,31 @@ def grid_planner_options(planners: Iterable[str], **given: Any) -> dict[str, dic
 def check_options(planner: str, options: dict[str, Any]) -> dict[str, Any]:
     """``planner_options`` for an options dict already assembled (a SimConfig's, a scenario file's)."""
     return planner_options(planner, **options)
+
+
+#: The high-level techniques of the one-shot searches (docs/planning-eecbs.md), each switched on (1) or off (0)
+#: in the ``name:key=value`` form, e.g. ``mrsched plan --planner cbs:wdg=1`` or ``ecbs:ees=1:bypass=1``.
+TECHNIQUES: dict[str, tuple[str, ...]] = {
+    "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg"),
+    "ecbs": ("prioritize", "bypass", "ees", "target_reasoning"),
+}
+_ON = {1: True, 0: False, "true": True, "false": False, "on": True, "off": False, "yes": True, "no": False}
+
+
+def technique_options(planner: str, given: dict[str, Any], where: str = "--planner") -> dict[str, bool]:
+    """The validated technique switches for one-shot ``planner`` (``InputError`` naming the key otherwise).
+
+    A key the planner does not take is refused (listing the ones it does), never dropped; values are 0/1
+    (or true/false, on/off, yes/no).
+    """
+    takes = TECHNIQUES.get(planner, ())
+    out: dict[str, bool] = {}
+    for key, value in given.items():
+        if key not in takes:
+            valid = ", ".join(takes) if takes else "no techniques"
+            raise InputError(f"{key!r} does not apply to planner {planner!r} (it takes {valid})", where=where)
+        on = _ON.get(value.lower() if isinstance(value, str) else value) if not isinstance(value, float) else None
+        if on is None:
+            raise InputError(f"{key} must be 0 or 1, got {value!r}", where=where)
+        out[key] = on
+    return out

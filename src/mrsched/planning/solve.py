@@ -61,18 +61,24 @@ def solve(
     time_limit_s: float | None = 60.0,
     max_nodes: int = 1_000_000,
     max_expansions: int = 200_000_000,
+    options: dict[str, bool] | None = None,
 ) -> MAPFResult:
     """Solve one instance with ``prioritized``, ``cbs``, ``ecbs``, ``cbs-plain``, ``pibt`` or ``lacam``; validated.
 
     ``cbs-plain`` is CBS without its improvements (Sharon et al. 2015 as published; CAT tie-breaking kept),
     the baseline the benchmark compares against. ``w`` is ECBS's bound (1.5 when not given) and is refused for
-    the other planners (``ValueError``), as is an unknown planner.
+    the other planners (``ValueError``), as is an unknown planner. ``options`` switch the high-level techniques
+    of ``cbs`` and ``ecbs`` (:data:`mrsched.planning.options.TECHNIQUES`, docs/planning-eecbs.md); they are
+    refused for the other planners.
     """
     if planner not in ONE_SHOT:
         hint = " ('astar' is now 'prioritized')" if planner == "astar" else ""
         raise ValueError(f"unknown one-shot planner {planner!r}{hint}; valid: {', '.join(ONE_SHOT)}")
     if w is not None and planner != "ecbs":
         raise ValueError(f"w applies to ecbs only, not {planner}")
+    opts = dict(options or {})
+    if opts and planner not in ("cbs", "ecbs"):
+        raise ValueError(f"technique options apply to cbs and ecbs only, not {planner}")
     dom = Domain(grid)
     deadline = Deadline(time_limit_s)
     if planner == "pibt":
@@ -82,13 +88,14 @@ def solve(
     elif planner == "prioritized":
         res = prioritized(dom, starts, goals, deadline)
     elif planner == "cbs":
-        res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions)
+        res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
+                  **opts)
     elif planner == "cbs-plain":
         res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
                   **PLAIN)
     else:
         res = ecbs(dom, starts, goals, w=1.5 if w is None else w, deadline=deadline, max_nodes=max_nodes,
-                   max_expansions=max_expansions)
+                   max_expansions=max_expansions, **opts)
     if res.paths is not None:
         errors = validate(grid, starts, goals, res.paths)
         res.stats["valid"] = not errors

@@ -1,0 +1,51 @@
+"""``mrsched plan`` with the EECBS technique switches (name:key=value) and their one-line refusals."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mrsched.errors import InputError
+from mrsched.planning.options import technique_options
+
+
+def mrsched(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("spec", ["cbs:wdg=1", "cbs:wdg=1:prioritize=0", "ecbs:ees=1:bypass=1:prioritize=1"])
+def test_plan_with_techniques_solves_and_validates(spec, movingai):
+    mp, sc = movingai / "random-32-32-20.map", movingai / "random-32-32-20-random-1.scen"
+    p = mrsched("plan", "--map", str(mp), "--scen", str(sc), "--agents", "12", "--planner", spec,
+                "--time-limit", "30", "--json")
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert doc["status"] == "solved" and doc["valid"] is True
+    assert doc["planner"] == spec.partition(":")[0]
+    assert doc["techniques"] == technique_options(doc["planner"], {
+        k: int(v) for k, v in (kv.split("=") for kv in spec.split(":")[1:])})
+
+
+@pytest.mark.parametrize("spec,message", [
+    ("cbs:ees=1", "'ees' does not apply to planner 'cbs'"),
+    ("ecbs:wdg=1", "'wdg' does not apply to planner 'ecbs'"),
+    ("prioritized:wdg=1", "'wdg' does not apply to planner 'prioritized' (it takes no techniques)"),
+    ("cbs:wdg=2", "wdg must be 0 or 1, got 2"),
+    ("cbs:wdg", "use name:key=value"),
+])
+def test_bad_technique_switches_are_one_line_and_exit_2(spec, message, movingai):
+    mp, sc = movingai / "random-32-32-20.map", movingai / "random-32-32-20-random-1.scen"
+    p = mrsched("plan", "--map", str(mp), "--scen", str(sc), "--agents", "4", "--planner", spec)
+    assert p.returncode == 2
+    assert message in p.stderr and "--planner" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+
+
+def test_technique_values():
+    assert technique_options("ecbs", {"ees": 1, "bypass": "off", "prioritize": "true"}) == {
+        "ees": True, "bypass": False, "prioritize": True}
+    with pytest.raises(InputError, match="must be 0 or 1"):
+        technique_options("cbs", {"wdg": 1.0})

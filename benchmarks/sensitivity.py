@@ -70,7 +70,7 @@ def run(argv: list[str] | None = None) -> int:
                 "CI; p: paired t-test; wins: seeds where DARTS is lower; MDE: smallest difference the seeds detect "
                 "(80 % power, 5 % level).", "",
                 "- **machine**: " + ", ".join(f"{k}: {v}" for k, v in m.items()), ""]
-        (args.out / "points.md").write_text("\n".join(head) + markdown(points) + "\n")
+        (args.out / "points.md").write_text("\n".join(head) + "\n" + markdown(points) + "\n")
     if timings:
         print("\n| sweep | key | wall (s) |\n|---|---|---:|")
         for name, key, wall in timings:

@@ -86,10 +86,12 @@ def plot_deltas(points: Mapping[str, pd.DataFrame], out: Path, reference: str = 
     return path
 
 
-def _show(value) -> str:
-    """A sweep value for a table: a list of cells as its length (``4 cells``), anything else as it is."""
+def _show(value, key: str = "") -> str:
+    """A sweep value for a table: a list of cells as its length (``4 cells``, ``3 robots`` for parking cells)."""
     text = str(value)
-    return f"{text.count('[') - 1} cells" if text.startswith("[[") else text
+    if not text.startswith("[["):
+        return text
+    return f"{text.count('[') - 1} {'robots' if key.endswith('parking') else 'cells'}"
 
 
 def markdown(points: Mapping[str, pd.DataFrame]) -> str:
@@ -100,7 +102,7 @@ def markdown(points: Mapping[str, pd.DataFrame]) -> str:
                   "| value | ρ (busiest) | baseline | DARTS | baseline | Δ [95 % CI] | Δ % | p | wins | MDE |",
                   "|---|---:|---|---:|---:|---|---:|---:|---:|---:|"]
         for r in df.itertuples():
-            lines.append(f"| {_show(r.value)} | {r.rho:.3f} | {r.baseline} | {r.reference_mean:.1f} | "
+            lines.append(f"| {_show(r.value, r.sweep)} | {r.rho:.3f} | {r.baseline} | {r.reference_mean:.1f} | "
                          f"{r.baseline_mean:.1f} | {r.delta:.1f} [{r.ci_low:.1f}, {r.ci_high:.1f}] | "
                          f"{r.delta_pct:.1f} % | "
                          f"{r.p_ttest:.2g} | {r.wins}/{r.n} | {r.mde_80:.1f} |")

@@ -67,12 +67,15 @@ def test_a_wdg_edge_weight_is_what_the_pair_pays_together_beyond_alone():
     starts, goals = [3, 5], [5, 3]
     search = CBS(Domain(g), starts, goals, deadline=Deadline(10), wdg=True)
     root = search._root()
-    weights = PairWeights(search, max_nodes=1_000)
+    weights = PairWeights(search, max_nodes=1_000, cardinal_only=False)
     alone = sum(len(p) - 1 for p in root.paths)
     assert weights.weight(root, 0, 1, cardinal=False) == joint_optimum(g, starts, goals) - alone > 0
     assert weights.searches == 1
     weights.weight(root, 0, 1, cardinal=False)
     assert weights.searches == 1  # cached by the constraint sets
+    lazy = PairWeights(search, max_nodes=1_000)  # the default: only pairs with a cardinal conflict are searched
+    assert lazy.weight(root, 0, 1, cardinal=False) == 0 and lazy.searches == 0
+    assert lazy.weight(root, 0, 1, cardinal=True) == joint_optimum(g, starts, goals) - alone
 
 
 @pytest.mark.parametrize("edges,cover", [

@@ -7,7 +7,9 @@ the optimal sum of costs of the two agents alone under the node's constraints (a
 Any solution below the node pays at least an edge-weighted minimum vertex cover of that graph (values ``x_a >= 0``
 with ``x_a + x_b >= w(a, b)`` on every edge), so its value is an admissible ``h``. The pair searches are cached by
 the two agents' constraint sets, which children share with their parents, so a child recomputes only the pairs
-of the agent it re-planned. A pair search that hits its node budget yields its lower bound instead (still
+of the agent it re-planned. Only pairs with a cardinal conflict are searched (weight >= 1); the other conflicting
+pairs count 0, a lower bound, so ``h`` stays admissible (on warehouse maps searching every pair cost more time
+than the nodes it saved). A pair search that hits its node budget yields its lower bound instead (still
 admissible); a pair with no joint solution makes the node a dead end.
 """
 
@@ -40,14 +42,18 @@ def merge(a: Constraints, b: Constraints) -> Constraints:
 class PairWeights:
     """The WDG edge weights of one CBS search, cached by (agents, constraint sets)."""
 
-    def __init__(self, owner: CBS, max_nodes: int) -> None:
+    def __init__(self, owner: CBS, max_nodes: int, cardinal_only: bool = True) -> None:
         self.owner = owner
         self.max_nodes = max_nodes
+        self.cardinal_only = cardinal_only
         # (a, b, id(cons_a), id(cons_b)) -> (cons_a, cons_b, weight); holding the sets keeps their ids unique
         self._cache: dict[tuple[int, int, int, int], tuple[Constraints, Constraints, int]] = {}
         self.searches = 0
 
     def weight(self, node: Node, a: int, b: int, cardinal: bool) -> int:
+        """``w(a, b)`` for a pair with a conflict; only a pair with a cardinal conflict is searched (others: 0)."""
+        if not cardinal and self.cardinal_only:
+            return 0
         ca, cb = node.cons[a], node.cons[b]
         key = (a, b, id(ca), id(cb))
         hit = self._cache.get(key)

@@ -297,7 +297,7 @@ function onScheduler(s) {
   S.scheduler = s;
   $("sched-name").textContent = s.name;
   const n = (S.map ? S.map.groups.length : (s.estimates || s.true_p || []).length);
-  const rows = [el("tr", {}, el("th", {}, "group"), el("th", {}, "estimate"), el("th", {}, s.hidden ? "true p (hidden)" : "true p"), el("th", {}, "rank in κ"))];
+  const rows = [el("tr", {}, el("th", {}, "group"), el("th", {title: "the bandit's per-group posterior mean α/(α+β); not normalised, need not sum to 1"}, "posterior mean (not normalised)"), el("th", {}, s.hidden ? "true p (hidden)" : "true p"), el("th", {}, "rank in κ"))];
   for (let g = 0; g < n; g++) {
     const est = s.estimates ? s.estimates[g] : null;
     const tru = s.true_p ? s.true_p[g] : null;

@@ -30,6 +30,9 @@ CBS_OPTIONS = [
     {"wdg": True},
     {"wdg": True, "prioritize": False},
     {"wdg": True, "bypass": False, "target_reasoning": False},
+    {"corridor": True},
+    {"corridor": True, "wdg": True},
+    {"corridor": True, "prioritize": False, "bypass": False},
 ]
 
 
@@ -76,6 +79,32 @@ def test_a_wdg_edge_weight_is_what_the_pair_pays_together_beyond_alone():
     lazy = PairWeights(search, max_nodes=1_000)  # the default: only pairs with a cardinal conflict are searched
     assert lazy.weight(root, 0, 1, cardinal=False) == 0 and lazy.searches == 0
     assert lazy.weight(root, 0, 1, cardinal=True) == joint_optimum(g, starts, goals) - alone
+
+
+CORRIDOR = ["...@@@@@@...", "............", "...@@@@@@..."]  # two rooms joined by a corridor of 6 cells
+
+
+def test_corridor_reasoning_splits_a_head_on_meeting_once():
+    g = Grid.from_lines(CORRIDOR)
+    starts, goals = [g.cell(1, 1), g.cell(1, 10)], [g.cell(1, 10), g.cell(1, 1)]
+    opt = joint_optimum(g, starts, goals)
+    plain = cbs(Domain(g), starts, goals, deadline=Deadline(60))
+    with_corridor = cbs(Domain(g), starts, goals, deadline=Deadline(60), corridor=True)
+    assert plain.status is Status.SOLVED and with_corridor.status is Status.SOLVED
+    assert plain.sum_of_costs == with_corridor.sum_of_costs == opt
+    assert validate(g, starts, goals, with_corridor.paths) == []
+    assert with_corridor.high_level_expanded < plain.high_level_expanded
+
+
+def test_corridor_geometry():
+    from mrsched.planning.reasoning import corridor
+
+    g = Grid.from_lines(CORRIDOR)
+    chain, e1, e2 = corridor(Domain(g), g.cell(1, 5))
+    assert sorted(chain) == [g.cell(1, c) for c in range(3, 9)]
+    assert {e1, e2} == {g.cell(1, 2), g.cell(1, 9)}
+    assert corridor(Domain(g), g.cell(1, 1)) is None  # a room cell
+    assert corridor(Domain(Grid.from_lines(["..", ".."])), 0) is None  # a cycle of degree-2 cells
 
 
 @pytest.mark.parametrize("edges,cover", [

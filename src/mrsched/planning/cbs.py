@@ -27,7 +27,8 @@ DEAD = INF
 
 class CBS(HighLevel):
     """Optimal CBS; ``prioritize``, ``bypass``, ``heuristic``, ``target_reasoning`` and ``wdg`` switch the
-    improvements (``wdg``, the WDG heuristic of :mod:`mrsched.planning.wdg`, is off unless asked for)."""
+    improvements (``wdg``, the WDG heuristic of :mod:`mrsched.planning.wdg`, and ``corridor``, corridor reasoning
+    of :mod:`mrsched.planning.reasoning`, are off unless asked for)."""
 
     def __init__(
         self,
@@ -44,6 +45,7 @@ class CBS(HighLevel):
         target_reasoning: bool = True,
         wdg: bool = False,
         wdg_nodes: int = 100,
+        corridor: bool = False,
         max_memory_mb: float = 1536.0,
     ) -> None:
         super().__init__(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
@@ -51,6 +53,7 @@ class CBS(HighLevel):
         self.prioritize = prioritize
         self.bypass = bypass
         self.heuristic = heuristic
+        self.corridor = corridor
         self.wdg = None
         if wdg:
             from mrsched.planning.wdg import PairWeights
@@ -96,6 +99,11 @@ class CBS(HighLevel):
                     m += 1
             node.h = m
 
+    def _corridor_branches(self, node: Node, c: Conflict) -> list[tuple[int, str, int, int]] | None:
+        from mrsched.planning.reasoning import corridor_branches
+
+        return corridor_branches(self, node, c)
+
     def _wdg_h(self, node: Node, classes: list[int]) -> int:
         from mrsched.planning.wdg import wdg_h
 
@@ -132,7 +140,7 @@ class CBS(HighLevel):
             cat = self._cat(node.paths)
             for _ in range(64):  # bypass loop: adopt a child's path while it keeps the cost and helps
                 c = self._choose(node)
-                branches = self._branches(c)
+                branches = (self.corridor and self._corridor_branches(node, c)) or self._branches(c)
                 children = [self._child(node, br, cat) for br in branches]
                 assert node.classes is not None
                 if not self.bypass or node.classes[node.conflicts.index(c)] == 2:

@@ -145,6 +145,10 @@ class HighLevel:
             new = cons.with_edge(key)
         elif kind == "l":
             new = cons.with_min_arrival(key)
+        elif kind == "r":  # a range constraint (corridor reasoning): not at cell ``key`` at any time in [0, extra]
+            dom = self.dom
+            new = Constraints(cons.vertex | {dom.vertex_key(t, key) for t in range(extra + 1)}, cons.edge,
+                              cons.block_from, cons.min_arrival)
         else:
             new = cons.with_block(key, extra)
         cat.add(node.paths[i], -1)

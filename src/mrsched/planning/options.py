@@ -118,7 +118,7 @@ def check_options(planner: str, options: dict[str, Any]) -> dict[str, Any]:
 #: The high-level techniques of the one-shot searches (docs/planning-eecbs.md), each switched on (1) or off (0)
 #: in the ``name:key=value`` form, e.g. ``mrsched plan --planner cbs:wdg=1`` or ``ecbs:ees=1:bypass=1``.
 TECHNIQUES: dict[str, tuple[str, ...]] = {
-    "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg"),
+    "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg", "corridor"),
     "ecbs": ("prioritize", "bypass", "ees", "target_reasoning"),
 }
 _ON = {1: True, 0: False, "true": True, "false": False, "on": True, "off": False, "yes": True, "no": False}

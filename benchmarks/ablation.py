@@ -1,13 +1,14 @@
 """Ablation of the EECBS high-level techniques: each one on and off, on public MovingAI instances (issue #15).
 
-CBS (optimal) with and without WDG (and without bypass, its older ICBS part, for reference), and ECBS(w) with each of
+CBS (optimal) with WDG and corridor reasoning on their own and together, and ECBS(w) with each of
 conflict prioritisation, bypass and explicit estimation search on its own and all together, on random-32-32-20
-(30-60 agents) and warehouse-10-20-10-2-1 (40-100 agents), scenarios 1-3 by default. Per configuration: instances
-solved within the time limit, median runtime (an unsolved run counts as the limit), median high-level nodes
-expanded over the instances *every* configuration of that search solved, and the median sum of costs there.
+(30-60 agents) and warehouse-10-20-10-2-1 (40-100 agents), scenarios 1-2 by default (``--scens 1,2,3`` for
+three). Per configuration: instances solved within the time limit, median runtime (an unsolved run counts as
+the limit), median high-level nodes expanded over the instances *every* configuration of that search solved,
+and the median sum of costs there.
 One fresh process per run, one run at a time by default (the machine is shared).
 
-Run: ``python benchmarks/ablation.py [--data DIR] [--time-limit 10] [--scens 1,2,3] [--jobs 1] [--quick]``. The
+Run: ``python benchmarks/ablation.py [--data DIR] [--time-limit 10] [--scens 1,2] [--jobs 1] [--quick]``. The
 MovingAI maps and scenarios are read from ``--data`` or, if not given, the directory in ``MRSCHED_MOVINGAI``.
 Prints a table; writes ``docs/results/ablation-planning.md`` (the table and the machine), ``ablation-planning.csv``
 (every run) and ``ablation-planning.json`` (machine and settings).
@@ -41,7 +42,8 @@ QUICK = {"random-32-32-20": [30, 40], "warehouse-10-20-10-2-1": [40, 60]}
 CONFIGS: list[tuple[str, str, dict[str, bool]]] = [
     ("cbs", "CBS (ICBS + CG + target)", {}),
     ("cbs", "CBS + WDG", {"wdg": True}),
-    ("cbs", "CBS − bypass", {"bypass": False}),
+    ("cbs", "CBS + corridor", {"corridor": True}),
+    ("cbs", "CBS + WDG + corridor", {"wdg": True, "corridor": True}),
     ("ecbs", "ECBS", {}),
     ("ecbs", "ECBS + prioritize", {"prioritize": True}),
     ("ecbs", "ECBS + bypass", {"bypass": True}),
@@ -143,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data", type=Path, default=None, help=f"MovingAI directory (default: ${ENV_DATA})")
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--w", type=float, default=1.1, help="ECBS bound (default 1.1: the high level matters)")
-    ap.add_argument("--scens", default="1,2,3", help="scenario numbers, comma-separated")
+    ap.add_argument("--scens", default="1,2", help="scenario numbers, comma-separated (default 1,2)")
     ap.add_argument("--jobs", type=int, default=1, help="runs at a time (default 1: the machine is shared)")
     ap.add_argument("--quick", action="store_true", help="two agent counts per map, scenario 1")
     ap.add_argument("--only", choices=("cbs", "ecbs"), default=None, help="one search's configurations only")

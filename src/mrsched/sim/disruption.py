@@ -119,6 +119,7 @@ class Disruptions:
             self.scheduler.on_drop_status(f.target, True, float(self.t))
         elif f.kind == "slow":
             self.slow_every[f.target] = 1
+            self._next_move_t[f.target] = 0
         elif f.kind == "cell":
             self.cell_blocked = self.cell_blocked - {f.target}
             self._replan_all = True

@@ -59,16 +59,9 @@ def poses_msg(grid: Grid, view: SimView) -> JsonDict:
     return {"header": header(view.t), "poses": [_pose(grid, rv.cell) for rv in view.robots]}
 
 
-def remaining_plans(sim: Any, view: SimView) -> list[Sequence[int]]:
-    """Each robot's cells from now on: the view's ``plan`` if it has one, else the engine's current path."""
-    out = []
-    for rv in view.robots:
-        plan = getattr(rv, "plan", None)
-        if plan is None:
-            path, i = sim.path[rv.id], sim.pidx[rv.id]
-            plan = path[i:] if i < len(path) else [rv.cell]
-        out.append(plan)
-    return out
+def remaining_plans(view: SimView) -> list[Sequence[int]]:
+    """Each robot's cells from now on, as the view gives them (its cell alone if the view has no plan)."""
+    return [rv.plan or (rv.cell,) for rv in view.robots]
 
 
 def plans_msg(grid: Grid, view: SimView, plans: Sequence[Sequence[int]]) -> JsonDict:
@@ -140,7 +133,7 @@ def view_messages(sim: Any, view: SimView | None = None) -> dict[str, JsonDict]:
     """Every per-second topic's message for ``sim`` as it stands (call between steps)."""
     view = view if view is not None else sim.view()
     sc, grid = sim.scenario, sim.scenario.grid
-    plans = remaining_plans(sim, view)
+    plans = remaining_plans(view)
     return {
         "poses": poses_msg(grid, view),
         "plans": plans_msg(grid, view, plans),

@@ -529,13 +529,18 @@ class Simulation(Disruptions):
         self.count.downtime_s = self.book.downtime_s(self.t)
         return freeze_counters(self.count)
 
+    def _remaining_plan(self, r: int) -> tuple[int, ...]:
+        """Robot ``r``'s planned cells from its current cell on (its cell alone when it has no plan ahead)."""
+        p, i = self.path[r], self.pidx[r]
+        return tuple(p[i:]) if i < len(p) and p[i] == self.pos[r] else (self.pos[r],)
+
     def view(self) -> SimView:
         """A frozen snapshot of the run: robots, drop points, counters, the scheduler's snapshot."""
         robots = tuple(
             RobotView(id=r, cell=self.pos[r], state=self.state[r], group=self.robot_group[r], task=self.cur_task[r],
                       drop=self.tasks[self.cur_task[r]].drop if self.cur_task[r] >= 0 else -1,
                       queue=tuple(self.queue[r]), goal=self.goal[r], broken=self.broken[r],
-                      slow_every=self.slow_every[r])
+                      slow_every=self.slow_every[r], plan=self._remaining_plan(r))
             for r in range(self.n))
         drops = []
         for j, d in enumerate(self.scenario.drops):

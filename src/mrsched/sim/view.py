@@ -32,7 +32,11 @@ class RobotState(IntEnum):
 
 @dataclass(frozen=True)
 class RobotView:
-    """One mobile robot: cell, state, group Ψ, current task and its drop point (-1: none), queued task ids."""
+    """One mobile robot: cell, state, group Ψ, current task and its drop point (-1: none), queued task ids.
+
+    ``plan`` is the robot's remaining planned cells, from its current cell on (just its cell when it stands
+    still), so consoles draw paths without reading the engine's mutable ``path``/``pidx``.
+    """
 
     id: int
     cell: int
@@ -44,6 +48,7 @@ class RobotView:
     goal: int
     broken: bool = False
     slow_every: int = 1  # moves one cell every this many steps (1: normal speed)
+    plan: tuple[int, ...] = ()  # remaining planned cells, plan[0] == cell (empty only if built without one)
 
 
 @dataclass(frozen=True)

@@ -71,22 +71,23 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
             assert owner != robot and run.sim.robot_group[owner] == group
 
         # Block two cells of the aisle x = 12 by dragging over the map, then see them drawn and known to the run.
-        page.check("input[name=drag][value=block]")
-        box = page.locator("#map").bounding_box()
         cell = page.evaluate("document.getElementById('map').width") / run.sim.grid.width
-        page.mouse.move(box["x"] + 12.5 * cell, box["y"] + 8.5 * cell)
-        page.mouse.down()
-        page.mouse.move(box["x"] + 12.5 * cell, box["y"] + 9.5 * cell, steps=4)
-        page.mouse.up()
+
+        def drag(mode: str) -> None:  # over cells (12, 8) and (12, 9); the box after any scrolling
+            page.check(f"input[name=drag][value={mode}]")
+            page.locator("#map").scroll_into_view_if_needed()
+            box = page.locator("#map").bounding_box()
+            page.mouse.move(box["x"] + 12.5 * cell, box["y"] + 8.5 * cell)
+            page.mouse.down()
+            page.mouse.move(box["x"] + 12.5 * cell, box["y"] + 9.5 * cell, steps=4)
+            page.mouse.up()
+
+        drag("block")
         page.wait_for_function("window.supervisor.faults.blocked_cells.length === 2", timeout=5_000)
         assert sorted(page.evaluate("window.supervisor.faults.blocked_cells")) == [[12, 8], [12, 9]]
         page.click("#resume")
         page.wait_for_timeout(500)
-        page.check("input[name=drag][value=unblock]")
-        page.mouse.move(box["x"] + 12.5 * cell, box["y"] + 8.5 * cell)
-        page.mouse.down()
-        page.mouse.move(box["x"] + 12.5 * cell, box["y"] + 9.5 * cell, steps=4)
-        page.mouse.up()
+        drag("unblock")
         page.wait_for_function("window.supervisor.faults.blocked_cells.length === 0", timeout=5_000)
         page.click("#repair-robot")
         page.wait_for_function("window.supervisor.faults.broken.length === 0", timeout=5_000)

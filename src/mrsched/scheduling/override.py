@@ -184,12 +184,16 @@ class OverrideScheduler(Scheduler):
     def _check_drop(self, drop: int) -> int:
         if int(drop) != drop or drop < 0 or (self.ctx is not None and drop >= self.ctx.n_drops):
             n = "?" if self.ctx is None else self.ctx.n_drops
+            if self.ctx is not None and int(drop) == drop:
+                raise InputError(f"no drop point D{int(drop) + 1} (D1–D{n}; index {int(drop)}, 0-based)")
             raise InputError(f"drop must be a drop-point index in [0, {n}), got {drop!r}")
         return int(drop)
 
     def _check_robot(self, robot: int) -> int:
         n = None if self.ctx is None else len(self.ctx.robot_group)
         if int(robot) != robot or robot < 0 or (n is not None and robot >= n):
+            if n is not None and int(robot) == robot:
+                raise InputError(f"no robot M{int(robot) + 1} (M1–M{n}; index {int(robot)}, 0-based)")
             raise InputError(
                 f"robot must be a mobile-robot index in [0, {n if n is not None else '?'}), got {robot!r}"
             )

@@ -94,10 +94,11 @@ function drawMap() {
     const [bx, by] = d.base[0];
     label(d.name, bx, by, "#fff");
     const sv = d.serving;
-    if (sv) {  // the fixed-base robot's transfer: a progress bar along the base column
-      const top = d.base[0][1] * cell, h = d.base.length * cell - 1, x = d.base[0][0] * cell;
+    if (sv) {  // the fixed-base robot's transfer: a progress bar clear of the cell that carries the name
+      const b = transferBar(d);
       ctx.fillStyle = colour(sv.group);
-      ctx.fillRect(x + cell * 0.7, top + h * (1 - sv.progress), cell * 0.25, h * sv.progress);
+      if (b.vertical) ctx.fillRect(b.x, b.y + b.h * (1 - sv.progress), b.w, b.h * sv.progress);
+      else ctx.fillRect(b.x, b.y, b.w * sv.progress, b.h);
     }
   }
   // Blocked cells (a spill) and the cells being dragged over: hatched red.
@@ -146,7 +147,29 @@ function drawMap() {
   S.frames++;
 }
 
+// Where a drop point's transfer bar goes (canvas pixels): down the base cells below the first one, which carries
+// the name; for a one-cell (or not vertical) base, a thin strip along the bottom of that cell, under the name.
+function transferBar(d) {
+  const [bx, by] = d.base[0];
+  const column = d.base.length > 1 && d.base.every(([x, y], i) => x === bx && y === by + i);
+  if (column) return { vertical: true, x: bx * cell + cell * 0.3, y: (by + 1) * cell, w: cell * 0.4, h: (d.base.length - 1) * cell - 1 };
+  return { vertical: false, x: bx * cell + 1, y: by * cell + cell * 0.84, w: cell - 3, h: cell * 0.12 };
+}
+
 function loop() { drawMap(); requestAnimationFrame(loop); }
+
+// What the map's colours and rings mean (cells as squares, robots as discs), after the groups.
+const LEGEND = [
+  ["sq", "#444", "wall or shelf"], ["sq", "#f4f4f4", "floor"], ["sq", "rgba(31,119,180,0.35)", "loading cells (group colour)"],
+  ["sq", "rgba(31,119,180,0.15)", "parking"], ["sq", "#ffe9a8", "waiting bay"], ["sq", "#222", "fixed-base robot"],
+  ["sq", "#c62828", "drop point down"], ["hatch", "#c62828", "blocked cell"],
+  ["ring", "#c90", "waiting in a bay"], ["ring", "#000", "being served"], ["ring", "#c62828", "broken (with a cross)"],
+];
+function legendItems() {
+  return LEGEND.map(([kind, c, text]) => el("span", { class: "chip key" },
+    el("i", { class: kind, style: kind === "ring" ? `border-color:${c}` : kind === "hatch" ? `color:${c}` : `background:${c}` }),
+    text));
+}
 
 function onMap(m) {
   S.map = m;
@@ -156,7 +179,8 @@ function onMap(m) {
   cv.height = m.height * cell;
   const lg = $("legend");
   lg.replaceChildren(...m.groups.map((g) => el("span", { class: "chip" },
-    el("i", { style: `background:${colour(g.id)}` }), `${g.name}: ${g.robots.map((r) => "M" + (r + 1)).join(" ")}`)));
+    el("i", { style: `background:${colour(g.id)}` }), `${g.name}: ${g.robots.map((r) => "M" + (r + 1)).join(" ")}`)),
+    ...legendItems());
   $("run-info").textContent = `${m.scenario} · ${m.tasks} tasks`;
   $("fault-robot").replaceChildren(...m.robots.map((r) => el("option", { value: r.id }, `${r.name} (${gname(r.group)})`)));
   $("fault-drop").replaceChildren(...m.drops.map((d) => el("option", { value: d.id }, d.name)));
@@ -264,8 +288,10 @@ function dropPanel(d) {
       el("tr", {}, el("th", {}, "waiting"), el("th", {}, "group"), el("th", {}, "waited"), el("th", {}, "")), ...rows),
     el("div", { class: "row" }, "serve robot ", pinIn,
       el("button", { onclick: () => {
-        const r = parseInt(String(pinIn.value).replace(/^M/i, ""), 10) - 1;
-        if (Number.isInteger(r)) command("override/pin", { drop: d.id, robot: r }); else say("robot: a number like 7 or M7", false);
+        const r = parseInt(String(pinIn.value).trim().replace(/^M/i, ""), 10) - 1, n = S.map ? S.map.robots.length : 0;
+        if (!Number.isInteger(r)) say("robot: a number like 7 or M7", false);
+        else if (n && (r < 0 || r >= n)) say(`no robot M${r + 1} (M1–M${n})`, false);
+        else command("override/pin", { drop: d.id, robot: r });
       } }, "next")),
     el("div", { class: "row" }, "order ", orderIn, " for ", nIn, " services ",
       el("button", { onclick: () => {

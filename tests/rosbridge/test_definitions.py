@@ -9,7 +9,7 @@ import json
 import cbor2
 import pytest
 
-from mrsched.live.rosview import ROS_TYPES, RosViewPublisher
+from mrsched.live.rosview import ROS_TYPES, RosViewPublisher, robot_path_topic
 from mrsched.rosbridge.hub import Hub, ProtocolError
 from mrsched.rosbridge.msgdefs import SEPARATOR, packaged, parse_msg
 from mrsched.sim import SimConfig, Simulation
@@ -141,7 +141,8 @@ def test_foxglove_rosmsg_parses_every_listed_definition_and_messages_match_them(
         assert entry["parsed"], (topic, entry)
         want = [f.name for f in packaged().require(entry["type"]).fields]
         assert entry["fields"] == want, topic
-    assert set(rep["samples"]) == {f"/mrsched/ros/{n}" for n in ROS_TYPES}
+    paths = {f"/mrsched/ros/{robot_path_topic(r)}" for r in range(sim.n)}  # nav_msgs/Path, one per robot
+    assert set(rep["samples"]) == {f"/mrsched/ros/{n}" for n in ROS_TYPES} | paths
     for topic, sample in rep["samples"].items():
         assert sample["mismatches"] == [], (topic, sample["mismatches"][:5])
     assert json.dumps(rep["definitions"]["/rosout"]["fields"]) == json.dumps(

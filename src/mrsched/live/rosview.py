@@ -14,7 +14,10 @@ topic (under the prefix)  type                                   what
 ``drops``                 ``mrsched_msgs/msg/DropPointStateArray`` transfers, bays, waiting and held robots
 ``metrics``               ``mrsched_msgs/msg/Metrics``           the paper's sums so far, counters
 ``map``                   ``nav_msgs/msg/OccupancyGrid``         the grid (latched, once)
+``robots/M<i>/path``      ``nav_msgs/msg/Path``                  robot M<i>'s planned path, one topic each
 ========================  =====================================  ==========================================
+
+A path's first pose is the robot's cell; pose ``k`` is stamped ``t + k``, the second the plan puts it there.
 
 :class:`RosViewPublisher` publishes them on a hub as typed topics (``/mrsched/ros/…``); it steps in for the
 simulation it watches (``step()`` then publish, at most ``rate_hz`` times per wall second), so it can be put
@@ -44,6 +47,7 @@ ROS_TYPES = {
     "metrics": "mrsched_msgs/msg/Metrics",
     "map": "nav_msgs/msg/OccupancyGrid",
 }
+PATH_TYPE = "nav_msgs/msg/Path"  # one topic per robot (robot_path_topic), so not in ROS_TYPES (the bag's list)
 PER_SECOND = ("poses", "plans", "markers", "drops", "metrics")  # what changes with the run
 STATIC = ("map", "markers/static")  # what does not: sent once (latched)
 IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
@@ -75,6 +79,24 @@ def plans_msg(grid: Grid, view: SimView, plans: Sequence[Sequence[int]]) -> Json
         out.append({"robot": f"M{rv.id + 1}", "group": rv.group, "state": rv.state.label, "task": rv.task,
                     "cells": pts})
     return {"header": header(view.t), "plans": out}
+
+
+def robot_path_topic(robot: int) -> str:
+    """The name (under the prefix) of robot ``robot``'s (0-based) ``nav_msgs/Path`` topic: ``robots/M1/path``."""
+    return f"robots/M{robot + 1}/path"
+
+
+def path_msg(grid: Grid, view: SimView, robot: int) -> JsonDict:
+    """``nav_msgs/Path``: one robot's planned cells from its current cell on, pose ``k`` stamped ``t + k``."""
+    rv = view.robots[robot]
+    return {"header": header(view.t),
+            "poses": [{"header": header(view.t + k), "pose": _pose(grid, c)}
+                      for k, c in enumerate(rv.plan or (rv.cell,))]}
+
+
+def path_messages(grid: Grid, view: SimView) -> dict[str, JsonDict]:
+    """Every robot's ``nav_msgs/Path`` message, keyed by its topic name under the prefix."""
+    return {robot_path_topic(rv.id): path_msg(grid, view, rv.id) for rv in view.robots}
 
 
 def drops_msg(sc: Scenario, view: SimView) -> JsonDict:
@@ -164,13 +186,18 @@ class RosViewPublisher:
     def install(self) -> RosViewPublisher:
         for name, type_ in ROS_TYPES.items():
             self.hub.advertise(self.topic(name), type_, latch=True, typed=True)
+        for r in range(len(self.sim.view().robots)):
+            self.hub.advertise(self.topic(robot_path_topic(r)), PATH_TYPE, latch=True, typed=True)
         for name, msg in static_messages(self.sim).items():
             self.hub.publish(self.topic(name), msg)
         self.publish()
         return self
 
     def publish(self) -> None:
-        for name, msg in view_messages(self.sim).items():
+        view = self.sim.view()
+        for name, msg in view_messages(self.sim, view).items():
+            self.hub.publish(self.topic(name), msg)
+        for name, msg in path_messages(self.sim.scenario.grid, view).items():
             self.hub.publish(self.topic(name), msg)
         self._last = time.monotonic()
         self.published += 1

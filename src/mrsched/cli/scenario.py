@@ -103,6 +103,9 @@ def register(app: typer.Typer) -> None:
         utilisation: float = typer.Option(0.8, "--utilisation", help="Load of the busiest drop point."),
         service_time: int = typer.Option(55, "--service-time", help="Transfer time at a drop point (s)."),
         load_time: int = typer.Option(5, "--load-time", help="Loading time at a pickup point (s)."),
+        hold: str = typer.Option("at_pickup", "--hold",
+                                 help="Where a robot waits for a full bay: at_pickup or queue (queue cells)."),
+        queue_cells: int = typer.Option(0, "--queue-cells", help="Queue cells per drop point (with --hold queue)."),
         seed: int = typer.Option(0, "--seed", help="Seed: the same seed writes the same file."),
         out: Path = typer.Option(..., "--out", help="Output .toml file."),
     ) -> None:
@@ -113,7 +116,7 @@ def register(app: typer.Typer) -> None:
         req = GenerateRequest(map_file=map_file, robots=robots, pickups=pickups, drops=drops, bay=bay,
                               loading_cells=loading_cells, demand=demand, drop_table=drop_table,
                               utilisation=utilisation, service_time_s=service_time, load_time_s=load_time,
-                              seed=seed)
+                              seed=seed, hold=hold, queue_cells=queue_cells)
         text = generate_scenario(req, out)
         import tomllib
 

@@ -29,6 +29,7 @@ from mrsched.sim.errors import SimulationError
 from mrsched.sim.feeds import expected_arrivals, make_allocator
 from mrsched.sim.metrics import RunInfo, RunResult, summarize
 from mrsched.sim.moves import occupancy_problem, resolve_moves
+from mrsched.sim.stations import Stations
 from mrsched.sim.view import (
     DropView,
     RobotState,
@@ -83,7 +84,9 @@ class Simulation(Disruptions):
         seen = [0] * len(sc.groups)
         for r, gi in enumerate(self.robot_group):
             rank[r], seen[gi] = seen[gi], seen[gi] + 1
-        self.load_cell = [sc.pickups[gi].cells[rank[r]] for r, gi in enumerate(self.robot_group)]
+        # (shared loading cells, fewer than robots: a robot's nominal cell here, the one it gets in self.stations)
+        self.load_cell = [sc.pickups[gi].cells[rank[r] % len(sc.pickups[gi].cells)]
+                          for r, gi in enumerate(self.robot_group)]
         self.group_robots = [[r for r in range(n) if self.robot_group[r] == gi] for gi in range(len(sc.groups))]
         self.pos: list[int] = list(self.parking)
         self.goal: list[int] = list(self.parking)
@@ -135,6 +138,7 @@ class Simulation(Disruptions):
         self.t = 0
         self.estimates: list[dict[str, Any]] = []
         self.count = Tally()
+        self.stations = Stations(self) if Stations.needed(self) else None  # station congestion, if configured
         self._changed: set[int] = set()
         self._stuck: set[int] = set()
         last = self.tasks[-1].created_s if self.tasks else 0.0
@@ -196,7 +200,7 @@ class Simulation(Disruptions):
             self.cur_task[r] = k
             self.records[k].start_s = float(self.t)
             self.state[r] = TO_PICKUP
-            self._set_goal(r, self.load_cell[r])
+            self._set_goal(r, self.load_cell[r] if self.stations is None else self.stations.loading_goal(r))
         else:
             self.cur_task[r] = -1
             self.state[r] = RETURN
@@ -208,6 +212,8 @@ class Simulation(Disruptions):
         self.state[r] = HOLD
         self.bay_requests[j].append(r)
         self._grant_bays(j)
+        if self.stations is not None and self.state[r] == HOLD:
+            self.stations.hold(r, j)  # to a queue cell, with hold = "queue"
 
     def _grant_bays(self, j: int) -> None:
         """Free bay cells of drop point ``j`` go to the holding robots first come, first served."""
@@ -218,6 +224,8 @@ class Simulation(Disruptions):
             self.records[self.cur_task[r]].bay_granted_s = float(self.t)
             self.state[r] = TO_DROP
             self._set_goal(r, self.slot[r])
+            if self.stations is not None:
+                self.stations.granted(r, j)
 
     def _release_tasks(self) -> None:
         t = self.t
@@ -252,7 +260,8 @@ class Simulation(Disruptions):
                 elif st == RETURN and self.pos[r] == self.goal[r]:
                     self.state[r] = IDLE
                     continue
-            if st == TO_PICKUP and self.pos[r] == self.goal[r]:
+            if st == TO_PICKUP and self.pos[r] == self.goal[r] and (
+                    self.stations is None or self.stations.at_loading_cell(r)):
                 self.records[self.cur_task[r]].pickup_arrival_s = float(t)
                 self.state[r] = LOADING
                 self.timer[r] = t + self.execution.load_time.draw(self.scenario.load_time_s, self._rng_exec)

@@ -44,8 +44,6 @@ class GenerateRequest:
     queue_cells: int = 0  # queue cells per drop point when hold = "queue"
 
 
-STATION_QUEUES = False  # the simulator gives every robot its own loading cell and holds it there
-
 _BOX = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
 
 
@@ -241,8 +239,8 @@ def generate_scenario(req: GenerateRequest, out: Path | None = None) -> str:
         raise InputError(f"must be in (0, 1.5], got {req.utilisation}", where="--utilisation")
     if req.hold not in ("at_pickup", "queue"):
         raise InputError(f"must be at_pickup or queue, got {req.hold!r}", where="--hold")
-    if req.hold == "queue" and not STATION_QUEUES:
-        raise InputError("bay queues are not supported by the simulator", where="--hold")
+    if req.hold == "queue" and req.queue_cells < 1:
+        raise InputError("hold = queue needs --queue-cells >= 1", where="--queue-cells")
     k, m, n = req.pickups, req.drops, req.robots
     if n < k:
         raise InputError(f"{n} robots cannot make {k} groups (one group per pickup point)", where="--robots")
@@ -302,7 +300,8 @@ def generate_scenario(req: GenerateRequest, out: Path | None = None) -> str:
                              where="--bay")
         queue: list[Cell] = []
         if req.hold == "queue" and req.queue_cells:
-            queue = pl.grow(bay, req.queue_cells, avoid)
+            ring = {v for c in (s, *bay) for v in grid.neighbors[c]} | set(bay)  # keep the bay's doorway free
+            queue = pl.grow(bay, req.queue_cells, avoid | ring, hug=True)
             if len(queue) < req.queue_cells:
                 raise InputError(f"room for {len(queue)} queue cells at D{j + 1}, {req.queue_cells} asked",
                                  where="--queue-cells")
@@ -312,9 +311,7 @@ def generate_scenario(req: GenerateRequest, out: Path | None = None) -> str:
         want = sizes[i] if req.loading_cells is None else req.loading_cells
         if req.loading_cells is not None and req.loading_cells > sizes[i]:
             want = sizes[i]  # more loading cells than robots would never be used
-        if want < sizes[i] and not STATION_QUEUES:
-            raise InputError(f"{want} loading cells for the {sizes[i]} robots of group {i + 1}: the simulator "
-                             "needs one loading cell per robot", where="--loading-cells")
+        # fewer loading cells than robots: the robots share them and queue for one (docs/scenarios.md)
         shelf = [v for v in (s - 1, s + 1, s - grid.width, s + grid.width)
                  if 0 <= v < grid.size and abs(grid.xy(v)[0] - grid.xy(s)[0]) <= 1 and not grid.free[v]][:1]
         avoid.discard(s)

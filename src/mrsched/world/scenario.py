@@ -37,6 +37,7 @@ class DropPoint:
     name: str
     base: list[Cell]
     bay: list[Cell]
+    queue: list[Cell] = field(default_factory=list)  # aisle cells to wait in when the bay is full (hold = "queue")
 
 
 @dataclass
@@ -77,6 +78,7 @@ class Scenario:
     description: str = ""
     execution: _ex.ExecutionModel = field(default_factory=_ex.ExecutionModel)  # [execution]: off by default
     faults: _ex.FaultSpec = field(default_factory=_ex.FaultSpec)  # [faults]: none by default
+    hold: str = "at_pickup"  # [stations] hold: where a loaded robot waits for a full bay ("at_pickup" | "queue")
 
     @property
     def n_robots(self) -> int:
@@ -154,8 +156,8 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
         for c in grp.parking:
             claim(f"groups[{gi}].parking", c)
         pk = sc.pickups[gi]
-        if len(pk.cells) < grp.size:
-            raise InputError(f"{len(pk.cells)} loading cells for the {grp.size} robots of {grp.name}",
+        if not pk.cells:  # fewer cells than robots: they are shared, robots queue for one (sim/stations.py)
+            raise InputError(f"no loading cells for the {grp.size} robots of {grp.name}",
                              where=f"{source}: pickups[{gi}] ({pk.name})")
         for c in pk.cells:
             claim(f"pickups[{gi}].cells", c)
@@ -164,8 +166,14 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
             raise InputError("drop point has no waiting-bay cells", where=f"{source}: drops[{dj}] ({d.name})")
         for c in d.bay:
             claim(f"drops[{dj}].bay", c)
+        for c in d.queue:
+            claim(f"drops[{dj}].queue", c)
+    if sc.hold not in ("at_pickup", "queue"):
+        raise InputError(f"must be \"at_pickup\" or \"queue\", got {sc.hold!r}", where=f"{source}: stations.hold")
+    if sc.hold == "queue" and not any(d.queue for d in sc.drops):
+        raise InputError("hold = \"queue\" but no drop point has queue cells", where=f"{source}: stations.hold")
     # Reachability: every parking cell must reach its loading cells, every bay, and back.
-    bays = [c for d in sc.drops for c in d.bay]
+    bays = [c for d in sc.drops for c in (*d.bay, *d.queue)]
     for gi, grp in enumerate(sc.groups):
         home = grp.parking[0]
         dist_home = g.dist(home)
@@ -181,12 +189,13 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
 # --- TOML ---------------------------------------------------------------------------------------------
 #: The fields each table knows; any other key is refused with the nearest known one (mrsched.fields).
 #: Extend these when a table gains a field.
-TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups", "execution", "faults"]
+TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups", "execution", "faults", "stations"]
 MAP_FIELDS = ["file", "rows"]
 TASK_FIELDS = ["arrival_rate_per_s", "service_time_s", "load_time_s", "p", "drop_table", "shift"]
 SHIFT_FIELDS = ["after_tasks", "p"]
 PICKUP_FIELDS = ["name", "cells", "shelf"]
-DROP_FIELDS = ["name", "base", "bay"]
+DROP_FIELDS = ["name", "base", "bay", "queue"]
+STATIONS_FIELDS = ["hold"]
 GROUP_FIELDS = ["name", "parking"]
 
 
@@ -291,7 +300,10 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
             free.flat[c] = False
         drops.append((str(d.get("name", f"D{j + 1}")), base, d, w))
     grid = Grid(free)
-    drop_points = [DropPoint(name, base, _cells(grid, _need(d, "bay", w), w + ".bay")) for name, base, d, w in drops]
+    drop_points = [DropPoint(name, base, _cells(grid, _need(d, "bay", w), w + ".bay"),
+                             _cells(grid, d.get("queue", []), w + ".queue")) for name, base, d, w in drops]
+    stations = _table(data.get("stations", {}), f"{source}: stations")
+    check_fields(stations, STATIONS_FIELDS, f"{source}: [stations]", "stations")
 
     pickups = []
     for i, pk in enumerate(_tables(_need(data, "pickups", source), PICKUP_FIELDS, source, "pickups")):
@@ -338,6 +350,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
         load_time_s=load,
         shift=shift,
         description=_text(data.get("description", ""), f"{source}: description"),
+        hold=_text(stations.get("hold", "at_pickup"), f"{source}: stations.hold"),
     )
     sc.validate(source)
     sc.execution = _ex.execution_from_dict(data.get("execution"), source)
@@ -390,9 +403,12 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         "map": {"rows": rows},
         "task": task,
         "pickups": [{"name": pk.name, "cells": xy(pk.cells), "shelf": xy(pk.shelf)} for pk in sc.pickups],
-        "drops": [{"name": d.name, "base": xy(d.base), "bay": xy(d.bay)} for d in sc.drops],
+        "drops": [{"name": d.name, "base": xy(d.base), "bay": xy(d.bay), **({"queue": xy(d.queue)} if d.queue else {})}
+                  for d in sc.drops],
         "groups": [{"name": gr.name, "parking": xy(gr.parking)} for gr in sc.groups],
     }
+    if sc.hold != "at_pickup":
+        out["stations"] = {"hold": sc.hold}
     for key, table in (("execution", _ex.execution_to_dict(sc.execution)),
                        ("faults", _ex.faults_to_dict(sc.faults, g.width))):
         if table:  # only when set, so a perfect-world scenario's TOML is as before

@@ -1,0 +1,106 @@
+"""Congestion at the stations (docs/design.md §1): shared loading cells and drop-point queue cells.
+
+Two scenario options the simulator honours through this helper; without them it is never built and the
+simulator behaves exactly as before:
+
+- A pickup point with fewer loading cells than its group has robots: the cells are shared. A robot that starts
+  a task takes a free loading cell, or waits for one at its parking cell, first come first served per pickup
+  point; a cell is handed on the moment its robot leaves for the drop point (or for a queue cell).
+- ``hold = "queue"``: a loaded robot whose drop point's bay is full drives to one of the drop point's queue
+  cells (in the aisle) and waits there instead of on its loading cell. Bay cells still go to the robots in
+  the order they asked; queue cells too. With every queue cell taken the robot holds at its loading cell, as
+  by default. Waiting happens only at parking, loading and queue cells, which the scenario generator keeps off
+  the aisles' only ways through, so the queues do not block the traffic around them.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from mrsched.sim.engine import Simulation
+
+
+class Stations:
+    """Shared loading cells and drop-point queue cells of one run."""
+
+    def __init__(self, sim: Simulation) -> None:
+        sc = sim.scenario
+        self.sim = sim
+        self.pooled = [len(pk.cells) < grp.size for pk, grp in zip(sc.pickups, sc.groups, strict=True)]
+        self.free_cells = [list(pk.cells) if pooled else [] for pk, pooled in zip(sc.pickups, self.pooled,
+                                                                                    strict=True)]
+        self.cell_wait: list[deque[int]] = [deque() for _ in sc.pickups]
+        self.cell_of = [-1] * sim.n  # the shared loading cell a robot holds
+        self.queue_mode = sc.hold == "queue"
+        self.queue_free = [list(d.queue) for d in sc.drops]
+        self.queue_of = [-1] * sim.n
+        self.waits_for_cell = 0  # times a robot had to wait for a loading cell
+        self.queued = 0  # times a robot went to a queue cell
+
+    @staticmethod
+    def needed(sim: Simulation) -> bool:
+        sc = sim.scenario
+        return sc.hold == "queue" or any(len(pk.cells) < g.size for pk, g in zip(sc.pickups, sc.groups,
+                                                                                   strict=True))
+
+    def loading_goal(self, r: int) -> int:
+        """Where robot ``r`` drives when it starts a task: its loading cell, or its parking to wait for one."""
+        sim = self.sim
+        gi = sim.robot_group[r]
+        if not self.pooled[gi]:
+            return sim.load_cell[r]
+        if self.cell_of[r] >= 0:
+            return self.cell_of[r]
+        if self.free_cells[gi]:
+            self.cell_of[r] = c = self.free_cells[gi].pop(0)
+            sim.load_cell[r] = c
+            return c
+        self.cell_wait[gi].append(r)
+        self.waits_for_cell += 1
+        return sim.parking[r]
+
+    def at_loading_cell(self, r: int) -> bool:
+        """Whether robot ``r`` (driving to its pickup point) has a loading cell, i.e. is not waiting for one."""
+        return not self.pooled[self.sim.robot_group[r]] or self.cell_of[r] >= 0
+
+    def left_pickup(self, r: int) -> None:
+        """Robot ``r`` leaves its loading cell: hand the cell to the first robot waiting for one."""
+        c = self.cell_of[r]
+        if c < 0:
+            return
+        self.cell_of[r] = -1
+        sim = self.sim
+        gi = sim.robot_group[r]
+        if self.cell_wait[gi]:
+            nxt = self.cell_wait[gi].popleft()
+            self.cell_of[nxt] = c
+            sim.load_cell[nxt] = c
+            sim._set_goal(nxt, c)  # noqa: SLF001 - the engine's own transition helper
+        else:
+            self.free_cells[gi].append(c)
+            self.free_cells[gi].sort()
+
+    def hold(self, r: int, j: int) -> None:
+        """Robot ``r`` could not get a bay cell at drop point ``j``: to a queue cell if there is one free."""
+        if not self.queue_mode or self.queue_of[r] >= 0 or not self.queue_free[j]:
+            return
+        self.queue_of[r] = c = self.queue_free[j].pop(0)
+        self.queued += 1
+        self.sim._set_goal(r, c)  # noqa: SLF001
+        self.left_pickup(r)
+
+    def granted(self, r: int, j: int) -> None:
+        """Robot ``r`` got a bay cell of drop point ``j``: free its loading cell and its queue cell."""
+        self.left_pickup(r)
+        c = self.queue_of[r]
+        if c < 0:
+            return
+        self.queue_of[r] = -1
+        self.queue_free[j].append(c)
+        self.queue_free[j].sort()
+        for o in self.sim.bay_requests[j]:  # the earliest requester still holding at its pickup moves up
+            if self.queue_of[o] < 0:
+                self.hold(o, j)
+                break

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from test_cbs import joint_optimum, tiny_instances
 
 from mrsched.planning.cbs import CBS, cbs, ecbs
@@ -105,6 +106,34 @@ def test_corridor_geometry():
     assert {e1, e2} == {g.cell(1, 2), g.cell(1, 9)}
     assert corridor(Domain(g), g.cell(1, 1)) is None  # a room cell
     assert corridor(Domain(Grid.from_lines(["..", ".."])), 0) is None  # a cycle of degree-2 cells
+
+
+def _bfs_arrival(space, target, avoid, horizon=60):
+    front, t = {space.start}, 0
+    while t <= horizon:
+        if target in front:
+            return t
+        t += 1
+        front = {v for c in front for v in space.successors(c, t) if v not in avoid}
+    return None
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(inst=tiny_instances(), data=st.data())
+def test_earliest_arrival_matches_a_breadth_first_search(inst, data):
+    from mrsched.planning.reasoning import earliest_arrival
+    from mrsched.planning.space import INF, AgentSpace, Constraints
+
+    g, starts, goals = inst
+    free = [c for c in range(g.size) if g.free[c]]
+    keys = data.draw(st.lists(st.tuples(st.integers(0, 6), st.sampled_from(free)), max_size=6))
+    cons = Constraints(frozenset(t * g.size + c for t, c in keys if (t, c) != (0, starts[0])))
+    space = AgentSpace(Domain(g), starts[0], goals[0], cons)
+    target = data.draw(st.sampled_from(free))
+    avoid = frozenset(data.draw(st.lists(st.sampled_from(free), max_size=2))) - {starts[0]}
+    got = earliest_arrival(space, target, avoid)
+    want = _bfs_arrival(space, target, avoid)
+    assert (got if got < INF else None) == want
 
 
 @pytest.mark.parametrize("edges,cover", [

@@ -18,6 +18,8 @@ so each child differs from the node; otherwise the conflict is split as usual.
 
 from __future__ import annotations
 
+from heapq import heappop, heappush
+
 from mrsched.planning.conflicts import EDGE, VERTEX, Conflict
 from mrsched.planning.space import INF, AgentSpace, Domain
 from mrsched.types import Cell
@@ -45,25 +47,56 @@ def corridor(dom: Domain, cell: Cell) -> tuple[list[Cell], Cell, Cell] | None:
     return chain, e1, e2
 
 
-def earliest_arrival(space: AgentSpace, target: Cell, avoid: frozenset[Cell] = frozenset()) -> int:
-    """The earliest time the agent can be at ``target`` under its constraints, not entering ``avoid`` (or INF)."""
-    if space.start == target:
-        return 0
-    front = {space.start}
-    ts = space.t_static
-    t = 0
+def _dist_avoiding(dom: Domain, target: Cell, avoid: frozenset[Cell]) -> list[int]:
+    """Static distances to ``target`` that do not pass through ``avoid`` (BFS)."""
+    table = [INF] * dom.n
+    table[target] = 0
+    front = [target]
+    nb = dom.neighbors
     while front:
-        t += 1
-        nxt = set()
+        nxt = []
         for c in front:
-            for v in space.successors(c, t):
-                if v not in avoid:
-                    nxt.add(v)
-        if target in nxt:
-            return t
-        if t > ts and nxt == front:
-            return INF  # past the last constraint nothing changes any more
+            d = table[c] + 1
+            for v in nb[c]:
+                if table[v] == INF and v not in avoid:
+                    table[v] = d
+                    nxt.append(v)
         front = nxt
+    return table
+
+
+def earliest_arrival(space: AgentSpace, target: Cell, avoid: frozenset[Cell] = frozenset(),
+                     h: list[int] | None = None) -> int:
+    """The earliest time the agent can be at ``target`` under its constraints, not entering ``avoid`` (or INF).
+
+    Space-time A* towards ``target`` with the static distances ``h`` (avoiding ``avoid``) as its consistent
+    heuristic; states after the last constraint are merged, so an exhausted search means unreachable.
+    """
+    start = space.start
+    if start == target:
+        return 0
+    if h is None:
+        h = space.dom.dist(target) if not avoid else _dist_avoiding(space.dom, target, avoid)
+    if h[start] >= INF:
+        return INF
+    n = space.dom.n
+    ts = space.t_static
+    heap = [(h[start], 0, start)]
+    closed: set[int] = set()
+    succ = space.successors
+    while heap:
+        _f, t, c = heappop(heap)
+        if c == target:
+            return t
+        key = (t if t < ts else ts) * n + c
+        if key in closed:
+            continue
+        closed.add(key)
+        t1 = t + 1
+        for v in succ(c, t1):
+            hv = h[v]
+            if hv < INF and v not in avoid:
+                heappush(heap, (t1 + hv, t1, v))
     return INF
 
 
@@ -103,8 +136,15 @@ def corridor_branches(search, node, c: Conflict) -> list[tuple[int, str, int, in
     t1, t2 = earliest_arrival(s1, e2), earliest_arrival(s2, e1)
     if t1 >= INF or t2 >= INF:
         return None
-    r1 = min(earliest_arrival(s1, e2, cells) - 1, t2 + k)
-    r2 = min(earliest_arrival(s2, e1, cells) - 1, t1 + k)
+    cache = search.__dict__.setdefault("_corridor_dist", {})  # static tables avoiding a corridor, per search
+    h1 = cache.get((e2, cells))
+    if h1 is None:
+        h1 = cache[(e2, cells)] = _dist_avoiding(dom, e2, cells)
+    h2 = cache.get((e1, cells))
+    if h2 is None:
+        h2 = cache[(e1, cells)] = _dist_avoiding(dom, e1, cells)
+    r1 = min(earliest_arrival(s1, e2, cells, h1) - 1, t2 + k)
+    r2 = min(earliest_arrival(s2, e1, cells, h2) - 1, t1 + k)
     if r1 < 0 or r2 < 0:
         return None
     if not (_at_within(node.paths[a1], e2, r1) and _at_within(node.paths[a2], e1, r2)):

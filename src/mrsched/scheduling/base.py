@@ -63,13 +63,6 @@ class Scheduler(ABC):
     def on_demand_shift(self, true_p: Sequence[float]) -> None:  # noqa: B027
         """The generator's true demand changed (a non-stationary scenario). Only an oracle may use it."""
 
-    def applied_overrides(self) -> list[dict[str, Any]]:
-        """The human overrides applied so far (JSON-able dicts); a plain scheduler applies none."""
-        return []
-
-    def on_demand_shift(self, true_p: Sequence[float]) -> None:  # noqa: B027
-        """The generator's true demand changed (a non-stationary scenario). Only an oracle may use it."""
-
     def on_drop_status(self, drop: int, up: bool, t: float) -> None:  # noqa: B027
         """The fixed-base robot of ``drop`` went down (``up`` False) or came back (True) at ``t``."""
 

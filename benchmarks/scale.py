@@ -1,8 +1,9 @@
 """Scale benchmark: robots × planners × schedulers on generated warehouse-20-40-10-2-1 scenarios (issue 11).
 
-Run: ``python benchmarks/scale.py [--robots 20,50,100,200,500] [--planners pibt,wecbs] [--schedulers fcfs,darts]
+Run: ``python benchmarks/scale.py --map warehouse-20-40-10-2-1.map [--robots 20,50,100,200,500]
+[--planners pibt,wecbs] [--schedulers fcfs,darts]
 [--tasks 400] [--seeds 0] [--max-robots wecbs=200,astar=100] [--executor local|ray] [--address auto]
-[--workers N] [--out docs/results/scale]``.
+[--workers N] [--congestion] [--out docs/results/scale]``.
 
 Each robot count gets one scenario from ``mrsched scenario generate`` (10 pickup points, 10 drop points, the
 busiest drop point at utilisation 0.8, seed 0), written to ``OUT/scenarios/``. Every cell runs in a fresh
@@ -28,18 +29,23 @@ from rich.progress import Progress
 from mrsched.bench.executors import check_executor
 from mrsched.machine import machine_line
 
-MAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "movingai" / "warehouse-20-40-10-2-1.map"
 COLUMNS = ["robots", "planner", "scheduler", "seed", "tasks", "tasks_done", "throughput_per_h", "mean_completion_s",
            "mean_dapi", "dapi", "fallbacks", "planner_calls", "fallback_share", "collisions", "sim_time_s", "wall_s",
            "sim_per_wall", "peak_rss_mb", "load_1min"]
 
 
-def make_scenario(robots: int, out_dir: Path, map_file: Path) -> Path:
-    """Generate (once) the scenario for ``robots`` robots; the same arguments always write the same file."""
+def make_scenario(robots: int, out_dir: Path, map_file: Path, congestion: bool = False) -> Path:
+    """Generate (once) the scenario for ``robots`` robots; the same arguments always write the same file.
+
+    ``congestion``: two shared loading cells per pickup point and four queue cells per drop point
+    (``hold = "queue"``), so robots queue at the stations.
+    """
     from mrsched.world.generate import GenerateRequest, generate_scenario
 
-    path = out_dir / f"warehouse-20-40-10-2-1-n{robots}.toml"
-    text = generate_scenario(GenerateRequest(map_file=map_file, robots=robots, pickups=10, drops=10, seed=0), path)
+    path = out_dir / f"warehouse-20-40-10-2-1-n{robots}{'-queues' if congestion else ''}.toml"
+    extra = {"loading_cells": 2, "hold": "queue", "queue_cells": 4} if congestion else {}
+    text = generate_scenario(GenerateRequest(map_file=map_file, robots=robots, pickups=10, drops=10, seed=0,
+                                             **extra), path)
     if not path.exists() or path.read_text() != text:
         path.write_text(text)
     return path
@@ -139,17 +145,19 @@ def main() -> None:
     ap.add_argument("--seeds", default="0")
     ap.add_argument("--max-robots", default="wecbs=200,astar=100,ecbs=100,cbs=50",
                     help="skip larger counts for slow planners, e.g. wecbs=200")
+    ap.add_argument("--congestion", action="store_true",
+                    help="shared loading cells (2 per pickup point) and drop-point queues (4 cells, hold = queue)")
     ap.add_argument("--executor", default="local")
     ap.add_argument("--address", default=None)
     ap.add_argument("--workers", type=int, default=None)
-    ap.add_argument("--map", type=Path, default=MAP)
+    ap.add_argument("--map", type=Path, required=True, help="warehouse-20-40-10-2-1.map (MovingAI)")
     ap.add_argument("--out", type=Path, default=Path("docs/results/scale"))
     args = ap.parse_args()
     workers = check_executor(args.executor, args.workers, args.address)
     limits = {k: int(v) for k, v in (kv.split("=") for kv in args.max_robots.split(",") if kv)}
     robots = [int(r) for r in args.robots.split(",")]
     (args.out / "scenarios").mkdir(parents=True, exist_ok=True)
-    scen = {n: make_scenario(n, args.out / "scenarios", args.map) for n in robots}
+    scen = {n: make_scenario(n, args.out / "scenarios", args.map, args.congestion) for n in robots}
     cells = [{"robots": n, "scenario": str(scen[n]), "planner": p, "scheduler": s, "seed": int(seed),
               "tasks": args.tasks}
              for n in robots for p in args.planners.split(",") if n <= limits.get(p, 10**9)
@@ -164,8 +172,10 @@ def main() -> None:
     df.to_csv(args.out / "summary.csv", index=False)
     made = plots(df, args.out)
     table = markdown_table(df)
-    text = (f"# Scale benchmark\n\n`python benchmarks/scale.py --robots {args.robots} --planners {args.planners} "
-            f"--schedulers {args.schedulers} --tasks {args.tasks} --seeds {args.seeds}`\n\n"
+    text = (f"# Scale benchmark\n\n`python benchmarks/scale.py --map {args.map.name} --robots {args.robots} "
+            f"--planners {args.planners} "
+            f"--schedulers {args.schedulers} --tasks {args.tasks} --seeds {args.seeds}"
+            f"{' --congestion' if args.congestion else ''}`\n\n"
             f"machine: {machine_line()}; {workers} worker(s); load_1min is the 1-minute load average when the "
             f"run ended (2 cores, shared).\n\n{table}\n")
     (args.out / "scale.md").write_text(text)

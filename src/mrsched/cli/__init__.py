@@ -12,6 +12,7 @@ import sys
 import typer
 
 from mrsched.errors import InputError
+from mrsched.sim.errors import SimulationError
 
 COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study", "plot")
 
@@ -58,6 +59,10 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as e:
         print(f"mrsched: error: {e}", file=sys.stderr)
         return 2
+    except SimulationError as e:
+        # Not bad input: the run itself stopped (an invariant broke, or the time limit passed with tasks left).
+        print(f"mrsched: simulation stopped: {e}", file=sys.stderr)
+        return 1
     except typer.Exit as e:
         return e.exit_code
     except typer.Abort:

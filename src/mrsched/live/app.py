@@ -26,7 +26,9 @@ Topics (all under ``prefix``, default ``/mrsched``; shapes in docs/supervisor.md
 * ``map`` (``mrsched_msgs/WarehouseMap``, latched once) and ``map/grid`` (``nav_msgs/OccupancyGrid``).
 
 Services (``prefix`` + name; every one needs the operator ``token``; see :mod:`mrsched.live.services`):
-``override/pin``, ``override/set_order``, ``override/clear``, ``pause``, ``resume``, ``set_speed``, ``save``.
+``override/pin``, ``override/set_order``, ``override/clear``, ``pause``, ``resume``, ``set_speed``, ``save``;
+``override/assign`` and ``override/hold_arrivals`` hand-assign tasks through the allocation wrapper
+(:class:`~mrsched.tasks.override.OverrideAllocator`).
 Drop points, robots and groups are 0-based indices in the protocol; the messages also carry the paper's names
 (D1, M1, Ψ1). The messages are built from ``Simulation.view()`` by :mod:`mrsched.live.messages`; the pacing is
 :class:`~mrsched.sim.realtime.RealtimeRunner`'s.
@@ -56,6 +58,7 @@ from mrsched.sim.metrics import RunResult, summarize_records, write_run
 from mrsched.sim.realtime import RealtimeRunner
 from mrsched.sim.record import run_record, write_run_record
 from mrsched.sim.view import SimView
+from mrsched.tasks.override import OverrideAllocator, assign_task
 
 __all__ = ["STATE_TOPICS", "LiveRun", "check_speed", "host_live_run"]
 
@@ -112,6 +115,8 @@ class LiveRun:
         # The run; its scheduler is the override wrapper around the one cfg names.
         self.sim = Simulation(cfg, wrap_scheduler=OverrideScheduler)
         self.override: OverrideScheduler = self.sim.scheduler  # type: ignore[assignment]
+        self.allocation = OverrideAllocator(self.sim.auction)  # and its allocator in the allocation override
+        self.sim.auction = self.allocation
         self.runner = RealtimeRunner(self.sim, check_speed(speed), paused=bool(paused),
                                      max_debt_s=1.0 / self.rate_hz)
         first = self.sim.view()
@@ -250,6 +255,20 @@ class LiveRun:
             self._log_command(dict(entry))
             return entry
 
+    def assign(self, task: int, robot: int, who: str = "supervisor") -> dict[str, Any]:
+        """Give a released task that has not started (held or queued) to ``robot`` of its group."""
+        with self._cond:
+            entry = assign_task(self.sim, task, robot, who=who)
+            self._log_command({"what": "assign", "task": entry["task"], "robot": entry["robot"], "who": who})
+            return entry
+
+    def hold_arrivals(self, seconds: Any, who: str = "supervisor") -> float:
+        """Hold each arriving task for up to ``seconds`` (0: off) for the operator before the allocator decides."""
+        with self._cond:
+            s = self.allocation.set_hold(seconds)
+            self._log_command({"what": "hold_arrivals", "seconds": s, "who": who})
+            return s
+
     def save(self, out: Path | None = None) -> Path:
         """Write the run as it stands (records, summary, overrides, commands) to ``out`` or ``run_out``."""
         target = Path(out) if out is not None else self.run_out
@@ -382,7 +401,9 @@ class LiveRun:
             "drops": messages.drops_msg(sc, view, t, pending),
             "scheduler": messages.scheduler_msg(sc, self.override.base.name, view.scheduler, self.hide_truth),
             "metrics": messages.metrics_msg(view, t, self._running_summary(view), self._status()),
-            "overrides": {"t": t, "applied": self.override.applied_overrides(), "commands": list(self.commands)},
+            "overrides": {"t": t, "applied": self.override.applied_overrides(), "commands": list(self.commands),
+                          "assigned": self.allocation.applied_overrides(), "held": [k.id for k in sim.held_tasks],
+                          "allocation": self.allocation.pending()},
             "faults": messages.faults_msg(sc.grid, view, sim.fault_log() or []),
         }
 

@@ -64,6 +64,8 @@ class SupervisorServices:
             "override/pin": self.pin,
             "override/set_order": self.set_order,
             "override/clear": self.clear,
+            "override/assign": self.assign,
+            "override/hold_arrivals": self.hold_arrivals,
             "pause": self.pause,
             "resume": self.resume,
             "set_speed": self.set_speed,
@@ -118,6 +120,15 @@ class SupervisorServices:
             drop = None  # -1 = every drop point
         self._call(self.run.clear, drop, who=who(args, ctx))
         return self._ok()
+
+    def assign(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        task, robot = int_arg(args, "task"), int_arg(args, "robot")
+        entry = self._call(self.run.assign, task, robot, who=who(args, ctx))
+        return self._ok(task=entry["task"], robot=entry["robot"], previous=entry["from"])
+
+    def hold_arrivals(self, args: JsonDict, ctx: CallContext) -> JsonDict:
+        s = self._call(self.run.hold_arrivals, args.get("seconds"), who=who(args, ctx))
+        return self._ok(hold_s=s)
 
     # -- run control --------------------------------------------------------------------------------
     def pause(self, args: JsonDict, ctx: CallContext) -> JsonDict:

@@ -123,6 +123,7 @@ class Simulation(Disruptions):
             back = sum(q[j] * int(g.dist(home)[self.anchor[j]]) for j in range(nd))
             cycle.append(float(int(self._dist_to_load[r][home]) + sc.load_time_s + to_drop + sc.service_time_s + back))
         self.backlog = [0] * n
+        self.held_tasks: list[Task] = []  # released, held back by the allocator (robot -1): offered again
         self.ctx = SchedulerContext(n_groups=len(sc.groups), n_drops=nd, robot_group=list(self.robot_group),
                                     cycle_time_s=cycle, backlog=self.backlog, incoming=expected_arrivals(self))
         self.scheduler.reset(self.ctx, rng_sched)
@@ -229,21 +230,31 @@ class Simulation(Disruptions):
 
     def _release_tasks(self) -> None:
         t = self.t
+        held, self.held_tasks = self.held_tasks, []
+        for task in held:  # tasks held back earlier go first, in release order
+            self._allocate(task, t)
         while self.next_task < len(self.tasks) and self.tasks[self.next_task].created_s <= t:
             task = self.tasks[self.next_task]
             self.next_task += 1
             shift = self.scenario.shift
             if shift is not None and task.id == shift.after_tasks:
                 self.scheduler.on_demand_shift(shift.p)  # only the oracle uses it
-            robot, _bid = self.auction.allocate(task, self.bidders(task.pickup), float(t))
-            rec = self.records[task.id]
-            rec.robot, rec.allocated_s = robot, float(t)
-            self.queue[robot].append(task.id)
-            self.backlog[robot] += 1
-            self.scheduler.on_task_allocated(task, self.robot_group[robot], float(t))
-            snap = self.scheduler.snapshot()
-            if snap:
-                self.estimates.append({"t": float(t), "task": task.id, **snap})
+            self._allocate(task, t)
+
+    def _allocate(self, task: Task, t: int) -> None:
+        """Give a released task to the robot the allocator names; robot -1 holds it (tasks/override.py)."""
+        robot, _bid = self.auction.allocate(task, self.bidders(task.pickup), float(t))
+        if robot < 0:
+            self.held_tasks.append(task)
+            return
+        rec = self.records[task.id]
+        rec.robot, rec.allocated_s = robot, float(t)
+        self.queue[robot].append(task.id)
+        self.backlog[robot] += 1
+        self.scheduler.on_task_allocated(task, self.robot_group[robot], float(t))
+        snap = self.scheduler.snapshot()
+        if snap:
+            self.estimates.append({"t": float(t), "task": task.id, **snap})
 
     def _update_robots(self) -> None:
         t = self.t
@@ -524,6 +535,8 @@ class Simulation(Disruptions):
     def result(self, wall_s: float = 0.0) -> RunResult:
         """Records and summary of the run so far."""
         overrides = list(self.scheduler.applied_overrides())
+        if hasattr(self.auction, "applied_overrides"):  # hand assignments (tasks/override.py)
+            overrides += self.auction.applied_overrides()
         info = RunInfo(seed=self.cfg.seed, planner=self.planner.name, scheduler=self.scheduler.name,
                        scenario=self.scenario.name, sim_time_s=self.t)
         summary = summarize(self.records, self.counters(), info, wall_s)

@@ -16,11 +16,12 @@ from mrsched.scheduling.override import OverrideScheduler
 from mrsched.sim.config import SimConfig
 from mrsched.sim.engine import Simulation
 from mrsched.sim.metrics import RunResult
+from mrsched.tasks.override import OverrideAllocator, assign_task
 
 COMMANDS_JSON = "commands.json"
 #: Commands that change what happens (pause/resume/speed only change the pacing, which changes nothing).
 ACTING = ("pin", "order", "clear", "break_robot", "repair_robot", "close_drop", "open_drop", "block_cells",
-          "unblock_cells", "move_task")
+          "unblock_cells", "move_task", "assign", "hold_arrivals")
 
 
 def config_from_record(rec: dict[str, Any]) -> SimConfig:
@@ -63,6 +64,12 @@ def apply_command(sim: Simulation, cmd: dict[str, Any]) -> None:
         ov.clear(cmd.get("drop"), who=who, t=float(sim.t))  # type: ignore[attr-defined]
     elif what == "move_task":
         sim.move_task(cmd["task"], cmd["robot"], who=who)
+    elif what == "assign":
+        assign_task(sim, cmd["task"], cmd["robot"], who=who)
+    elif what == "hold_arrivals":
+        if not isinstance(sim.auction, OverrideAllocator):
+            raise InputError("command 'hold_arrivals' needs a run with the allocation override (a supervised run)")
+        sim.auction.set_hold(cmd["seconds"])
     else:
         verb, kind = what.split("_", 1)
         target = cmd["target"]
@@ -80,6 +87,8 @@ def replay(run_dir: Path, progress: Callable[[int, int], None] | None = None) ->
     commands = read_commands(Path(run_dir))
     supervised = bool(rec.get("supervised")) or any(c["what"] in ("pin", "order", "clear") for c in commands)
     sim = Simulation(cfg, wrap_scheduler=OverrideScheduler if supervised else None)
+    if supervised or any(c["what"] in ("assign", "hold_arrivals") for c in commands):
+        sim.auction = OverrideAllocator(sim.auction)  # hand assignments, as in the live console
     return run_with_commands(sim, commands, progress)
 
 

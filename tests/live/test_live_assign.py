@@ -1,0 +1,142 @@
+"""Hand assignment of arriving tasks (tasks/override.py): held arrivals, the assign command in the simulator and
+over rosbridge, one-line refusals, the log in overrides.json and a byte-identical replay."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from mrsched.errors import InputError
+from mrsched.live.app import LiveRun
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
+from mrsched.rosbridge.hub import Hub
+from mrsched.rosbridge.server import ServerThread, create_app
+from mrsched.sim import SimConfig, Simulation, tasks_csv
+from mrsched.sim.replay import replay, run_with_commands
+from mrsched.tasks.override import OverrideAllocator, assign_task
+from mrsched.world.builtin import load_scenario
+
+TOKEN = "assign-test-token"
+
+
+def _supervised(cfg: SimConfig) -> Simulation:
+    sim = Simulation(cfg)
+    sim.auction = OverrideAllocator(sim.auction)
+    return sim
+
+
+def _until(sim: Simulation, cond, limit: int = 3000) -> None:
+    for _ in range(limit):
+        if cond():
+            return
+        assert sim.step()
+    raise AssertionError("condition never met")
+
+
+def test_without_commands_the_wrapper_changes_nothing():
+    cfg = SimConfig(scheduler="darts", tasks=15, seed=2, allocator="demand")
+    assert tasks_csv(_supervised(cfg).run().records) == tasks_csv(Simulation(cfg).run().records)
+
+
+def test_held_and_queued_tasks_are_assigned_by_hand_logged_and_replayed():
+    busy = load_scenario("paper", {"task.arrival_rate_per_s": 0.2})  # queues form behind the current tasks
+    cfg = SimConfig(scenario=busy, scheduler="fcfs", tasks=25, seed=4)
+    sim = _supervised(cfg)
+    sim.auction.set_hold(40)
+    commands = [{"t": 0.0, "what": "hold_arrivals", "seconds": 40}]
+    _until(sim, lambda: bool(sim.held_tasks))
+    task = sim.held_tasks[0]
+    assert sim.records[task.id].robot == -1
+    mates = sim.group_robots[task.pickup]
+    robot = mates[-1]
+    stranger = next(r for r in range(sim.n) if sim.robot_group[r] != task.pickup)
+    with pytest.raises(InputError) as e:
+        assign_task(sim, task.id, stranger)
+    assert "\n" not in str(e.value) and f"robot M{stranger + 1} is in group" in str(e.value)
+    with pytest.raises(InputError, match="not released yet"):
+        assign_task(sim, len(sim.tasks) - 1, robot)
+    with pytest.raises(InputError, match=r"no robot M99 \(M1–M20\)"):
+        assign_task(sim, task.id, 98)
+    assign_task(sim, task.id, robot, who="op")
+    commands.append({"t": float(sim.t), "what": "assign", "task": task.id, "robot": robot, "who": "op"})
+    sim.step()
+    assert sim.records[task.id].robot == robot and task.id not in {h.id for h in sim.held_tasks}
+    # A task queued behind another one: moved to a mate by hand, logged with the allocator's choice.
+    _until(sim, lambda: any(len(q) > 0 and sim.cur_task[r] >= 0 for r, q in enumerate(sim.queue)))
+    owner = next(r for r, q in enumerate(sim.queue) if q and sim.cur_task[r] >= 0)
+    k = sim.queue[owner][-1]
+    mate = next(r for r in sim.group_robots[sim.robot_group[owner]] if r != owner)
+    assign_task(sim, k, mate, who="op")
+    commands.append({"t": float(sim.t), "what": "assign", "task": k, "robot": mate, "who": "op"})
+    assert k in sim.queue[mate] and sim.records[k].robot == mate
+    started = sim.cur_task[owner]
+    with pytest.raises(InputError, match="only a released task not yet started"):
+        assign_task(sim, started, mate)
+    sim.auction.set_hold(0)
+    commands.append({"t": float(sim.t), "what": "hold_arrivals", "seconds": 0})
+    res = sim.run()
+    log = [e for e in res.overrides if e["what"] == "assign"]
+    assert [(e["task"], e["robot"], e["from"]) for e in log] == [(task.id, robot, -1), (k, mate, owner)]
+    assert log[1]["base_robot"] == owner and log[1]["overrode"] and all(e["who"] == "op" for e in log)
+    assert res.summary["tasks_done"] == 25 and res.summary["tasks_lost"] == 0
+    again = _supervised(cfg)
+    assert tasks_csv(run_with_commands(again, commands).records) == tasks_csv(res.records)
+
+
+@pytest.fixture
+def served(tmp_path):
+    made = []
+
+    def make(cfg, **kw):
+        hub = Hub()
+        run = LiveRun(hub, cfg, TokenGuard(TOKEN), run_out=tmp_path / "run", **kw)
+        srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
+        made.append((srv, run))
+        return run, srv
+
+    yield make
+    for srv, run in made:
+        run.stop()
+        srv.stop()
+
+
+def test_assign_over_rosbridge_is_saved_and_replays_byte_identical(served):
+    run, srv = served(SimConfig(scheduler="darts", tasks=20, seed=1), speed=50, paused=True)
+    sim = run.sim
+    with RosbridgeClient(srv.url) as c:
+        with pytest.raises(RosbridgeError, match="token"):
+            c.call("/mrsched/override/hold_arrivals", {"seconds": 60})
+        with pytest.raises(RosbridgeError, match="hold must be"):
+            c.call("/mrsched/override/hold_arrivals", {"token": TOKEN, "seconds": -1})
+        c.call("/mrsched/override/hold_arrivals", {"token": TOKEN, "seconds": 60, "who": "op"})
+        c.call("/mrsched/resume", {"token": TOKEN})
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not sim.held_tasks:
+            time.sleep(0.01)
+        c.call("/mrsched/pause", {"token": TOKEN})
+        task = sim.held_tasks[0]
+        robot = sim.group_robots[task.pickup][-1]
+        stranger = next(r for r in range(sim.n) if sim.robot_group[r] != task.pickup)
+        with pytest.raises(RosbridgeError) as e:
+            c.call("/mrsched/override/assign", {"token": TOKEN, "task": task.id, "robot": stranger})
+        assert "is in group" in str(e.value) and "\n" not in str(e.value)
+        got = c.call("/mrsched/override/assign", {"token": TOKEN, "task": task.id, "robot": robot, "who": "op"})
+        assert got["ok"] and got["robot"] == robot and got["previous"] == -1
+        c.call("/mrsched/override/hold_arrivals", {"token": TOKEN, "seconds": 0})
+        c.call("/mrsched/resume", {"token": TOKEN})
+        assert run.join(60)
+    assert sim.records[task.id].robot == robot
+    out = run.saved_to
+    applied = json.loads((out / "overrides.json").read_text())
+    entry = next(e for e in applied if e["what"] == "assign")
+    assert entry["task"] == task.id and entry["robot"] == robot and entry["from"] == -1
+    assert entry["who"].startswith("op@") and "base_robot" in entry and "overrode" in entry
+    commands = json.loads((out / "commands.json").read_text())
+    assert [c["what"] for c in commands if c["what"] in ("assign", "hold_arrivals")] == \
+        ["hold_arrivals", "assign", "hold_arrivals"]
+    again = replay(out)
+    assert tasks_csv(again.records) == (out / "tasks.csv").read_text()
+    assert [e for e in again.overrides if e["what"] == "assign"][0]["robot"] == robot

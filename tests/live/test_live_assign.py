@@ -140,3 +140,52 @@ def test_assign_over_rosbridge_is_saved_and_replays_byte_identical(served):
     again = replay(out)
     assert tasks_csv(again.records) == (out / "tasks.csv").read_text()
     assert [e for e in again.overrides if e["what"] == "assign"][0]["robot"] == robot
+
+
+@pytest.mark.browser
+def test_supervisor_page_holds_arrivals_and_assigns_a_held_task(tmp_path):
+    """In the page: hold arrivals, click a held task, type a robot, press assign; the task goes to that robot."""
+    from test_live_browser import ARGS, CHROMIUM, wait_for
+
+    from servertools import require_tool
+
+    require_tool(CHROMIUM, "Debian chromium")
+    from playwright.sync_api import sync_playwright
+
+    hub = Hub()
+    run = LiveRun(hub, SimConfig(scheduler="fcfs", tasks=15, seed=2), TokenGuard(TOKEN), speed=20,
+                  run_out=tmp_path / "run")
+    srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
+    try:
+        with sync_playwright() as pw:
+            b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            page = b.new_page(viewport={"width": 1400, "height": 950})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(f"{srv.http_url}/supervisor.html#token={TOKEN}")
+            page.wait_for_function("window.supervisor && window.supervisor.map", timeout=10_000)
+            page.fill("#hold-s", "120")
+            page.click("#hold-btn")
+            wait_for(lambda: run.allocation.hold_s == 120, 5, "the hold to be set")
+            page.wait_for_selector("#held-tasks a", timeout=20_000)
+            page.click("#pause")
+            wait_for(lambda: run.paused, 5, "the pause")
+            page.click("#held-tasks a")
+            k = int(page.input_value("#assign-task"))
+            task = run.sim.tasks[k]
+            robot = run.sim.group_robots[task.pickup][-1]
+            page.fill("#assign-robot", f"M{robot + 1}")
+            page.click("#assign-btn")
+            page.wait_for_function("document.getElementById('cmd-msg').textContent.includes('override/assign: ok')",
+                                   timeout=5_000)
+            page.fill("#hold-s", "0")
+            page.click("#hold-btn")
+            page.click("#resume")
+            wait_for(lambda: run.sim.records[k].robot == robot, 10, "the assignment to apply")
+            page.wait_for_function(f"document.getElementById('override-log').textContent.includes('task {k} → "
+                                   f"M{robot + 1}')", timeout=10_000)
+            assert not errors, errors
+            b.close()
+    finally:
+        run.stop()
+        srv.stop()

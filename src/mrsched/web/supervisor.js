@@ -390,8 +390,23 @@ function onOverrides(o) {
   const items = o.applied.slice(-12).reverse().map((e) => el("li", { class: e.overrode ? "overrode" : "" },
     `t=${e.t} ${e.who}: ${e.what} at D${e.drop + 1} → served M${e.robot + 1}`,
     e.overrode ? ` (scheduler would have served M${e.base_robot + 1})` : " (same as the scheduler)"));
-  $("override-log").replaceChildren(...items);
+  // hand assignments of tasks (the allocation override), with the allocator's own choice
+  const assigned = (o.assigned || []).slice(-6).reverse().map((e) => el("li", { class: e.overrode ? "overrode" : "" },
+    `t=${e.t} ${e.who}: task ${e.task} → M${e.robot + 1}`,
+    e.overrode ? ` (allocator chose M${e.base_robot + 1})` : " (same as the allocator)"));
+  $("override-log").replaceChildren(...assigned, ...items);
+  const held = o.held || [];  // tasks held for the operator: click one to fill the task field
+  $("held-tasks").replaceChildren(...(held.length ? ["held: "] : []), ...held.map((k) =>
+    el("a", { href: "#", onclick: (ev) => { ev.preventDefault(); $("assign-task").value = String(k); } }, `${k} `)));
 }
+
+$("assign-btn").addEventListener("click", () => {
+  const k = parseInt(String($("assign-task").value).trim(), 10);
+  const r = parseInt(String($("assign-robot").value).trim().replace(/^M/i, ""), 10) - 1;
+  if (!Number.isInteger(k) || !Number.isInteger(r)) say("assign: a task id and a robot like 7 or M7", false);
+  else command("override/assign", { task: k, robot: r });
+});
+$("hold-btn").addEventListener("click", () => command("override/hold_arrivals", { seconds: Number($("hold-s").value) }));
 
 // ---------------------------------------------------------------- wiring
 // The operator token comes in the URL fragment (supervisor.html#token=…), which the browser never sends to the

@@ -4,6 +4,8 @@ over rosbridge, one-line refusals, the log in overrides.json and a byte-identica
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import time
 
 import pytest
@@ -49,7 +51,7 @@ def test_held_and_queued_tasks_are_assigned_by_hand_logged_and_replayed():
     commands = [{"t": 0.0, "what": "hold_arrivals", "seconds": 40}]
     _until(sim, lambda: bool(sim.held_tasks))
     task = sim.held_tasks[0]
-    assert sim.records[task.id].robot == -1
+    assert sim.records[task.id].robot == -1 and sim.tasks_lost() == 0  # held, not lost
     mates = sim.group_robots[task.pickup]
     robot = mates[-1]
     stranger = next(r for r in range(sim.n) if sim.robot_group[r] != task.pickup)
@@ -140,6 +142,11 @@ def test_assign_over_rosbridge_is_saved_and_replays_byte_identical(served):
     again = replay(out)
     assert tasks_csv(again.records) == (out / "tasks.csv").read_text()
     assert [e for e in again.overrides if e["what"] == "assign"][0]["robot"] == robot
+    cli = subprocess.run([sys.executable, "-m", "mrsched", "run", "--replay", str(out), "--out", str(out / "re")],
+                         capture_output=True, text=True, timeout=120)
+    assert cli.returncode == 0, cli.stderr
+    assert (out / "re" / "tasks.csv").read_text() == (out / "tasks.csv").read_text()
+    assert any(e["what"] == "assign" for e in json.loads((out / "re" / "overrides.json").read_text()))
 
 
 @pytest.mark.browser

@@ -285,6 +285,8 @@ class Disruptions:
         for r in range(self.n):
             for k in [*self.queue[r], *([self.cur_task[r]] if self.cur_task[r] >= 0 else [])]:
                 held[k] = held.get(k, 0) + 1
+        for task in self.held_tasks:  # held back by the allocator for the operator (tasks/override.py)
+            held[task.id] = held.get(task.id, 0) + 1
         return sum(1 for k in range(self.next_task) if self.records[k].transfer_end_s is None and held.get(k) != 1)
 
     def unfinished(self: Simulation) -> list[dict[str, Any]]:

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from mrsched.errors import InputError
-from mrsched.planning.options import technique_options
+from mrsched.planning.options import PLAN_DEFAULTS, technique_options
 
 
 def mrsched(*args: str) -> subprocess.CompletedProcess:
@@ -25,8 +25,17 @@ def test_plan_with_techniques_solves_and_validates(spec, movingai):
     doc = json.loads(p.stdout)
     assert doc["status"] == "solved" and doc["valid"] is True
     assert doc["planner"] == spec.partition(":")[0]
-    assert doc["techniques"] == technique_options(doc["planner"], {
-        k: int(v) for k, v in (kv.split("=") for kv in spec.split(":")[1:])})
+    assert doc["techniques"] == {**PLAN_DEFAULTS.get(doc["planner"], {}), **technique_options(doc["planner"], {
+        k: int(v) for k, v in (kv.split("=") for kv in spec.split(":")[1:])})}
+
+
+def test_plan_switches_on_corridor_reasoning_for_cbs_unless_told_not_to(movingai):
+    mp, sc = movingai / "random-32-32-20.map", movingai / "random-32-32-20-random-1.scen"
+    for spec, on in (("cbs", True), ("cbs:corridor=0", False)):
+        p = mrsched("plan", "--map", str(mp), "--scen", str(sc), "--agents", "8", "--planner", spec, "--json")
+        assert p.returncode == 0, p.stderr
+        doc = json.loads(p.stdout)
+        assert doc["techniques"] == {"corridor": on} and doc["valid"] is True
 
 
 @pytest.mark.parametrize("spec,message", [

@@ -31,12 +31,13 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Solve a MAPF instance; statistics use stable names (see docs/planning.md)."""
         from mrsched.planning import parse_planner_spec
-        from mrsched.planning.options import check_value, technique_options
+        from mrsched.planning.options import PLAN_DEFAULTS, check_value, technique_options
         from mrsched.planning.solve import solve
         from mrsched.world.movingai import format_paths, read_map, read_scen
 
         planner, spec = parse_planner_spec(planner)
-        techniques = technique_options(planner, spec) if planner in PLANNER_CHOICES else {}
+        techniques = ({**PLAN_DEFAULTS.get(planner, {}), **technique_options(planner, spec)}
+                      if planner in PLANNER_CHOICES else {})
         if planner not in PLANNER_CHOICES:
             valid = ", ".join(PLANNER_CHOICES)
             hint = " ('astar' is now 'prioritized': prioritized planning)" if planner == "astar" else ""

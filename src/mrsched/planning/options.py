@@ -121,6 +121,10 @@ TECHNIQUES: dict[str, tuple[str, ...]] = {
     "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg", "corridor"),
     "ecbs": ("prioritize", "bypass", "ees", "target_reasoning"),
 }
+#: What ``mrsched plan`` switches on when not told otherwise: only what the ablation showed helps
+#: (docs/planning-eecbs.md: corridor reasoning halves CBS's nodes on both benchmark maps). ``cbs:corridor=0``
+#: turns it off; the library's ``cbs()``/``solve()`` and the lifelong planners keep every new technique off.
+PLAN_DEFAULTS: dict[str, dict[str, bool]] = {"cbs": {"corridor": True}}
 _ON = {1: True, 0: False, "true": True, "false": False, "on": True, "off": False, "yes": True, "no": False}
 
 

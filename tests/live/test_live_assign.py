@@ -178,6 +178,7 @@ def test_supervisor_page_holds_arrivals_and_assigns_a_held_task(tmp_path):
             page.click("#pause")
             wait_for(lambda: run.paused, 5, "the pause")
             page.click("#held-tasks a")
+            page.wait_for_function("document.getElementById('assign-task').value !== ''", timeout=5_000)
             k = int(page.input_value("#assign-task"))
             task = run.sim.tasks[k]
             robot = run.sim.group_robots[task.pickup][-1]

@@ -396,9 +396,17 @@ function onOverrides(o) {
     e.overrode ? ` (allocator chose M${e.base_robot + 1})` : " (same as the allocator)"));
   $("override-log").replaceChildren(...assigned, ...items);
   const held = o.held || [];  // tasks held for the operator: click one to fill the task field
-  $("held-tasks").replaceChildren(...(held.length ? ["held: "] : []), ...held.map((k) =>
-    el("a", { href: "#", onclick: (ev) => { ev.preventDefault(); $("assign-task").value = String(k); } }, `${k} `)));
+  $("held-tasks").replaceChildren(...(held.length ? ["held: "] : []),
+    ...held.map((k) => el("a", { href: "#", "data-task": k }, `${k} `)));
 }
+
+// one listener on the list, which is rebuilt at every message: a click is never lost to a rebuild
+$("held-tasks").addEventListener("click", (ev) => {
+  const a = ev.target.closest("a[data-task]");
+  if (!a) return;
+  ev.preventDefault();
+  $("assign-task").value = a.dataset.task;
+});
 
 $("assign-btn").addEventListener("click", () => {
   const k = parseInt(String($("assign-task").value).trim(), 10);

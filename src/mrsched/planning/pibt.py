@@ -28,26 +28,21 @@ from mrsched.world.grid import UNREACHABLE, Grid
 
 
 class DistanceTables:
-    """BFS distance tables of one grid, one per goal cell, computed on first use and kept (stations are few)."""
+    """BFS distance tables of one grid, one per goal cell, computed on first use and kept (stations are few).
+
+    They are the grid's own tables (:meth:`Grid.dist`), so the simulator and the planners share one copy.
+    """
 
     def __init__(self, grid: Grid) -> None:
-        from scipy.sparse import csr_matrix
-
         self.grid = grid
-        rows = [c for c, nb in enumerate(grid.neighbors) for _ in nb]
-        cols = [v for nb in grid.neighbors for v in nb]
-        self._csr = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(grid.size, grid.size))
+        self._csr = grid._graph()  # noqa: SLF001 - the grid's adjacency, for the tables around obstacles
         self._tables: dict[Cell, memoryview] = {}
 
     def __call__(self, goal: Cell) -> memoryview:
         """Distance from every cell to ``goal`` (``UNREACHABLE`` where there is no way), indexable by cell."""
         t = self._tables.get(goal)
         if t is None:
-            from scipy.sparse.csgraph import shortest_path
-
-            d = shortest_path(self._csr, directed=True, unweighted=True, indices=goal)
-            arr = np.where(np.isinf(d), UNREACHABLE, d).astype(np.int32)
-            t = self._tables[goal] = memoryview(arr)
+            t = self._tables[goal] = memoryview(self.grid.dist(goal))
         return t
 
     def __len__(self) -> int:

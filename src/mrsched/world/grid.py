@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from mrsched.types import Cell
@@ -18,7 +16,7 @@ class Grid:
     ``dist(goal)`` is a BFS table (int32, ``UNREACHABLE`` where unreachable), computed once per goal.
     """
 
-    __slots__ = ("width", "height", "free", "neighbors", "_dist")
+    __slots__ = ("width", "height", "free", "neighbors", "_dist", "_csr")
 
     def __init__(self, free: np.ndarray) -> None:
         free = np.asarray(free, dtype=bool)
@@ -46,6 +44,7 @@ class Grid:
             nbrs.append(tuple(out))
         self.neighbors: list[tuple[int, ...]] = nbrs
         self._dist: dict[Cell, np.ndarray] = {}
+        self._csr = None
 
     # --- construction -------------------------------------------------------------------------
     @classmethod
@@ -86,24 +85,29 @@ class Grid:
 
     # --- distances ------------------------------------------------------------------------------
     def dist(self, goal: Cell) -> np.ndarray:
-        """Shortest 4-connected distance from every cell to ``goal`` (cached)."""
+        """Shortest 4-connected distance from every cell to ``goal`` (cached; a compiled BFS, scipy.csgraph)."""
         table = self._dist.get(goal)
         if table is None:
-            table = np.full(self.size, UNREACHABLE, dtype=np.int32)
             if self.free[goal]:
-                table[goal] = 0
-                dq = deque([goal])
-                nb = self.neighbors
-                while dq:
-                    c = dq.popleft()
-                    d = table[c] + 1
-                    for n in nb[c]:
-                        if table[n] == UNREACHABLE:
-                            table[n] = d
-                            dq.append(n)
+                from scipy.sparse.csgraph import shortest_path
+
+                d = shortest_path(self._graph(), directed=True, unweighted=True, indices=goal)
+                table = np.where(np.isinf(d), UNREACHABLE, d).astype(np.int32)
+            else:
+                table = np.full(self.size, UNREACHABLE, dtype=np.int32)
             table.setflags(write=False)
             self._dist[goal] = table
         return table
+
+    def _graph(self):  # type: ignore[no-untyped-def]
+        """The 4-neighbour adjacency as a sparse matrix, built once (for the BFS of :meth:`dist`)."""
+        if self._csr is None:
+            from scipy.sparse import csr_matrix
+
+            rows = [c for c, nb in enumerate(self.neighbors) for _ in nb]
+            cols = [v for nb in self.neighbors for v in nb]
+            self._csr = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(self.size, self.size))
+        return self._csr
 
     def distance(self, a: Cell, b: Cell) -> int:
         return int(self.dist(b)[a])

@@ -78,6 +78,9 @@ def test_file_is_compact_and_given_demand_is_used(movingai, tmp_path):
     (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--demand", "0.5,0.6"],
      "--demand"),
     (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--bay", "0"], "--bay"),
+    (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--hold", "queue"],
+     "--queue-cells"),
+    (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--hold", "aisle"], "--hold"),
 ])
 def test_impossible_requests_are_refused_in_one_line(movingai, tmp_path, capsys, args, where):
     out = tmp_path / "x.toml"

@@ -42,3 +42,27 @@ def test_pibt_run_is_deterministic(movingai):
     a = [(r.id, r.robot, r.transfer_end_s) for r in _run(sc, "pibt", 80, seed=3)[1].records]
     b = [(r.id, r.robot, r.transfer_end_s) for r in _run(sc, "pibt", 80, seed=3)[1].records]
     assert a == b
+
+
+from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from mrsched.errors import InputError  # noqa: E402
+
+
+@settings(max_examples=6, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
+                                 HealthCheck.filter_too_much])
+@given(st.sampled_from(["random-32-32-20", "room-32-32-4", "warehouse-10-20-10-2-1", "maze-32-32-2"]),
+       st.integers(8, 40), st.integers(1, 4), st.integers(1, 3), st.integers(0, 1000),
+       st.sampled_from(["pibt", "wecbs:w=6:h=3"]))
+def test_generated_instances_run_to_the_end(movingai, name, robots, k, m, seed, planner):
+    """On hypothesis-chosen generated scenarios every planned step is validated (by the planner) and the
+    simulator's invariants hold; every task completes."""
+    try:
+        sc = _scenario(movingai, name, robots, k, m, seed)
+    except InputError:
+        sc = None  # the generator refused (a small map): that refusal is tested in tests/world
+    assume(sc is not None)
+    _sim, res = _run(sc, planner, 30, seed=seed)
+    assert res.summary["tasks_done"] == 30 and res.summary["collisions"] == 0

@@ -37,10 +37,11 @@ def test_serve_access_log_has_no_token(tmp_path):
                              str(tmp_path / "s.sqlite"), "--token", SECRET], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        url = None
+        url, seen = None, []
         deadline = time.monotonic() + 30
         while url is None and time.monotonic() < deadline:
             line = proc.stdout.readline()
+            seen.append(line)
             if "pages at " in line:
                 url = line.split("pages at ", 1)[1].strip()
         assert url, "serve did not start"
@@ -52,7 +53,7 @@ def test_serve_access_log_has_no_token(tmp_path):
         out, err = proc.communicate(timeout=20)
     assert "GET /supervisor.html?token=***" in err  # the access log did log the request ...
     assert SECRET not in err  # ... without the token
-    assert SECRET in out  # the operator is told the token on stdout, as before
+    assert SECRET in "".join(seen) + out  # the operator is told the token on stdout, as before
 
 
 @pytest.mark.browser

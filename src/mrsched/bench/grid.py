@@ -192,9 +192,9 @@ def default_planners() -> list[str]:
 
 def default_planner_options(planner: str, time_limit_s: float = 10.0, w: float | None = None) -> dict[str, Any]:
     """Planner options as ``mrsched run`` passes them (built by :func:`mrsched.planning.options.planner_options`)."""
-    from mrsched.planning.options import planner_options
+    from mrsched.planning.options import cli_planner_options
 
-    return planner_options(planner, time_limit_s=time_limit_s, w=w)
+    return cli_planner_options(planner, time_limit_s=time_limit_s, w=w)
 
 
 def make_grid(

@@ -1,4 +1,4 @@
-"""``mrsched plan``: solve one MovingAI instance with prioritized planning, CBS or ECBS and report the plan."""
+"""``mrsched plan``: solve one MovingAI instance with prioritized planning, CBS, ECBS, PIBT or LaCAM."""
 
 from __future__ import annotations
 

@@ -132,7 +132,7 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_cmd(
         scenario: str = typer.Option("paper", help="Built-in scenario (paper, paper-shift) or a .toml file."),
-        planner: str = typer.Option("astar", help="astar, cbs or ecbs."),
+        planner: str = typer.Option("astar", help="astar, cbs, ecbs, pibt or wecbs (options as wecbs:w=10:h=5)."),
         scheduler: str = typer.Option(
             "fcfs", help="fcfs, rm, mi, darts, darts-full or oracle; options as darts:discount=0.95."),
         tasks: int = typer.Option(200, help="Number of tasks to generate."),
@@ -158,7 +158,7 @@ def register(app: typer.Typer) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
 
-        from mrsched.planning.options import planner_options
+        from mrsched.planning.options import cli_planner_options
         from mrsched.scheduling import parse_scheduler_spec
         from mrsched.sim import SimConfig, Simulation
         from mrsched.sim.record import run_record
@@ -184,7 +184,7 @@ def register(app: typer.Typer) -> None:
             if trace:
                 raise InputError("cannot be combined with --trace (record one or the other)", where="--bag")
             check_bag_path(bag)
-        popts = planner_options(planner, time_limit_s=time_limit, w=w)  # one builder: docs/planning.md
+        popts = cli_planner_options(planner, time_limit_s=time_limit, w=w)  # one builder: docs/planning.md
         sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
         cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
                         seed=seed, planner_options=popts, scheduler_options=dict(sched_opts), allocator=allocator)

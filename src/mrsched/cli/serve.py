@@ -39,7 +39,7 @@ def register(app: typer.Typer) -> None:
         # A live warehouse run for the supervisor console (issue #6); hosted only when --scenario is given.
         scenario: str | None = typer.Option(
             None, help="Host a live warehouse run of this scenario (paper, paper-shift or a .toml file)."),
-        planner: str = typer.Option("astar", help="Live run: astar, cbs or ecbs."),
+        planner: str = typer.Option("astar", help="Live run: astar, cbs, ecbs, pibt or wecbs."),
         scheduler: str = typer.Option("darts", help="Live run: fcfs, rm, mi, darts, darts-full or oracle."),
         tasks: int = typer.Option(200, help="Live run: number of tasks."),
         seed: int = typer.Option(0, help="Live run: seed."),

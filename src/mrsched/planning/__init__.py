@@ -43,14 +43,20 @@ def make_planner(name: str, **options: Any) -> LifelongPlanner:
 
     To add a planner, put its class in :data:`PLANNERS` (see docs/writing-a-planner.md).
     """
-    from mrsched.planning.options import planner_options
+    from mrsched.planning.options import accepted_options, planner_options
 
     name, spec = parse_planner_spec(name)
-    options = {**spec, **options}
     cls = PLANNERS.get(name)
     if cls is None:
         raise InputError(f"unknown planner {name!r}; valid: {', '.join(sorted(PLANNERS))}")
-    options = planner_options(name, **options)
+    # Options in the name ("wecbs:w=10:h=5") are the planner's own words (its constructor checks their values);
+    # options given beside it come from flags and are checked under the flag's name.
+    accepted = accepted_options(name)
+    for key in spec:
+        if accepted is not None and key not in accepted:
+            raise InputError(f"planner {name!r} takes no option {key!r} (it takes {', '.join(sorted(accepted))})",
+                             where="--planner")
+    options = {**spec, **planner_options(name, **{k: v for k, v in options.items() if k not in spec})}
     try:
         return cls(**options)
     except (TypeError, ValueError) as e:

@@ -39,6 +39,7 @@ def _count(v: Any) -> bool:
 
 OPTIONS: dict[str, Option] = {
     "w": Option("--w", lambda v: _number(v) and v >= 1.0, "a number >= 1"),
+    "bound": Option("--w", lambda v: _number(v) and v >= 1.0, "a number >= 1"),
     "time_limit_s": Option("--time-limit", lambda v: _number(v) and v > 0, "a positive number of seconds"),
     "max_nodes": Option("--max-nodes", _count, "a positive integer"),
     "max_expansions": Option("--max-expansions", _count, "a positive integer"),
@@ -63,6 +64,22 @@ def accepted_options(planner: str) -> frozenset[str] | None:
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
         return None
     return frozenset(p.name for p in params if p.name != "self" and p.kind is not inspect.Parameter.VAR_POSITIONAL)
+
+
+def bound_option(planner: str) -> str:
+    """The name under which ``planner`` takes the command line's ``--w`` (the suboptimality bound).
+
+    ``w`` for ECBS; a planner whose ``w`` means something else (windowed ECBS: the window, as in RHCR) names its
+    bound in a class attribute ``bound_option``, so ``--w`` keeps one meaning everywhere.
+    """
+    from mrsched.planning import PLANNERS
+
+    return getattr(PLANNERS.get(planner.partition(":")[0]), "bound_option", "w")
+
+
+def cli_planner_options(planner: str, *, time_limit_s: float | None = None, w: float | None = None) -> dict[str, Any]:
+    """:func:`planner_options` from the command line's flags: ``--w`` goes to the planner's bound option."""
+    return planner_options(planner, time_limit_s=time_limit_s, **{bound_option(planner): w})
 
 
 def check_value(name: str, value: Any) -> None:
@@ -102,11 +119,12 @@ def grid_planner_options(planners: Iterable[str], **given: Any) -> dict[str, dic
         if value is None:
             continue
         check_value(name, value)
-        takers = [p for p in plist if (acc := accepted_options(p)) is None or name in acc]
+        key = {p: bound_option(p) if name == "w" else name for p in plist}  # --w: each planner's bound
+        takers = [p for p in plist if (acc := accepted_options(p)) is None or key[p] in acc]
         if not takers:
             raise InputError(f"applies to none of the planners {', '.join(plist)}", where=_flag(name))
         for p in takers:
-            out[p][name] = value
+            out[p][key[p]] = value
     return out
 
 

@@ -80,6 +80,7 @@ class WindowedECBSPlanner(LifelongPlanner):
 
     name = "wecbs"
     coordinated = True
+    bound_option = "bound"  # ``--w`` is the ECBS bound here too; ``w`` is the window (RHCR's name)
 
     def __init__(self, w: int = 10, h: int = 5, bound: float = 1.5, time_limit_s: float = 10.0,
                  max_nodes: int = 200, max_expansions: int = 200_000) -> None:

@@ -402,7 +402,7 @@ class LiveRun:
             "scheduler": messages.scheduler_msg(sc, self.override.base.name, view.scheduler, self.hide_truth),
             "metrics": messages.metrics_msg(view, t, self._running_summary(view), self._status()),
             "overrides": {"t": t, "applied": self.override.applied_overrides(), "commands": list(self.commands),
-                          "assigned": self.allocation.applied_overrides(), "held": [k.id for k in sim.held_tasks],
+                          "assigned": self.allocation.applied_overrides(), "held": list(view.held_tasks),
                           "allocation": self.allocation.pending()},
             "faults": messages.faults_msg(sc.grid, view, sim.fault_log() or []),
         }

@@ -577,7 +577,8 @@ class Simulation(Disruptions):
                 holding=tuple(self.bay_requests[j]), down=self.drop_down[j]))
         return SimView(t=self.t, released=self.next_task, done=self.done, total=len(self.tasks), robots=robots,
                        drops=tuple(drops), counters=self.counters(), scheduler=dict(self.scheduler.snapshot()),
-                       blocked_cells=tuple(sorted(self.cell_blocked)))
+                       blocked_cells=tuple(sorted(self.cell_blocked)),
+                       held_tasks=tuple(k.id for k in self.held_tasks))
 
 
 def run(cfg: SimConfig, progress: Callable[[int, int], None] | None = None) -> RunResult:

@@ -131,6 +131,7 @@ class SimView:
     counters: RunCounters
     scheduler: dict[str, Any] = field(default_factory=dict)
     blocked_cells: tuple[int, ...] = ()
+    held_tasks: tuple[int, ...] = ()  # released tasks an allocator holds back (the operator's hold), by id
 
     @property
     def finished(self) -> bool:

@@ -5,6 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# Property tests draw their examples from a fixed seed: a run is reproducible, and CI never turns red on a draw
+# nobody else can repeat. (Run with --hypothesis-profile=explore to look further.)
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=200)
+settings.load_profile("repeatable")
 
 pytest_plugins = ["server_fixtures"]  # the live-server fixtures of tests/rosbridge, study and live
 

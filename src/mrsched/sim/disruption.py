@@ -107,6 +107,9 @@ class Disruptions:
         elif f.kind == "slow":
             c.slowdowns += 1
             self.slow_every[f.target] = f.every
+            # the pace counts from the robot's last move, which may have been the step before: its first slow
+            # move comes ``every`` steps after that at the earliest
+            self._next_move_t[f.target] = max(self._next_move_t[f.target], self.t + f.every - 1)
 
     def _end_effect(self: Simulation, f: Fault) -> None:
         if f.kind == "robot":

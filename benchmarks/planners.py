@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import resource
 import statistics
 import sys
@@ -30,9 +29,10 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from mrsched.errors import InputError
 from mrsched.machine import machine_info, machine_line
+from mrsched.world.movingai import DATA_ENV, movingai_dir
 
-ENV_DATA = "MRSCHED_MOVINGAI"
 OUT = Path(__file__).resolve().parent.parent / "docs" / "results"
 
 ENGINES = ("native", "python")
@@ -53,17 +53,11 @@ ABLATION_AGENTS = {"random-32-32-20": [30, 40], "warehouse-10-20-10-2-1": [40]}
 
 
 def data_dir(given: Path | None, maps: list[str], scens: list[int]) -> Path:
-    """The MovingAI directory (``--data`` or ``$MRSCHED_MOVINGAI``), with every file this run needs; exit 2 if not."""
-    if given is None:
-        env = os.environ.get(ENV_DATA)
-        if not env:
-            _fail(f"no MovingAI data directory: pass --data DIR or set {ENV_DATA}")
-        given = Path(env)
-    need = [given / f"{m}.map" for m in maps] + [given / f"{m}-random-{s}.scen" for m in maps for s in scens]
-    missing = [p for p in need if not p.is_file()]
-    if missing:
-        _fail(f"{missing[0]}: no such file (MovingAI data directory {given})")
-    return given
+    """The MovingAI directory with every file this run needs (:func:`mrsched.world.movingai.movingai_dir`); exit 2."""
+    try:
+        return movingai_dir(given, maps, scens)
+    except InputError as e:
+        _fail(str(e))
 
 
 def _fail(msg: str) -> NoReturn:
@@ -203,7 +197,7 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--data", type=Path, default=None, help=f"MovingAI maps and scenarios (default: ${ENV_DATA})")
+    ap.add_argument("--data", type=Path, default=None, help=f"MovingAI maps and scenarios (default: ${DATA_ENV})")
     ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scens", type=int, nargs="+", default=[1, 2, 3])

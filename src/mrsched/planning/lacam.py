@@ -13,9 +13,9 @@ import time
 from collections import deque
 
 from mrsched.planning.cbs import MAPFResult
-from mrsched.planning.pibt import PIBTCore, _finish, _tiebreak, distance_tables
+from mrsched.planning.pibt import PIBTCore, _finish, _tiebreak, goal_distances
 from mrsched.types import Cell, Deadline, Status
-from mrsched.world.grid import UNREACHABLE, Grid
+from mrsched.world.grid import Grid
 
 
 class _Constraint:
@@ -52,12 +52,9 @@ def lacam_solve(grid: Grid, starts: list[Cell], goals: list[Cell], *, deadline: 
     """Solve a one-shot MAPF instance with LaCAM; paths are validated by the caller (:func:`solve`)."""
     t0 = time.perf_counter()
     n = len(starts)
-    tables = distance_tables(grid)
-    dist = [tables(g) for g in goals]
-    for a in range(n):
-        if dist[a][starts[a]] == UNREACHABLE:
-            return MAPFResult(Status.INFEASIBLE, None, reason=f"agent {a}: goal unreachable from its start",
-                              runtime_s=time.perf_counter() - t0)
+    dist, refused = goal_distances(grid, starts, goals, t0)
+    if refused is not None:
+        return refused
     if len(set(starts)) != n or len(set(goals)) != n:
         return MAPFResult(Status.INFEASIBLE, None, reason="two agents share a start or a goal cell",
                           runtime_s=time.perf_counter() - t0)

@@ -313,6 +313,18 @@ class PIBTPlanner(LifelongPlanner):
         return PlanResult(paths=paths, status=Status.SOLVED, expanded=core.expanded - e0)
 
 
+def goal_distances(grid: Grid, starts: list[Cell], goals: list[Cell],
+                   t0: float) -> tuple[list[memoryview], MAPFResult | None]:
+    """Each agent's distance table to its goal, and an ``infeasible`` result if some goal is out of reach."""
+    tables = distance_tables(grid)
+    dist = [tables(g) for g in goals]
+    for a, start in enumerate(starts):
+        if dist[a][start] == UNREACHABLE:
+            return dist, MAPFResult(Status.INFEASIBLE, None, reason=f"agent {a}: goal unreachable from its start",
+                                    runtime_s=time.perf_counter() - t0)
+    return dist, None
+
+
 def pibt_solve(grid: Grid, starts: list[Cell], goals: list[Cell], *, max_steps: int | None = None,
                deadline: Deadline | None = None) -> MAPFResult:
     """One-shot MAPF by repeated PIBT steps until every agent stands on its goal (incomplete, fast).
@@ -322,12 +334,9 @@ def pibt_solve(grid: Grid, starts: list[Cell], goals: list[Cell], *, max_steps: 
     """
     t0 = time.perf_counter()
     n = len(starts)
-    tables = distance_tables(grid)
-    dist = [tables(gl) for gl in goals]
-    for a in range(n):
-        if dist[a][starts[a]] == UNREACHABLE:
-            return MAPFResult(Status.INFEASIBLE, None, reason=f"agent {a}: goal unreachable from its start",
-                              runtime_s=time.perf_counter() - t0)
+    dist, refused = goal_distances(grid, starts, goals, t0)
+    if refused is not None:
+        return refused
     lb = float(sum(dist[a][starts[a]] for a in range(n)))
     core = PIBTCore(grid)
     max_steps = max_steps if max_steps is not None else 20 * (grid.width + grid.height) + 2 * n

@@ -6,6 +6,7 @@ The scenario's optimal-length column is an 8-connected distance and is not used 
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -120,3 +121,21 @@ def format_paths(grid: Grid, paths: list[list[Cell]]) -> str:
         cells = (p[min(t, len(p) - 1)] for p in paths)
         lines.append(f"{t}:" + "".join(f"({x},{y})," for x, y in (grid.xy(c) for c in cells)))
     return "\n".join(lines) + "\n"
+
+
+DATA_ENV = "MRSCHED_MOVINGAI"  # where the benchmarks look for the MovingAI maps and scenario files
+
+
+def movingai_dir(given: Path | None, maps: list[str], scens: list[int]) -> Path:
+    """The MovingAI directory (``given``, else ``$MRSCHED_MOVINGAI``) holding every ``.map`` and ``-random-N.scen``
+    a benchmark needs; ``InputError`` naming the first thing missing."""
+    if given is None:
+        env = os.environ.get(DATA_ENV)
+        if not env:
+            raise InputError(f"no MovingAI data directory: pass --data DIR or set {DATA_ENV}")
+        given = Path(env)
+    need = [given / f"{m}.map" for m in maps] + [given / f"{m}-random-{s}.scen" for m in maps for s in scens]
+    missing = [q for q in need if not q.is_file()]
+    if missing:
+        raise InputError(f"{missing[0]}: no such file (MovingAI data directory {given})")
+    return given

@@ -46,8 +46,8 @@ def test_rewards_are_shared_by_every_agent():
     est = CooperativeThompson(3)
     est.reset(5, np.random.default_rng(1))
     est.observe(2)
-    post = est._solver(0)
-    assert post is est._solver(2)
+    post = est.posterior(0)
+    assert post is est.posterior(2)
     assert post.pulls.sum() == 3  # one posterior got all three broadcast pulls
     assert post.alpha.sum() - 5 == sum(est.last_rewards)
     assert est.last_rewards == [float(c == 2) for c in est.last_choices]
@@ -58,7 +58,7 @@ def test_unshared_agents_learn_only_from_their_own_pulls():
     est.reset(5, np.random.default_rng(1))
     for g in (0, 4, 4):
         est.observe(g)
-    assert [int(est._solver(a).pulls.sum()) for a in range(3)] == [3, 3, 3]
+    assert [int(est.posterior(a).pulls.sum()) for a in range(3)] == [3, 3, 3]
     assert len(est.state()["estimates_by_agent"]) == 3
 
 

@@ -48,11 +48,11 @@ def test_whiskers_are_clipped_at_zero_and_axes_start_at_zero(tmp_path, figures):
         assert len(ax.get_ylabel()) < 30  # short enough to fit beside the axis
         for line in ax.lines:  # the whiskers' caps: none below 0
             assert min(line.get_ydata()) >= 0.0
-    assert "clipped at 0" in fig._suptitle.get_text() and "2 seeds (few" in fig._suptitle.get_text()
+    assert "clipped at 0" in fig.get_suptitle() and "2 seeds (few" in fig.get_suptitle()
     assert "Demand-aware performance index" in fig.axes[2].get_title()
 
 
 def test_no_clipping_note_when_nothing_is_clipped(tmp_path, figures):
     plots.plot_tables(_summary({"fcfs": [300, 310, 305, 302, 308]}), tmp_path, with_paper=False)
     (fig,) = figures
-    assert "clipped" not in fig._suptitle.get_text() and "5 seeds" in fig._suptitle.get_text()
+    assert "clipped" not in fig.get_suptitle() and "5 seeds" in fig.get_suptitle()

@@ -65,17 +65,18 @@ class CooperativeThompson(DemandEstimator):
         self.last_rewards = []
         self.rounds = 0
 
-    def _solver(self, agent: int) -> BetaThompson:
+    def posterior(self, agent: int) -> BetaThompson:
+        """The Beta-Thompson posterior ``agent`` samples from: the one common posterior when shared."""
         if not self._solvers:
             raise RuntimeError("CooperativeThompson used before reset()")
         return self._solvers[0] if self.shared else self._solvers[agent % self.n_agents]
 
     def observe(self, group: int) -> None:
         """One round: each agent picks a group, earns 1 if the task went to it; the pairs are broadcast."""
-        choices = [self._solver(a).select() for a in range(self.n_agents)]
+        choices = [self.posterior(a).select() for a in range(self.n_agents)]
         rewards = [1.0 if c == group else 0.0 for c in choices]
         for a, (c, r) in enumerate(zip(choices, rewards, strict=True)):
-            self._solver(a).update(c, r)  # shared: one posterior receives every broadcast pair
+            self.posterior(a).update(c, r)  # shared: one posterior receives every broadcast pair
         self.last_choices = choices
         self.last_rewards = rewards
         self.rounds += 1
@@ -83,7 +84,7 @@ class CooperativeThompson(DemandEstimator):
     def estimates(self, agent: int | None = None) -> np.ndarray:
         """Posterior means per group: the common ones, or ``agent``'s (unshared; ``None`` averages agents)."""
         if self.shared or agent is not None:
-            return self._solver(agent or 0).means()
+            return self.posterior(agent or 0).means()
         return np.mean([s.means() for s in self._solvers], axis=0)
 
     def priority(self, agent: int | None = None) -> list[int]:

@@ -27,8 +27,9 @@ DEAD = INF
 
 class CBS(HighLevel):
     """Optimal CBS; ``prioritize``, ``bypass``, ``heuristic``, ``target_reasoning`` and ``wdg`` switch the
-    improvements (``wdg``, the WDG heuristic of :mod:`mrsched.planning.wdg`, and ``corridor``, corridor reasoning
-    of :mod:`mrsched.planning.reasoning`, are off unless asked for)."""
+    improvements (``wdg``, the WDG heuristic of :mod:`mrsched.planning.wdg`, ``corridor``, corridor reasoning
+    of :mod:`mrsched.planning.reasoning`, and ``rectangle``, rectangle reasoning of
+    :mod:`mrsched.planning.rectangle`, are off unless asked for)."""
 
     def __init__(
         self,
@@ -46,6 +47,7 @@ class CBS(HighLevel):
         wdg: bool = False,
         wdg_nodes: int = 100,
         corridor: bool = False,
+        rectangle: bool = False,
         max_memory_mb: float = 1536.0,
     ) -> None:
         super().__init__(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
@@ -54,6 +56,7 @@ class CBS(HighLevel):
         self.bypass = bypass
         self.heuristic = heuristic
         self.corridor = corridor
+        self.rectangle = rectangle
         self.wdg = None
         if wdg:
             from mrsched.planning.wdg import PairWeights
@@ -65,16 +68,16 @@ class CBS(HighLevel):
 
     # --- conflict classes -----------------------------------------------------------------------
     def _cardinal_side(self, node: Node, agent: int, c: Conflict) -> bool:
+        """Whether every optimal path of ``agent`` under its constraints meets conflict ``c`` (its MDD has the
+        conflict's cell, or both cells of the move, as singleton levels)."""
         kind, a, _b, t, u, v = c
         if kind == TARGET and agent == a:
             return True  # the finished agent must arrive later than t: its cost grows
-        mdd = self._mdd(node, agent)
-        if mdd is None:
-            return False
+        single = self._mdd(node, agent)
         if kind == EDGE:
             x, y = (u, v) if agent == a else (v, u)
-            return t < len(mdd) and mdd[t - 1] == {x} and mdd[t] == {y}
-        return t < len(mdd) and mdd[t] == {u}
+            return t < len(single) and single[t - 1] == x and single[t] == y
+        return t < len(single) and single[t] == u
 
     def _classify(self, node: Node) -> None:
         """Conflict classes (2 cardinal, 1 semi-cardinal, 0 non-cardinal) and the CG (or WDG) heuristic."""
@@ -84,8 +87,20 @@ class CBS(HighLevel):
                 node.h = self._wdg_h(node, node.classes)
             return
         classes = []
-        for c in node.conflicts:
-            classes.append(int(self._cardinal_side(node, c[1], c)) + int(self._cardinal_side(node, c[2], c)))
+        mdds = node.mdds
+        mdd = self._mdd
+        for kind, a, b, t, u, v in node.conflicts:  # _cardinal_side for both agents, inlined (the hot loop)
+            sa = mdds[a]
+            if sa is None:
+                sa = mdd(node, a)
+            sb = mdds[b]
+            if sb is None:
+                sb = mdd(node, b)
+            if kind == EDGE:
+                cl = (t < len(sa) and sa[t - 1] == u and sa[t] == v) + (t < len(sb) and sb[t - 1] == v and sb[t] == u)
+            else:
+                cl = (kind == TARGET or (t < len(sa) and sa[t] == u)) + (t < len(sb) and sb[t] == u)
+            classes.append(cl)
         node.classes = classes
         if self.wdg is not None:
             node.h = self._wdg_h(node, classes)
@@ -103,6 +118,13 @@ class CBS(HighLevel):
         from mrsched.planning.reasoning import corridor_branches
 
         return corridor_branches(self, node, c)
+
+    def _rectangle_branches(self, node: Node, c: Conflict) -> list[tuple[int, str, Any, int]] | None:
+        """Rectangle reasoning (:mod:`mrsched.planning.rectangle`): two barrier branches ``(agent, "V", vertex
+        keys, 0)``, or ``None`` if ``c`` is not a rectangle conflict."""
+        from mrsched.planning.rectangle import rectangle_branches
+
+        return rectangle_branches(self, node, c)
 
     def _wdg_h(self, node: Node, classes: list[int]) -> int:
         from mrsched.planning.wdg import wdg_h
@@ -140,19 +162,19 @@ class CBS(HighLevel):
             cat = self._cat(node.paths)
             for _ in range(64):  # bypass loop: adopt a child's path while it keeps the cost and helps
                 c = self._choose(node)
-                branches = (self.corridor and self._corridor_branches(node, c)) or self._branches(c)
+                branches = ((self.corridor and self._corridor_branches(node, c))
+                            or (self.rectangle and self._rectangle_branches(node, c)) or self._branches(c))
                 children = [self._child(node, br, cat) for br in branches]
                 assert node.classes is not None
                 if not self.bypass or node.classes[node.conflicts.index(c)] == 2:
                     break
                 adopted = False
-                for br, ch in zip(branches, children, strict=True):
+                for ch in children:
                     if ch is not None and ch.cost == node.cost and len(ch.conflicts) < len(node.conflicts):
                         # the child's path also satisfies this node's constraints and has the same cost;
                         # the MDDs (which depend only on constraints and costs) stay valid
-                        cat.add(node.paths[br[0]], -1)
-                        cat.add(ch.paths[br[0]])
                         node.paths = ch.paths
+                        cat = self._cat(node.paths)  # the table moves to the adopted path
                         node.lbs = ch.lbs
                         node.conflicts = ch.conflicts
                         node.classes = None

@@ -104,12 +104,12 @@ class ECBS(HighLevel):
             if best is None:
                 return children, bypassed
             i = next(a for a in range(self.k) if best.paths[a] is not node.paths[a])
-            cat.add(node.paths[i], -1)
-            cat.add(best.paths[i])
             node.paths = best.paths
+            cat = self._cat(node.paths)  # the table moves to the adopted path
             node.cost = best.cost
             node.conflicts = best.conflicts
-            node.mdds.pop(i, None)
+            node.mdds = list(node.mdds)  # the node's own list (its children share the old one)
+            node.mdds[i] = None
             self.stats_bypass += 1
             if not bypassed:
                 self._ids += 1

@@ -1,6 +1,8 @@
 """The part of conflict-based search that CBS and ECBS share: nodes, splitting, children, limits, results.
 
-A high-level node holds one path and one constraint set per agent plus the conflicts between the paths.
+A high-level node holds one path and one constraint set per agent plus the conflicts between the paths. A child
+shares with its parent every path, constraint set and MDD it did not change (only the re-planned agent's are new),
+and an MDD is kept as its singleton levels only (4 bytes a level), so a node costs a few KB, not its paths' MDDs.
 :class:`HighLevel` builds the root, splits a conflict into two constrained children (re-planning one agent
 each with the low-level search) and enforces the limits, each with its own status: ``node_budget``
 (``max_nodes`` generated nodes), ``expansion_budget`` (``max_expansions`` low-level expansions), ``memory``
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import os
 import time
+from array import array
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -54,7 +57,8 @@ class Node:
         self.cost = 0
         self.lb = 0
         self.h = 0
-        self.mdds: dict[int, list[set[Cell]] | None] = {}
+        #: per agent, the singleton levels of its MDD (``space.AgentSpace.mdd_singles``), ``None`` until needed
+        self.mdds: list[array | None] = []
         self.id = 0
         self.classes: list[int] | None = None
 
@@ -89,6 +93,9 @@ class HighLevel:
         self._ids = 0
         self.stats_bypass = 0
         self._lb_on_stop = 0.0
+        self._cat_table: ConflictTable | None = None  # the one conflict table, moved from node to node by diffs
+        self._cat_paths: list[list[Cell]] = []  # the paths it holds now
+        self._levels: dict[tuple[int, int, int], tuple[Constraints, list[set[Cell]] | None]] = {}
 
     # --- low level ------------------------------------------------------------------------------
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
@@ -98,11 +105,26 @@ class HighLevel:
         raise NotImplementedError
 
     def _cat(self, paths: list[list[Cell]]) -> ConflictTable:
-        """The conflict table of a node's paths, built once per expansion and shared by its children."""
-        cat = conflict_table(self.dom.n)
-        for p in paths:
-            if p:
-                cat.add(p)
+        """The conflict table of a node's paths, shared by its children: one table per search, brought from the
+        last node's paths to these by removing and adding only the paths that differ (nodes share path objects
+        with their ancestors, so consecutive nodes differ in a few agents)."""
+        cat = self._cat_table
+        if cat is None:
+            cat = self._cat_table = conflict_table(self.dom.n)
+            self._cat_paths = list(paths)
+            for p in paths:
+                if p:
+                    cat.add(p)
+            return cat
+        held = self._cat_paths
+        for i, p in enumerate(paths):
+            q = held[i]
+            if q is not p:
+                if q:
+                    cat.add(q, -1)
+                if p:
+                    cat.add(p)
+                held[i] = p
         return cat
 
     def _space(self, i: int, cons: Constraints) -> AgentSpace:
@@ -114,16 +136,33 @@ class HighLevel:
         self.ll_expanded += res.expanded
         return res
 
-    def _mdd(self, node: Node, i: int) -> list[set[Cell]] | None:
-        if i not in node.mdds:
-            node.mdds[i] = self._space(i, node.cons[i]).mdd(len(node.paths[i]) - 1)
-        return node.mdds[i]
+    def _mdd(self, node: Node, i: int) -> array:
+        """Agent ``i``'s MDD at its path's cost, as singleton levels (empty if none), computed once per node."""
+        m = node.mdds[i]
+        if m is None:
+            m = node.mdds[i] = self._space(i, node.cons[i]).mdd_singles(len(node.paths[i]) - 1)
+        return m
+
+    def _mdd_levels(self, node: Node, i: int) -> list[set[Cell]] | None:
+        """Agent ``i``'s full MDD at its path's cost (every level's cells), for symmetry reasoning; cached by
+        (agent, constraint set, cost) for a while, not kept in the nodes."""
+        cons = node.cons[i]
+        cost = len(node.paths[i]) - 1
+        key = (i, id(cons), cost)
+        hit = self._levels.get(key)
+        if hit is not None and hit[0] is cons:
+            return hit[1]
+        if len(self._levels) >= 512:
+            self._levels.clear()
+        levels = self._space(i, cons).mdd(cost)
+        self._levels[key] = (cons, levels)
+        return levels
 
     # --- conflicts and splitting ----------------------------------------------------------------
     def _agent_conflicts(self, i: int, paths: list[list[Cell]]) -> list[Conflict]:
         return agent_conflicts(i, paths)
 
-    def _branches(self, c: Conflict) -> list[tuple[int, str, int, int]]:
+    def _branches(self, c: Conflict) -> list[tuple[int, str, Any, int]]:
         """The two constraints a conflict splits on: (agent, kind, key, extra)."""
         kind, a, b, t, u, v = c
         dom = self.dom
@@ -136,7 +175,7 @@ class HighLevel:
             return [(a, "l", t + 1, 0), (b, "b", u, t)]
         return [(a, "v", dom.vertex_key(t, u), 0), (b, "v", dom.vertex_key(t, u), 0)]
 
-    def _child(self, node: Node, branch: tuple[int, str, int, int], cat: ConflictTable) -> Node | None:
+    def _child(self, node: Node, branch: tuple[int, str, Any, int], cat: ConflictTable) -> Node | None:
         i, kind, key, extra = branch
         cons = node.cons[i]
         if kind == "v":
@@ -145,6 +184,8 @@ class HighLevel:
             new = cons.with_edge(key)
         elif kind == "l":
             new = cons.with_min_arrival(key)
+        elif kind == "V":  # a set of vertex constraints (``key``: space-time vertex keys; rectangle barriers)
+            new = Constraints(cons.vertex | key, cons.edge, cons.block_from, cons.min_arrival)
         elif kind == "r":  # a range constraint (corridor reasoning): not at cell ``key`` at any time in [0, extra]
             dom = self.dom
             new = Constraints(cons.vertex | {dom.vertex_key(t, key) for t in range(extra + 1)}, cons.edge,
@@ -173,7 +214,8 @@ class HighLevel:
         child.lb = node.lb - node.lbs[i] + lb_i
         child.conflicts = [c for c in node.conflicts if c[1] != i and c[2] != i]
         child.conflicts.extend(self._agent_conflicts(i, child.paths))
-        child.mdds = {a: m for a, m in node.mdds.items() if a != i}
+        child.mdds = list(node.mdds)
+        child.mdds[i] = None
         self._ids += 1
         child.id = self._ids
         self.generated += 1
@@ -199,6 +241,7 @@ class HighLevel:
         root.paths = [[] for _ in range(self.k)]
         root.cons = [EMPTY] * self.k
         root.lbs = [0] * self.k
+        root.mdds = [None] * self.k
         # plan agents one by one, each avoiding the already-planned ones when it is free to (CAT)
         cat = conflict_table(self.dom.n)
         for i in range(self.k):

@@ -45,15 +45,27 @@ class ConflictTable:
         for t in range(last):
             c = path[t]
             k = t * n + c
-            vx[k] = vx.get(k, 0) + sign
+            x = vx.get(k, 0) + sign
+            if x:
+                vx[k] = x
+            else:
+                del vx[k]  # a table kept across nodes holds only the paths now in it
             if t and c != prev:
                 k = (t * n + prev) * n + c
-                ed[k] = ed.get(k, 0) + sign
+                x = ed.get(k, 0) + sign
+                if x:
+                    ed[k] = x
+                else:
+                    del ed[k]
             prev = c
         c = path[last]
         if last and c != prev:
             k = (last * n + prev) * n + c
-            ed[k] = ed.get(k, 0) + sign
+            x = ed.get(k, 0) + sign
+            if x:
+                ed[k] = x
+            else:
+                del ed[k]
         lst = self.hold.setdefault(c, [])
         if sign > 0:
             lst.append(last)

@@ -13,6 +13,7 @@ time ``t`` is ``(t * n + u) * n + v``, with ``n`` the number of grid cells.
 
 from __future__ import annotations
 
+from array import array
 from collections import deque
 from collections.abc import Iterable
 
@@ -276,3 +277,18 @@ class AgentSpace:
             after = levels[t + 1]
             levels[t] = {c for c in levels[t] if any(v in after for v in self.successors(c, t + 1))}
         return levels
+
+    def mdd_singles(self, cost: int) -> array:
+        """The MDD's singleton levels: ``out[t]`` is the one cell of level ``t``, or -1 if it has several; empty if
+        there is no MDD. All that conflict classification needs, at 4 bytes a level (a node keeps one per agent)."""
+        nat = engine.native()
+        out = array("i")
+        if nat is not None:
+            c = self.cons
+            out.frombytes(nat.mdd_singles(engine.native_domain(self.dom), self.start, self.goal, list(c.vertex),
+                                          list(c.edge), list(c.block_from.items()), cost))
+            return out
+        levels = self.mdd(cost)
+        if levels is not None:
+            out.extend(next(iter(lv)) if len(lv) == 1 else -1 for lv in levels)
+        return out

@@ -155,6 +155,13 @@ struct NativeCAT {
 
     explicit NativeCAT(int n_) : n(n_), vertex(1024), edge(1024) {}
 
+    // A count that drops to zero is erased, so a table kept across many nodes holds only the paths now in it.
+    static void bump(FlatMap& m, i64 key, int sign) {
+        i64& v = m.get_or_insert(key, 0);
+        v += sign;
+        if (v == 0) m.erase(key);
+    }
+
     void add(const std::vector<int>& path, int sign) {
         if (path.empty()) return;
         i64 nn = n;
@@ -162,12 +169,12 @@ struct NativeCAT {
         int prev = path[0];
         for (size_t t = 0; t < last; ++t) {
             int c = path[t];
-            vertex.get_or_insert(static_cast<i64>(t) * nn + c, 0) += sign;
-            if (t && c != prev) edge.get_or_insert((static_cast<i64>(t) * nn + prev) * nn + c, 0) += sign;
+            bump(vertex, static_cast<i64>(t) * nn + c, sign);
+            if (t && c != prev) bump(edge, (static_cast<i64>(t) * nn + prev) * nn + c, sign);
             prev = c;
         }
         int c = path[last];
-        if (last && c != prev) edge.get_or_insert((static_cast<i64>(last) * nn + prev) * nn + c, 0) += sign;
+        if (last && c != prev) bump(edge, (static_cast<i64>(last) * nn + prev) * nn + c, sign);
         auto& lst = hold[c];
         if (sign > 0) {
             lst.push_back(static_cast<i64>(last));
@@ -414,12 +421,13 @@ static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vec
     return result(INFEASIBLE, py::none(), -1, INF, expanded, bytes());
 }
 
-// AgentSpace.mdd: per time step the cells on some path of exactly `cost` steps (None if there is none).
-static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
-                      const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost) {
+// AgentSpace.mdd: per time step the cells on some path of exactly `cost` steps (false if there is none).
+static bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                       const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
+                       std::vector<std::vector<int>>& levels) {
     Space sp(dom, start, goal, vertex, edge, block_from, 0, 0);
     const std::vector<i64>& hd = *sp.h;
-    std::vector<std::vector<int>> levels;
+    levels.clear();
     levels.reserve(cost + 1);
     levels.push_back({start});
     std::vector<i64> mark(dom.n, -1);  // mark[v] == t: v already in level t
@@ -435,7 +443,7 @@ static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<
             });
         levels.push_back(std::move(nxt));
     }
-    if (std::find(levels[cost].begin(), levels[cost].end(), goal) == levels[cost].end()) return py::none();
+    if (std::find(levels[cost].begin(), levels[cost].end(), goal) == levels[cost].end()) return false;
     levels[cost] = {goal};
     std::vector<char> after(dom.n, 0);
     for (i64 t = cost - 1; t >= 0; --t) {
@@ -449,6 +457,13 @@ static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<
         for (int v : levels[t + 1]) after[v] = 0;
         levels[t] = std::move(keep);
     }
+    return true;
+}
+
+static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                      const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost) {
+    std::vector<std::vector<int>> levels;
+    if (!mdd_levels(dom, start, goal, vertex, edge, block_from, cost, levels)) return py::none();
     py::list out;
     for (auto& lv : levels) {
         py::set st;
@@ -456,6 +471,18 @@ static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<
         out.append(st);
     }
     return out;
+}
+
+// AgentSpace.mdd_singles: the MDD's singleton levels only, as packed int32 (cell, or -1 where a level has more
+// than one cell); empty bytes if there is no MDD. All that conflict classification needs, at 4 bytes a level.
+static py::bytes mdd_singles(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                             const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                             i64 cost) {
+    std::vector<std::vector<int>> levels;
+    if (!mdd_levels(dom, start, goal, vertex, edge, block_from, cost, levels)) return py::bytes("", 0);
+    std::vector<int32_t> single(levels.size());
+    for (size_t t = 0; t < levels.size(); ++t) single[t] = levels[t].size() == 1 ? levels[t][0] : -1;
+    return py::bytes(reinterpret_cast<const char*>(single.data()), single.size() * sizeof(int32_t));
 }
 
 // ---- conflicts (a port of conflicts.py: same conflicts, same order) ----------------------------------------
@@ -600,4 +627,6 @@ PYBIND11_MODULE(_native, m) {
     m.def("all_conflicts", &all_conflicts, py::arg("paths"), py::arg("n"));
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
+    m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),
+          py::arg("edge"), py::arg("block_from"), py::arg("cost"));
 }

@@ -76,7 +76,7 @@ def test_roslibpy_sees_poses_at_the_published_rate_and_overrides_need_the_token(
         pos = [tuple((p["position"]["x"], p["position"]["y"]) for p in m["poses"]) for _, m in window]
         changed = sum(a != b for a, b in zip(pos, pos[1:], strict=False))
         assert changed >= 0.7 * (n - 1), f"positions changed in {changed} of {n - 1} messages"
-        stamps = [m["header"]["stamp"]["secs"] + m["header"]["stamp"]["nsecs"] / 1e9 for _, m in window]
+        stamps = [m["header"]["stamp"]["sec"] + m["header"]["stamp"]["nanosec"] / 1e9 for _, m in window]
         assert stamps == sorted(stamps) and stamps[-1] - stamps[0] >= 20 * 2.0  # 20× over ≥ 2 s
 
         def call(service, args):
@@ -222,7 +222,7 @@ def test_study_mode_keeps_the_true_demand_off_the_wire_and_bad_runs_fail_early()
     assert shown["true_p"] == [0.3, 0.1, 0.05, 0.05, 0.5] and shown["hidden"] is False
     assert len(shown["estimates"]) == 5 and sorted(shown["kappa"]) == [0, 1, 2, 3, 4]
     hidden = LiveRun(Hub(), SimConfig(scheduler="darts", tasks=5), guard, hide_truth=True).messages()["scheduler"]
-    assert hidden["true_p"] is None and hidden["hidden"] is True
+    assert hidden["true_p"] == [] and hidden["hidden"] is True
     assert "0.3" not in json.dumps(hidden)
     with pytest.raises(InputError, match="scheduler"):
         host_live_run(Hub(), guard, scheduler="nope", tasks=5)

@@ -1,6 +1,6 @@
 // roslib (npm) in Node against `mrsched serve`: a ROS 2 action, a throttled subscription, a CBOR subscription,
 // a fragmented message, and the message definitions of /rosapi/topics_and_raw_types parsed by @foxglove/rosmsg.
-// Usage: node interop.mjs ws://127.0.0.1:PORT/ [SECTION,...]  -> one JSON report on the last line of stdout.
+// Usage: node interop.mjs ws://127.0.0.1:PORT/ [SECTION,...] [EXTRA_TOPICS_JSON] -> one JSON report on stdout's last line.
 // Sections: action, throttle, cbor, fragments, definitions (default: all).
 import { Ros, Topic, Service, Action } from "roslib";
 import { parse } from "@foxglove/rosmsg";
@@ -9,7 +9,9 @@ import WebSocket from "ws";
 const url = process.argv[2];
 const sections = new Set((process.argv[3] || "action,throttle,cbor,fragments,definitions").split(","));
 const report = {};
-const fail = (what) => { console.log(JSON.stringify({ ...report, error: String(what) })); process.exit(1); };
+// exit only once the report is written out: a pipe takes large writes asynchronously
+const emit = (obj, code) => process.stdout.write(JSON.stringify(obj) + "\n", () => process.exit(code));
+const fail = (what) => emit({ ...report, error: String(what) }, 1);
 setTimeout(() => fail("timed out"), 90000).unref();
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 const connect = () => new Promise((resolve, reject) => {
@@ -88,13 +90,30 @@ try {
     };
   }
 
-  // 5. every type of /rosapi/topics_and_raw_types parses with @foxglove/rosmsg (ROS 2 syntax), and a
-  //    message received on each topic has exactly the fields of its definition, at every depth
+  // 5. every type of /rosapi/topics_and_raw_types parses with @foxglove/rosmsg (ROS 2 syntax), agrees with
+  //    /rosapi/message_details, and a message received on each topic has exactly the fields of its definition, at
+  //    every depth, each of its definition's type (numbers in range, strings, bools, arrays of the right length).
+  //    Topics given as argv[4] (JSON [[topic, type], ...], e.g. hidden ones) are checked against message_details.
   if (sections.has("definitions")) {
     const raw_types = await call(a, "/rosapi/topics_and_raw_types", "rosapi/TopicsAndRawTypes", {});
     report.raw_types = raw_types;
     report.definitions = {};
     const parsed = {};
+    // @foxglove/rosmsg reads builtin_interfaces' Time and Duration as the primitives time and duration
+    const TIMES = { time: "builtin_interfaces/Time", duration: "builtin_interfaces/Duration" };
+    const norm = (n) => TIMES[n] || (n || "").replace("/msg/", "/");
+    const details = async (type) => (await call(a, "/rosapi/message_details", "rosapi/MessageDetails", { type })).typedefs;
+    // message_details' typedefs in @foxglove/rosmsg's shape (the root first, unnamed)
+    const fromDetails = (typedefs) => typedefs.map((td, i) => ({
+      name: i === 0 ? undefined : td.type,
+      definitions: td.fieldnames.map((name, k) => {
+        const type = td.fieldtypes[k], len = td.fieldarraylen[k];
+        return { name, type, isComplex: type.includes("/"), isArray: len >= 0, ...(len > 0 ? { arrayLength: len } : {}) };
+      }),
+    }));
+    const sameDefs = (x, y) => JSON.stringify(x.map((d) => d.definitions.filter((f) => !f.isConstant)
+      .map((f) => [f.name, norm(f.type), !!f.isArray, f.arrayLength || 0])))
+      === JSON.stringify(y.map((d) => d.definitions.map((f) => [f.name, norm(f.type), !!f.isArray, f.arrayLength || 0])));
     for (let i = 0; i < raw_types.topics.length; i++) {
       const topic = raw_types.topics[i], type = raw_types.types[i], text = raw_types.typedefs_full_text[i];
       const entry = { type, parsed: false };
@@ -103,42 +122,65 @@ try {
         entry.parsed = true;
         entry.fields = defs[0].definitions.filter((d) => !d.isConstant).map((d) => d.name);
         entry.types = defs.map((d) => d.name || "(root)");
+        entry.details_agree = sameDefs(defs, fromDetails(await details(type)));
         parsed[topic] = defs;
       } catch (e) { entry.error = String(e.message || e); }
       report.definitions[topic] = entry;
     }
-    // the fields a message has that its definition lacks, and those it lacks ("path: extra x" / "path: missing y")
+    const INT = { int8: [-128, 127], uint8: [0, 255], byte: [0, 255], char: [0, 255], int16: [-32768, 32767],
+      uint16: [0, 65535], int32: [-(2 ** 31), 2 ** 31 - 1], uint32: [0, 2 ** 32 - 1],
+      int64: [-(2 ** 63), 2 ** 63], uint64: [0, 2 ** 64] };
+    const badValue = (type, v) => {
+      if (type in INT) return Number.isInteger(v) && v >= INT[type][0] && v <= INT[type][1] ? null : `not ${type}: ${v}`;
+      if (type === "float32" || type === "float64") return typeof v === "number" && Number.isFinite(v) ? null : `not ${type}: ${v}`;
+      if (type === "string" || type === "wstring") return typeof v === "string" ? null : `not a string: ${v}`;
+      if (type === "bool") return typeof v === "boolean" ? null : `not a bool: ${v}`;
+      return `unknown type ${type}`;
+    };
+    // what differs between a message and its definition ("path: extra x", "path: missing y", "path.f: not uint32")
     const mismatches = (msg, def, defs, path, out) => {
+      if (msg === null || typeof msg !== "object" || Array.isArray(msg)) { out.push(`${path}: not a message`); return out; }
       const fields = def.definitions.filter((d) => !d.isConstant);
       const want = new Set(fields.map((f) => f.name));
       for (const k of Object.keys(msg)) if (!want.has(k)) out.push(`${path}: extra ${k}`);
       for (const f of fields) {
+        const fp = `${path}.${f.name}`;
         if (!(f.name in msg)) { out.push(`${path}: missing ${f.name}`); continue; }
-        if (!f.isComplex) continue;
-        const norm = (n) => (n || "").replace("/msg/", "/");
+        let values = [msg[f.name]];
+        if (f.isArray) {
+          values = msg[f.name];
+          if (!Array.isArray(values)) { out.push(`${fp}: not an array`); continue; }
+          if (f.arrayLength !== undefined && values.length !== f.arrayLength) out.push(`${fp}: length ${values.length} != ${f.arrayLength}`);
+          if (f.arrayUpperBound !== undefined && values.length > f.arrayUpperBound) out.push(`${fp}: length ${values.length} > ${f.arrayUpperBound}`);
+        }
+        if (!f.isComplex && !(f.type in TIMES)) {
+          for (const v of values.slice(0, 200)) { const bad = badValue(f.type, v); if (bad) { out.push(`${fp}: ${bad}`); break; } }
+          continue;
+        }
         const sub = defs.find((d) => norm(d.name) === norm(f.type))
           || defs.find((d) => !f.type.includes("/") && norm(d.name).endsWith("/" + f.type));
-        if (!sub) { out.push(`${path}.${f.name}: no definition of ${f.type}`); continue; }
-        const values = f.isArray ? msg[f.name] : [msg[f.name]];
-        values.slice(0, 50).forEach((v, i) => mismatches(v, sub, defs, `${path}.${f.name}${f.isArray ? `[${i}]` : ""}`, out));
+        if (!sub) { out.push(`${fp}: no definition of ${f.type}`); continue; }
+        values.slice(0, 50).forEach((v, i) => mismatches(v, sub, defs, `${fp}${f.isArray ? `[${i}]` : ""}`, out));
       }
       return out;
     };
     const samples = {};
+    const watch = (topic, type, defs) => {
+      new Topic({ ros: a, name: topic, messageType: type }).subscribe((m) => {
+        if (topic in samples) return;
+        samples[topic] = { type, keys: Object.keys(m), mismatches: mismatches(m, defs[0], defs, topic, []) };
+      });
+    };
     for (let i = 0; i < raw_types.topics.length; i++) {
       const topic = raw_types.topics[i];
       if (topic === "/rosout" || !(topic in parsed)) continue;
-      const t = new Topic({ ros: a, name: topic, messageType: raw_types.types[i] });
-      t.subscribe((m) => {
-        if (topic in samples) return;
-        samples[topic] = { keys: Object.keys(m), mismatches: mismatches(m, parsed[topic][0], parsed[topic], topic, []) };
-      });
+      watch(topic, raw_types.types[i], parsed[topic]);
     }
+    for (const [topic, type] of JSON.parse(process.argv[4] || "[]")) watch(topic, type, fromDetails(await details(type)));
     await sleep(1500);
     report.samples = samples;
   }
 
   a.close(); b.close();
-  console.log(JSON.stringify(report));
-  process.exit(0);
+  emit(report, 0);
 } catch (e) { fail(e?.message || e); }

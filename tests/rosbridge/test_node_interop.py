@@ -13,12 +13,14 @@ from mrsched.live.run_action import install_run_action
 from servertools import NODE_DIR, node_path, require_tool
 
 
-def run_interop(server, sections: str) -> dict:
+def run_interop(server, sections: str, extra_topics: list[tuple[str, str]] = ()) -> dict:
+    """Run tests/node/interop.mjs; ``extra_topics`` ([(topic, type)]) are checked by their message_details."""
     node = node_path()
     for pkg in ("roslib", "@foxglove/rosmsg", "ws"):
         if not (NODE_DIR / "node_modules" / pkg).is_dir():
             require_tool(None, f"npm package {pkg} (tests/node/node_modules)")
-    proc = subprocess.run([node, str(NODE_DIR / "interop.mjs"), server.url, sections], capture_output=True,
+    proc = subprocess.run([node, str(NODE_DIR / "interop.mjs"), server.url, sections,
+                           json.dumps([list(t) for t in extra_topics])], capture_output=True,
                           text=True, timeout=120, cwd=NODE_DIR)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])

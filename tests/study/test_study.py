@@ -89,8 +89,9 @@ def test_case1_trials_are_stored_with_distance_and_times(make_server):
         assert t.reward == draw_reward(rewards_of(server, s1["session"]), 0, 10, seed, t.trial, t.station)
         assert t.agent_station is None and t.agent_reward is None
     last = states[-1]
-    assert last["robots"][0]["id"] == "user" and last["robots"][0]["cell"] == [cfg.stations[2].x, cfg.stations[2].y]
-    assert last["shown"][2]["user"] == trials[-1].reward and last["last_trial"]["station"] == 2
+    assert last["robots"][0]["id"] == "user" and last["robots"][0]["cell"] == {"x": cfg.stations[2].x,
+                                                                                "y": cfg.stations[2].y}
+    assert last["shown"][2]["user"] == [trials[-1].reward] and last["last_trial"][0]["station"] == 2
     assert abs(last["total_reward"] - sum(t.reward for t in trials)) < 1e-9
     assert "mean" not in str(last) and "sd" not in str(last)  # the distributions stay hidden
 
@@ -108,7 +109,7 @@ def test_case2_has_the_darts_agent_and_case3_is_instant(make_server):
         play(c, p["key"], s3["session"], [4, 3])
     t2 = server.store.session_trials(s2["session"])
     assert all(t.agent_station in range(5) and t.agent_reward is not None and t.agent_distance > 0 for t in t2)
-    assert states[-1]["agent_total_reward"] == pytest.approx(sum(t.agent_reward for t in t2))
+    assert states[-1]["agent_total_reward"] == [pytest.approx(sum(t.agent_reward for t in t2))]
     assert {r["id"] for r in states[-1]["robots"]} == {"user", "agent"}
     t3 = server.store.session_trials(s3["session"])
     assert [t.distance for t in t3] == [0, 0]

@@ -11,7 +11,8 @@ loop in a single callback (never more than one callback in flight; newer state r
 and the state topics are latched, so each client's queue holds at most one copy of each (the hub replaces an
 older queued copy of a latched topic). A slow client therefore only ever sees a newer state, never a backlog.
 
-Topics (all under ``prefix``, default ``/mrsched``; shapes in docs/supervisor.md):
+Topics (all under ``prefix``, default ``/mrsched``; all typed: each message follows its ``.msg`` definition in
+``mrsched/msgs``, shapes in docs/supervisor.md):
 
 * ``robots`` (``mrsched_msgs/FleetState``) — every mobile robot: id, name, group, x, y, state, task, drop.
 * ``robots/poses`` (``geometry_msgs/PoseArray``) — the same robots' poses (frame ``map``, x = column,
@@ -161,8 +162,8 @@ class LiveRun:
     def install(self) -> LiveRun:
         """Advertise the topics and services on the hub and publish the map and a first state."""
         hub = self.hub
-        for name in (*STATE_TOPICS, *STATIC_TOPICS):
-            hub.advertise(self.topic(name), TYPES[name], latch=True)
+        for name in (*STATE_TOPICS, *STATIC_TOPICS):  # typed: every message is held to its definition
+            hub.advertise(self.topic(name), TYPES[name], latch=True, typed=True)
         hub.publish(self.topic("map"), self._map_msg)
         hub.publish(self.topic("map/grid"), self._grid_msg)
         SupervisorServices(self).install(hub, self.guard, self.topic)
@@ -397,13 +398,13 @@ class LiveRun:
         pending = [self.override.pending(j) for j in range(len(view.drops))]
         return {
             "robots": messages.robots_msg(sc.grid, view, t),
-            "robots/poses": messages.poses_msg(sc.grid, view, self._yaw, t, self.ticks),
+            "robots/poses": messages.poses_msg(sc.grid, view, self._yaw, t),
             "drops": messages.drops_msg(sc, view, t, pending),
             "scheduler": messages.scheduler_msg(sc, self.override.base.name, view.scheduler, self.hide_truth),
             "metrics": messages.metrics_msg(view, t, self._running_summary(view), self._status()),
-            "overrides": {"t": t, "applied": self.override.applied_overrides(), "commands": list(self.commands),
-                          "assigned": self.allocation.applied_overrides(), "held": list(view.held_tasks),
-                          "allocation": self.allocation.pending()},
+            "overrides": messages.overrides_msg(t, self.override.applied_overrides(), self.commands,
+                                                self.allocation.applied_overrides(), view.held_tasks,
+                                                self.allocation.pending()),
             "faults": messages.faults_msg(sc.grid, view, sim.fault_log() or []),
         }
 
@@ -427,8 +428,7 @@ class LiveRun:
             "seed": sim.cfg.seed, "rate_hz": self.rate_hz, "ticks": self.ticks,
             "saved_to": None if self.saved_to is None else str(self.saved_to),
             "queues": queue_depths(self.hub),
-            "history": {"columns": ["t", "tasks_done", "mean_completion_s", "mean_waiting_s", "dapi"],
-                        "rows": self._history},
+            "history": self._history,  # rows of messages.HISTORY_COLUMNS
         }
 
 

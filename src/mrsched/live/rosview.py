@@ -1,8 +1,8 @@
 """The run as ROS 2 messages: typed topics for ROS tools (Foxglove, RViz, ``ros2 bag``) and for MCAP bags.
 
-The supervisor console's own topics (``/mrsched/robots`` …) carry JSON shaped for its page. These carry standard
-ROS 2 types where one fits and ``mrsched_msgs`` types otherwise (definitions in ``mrsched/msgs``), built from the
-simulation's view by pure functions:
+The supervisor console's own topics (``/mrsched/robots`` …, :mod:`mrsched.live.messages`) carry ``mrsched_msgs``
+types shaped for its page. These carry standard ROS 2 types where one fits and ``mrsched_msgs`` types otherwise
+(definitions in ``mrsched/msgs``), the same as the bags, built from the simulation's view by pure functions:
 
 ========================  =====================================  ==========================================
 topic (under the prefix)  type                                   what

@@ -3,9 +3,9 @@
 Params hold JSON strings on the wire, as in rosapi: ``set_param`` takes ``value`` as a JSON text and
 ``get_param`` answers one (``default`` too is a JSON text; a missing param with no default is ``"null"``).
 ``/rosout`` is reported with its ROS 2 type ``rcl_interfaces/msg/Log`` (Foxglove tells ROS 2 from ROS 1 by it).
-``/rosapi/topics_and_raw_types`` lists the typed topics only (see :meth:`Hub.advertise`): a topic whose
-messages follow no definition could not be decoded by one, so it is left out there (``/rosapi/topics`` lists
-every topic).
+``/rosapi/topics_and_raw_types`` lists the typed topics (see :meth:`Hub.advertise`; every topic the apps
+publish is typed) that are not hidden: a client topic whose messages follow no definition could not be decoded
+by one, so it is left out there (``/rosapi/topics`` lists every visible topic).
 """
 
 from __future__ import annotations

@@ -239,7 +239,7 @@ class StudyApp:
                 run.agent_total += t.agent_reward
                 run.shown[t.agent_station]["agent"] = t.agent_reward
                 robots[1].cell = self.station_cells[t.agent_station]
-        self.hub.advertise(run.topic, STATE_TYPE, latch=True, hidden=True, exclusive=True)
+        self.hub.advertise(run.topic, STATE_TYPE, latch=True, hidden=True, exclusive=True, typed=True)
         self.runs[sid] = run
         return run
 
@@ -347,22 +347,25 @@ class StudyApp:
         self._publish(run, last=t)
 
     def _publish(self, run: _Run, last: Trial | None = None) -> None:
+        """The session's state as a mrsched_msgs/StudyState (a typed topic: "none" is -1 or an empty array)."""
         run.seq += 1
         s = run.session
+        ci = s["case_index"]
         msg: JsonDict = {
-            "session": s["session"], "case": s["case"], "practice": s["practice"], "case_index": s["case_index"],
+            "session": s["session"], "case": s["case"], "practice": s["practice"],
+            "case_index": -1 if ci is None else ci,
             "cases": len(self.cfg.cases), "label": session_label(s), "seq": run.seq,
             "trials": run.trials, "trials_done": run.done, "busy": run.busy,
             "done": run.done >= run.trials, "total_reward": round(run.total, 3),
-            "robots": [{"id": r.id, "cell": list(self.grid.xy(r.cell)), "moving": bool(r.path),
-                        "target": r.station} for r in run.robots],
-            "shown": run.shown,
+            "robots": [{"id": r.id, "cell": dict(zip("xy", self.grid.xy(r.cell), strict=True)), "moving": bool(r.path),
+                        "target": -1 if r.station is None else r.station} for r in run.robots],
+            "shown": [{k: [] if v is None else [v] for k, v in sh.items()} for sh in run.shown],
+            "agent_total_reward": [] if run.agent is None else [round(run.agent_total, 3)],
+            "last_trial": [] if last is None else [{
+                "trial": last.trial, "station": last.station, "reward": last.reward,
+                "agent_station": -1 if last.agent_station is None else last.agent_station,
+                "agent_reward": last.agent_reward or 0.0}],
         }
-        if run.agent is not None:
-            msg["agent_total_reward"] = round(run.agent_total, 3)
-        if last is not None:
-            msg["last_trial"] = {"trial": last.trial, "station": last.station, "reward": last.reward,
-                                 "agent_station": last.agent_station, "agent_reward": last.agent_reward}
         self.hub.publish(run.topic, msg)
 
     # ================================================================ admin services (token)

@@ -160,9 +160,9 @@ class Bot:
                     state = dict(latest)
                 if not ok:
                     raise RosbridgeError(f"session {sid}: trial {trial} did not end in {self.timeout} s")
-                last = state.get("last_trial") or {}
+                last = (state.get("last_trial") or [{}])[0]  # mrsched_msgs/StudyState: none or one trial
                 chooser.see(int(last["station"]), float(last["reward"]))
-                if last.get("agent_station") is not None:
+                if last.get("agent_station", -1) >= 0:
                     chooser.see(int(last["agent_station"]), float(last["agent_reward"]))
         finally:
             c.unsubscribe(start["topic"])

@@ -108,7 +108,7 @@ async function start() {
     $("agent-legend").hidden = current.case !== 2;
     $("play-head").textContent = `${current.label} · session ${current.session} · ${CONDITION[current.case]}`;
     makeButtons();
-    ros.subscribe(current.topic, (msg) => { state = msg; render(); }, "mrsched_msgs/StudyState");
+    ros.subscribe(current.topic, (msg) => { state = Msgs.study(msg); render(); }, "mrsched_msgs/StudyState");
     draw();
   } catch (e) { showError(e); }
 }

@@ -91,7 +91,7 @@ async function start(sid) {
     $("instructions").textContent = S.current.instructions || "";
     $("next").hidden = true;
     $("agent-legend").hidden = S.current.case !== 2;
-    S.ros.subscribe(S.current.topic, onState, "mrsched_msgs/StudyState");
+    S.ros.subscribe(S.current.topic, (m) => onState(Msgs.study(m)), "mrsched_msgs/StudyState");
     S.ready = true;
   } catch (e) { showError(e); }
 }

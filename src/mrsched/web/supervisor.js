@@ -447,13 +447,13 @@ async function main() {
   $("conn").textContent = "connected";
   $("conn").className = "badge ok";
   S.ros.onclose = () => { $("conn").textContent = "disconnected"; $("conn").className = "badge err"; };
-  S.ros.subscribe(`${P}/map`, onMap, "mrsched_msgs/WarehouseMap");
-  S.ros.subscribe(`${P}/robots`, onRobots, "mrsched_msgs/FleetState");
-  S.ros.subscribe(`${P}/drops`, onDrops, "mrsched_msgs/DropState");
-  S.ros.subscribe(`${P}/scheduler`, onScheduler, "mrsched_msgs/SchedulerState");
-  S.ros.subscribe(`${P}/metrics`, onMetrics, "mrsched_msgs/RunMetrics");
-  S.ros.subscribe(`${P}/overrides`, onOverrides, "mrsched_msgs/OverrideLog");
-  S.ros.subscribe(`${P}/faults`, onFaults, "mrsched_msgs/FaultState");
+  S.ros.subscribe(`${P}/map`, (m) => onMap(Msgs.map(m)), "mrsched_msgs/WarehouseMap");
+  S.ros.subscribe(`${P}/robots`, (m) => onRobots(Msgs.robots(m)), "mrsched_msgs/FleetState");
+  S.ros.subscribe(`${P}/drops`, (m) => onDrops(Msgs.drops(m)), "mrsched_msgs/DropState");
+  S.ros.subscribe(`${P}/scheduler`, (m) => onScheduler(Msgs.scheduler(m)), "mrsched_msgs/SchedulerState");
+  S.ros.subscribe(`${P}/metrics`, (m) => onMetrics(Msgs.metrics(m)), "mrsched_msgs/RunMetrics");
+  S.ros.subscribe(`${P}/overrides`, (m) => onOverrides(Msgs.overrides(m)), "mrsched_msgs/OverrideLog");
+  S.ros.subscribe(`${P}/faults`, (m) => onFaults(Msgs.faults(m)), "mrsched_msgs/FaultState");
   requestAnimationFrame(loop);
 }
 main();

@@ -80,10 +80,10 @@ async function main() {
   }
   $("conn").textContent = "connected";
   W.ros.onclose = () => { $("conn").textContent = "disconnected"; };
-  W.ros.subscribe(`${P}/map`, onMap, "mrsched_msgs/WarehouseMap");
-  W.ros.subscribe(`${P}/robots`, onRobots, "mrsched_msgs/FleetState");
-  W.ros.subscribe(`${P}/drops`, onDrops, "mrsched_msgs/DropState");
-  W.ros.subscribe(`${P}/faults`, onFaults, "mrsched_msgs/FaultState");
-  W.ros.subscribe(`${P}/metrics`, onMetrics, "mrsched_msgs/RunMetrics");
+  W.ros.subscribe(`${P}/map`, (m) => onMap(Msgs.map(m)), "mrsched_msgs/WarehouseMap");
+  W.ros.subscribe(`${P}/robots`, (m) => onRobots(Msgs.robots(m)), "mrsched_msgs/FleetState");
+  W.ros.subscribe(`${P}/drops`, (m) => onDrops(Msgs.drops(m)), "mrsched_msgs/DropState");
+  W.ros.subscribe(`${P}/faults`, (m) => onFaults(Msgs.faults(m)), "mrsched_msgs/FaultState");
+  W.ros.subscribe(`${P}/metrics`, (m) => onMetrics(Msgs.metrics(m)), "mrsched_msgs/RunMetrics");
 }
 main();

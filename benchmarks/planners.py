@@ -3,8 +3,10 @@
 For each map, scenario (1-3), agent count, planner (CBS, ECBS(1.5)) and engine (``native``, ``python``): success
 within the time limit, runtime, sum of costs, lower bound, expansions, and the peak memory of the process that
 solved it (one fresh process per run, ``--jobs`` at a time). Both engines return identical plans (tests/planning),
-so the two columns differ only in time. ``--ablation`` runs CBS on the native engine with each of its techniques
-switched off in turn (conflict prioritisation, bypass, CG heuristic, target reasoning) and all off.
+so the two columns differ only in time. CBS and ECBS run with the techniques ``mrsched plan`` switches on
+(:data:`mrsched.planning.options.PLAN_DEFAULTS`; the ``techniques`` column of each run). ``--ablation`` runs CBS
+on the native engine with each of its techniques switched off in turn (conflict prioritisation, bypass, CG
+heuristic, target reasoning) and all off.
 
 Run: ``python benchmarks/planners.py [--data DIR] [--time-limit 30] [--jobs 2] [--quick] [--ablation]``. The MovingAI
 maps and scenarios are read from ``--data`` or, if not given, the directory in the environment variable
@@ -70,6 +72,7 @@ def run_one(job: dict) -> dict:
     from mrsched.planning import engine
     from mrsched.planning.cbs import cbs, ecbs
     from mrsched.planning.conflicts import validate
+    from mrsched.planning.options import PLAN_DEFAULTS
     from mrsched.planning.space import Domain
     from mrsched.types import Deadline
     from mrsched.world.movingai import read_map, read_scen
@@ -79,8 +82,10 @@ def run_one(job: dict) -> dict:
     grid = read_map(data / f"{mapname}.map")
     entries = read_scen(data / f"{mapname}-random-{job['scen']}.scen", grid, job["agents"])
     starts, goals = [e.start for e in entries], [e.goal for e in entries]
+    # the techniques `mrsched plan` switches on (options.PLAN_DEFAULTS); an ablation job (a variant) names its own
+    techniques = dict(job.get("options", {})) if job.get("variant") else dict(PLAN_DEFAULTS.get(job["planner"], {}))
     opts = {"deadline": Deadline(job["limit"]), "max_nodes": 5_000_000, "max_expansions": 2_000_000_000,
-            "max_memory_mb": 1900.0, **job.get("options", {})}
+            "max_memory_mb": 1900.0, **techniques}
     t0 = time.perf_counter()
     if job["planner"] == "cbs":
         res = cbs(Domain(grid), starts, goals, **opts)
@@ -96,6 +101,7 @@ def run_one(job: dict) -> dict:
         "lower_bound": res.lower_bound, "high_level_expanded": res.high_level_expanded,
         "low_level_expanded": res.low_level_expanded,
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        "techniques": " ".join(f"{k}={int(v)}" for k, v in sorted(techniques.items())),
     }
 
 
@@ -181,7 +187,7 @@ def _run_all(jobs: list[dict], n_jobs: int, console: Console, grow: bool) -> lis
                                              "w": j["w"] or "", "status": "not run (smaller count unsolved)",
                                              "valid": "", "runtime_s": j["limit"], "sum_of_costs": "",
                                              "lower_bound": "", "high_level_expanded": "", "low_level_expanded": "",
-                                             "peak_rss_mb": 0.0})
+                                             "peak_rss_mb": 0.0, "techniques": ""})
                             bar.update(task, advance=len(counts[k2]))
                     break
     return runs

@@ -96,7 +96,8 @@ def test_low_level_searches_and_mdds_are_identical(inst, w):
         f = focal_astar(space, w, cat, 5_000)
         plain = astar(space)
         mdd = space.mdd(a.cost) if a.path is not None else None
-        return ([(r.status, r.path, r.cost, r.lb, r.expanded) for r in (a, f, plain)], mdd)
+        single = space.mdd_singles(a.cost).tolist() if a.path is not None else None
+        return ([(r.status, r.path, r.cost, r.lb, r.expanded) for r in (a, f, plain)], mdd, single)
 
     py, nat = both(run)
     assert py == nat
@@ -135,3 +136,48 @@ def test_movingai_instances_are_identical(mapf_instance, mapname, agents, w):
     py, nat = both(run)
     assert py[0].value == "solved"
     assert py == nat
+
+
+def test_conflict_table_kept_across_nodes_holds_only_its_paths():
+    """Adding and removing paths in any order leaves exactly the counts of the paths still in it (both engines)."""
+    import random
+
+    from mrsched.planning.lowlevel import conflict_table
+
+    rng = random.Random(3)
+    paths = [[rng.randrange(30) for _ in range(rng.randint(1, 12))] for _ in range(40)]
+    drops = [rng.randrange(i + 1) if rng.random() < 0.5 else None for i in range(len(paths))]
+    probes = [(rng.randrange(30), rng.randrange(30), rng.randrange(14)) for _ in range(300)]
+
+    def run():
+        kept, held = conflict_table(30), []
+        for p, drop in zip(paths, drops, strict=True):
+            kept.add(p)
+            held.append(p)
+            if drop is not None:
+                kept.add(held.pop(drop % len(held)), -1)
+        fresh = conflict_table(30)
+        for p in held:
+            fresh.add(p)
+        return [kept.count(u, v, t) for u, v, t in probes], [fresh.count(u, v, t) for u, v, t in probes]
+
+    (py_kept, py_fresh), (nat_kept, nat_fresh) = both(run)
+    assert py_kept == py_fresh == nat_kept == nat_fresh
+
+
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
+@given(st.dictionaries(st.tuples(st.integers(0, 12), st.integers(0, 12)).filter(lambda e: e[0] < e[1]),
+                       st.integers(0, 4), max_size=24))
+def test_native_vertex_cover_matches_the_reference(edges):
+    """The WDG's edge-weighted vertex cover: the native one has the reference's value (exact or matching bound)."""
+    from mrsched.planning import wdg
+
+    if not engine.available():
+        pytest.fail("the native planning engine is not built (pip install -e .)")
+    engine.use("python")
+    try:
+        ref = wdg.min_vertex_cover(edges)
+    finally:
+        engine.reset()
+    nat = engine._load()[0]
+    assert nat.min_vertex_cover([(a, b, w) for (a, b), w in edges.items()], wdg.EXACT_MAX) == ref

@@ -66,6 +66,10 @@ class Node:
 class HighLevel:
     """The shared high level; subclasses give the node order (``_search``) and the low-level call (``_plan``)."""
 
+    #: Run :meth:`Domain.precheck` first; a sub-search of an instance that already passed it (WDG's pair
+    #: searches) sets this to ``False``: its agents' starts and goals passed with everyone else's.
+    precheck = True
+
     def __init__(
         self,
         dom: Domain,
@@ -224,7 +228,7 @@ class HighLevel:
     # --- main loop ------------------------------------------------------------------------------
     def solve(self) -> MAPFResult:
         t0 = time.perf_counter()
-        reason = self.dom.precheck(self.starts, self.goals)
+        reason = self.dom.precheck(self.starts, self.goals) if self.precheck else None
         if reason is not None:
             return self._result(Status.INFEASIBLE, None, 0.0, t0, reason)
         try:

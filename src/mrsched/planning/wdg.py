@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from mrsched.planning import engine
 from mrsched.planning.cbs import CBS
 from mrsched.planning.highlevel import Node
 from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
@@ -87,6 +88,8 @@ class PairWeights:
 class PairCBS(CBS):
     """CBS on two agents whose constraints start from ``base`` (a node's sets), with the CG heuristic, no WDG."""
 
+    precheck = False  # the pair's starts and goals passed the full instance's precheck
+
     def __init__(self, dom: Domain, starts: list[Cell], goals: list[Cell], base: list[Constraints],
                  **options: Any) -> None:
         super().__init__(dom, starts, goals, **options)
@@ -100,8 +103,12 @@ def min_vertex_cover(edges: dict[tuple[int, int], int]) -> int:
     """The edge-weighted minimum vertex cover: min ``sum x`` with ``x_a + x_b >= w`` on every edge, ``x >= 0``.
 
     Exact on connected components of up to :data:`EXACT_MAX` agents (branch and bound); a larger component
-    gets a greedy weighted matching, a lower bound on its cover (the bound stays admissible).
+    gets a greedy weighted matching, a lower bound on its cover (the bound stays admissible). The native engine
+    computes the same value in C++.
     """
+    nat = engine.native()
+    if nat is not None:
+        return nat.min_vertex_cover([(a, b, w) for (a, b), w in edges.items()], EXACT_MAX)
     adj: dict[int, dict[int, int]] = {}
     for (a, b), w in edges.items():
         if w <= 0:

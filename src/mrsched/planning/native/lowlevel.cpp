@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <queue>
 #include <tuple>
 #include <unordered_map>
@@ -590,6 +591,101 @@ static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& 
     return out;
 }
 
+// ---- the WDG's edge-weighted minimum vertex cover (a port of wdg.min_vertex_cover: the same value) ---------
+// min sum x with x_a + x_b >= w on every edge, x >= 0: exact (branch and bound) on connected components of up to
+// `exact_max` agents, the greedy weighted matching (heaviest edge first, ties by larger (a, b)) on larger ones.
+struct CoverBB {
+    std::vector<std::vector<std::pair<int, i64>>> adj;  // local index -> (neighbour, weight)
+    std::vector<int> order;
+    std::vector<i64> hi, x;
+    i64 best = 0;
+    void rec(size_t i, i64 cost) {
+        if (cost >= best) return;
+        if (i == order.size()) {
+            best = cost;
+            return;
+        }
+        int v = order[i];
+        i64 lo = 0;
+        for (auto& uw : adj[v])
+            if (x[uw.first] >= 0 && uw.second - x[uw.first] > lo) lo = uw.second - x[uw.first];
+        for (i64 val = lo; val <= hi[v]; ++val) {
+            x[v] = val;
+            rec(i + 1, cost + val);
+        }
+        x[v] = -1;
+    }
+};
+
+static i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges, int exact_max) {
+    std::map<int, std::map<int, i64>> adj;
+    for (auto& e : edges) {
+        int a = std::get<0>(e), b = std::get<1>(e);
+        i64 w = std::get<2>(e);
+        if (w <= 0) continue;
+        i64& ab = adj[a][b];
+        ab = std::max(ab, w);
+        i64& ba = adj[b][a];
+        ba = std::max(ba, w);
+    }
+    std::map<int, char> seen;
+    i64 total = 0;
+    for (auto& kv : adj) {
+        int s0 = kv.first;
+        if (seen.count(s0)) continue;
+        std::vector<int> comp, stack{s0};
+        seen[s0] = 1;
+        while (!stack.empty()) {
+            int v = stack.back();
+            stack.pop_back();
+            comp.push_back(v);
+            for (auto& uw : adj[v])
+                if (!seen.count(uw.first)) {
+                    seen[uw.first] = 1;
+                    stack.push_back(uw.first);
+                }
+        }
+        if (static_cast<int>(comp.size()) > exact_max) {
+            std::vector<std::tuple<i64, int, int>> pairs;
+            for (int a : comp)
+                for (auto& bw : adj[a])
+                    if (a < bw.first) pairs.emplace_back(bw.second, a, bw.first);
+            std::sort(pairs.rbegin(), pairs.rend());
+            std::map<int, char> used;
+            for (auto& p : pairs) {
+                int a = std::get<1>(p), b = std::get<2>(p);
+                if (!used.count(a) && !used.count(b)) {
+                    used[a] = used[b] = 1;
+                    total += std::get<0>(p);
+                }
+            }
+            continue;
+        }
+        std::map<int, int> local;
+        std::vector<int> ids(comp);
+        std::sort(ids.begin(), ids.end(), [&](int p, int q) {
+            size_t dp = adj[p].size(), dq = adj[q].size();
+            return dp != dq ? dp > dq : p < q;
+        });
+        for (size_t k = 0; k < ids.size(); ++k) local[ids[k]] = static_cast<int>(k);
+        CoverBB bb;
+        bb.adj.resize(ids.size());
+        bb.hi.assign(ids.size(), 0);
+        bb.x.assign(ids.size(), -1);
+        for (size_t k = 0; k < ids.size(); ++k) {
+            for (auto& uw : adj[ids[k]]) {
+                bb.adj[k].emplace_back(local[uw.first], uw.second);
+                bb.hi[k] = std::max(bb.hi[k], uw.second);
+            }
+            bb.order.push_back(static_cast<int>(k));
+            bb.best += bb.hi[k];
+        }
+        bb.rec(0, 0);
+        total += bb.best;
+    }
+    return total;
+}
+
 PYBIND11_MODULE(_native, m) {
     m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
     m.attr("INF") = INF;
@@ -625,6 +721,7 @@ PYBIND11_MODULE(_native, m) {
           py::arg("first") = false);
     m.def("agent_conflicts", &agent_conflicts, py::arg("i"), py::arg("paths"));
     m.def("all_conflicts", &all_conflicts, py::arg("paths"), py::arg("n"));
+    m.def("min_vertex_cover", &min_vertex_cover, py::arg("edges"), py::arg("exact_max"));
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
     m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),

@@ -2,9 +2,15 @@
 
 Paper scenario, 200 tasks, ``execution.delay_prob=0.1``, ``faults.robot_mtbf_s=3600``,
 ``faults.robot_mttr_s=300`` against the same seeds without them; each seed's two runs go back to back in one
-process, so machine load hits both alike. Prints a table and the machine; writes the figure and a CSV.
+process, so machine load hits both alike. Prints a table and the machine; writes the figure and a CSV
+(``walltime.csv``; with ``--seeds`` other than 0-9 the files get the seed range in their names). Every planner
+call is recorded (``Simulation.plan_log``): what triggered it (goal, breakdown, repair, cells, delay, stuck,
+deadlock), how many robots, expansions, seconds; the most expensive calls go to ``calls.csv`` and the
+expansions per trigger are printed. ``--replan all`` runs cbs/ecbs with a joint search at every call also under
+faults (the behaviour before incremental re-planning), for comparison.
 
-Run: ``python benchmarks/faults_walltime.py [--seeds 0-9] [--scheduler darts] [--out docs/results/faults]``.
+Run: ``python benchmarks/faults_walltime.py [--seeds 0-9] [--scheduler darts] [--replan auto|all]
+[--out docs/results/faults]``.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ import argparse
 import csv
 import statistics
 import time
+from collections import defaultdict
 from pathlib import Path
 
 from rich.console import Console
@@ -32,17 +39,22 @@ def seeds(text: str) -> list[int]:
     return list(range(int(lo), int(hi or lo) + 1))
 
 
-def one(planner: str, scheduler: str, seed: int, faulty: bool, tasks: int) -> dict:
+def one(planner: str, scheduler: str, seed: int, faulty: bool, tasks: int, replan: str) -> tuple[dict, list[dict]]:
     sc = load_scenario("paper", FAULTS if faulty else None)
-    sim = Simulation(SimConfig(scenario=sc, planner=planner, scheduler=scheduler, tasks=tasks, seed=seed))
+    spec = planner if planner == "astar" or replan == "auto" else f"{planner}:replan={replan}"
+    sim = Simulation(SimConfig(scenario=sc, planner=spec, scheduler=scheduler, tasks=tasks, seed=seed))
+    sim.plan_log = []
     t0 = time.perf_counter()
     res = sim.run()
     s = res.summary
-    return {"planner": planner, "scheduler": scheduler, "seed": seed, "faults": int(faulty),
-            "wall_s": round(time.perf_counter() - t0, 3), "planner_time_s": s["planner_time_s"],
-            "completion_s": s["completion_s"], "robot_faults": s["robot_faults"],
-            "delayed_moves": s["delayed_moves"], "blocked_moves": s["blocked_moves"],
-            "reallocations": s["reallocations"], "tasks_lost": s["tasks_lost"]}
+    row = {"planner": planner, "scheduler": scheduler, "seed": seed, "faults": int(faulty),
+           "wall_s": round(time.perf_counter() - t0, 3), "planner_time_s": s["planner_time_s"],
+           "planner_calls": s["planner_calls"], "planner_expansions": s["planner_expansions"],
+           "fallbacks": s["fallbacks"], "completion_s": s["completion_s"], "robot_faults": s["robot_faults"],
+           "delayed_moves": s["delayed_moves"], "blocked_moves": s["blocked_moves"],
+           "reallocations": s["reallocations"], "tasks_lost": s["tasks_lost"]}
+    calls = [{"planner": planner, "seed": seed, "faults": int(faulty), **c} for c in sim.plan_log]
+    return row, calls
 
 
 def main() -> None:
@@ -50,21 +62,31 @@ def main() -> None:
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--scheduler", default="darts")
     ap.add_argument("--tasks", type=int, default=200)
+    ap.add_argument("--replan", choices=("auto", "all"), default="auto")
     ap.add_argument("--out", type=Path, default=Path("docs/results/faults"))
     args = ap.parse_args()
-    rows = []
+    rows, calls = [], []
     todo = [(p, s) for p in PLANNERS for s in seeds(args.seeds)]
     with Progress(console=Console(stderr=True)) as bar:
         job = bar.add_task("runs", total=2 * len(todo))
         for planner, seed in todo:
             for faulty in (False, True):
-                rows.append(one(planner, args.scheduler, seed, faulty, args.tasks))
+                row, log = one(planner, args.scheduler, seed, faulty, args.tasks, args.replan)
+                rows.append(row)
+                calls += log
                 bar.advance(job)
     args.out.mkdir(parents=True, exist_ok=True)
-    with (args.out / "walltime.csv").open("w", newline="") as f:
+    stem = "walltime" + ("" if args.seeds == "0-9" else f"-seeds{args.seeds}") + (
+        "" if args.replan == "auto" else f"-replan-{args.replan}")
+    with (args.out / f"{stem}.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
         w.writeheader()
         w.writerows(rows)
+    top = sorted(calls, key=lambda c: -c["expanded"])[:30]
+    with (args.out / f"{stem}-calls.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(calls[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(top)
     table = Table(title=f"wall time per run · paper · {args.scheduler} · {args.tasks} tasks · "
                         "delay 0.1, MTBF 3600 s, MTTR 300 s vs fault-free")
     for col in ("planner", "fault-free median (s)", "faulty median (s)", "ratio of medians", "max paired ratio",
@@ -83,6 +105,21 @@ def main() -> None:
                       str(sum(r["blocked_moves"] for r in bad.values())))
     console = Console()
     console.print(table)
+    per = defaultdict(lambda: [0, 0, 0.0, 0])
+    for c in calls:
+        if c["faults"]:
+            a = per[(c["planner"], c["trigger"])]
+            a[0] += 1
+            a[1] += c["expanded"]
+            a[2] += c["seconds"]
+            a[3] += c["fallback"]
+    calls_table = Table(title="planner calls in the faulty runs, by trigger (all seeds)")
+    for col in ("planner", "trigger", "calls", "expansions", "seconds", "fallbacks", "max expansions / call"):
+        calls_table.add_column(col, justify="right")
+    for (p, trig), (n, e, sec, fb) in sorted(per.items()):
+        mx = max(c["expanded"] for c in calls if c["faults"] and c["planner"] == p and c["trigger"] == trig)
+        calls_table.add_row(p, trig, str(n), str(e), f"{sec:.2f}", str(fb), str(mx))
+    console.print(calls_table)
     console.print(machine_line(), highlight=False)
 
     import matplotlib
@@ -101,7 +138,7 @@ def main() -> None:
     ax.set_ylabel("wall time per run (s)")
     ax.set_title("Wall time per 200-task run: fault-free vs delay 0.1 + breakdowns", fontsize=9)
     fig.tight_layout()
-    fig.savefig(args.out / "walltime.png", dpi=120)
+    fig.savefig(args.out / f"{stem}.png", dpi=120)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,8 @@ class PlanRequest:
     ``starts``/``goals`` cover every moving robot; ``changed`` are those whose goal is new (or who must
     replan, e.g. to break a deadlock); ``current`` holds the other moving robots' remaining paths
     (``current[r][0] == starts[r]``). ``obstacles`` are cells of stationary robots: blocked for all time.
+    ``keep_valid``: plan incrementally (see :meth:`LifelongPlanner.incremental`): keep the ``current`` paths
+    that are still valid and plan only the other robots, against them.
     """
 
     grid: Grid
@@ -26,6 +28,7 @@ class PlanRequest:
     current: dict[int, list[Cell]]
     obstacles: frozenset[Cell]
     deadline: Deadline = field(default_factory=Deadline)
+    keep_valid: bool = False
 
 
 @dataclass
@@ -44,6 +47,11 @@ class LifelongPlanner(ABC):
     name: str = "base"
     coordinated: bool = True  # False: robots plan alone and conflicts are resolved at execution
     replan_every: int = 0  # k >= 1: also called for every moving robot every k steps (windowed: pibt, wecbs)
+
+    def incremental(self, uncertain: bool) -> bool:
+        """Whether the simulator should ask for incremental plans (``PlanRequest.keep_valid``); ``uncertain``: the
+        run has delays or faults. No by default: every call plans as the planner always does."""
+        return False
 
     @abstractmethod
     def plan(self, req: PlanRequest) -> PlanResult:

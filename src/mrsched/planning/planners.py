@@ -21,6 +21,8 @@ from mrsched.world.grid import Grid
 
 log = logging.getLogger(__name__)
 
+REPLAN = ("auto", "all", "changed")  # ConflictBasedPlanner(replan=...): when a call plans incrementally
+
 
 class _DomainCache:
     """Reuses distance tables across calls while the grid and the obstacle set are unchanged."""
@@ -148,6 +150,17 @@ class ConflictBasedPlanner(LifelongPlanner):
     (``search_share``); if the search does not finish, :func:`prioritized_fallback` keeps the still-valid
     ``current`` paths and routes the others, and the result says ``fallback=True``. The budget, not the clock,
     is meant to end a search, so the same seed gives the same run on a busy or a quiet machine.
+
+    ``replan`` says when a call plans incrementally instead (Hönig et al. 2019's persistent execution): ``"all"``
+    never, ``"changed"`` always, ``"auto"`` (default) in runs with delays or faults. Then the moving robots whose
+    ``current`` paths are still valid keep them, and only the others (new goals, paths through a broken robot or
+    a blocked cell, paths that no longer fit together) are planned, one at a time against the kept ones
+    (:func:`prioritized_fallback`'s insertion); only when one of them cannot be routed does the joint search run.
+    Under delays the joint plan's timing slips at every step anyway, and a joint search that proves optimality
+    can be very expensive: two robots leaving side by side across the open floor, whose shortest routes cross
+    in many equivalent ways, exhaust the whole budget (docs/results/faults/README.md). Fault-free runs keep
+    the joint search at every call. A joint search that failed on a budget is not repeated for the same
+    starts, goals and obstacles: the next call goes straight to the fallback.
     """
 
     name = "cbs"
@@ -160,9 +173,13 @@ class ConflictBasedPlanner(LifelongPlanner):
         max_nodes: int = 50_000,
         max_expansions: int = 500_000,
         search_share: float = 0.75,
+        replan: str = "auto",
     ) -> None:
         if w is not None and not w >= 1.0:
             raise ValueError(f"w must be >= 1, got {w}")
+        if replan not in REPLAN:
+            raise ValueError(f"replan must be one of {', '.join(REPLAN)}, got {replan!r}")
+        self.replan = replan
         self.time_limit_s = time_limit_s
         self.w = w
         self.max_nodes = max_nodes
@@ -170,26 +187,43 @@ class ConflictBasedPlanner(LifelongPlanner):
         self.search_share = search_share
         self._domains = _DomainCache()
         self.last_result: MAPFResult | None = None
+        self._failed: tuple | None = None  # the last situation a joint search failed on (within its budget)
+
+    def incremental(self, uncertain: bool) -> bool:
+        return self.replan == "changed" or (self.replan == "auto" and uncertain)
 
     def plan(self, req: PlanRequest) -> PlanResult:
         deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
         if deadline.seconds is not None and deadline.seconds > self.time_limit_s:
             deadline = Deadline(self.time_limit_s)
         dom = self._domains.get(req.grid, frozenset(req.obstacles))
+        spent = 0
+        if req.keep_valid:
+            inserted, spent = self._insert(req, dom, deadline)
+            if inserted is not None:
+                return inserted
         robots = sorted(req.starts)
         starts = [req.starts[r] for r in robots]
         goals = [req.goals[r] for r in robots]
-        search = conflict_search(
-            dom, starts, goals, w=self.w, deadline=Deadline(deadline.remaining() * self.search_share),
-            max_nodes=self.max_nodes, max_expansions=self.max_expansions,
-        )
-        res = search.solve()
+        situation = (id(req.grid), tuple(starts), tuple(goals), frozenset(req.obstacles))
+        if self._failed is not None and self._failed[0] == situation:
+            res = self._failed[1]  # the same search would fail the same way: its budget, not the clock, ended it
+            expanded = spent
+        else:
+            search = conflict_search(
+                dom, starts, goals, w=self.w, deadline=Deadline(deadline.remaining() * self.search_share),
+                max_nodes=self.max_nodes, max_expansions=self.max_expansions,
+            )
+            res = search.solve()
+            expanded = spent + res.low_level_expanded
+            if res.status is not Status.SOLVED and res.status is not Status.TIMEOUT:
+                self._failed = (situation, res)
         self.last_result = res
         if res.status is Status.SOLVED and res.paths is not None:
             paths = dict(zip(robots, res.paths, strict=True))
             errors = validate(req.grid, req.starts, req.goals, paths, req.obstacles)
             if not errors:
-                return PlanResult(paths=paths, status=Status.SOLVED, expanded=res.low_level_expanded)
+                return PlanResult(paths=paths, status=Status.SOLVED, expanded=expanded)
             log.error("%s returned an invalid joint plan (%s); using the fallback", self.name, errors[0])
         log.info("%s: %s after %.3fs (%s); prioritized fallback", self.name, res.status.value,
                  res.runtime_s, res.reason)
@@ -202,7 +236,25 @@ class ConflictBasedPlanner(LifelongPlanner):
         status = res.status if res.status is not Status.SOLVED else Status.TIMEOUT
         if waiting:
             log.info("%s fallback: robots %s wait in place", self.name, waiting)
-        return PlanResult(paths=paths, status=status, fallback=True, expanded=res.low_level_expanded)
+        return PlanResult(paths=paths, status=status, fallback=True, expanded=expanded)
+
+    def _insert(self, req: PlanRequest, dom: Domain, deadline: Deadline) -> tuple[PlanResult | None, int]:
+        """Incremental planning: keep the still-valid ``current`` paths, route the other robots one at a time
+        against them. Returns the plan (None when nothing can be kept or a robot is left without a route) and
+        the low-level expansions spent."""
+        keep = self._valid_current(req, dom)
+        if not keep:
+            return None, 0
+        counts: dict[str, int] = {}
+        paths, waiting = prioritized_fallback(dom, req.starts, req.goals, keep, deadline, counts=counts)
+        spent = counts.get("low_level_expanded", 0)
+        if waiting:
+            return None, spent
+        errors = validate(req.grid, req.starts, req.goals, paths, req.obstacles)
+        if errors:  # cannot happen by construction; the joint search takes over
+            log.error("%s: incremental plan invalid (%s); joint search", self.name, errors[0])
+            return None, spent
+        return PlanResult(paths=paths, status=Status.SOLVED, expanded=spent), spent
 
     @staticmethod
     def _valid_current(req: PlanRequest, dom: Domain) -> dict[int, list[Cell]]:
@@ -239,9 +291,9 @@ class CBSPlanner(ConflictBasedPlanner):
     name = "cbs"
 
     def __init__(self, time_limit_s: float = 10.0, max_nodes: int = 50_000, max_expansions: int = 500_000,
-                 search_share: float = 0.75) -> None:
+                 search_share: float = 0.75, replan: str = "auto") -> None:
         super().__init__(time_limit_s=time_limit_s, w=None, max_nodes=max_nodes, max_expansions=max_expansions,
-                         search_share=search_share)
+                         search_share=search_share, replan=replan)
 
 
 class ECBSPlanner(ConflictBasedPlanner):
@@ -250,6 +302,6 @@ class ECBSPlanner(ConflictBasedPlanner):
     name = "ecbs"
 
     def __init__(self, time_limit_s: float = 10.0, w: float = 1.5, max_nodes: int = 50_000,
-                 max_expansions: int = 500_000, search_share: float = 0.75) -> None:
+                 max_expansions: int = 500_000, search_share: float = 0.75, replan: str = "auto") -> None:
         super().__init__(time_limit_s=time_limit_s, w=w, max_nodes=max_nodes, max_expansions=max_expansions,
-                         search_share=search_share)
+                         search_share=search_share, replan=replan)

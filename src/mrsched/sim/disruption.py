@@ -46,6 +46,9 @@ class Disruptions:
         self.drop_down = [False] * nd
         self.cell_blocked: frozenset[int] = frozenset()
         self._replan_all = False
+        self._regions_dirty = False
+        self._region_walls: frozenset[int] = frozenset()
+        self._region_comp: list[int] = []
         self.operator_log: list[dict[str, Any]] = []
         # Whether faults can happen at all in this run (operators can always inject them: see inject_fault).
         self._may_fault = not self.scenario.faults.none
@@ -56,14 +59,51 @@ class Disruptions:
         return bool(self.book.active)
 
     def held(self, r: int) -> bool:
-        """Robot ``r`` may not move: broken, inside a blocked cell, or its goal is blocked or taken by a broken
-        robot (it holds where it is rather than search for a plan that cannot exist)."""
+        """Robot ``r`` may not move: it is stopped by a fault (:meth:`_stopped`), or its goal is taken by a robot
+        that is (it holds where it is rather than search, step after step, for a plan that cannot exist)."""
         if not self.book.active:
             return False
+        if self._stopped(r):
+            return True
+        o = self.occ[self.goal[r]]  # its goal is taken by a robot stopped by a fault
+        return o >= 0 and o != r and self._stopped(o)
+
+    def _stopped(self: Simulation, r: int) -> bool:
+        """Robot ``r`` is broken, inside a blocked cell, or its goal is blocked, taken by a broken robot or cut off
+        by broken robots and blocked cells (a parking cell behind a broken robot)."""
         if self.broken[r] or self.pos[r] in self.cell_blocked or self.goal[r] in self.cell_blocked:
             return True
         o = self.occ[self.goal[r]]
-        return o >= 0 and o != r and self.broken[o]
+        if o >= 0 and o != r and self.broken[o]:
+            return True
+        comp = self._regions()
+        return comp is not None and comp[self.pos[r]] != comp[self.goal[r]]
+
+    def _regions(self: Simulation) -> list[int] | None:
+        """Connected regions of the free grid minus broken robots and blocked cells (None when there are none),
+        labelled once per change of that set (``_regions_dirty``: a robot broke or was repaired, cells changed)."""
+        if self._regions_dirty:
+            self._regions_dirty = False
+            walls = frozenset(self.pos[o] for o in range(self.n) if self.broken[o]) | self.cell_blocked
+            if walls == self._region_walls:
+                return self._region_comp if walls else None
+            g = self.grid
+            comp = [-1] * g.size
+            label = 0
+            for c0 in range(g.size):
+                if comp[c0] >= 0 or not g.free[c0] or c0 in walls:
+                    continue
+                comp[c0] = label
+                stack = [c0]
+                while stack:
+                    c = stack.pop()
+                    for nb in g.neighbors[c]:
+                        if comp[nb] < 0 and nb not in walls:
+                            comp[nb] = label
+                            stack.append(nb)
+                label += 1
+            self._region_walls, self._region_comp = walls, comp
+        return self._region_comp if self._region_walls else None
 
     # --- the fault book's transitions -----------------------------------------------------------------------
     def apply_faults(self: Simulation) -> None:
@@ -90,7 +130,8 @@ class Disruptions:
                 f.event = len(self.book.log) - 1
             self.count.cell_faults += 1
             self.cell_blocked = self.cell_blocked | {f.target for f in group}
-            self._replan_all = True
+            self._replan_all = self._regions_dirty = True
+            self._why.add("cells")
             entry["robots_inside"] = [r for r in range(self.n) if self.pos[r] in self.cell_blocked]
 
     def _start_effect(self: Simulation, f: Fault) -> None:
@@ -99,7 +140,8 @@ class Disruptions:
             c.robot_faults += 1
             self.broken[f.target] = True
             self._break_robot(f.target)
-            self._replan_all = True
+            self._replan_all = self._regions_dirty = True
+            self._why.add("breakdown")
         elif f.kind == "drop":
             c.drop_faults += 1
             self.drop_down[f.target] = True
@@ -116,7 +158,8 @@ class Disruptions:
             r = f.target
             self.broken[r] = False
             self._changed.add(r)
-            self._replan_all = True
+            self._replan_all = self._regions_dirty = True
+            self._why.add("repair")
         elif f.kind == "drop":
             self.drop_down[f.target] = False
             self.scheduler.on_drop_status(f.target, True, float(self.t))
@@ -125,7 +168,8 @@ class Disruptions:
             self._next_move_t[f.target] = 0
         elif f.kind == "cell":
             self.cell_blocked = self.cell_blocked - {f.target}
-            self._replan_all = True
+            self._replan_all = self._regions_dirty = True
+            self._why.add("cells")
 
     # --- robot breakdown: nothing is lost ---------------------------------------------------------------------
     def bidders(self: Simulation, group: int) -> list[Bidder]:

@@ -150,9 +150,15 @@ class Simulation(Disruptions):
         self.execution = sc.execution
         self._rng_exec, rng_faults = extra_streams(cfg.seed)
         self.init_disruptions(rng_faults)
+        # Under delays or faults a coordinated planner may plan incrementally: keep the plans still valid, plan
+        # the others (planning/planners.py, replan="auto"); fault-free runs plan as they always did.
+        self._incremental = self.planner.incremental(self.execution.delay_prob > 0 or self._may_fault)
         self._adg: DependencyGraph | None = None  # robust execution of the last coordinated plan
         self._plan_t = 0
         self._latency_s = 0.0  # planning time owed, below one step
+        self._why: set[str] = set()  # what made the next planner call necessary (faults add theirs)
+        self._trigger = "goal"
+        self.plan_log: list[dict[str, Any]] | None = None  # set to a list to record every planner call
 
     # --- auction helpers -----------------------------------------------------------------------------
     def _travel(self, robot: int, cell: int, pickup: int, drop: int) -> tuple[int, int]:
@@ -333,19 +339,29 @@ class Simulation(Disruptions):
         held = self.held
         moving = [r for r in range(self.n) if self.pos[r] != self.goal[r] and not held(r)]
         moving_set = set(moving)
-        if self._adg is not None and self._behind_plan():
-            self._replan_all = True
-            self.count.delay_replans += 1
-        if self._replan_all:  # a fault changed the map or the fleet: everyone moving plans again
+        joint = force = False
+        why, self._why = self._why, set()
+        if self._adg is not None and self._behind_plan():  # the fleet is far behind its plan: one joint re-plan
             self._changed |= moving_set
+            self.count.delay_replans += 1
+            joint = True
+            why.add("delay")
+        if self._replan_all:  # a fault changed the map or the fleet
+            if self._incremental:  # the planner keeps the plans still valid on the new map, re-plans the others
+                force = True
+            else:  # everyone moving plans again
+                self._changed |= moving_set
             self._replan_all = False
         every = self.planner.replan_every
         if every and self.t % every == 0:  # a windowed planner plans only a few steps ahead
             self._changed |= moving_set
         changed, stuck = self._changed & moving_set, self._stuck & moving_set
         self._changed, self._stuck = set(), set()
-        if not changed and not stuck:
+        if not changed and not stuck and not (force and moving):
             return
+        if stuck:
+            why.add("stuck")
+        self._trigger = ",".join(sorted(why)) or "goal"
         for r in range(self.n):  # robots that arrived or stand still: their path is just their cell
             if r not in moving_set:
                 self.path[r], self.pidx[r] = [self.pos[r]], 0
@@ -353,10 +369,11 @@ class Simulation(Disruptions):
         if self.planner.coordinated:
             changed |= stuck  # a coordinated planner re-plans everyone from where they stand
             stuck = set()
-        if changed:
+        if changed or force:
             current = {r: self.path[r][self.pidx[r]:] for r in moving if r not in changed}
-            self._call_planner(moving, changed, current, stationary)
+            self._call_planner(moving, changed, current, stationary, keep_valid=self._incremental and not joint)
         rerouted: set[int] = set()
+        self._trigger = "deadlock"
         for r in sorted(stuck - changed):
             # Deadlock recovery: route around every other robot where it stands now. Of two robots blocking
             # each other only the lower id re-routes; the other keeps its path and follows once the cell frees
@@ -372,15 +389,21 @@ class Simulation(Disruptions):
                 self._sidestep(r)
 
     def _call_planner(self, moving: list[int], changed: set[int], current: dict[int, list[int]],
-                      obstacles: frozenset[int]) -> None:
+                      obstacles: frozenset[int], keep_valid: bool = False) -> None:
         req = PlanRequest(grid=self.grid, t=self.t, starts={r: self.pos[r] for r in moving},
                           goals={r: self.goal[r] for r in moving}, changed=set(changed), current=current,
                           obstacles=obstacles,
-                          deadline=Deadline(self.cfg.planner_options.get("time_limit_s", 10.0)))
+                          deadline=Deadline(self.cfg.planner_options.get("time_limit_s", 10.0)),
+                          keep_valid=keep_valid)
         t0 = time.perf_counter()
         res = self.planner.plan(req)
         c = self.count
-        c.planner_time_s += time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        c.planner_time_s += dt
+        if self.plan_log is not None:  # per-call instrumentation (benchmarks/faults_walltime.py --calls)
+            self.plan_log.append({"t": self.t, "trigger": self._trigger, "robots": len(moving),
+                                  "replanned": len(changed), "incremental": keep_valid, "expanded": res.expanded,
+                                  "seconds": round(dt, 5), "status": res.status.value, "fallback": res.fallback})
         c.planner_calls += 1
         c.replans += len(changed)
         if res.fallback:

@@ -1,0 +1,127 @@
+"""roslibpy's own test suite (tests/ of its sdist from PyPI, fetched by scripts/setup-tests.sh) against our
+server: every test that needs no ROS installation, i.e. nothing but a rosbridge server.
+
+Two tests need ROS nodes besides rosbridge and are left out, each with its reason (NEEDS_ROS). The ROS 2
+action tests call ``/fibonacci`` (``example_interfaces/action/Fibonacci``), which upstream's CI serves with
+the ROS 2 demo node; here a Python action on the hub plays that node. The upstream tests dial port 9090;
+``roslibpy_redirect`` sends them to our server's port. Each test directory runs in its own process against
+its own server, at the same time (the tests mostly sleep), so the whole suite takes about as long as its
+slowest directory.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from importlib.metadata import version
+from pathlib import Path
+
+import pytest
+
+from mrsched.rosbridge.hub import Hub, ServiceError
+from mrsched.rosbridge.rosapi import install_rosapi
+from mrsched.rosbridge.server import ServerThread, create_app
+from servertools import ARTIFACTS, require_tool
+
+HERE = Path(__file__).resolve().parent
+NEEDS_ROS = {
+    "tests/ros1/test_tf.py::test_tf_test": "needs the tf2_web_republisher node and a /tf publisher",
+    "tests/ros1/test_actionlib.py::test_action_preemt":
+        "ROS 1 only: reads the cancel's GoalID stamp as ROS 1's {secs, nsecs}, which a ROS 1 rosbridge fills "
+        "in from the type; ours is the ROS 2 edition (builtin_interfaces/Time {sec, nanosec})",
+}
+GROUPS = (  # about equally long (seconds of sleeps in the tests)
+    "tests/ros1/test_actionlib.py",
+    "tests/ros1/test_service.py tests/test_transport.py tests/test_ws_headers.py",
+    "tests/ros1/test_core.py tests/ros1/test_param.py tests/ros1/test_ros.py tests/ros1/test_rosapi.py "
+    "tests/ros1/test_tf.py tests/ros1/test_topic.py",
+    "tests/ros2/test_actions.py tests/ros2/test_action_client.py tests/ros2/test_core.py",
+    "tests/ros2/test_ros.py tests/ros2/test_rosapi.py tests/ros2/test_topic.py",
+)
+
+
+def upstream_dir() -> Path:
+    """The unpacked sdist (``$MRSCHED_ROSLIBPY_SRC``, else test-artifacts/roslibpy-<installed version>)."""
+    src = os.environ.get("MRSCHED_ROSLIBPY_SRC") or str(ARTIFACTS / f"roslibpy-{version('roslibpy')}")
+    require_tool(src if (Path(src) / "tests" / "ros2").is_dir() else None,
+                 f"roslibpy's test suite (its sdist unpacked in {src})")
+    return Path(src)
+
+
+def fibonacci(args: dict, goal) -> dict:
+    """``example_interfaces/action/Fibonacci`` as the ROS 2 demo server does it: one feedback per number."""
+    order = args.get("order")
+    if isinstance(order, bool) or not isinstance(order, int) or not 0 <= order <= 100:
+        raise ServiceError(f"order must be an integer in 0..100, got {order!r}")
+    seq = [0, 1]
+    for _ in range(1, order):
+        if goal.wait_cancel(0.25):
+            break
+        seq.append(seq[-1] + seq[-2])
+        goal.feedback({"partial_sequence": list(seq)})
+    return {"sequence": seq[: order + 1]}
+
+
+def _server() -> ServerThread:
+    hub = Hub()
+    install_rosapi(hub)
+    hub.advertise_action("/fibonacci", "example_interfaces/action/Fibonacci", fibonacci)
+    return ServerThread(create_app(hub, static_dir=False), hub).start()
+
+
+def _outcomes(xml: Path) -> dict[str, str]:
+    out = {}
+    for case in ET.parse(xml).iter("testcase"):
+        path = case.get("classname", "").replace(".", "/")
+        name = f"{path}.py::{case.get('name')}"
+        kinds = {child.tag for child in case}
+        out[name] = ("failed" if kinds & {"failure", "error"} else "skipped" if "skipped" in kinds else "passed")
+    return out
+
+
+def test_roslibpy_upstream_suite_passes_against_our_server(tmp_path):
+    src = upstream_dir()
+    servers = [_server() for _ in GROUPS]
+    procs = []
+    try:
+        for i, (group, srv) in enumerate(zip(GROUPS, servers, strict=True)):
+            env = dict(os.environ, MRSCHED_ROSBRIDGE_PORT=str(srv.port), ROSLIBPY_TRANSPORT="twisted",
+                       PYTHONPATH=os.pathsep.join(filter(None, [str(HERE), os.environ.get("PYTHONPATH")])))
+            deselect = [a for k in NEEDS_ROS if k.split("::")[0] in group.split() for a in ("--deselect", k)]
+            cmd = [sys.executable, "-m", "pytest", "-p", "roslibpy_redirect", "-p", "no:cacheprovider", "-q",
+                   "--timeout=60", f"--junitxml={tmp_path / f'{i}.xml'}", *group.split(), *deselect]
+            procs.append(subprocess.Popen(cmd, cwd=src, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                          text=True))
+        logs = [p.communicate(timeout=240)[0] for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        for srv in servers:
+            srv.stop()
+    outcomes: dict[str, str] = {}
+    for i in range(len(GROUPS)):
+        outcomes.update(_outcomes(tmp_path / f"{i}.xml"))
+    failed = sorted(k for k, v in outcomes.items() if v == "failed")
+    skipped = sorted(k for k, v in outcomes.items() if v == "skipped")
+    passed = sum(v == "passed" for v in outcomes.values())
+    print(f"roslibpy {version('roslibpy')} upstream: {passed} passed, {len(failed)} failed, {len(skipped)} skipped, "
+          f"{len(NEEDS_ROS)} left out (need ROS nodes)")
+    assert not failed, (failed, "\n".join(log[-3000:] for log in logs))
+    # only the asyncio-transport variants skip (they run when ROSLIBPY_TRANSPORT=asyncio)
+    assert all("test_transport.py" in k for k in skipped), skipped
+    assert passed >= 51, (passed, logs)
+
+
+@pytest.mark.parametrize("order, want", [(0, [0]), (1, [0, 1]), (4, [0, 1, 1, 2, 3])])
+def test_the_stand_in_fibonacci_node_answers_as_the_demo_does(order, want):
+    class Goal:
+        def wait_cancel(self, s):
+            return False
+
+        def feedback(self, v):
+            pass
+
+    assert fibonacci({"order": order}, Goal()) == {"sequence": want}

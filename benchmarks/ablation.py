@@ -1,6 +1,6 @@
 """Ablation of the EECBS high-level techniques: each one on and off, on public MovingAI instances (issue #15).
 
-CBS (optimal) with WDG and corridor reasoning on their own and together, and ECBS(w) with each of
+CBS (optimal) with WDG, corridor and rectangle reasoning on their own and together, and ECBS(w) with each of
 conflict prioritisation, bypass and explicit estimation search on its own and all together, on random-32-32-20
 (30-60 agents) and warehouse-10-20-10-2-1 (40-100 agents), scenarios 1-2 by default (``--scens 1,2,3`` for
 three). Per configuration: instances solved within the time limit, median runtime (an unsolved run counts as
@@ -8,10 +8,11 @@ the limit), median high-level nodes expanded over the instances *every* configur
 and the median sum of costs there.
 One fresh process per run, one run at a time by default (the machine is shared).
 
-Run: ``python benchmarks/ablation.py [--data DIR] [--time-limit 10] [--scens 1,2] [--jobs 1] [--quick]``. The
+Run: ``python benchmarks/ablation.py [--data DIR] [--time-limit 10] [--scens 1,2] [--jobs 1] [--quick]
+[--only cbs] [--maps M1,M2] [--configs 'LABEL;LABEL'] [--name STEM]``. The
 MovingAI maps and scenarios are read from ``--data`` or, if not given, the directory in ``MRSCHED_MOVINGAI``.
 Prints a table; writes ``docs/results/ablation-planning.md`` (the table and the machine), ``ablation-planning.csv``
-(every run) and ``ablation-planning.json`` (machine and settings).
+(every run) and ``ablation-planning.json`` (machine and settings); ``--name`` changes the file stem.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shlex
 import statistics
 import sys
 import time
@@ -44,6 +46,9 @@ CONFIGS: list[tuple[str, str, dict[str, bool]]] = [
     ("cbs", "CBS + WDG", {"wdg": True}),
     ("cbs", "CBS + corridor", {"corridor": True}),
     ("cbs", "CBS + WDG + corridor", {"wdg": True, "corridor": True}),
+    ("cbs", "CBS + rectangle", {"rectangle": True}),
+    ("cbs", "CBS + corridor + rectangle", {"corridor": True, "rectangle": True}),
+    ("cbs", "CBS + WDG + corridor + rectangle", {"wdg": True, "corridor": True, "rectangle": True}),
     ("ecbs", "ECBS", {}),
     ("ecbs", "ECBS + prioritize", {"prioritize": True}),
     ("ecbs", "ECBS + bypass", {"bypass": True}),
@@ -63,6 +68,19 @@ def data_dir(given: Path | None, maps: list[str], scens: list[int]) -> Path:
         return movingai_dir(given, maps, scens)
     except InputError as e:
         _fail(str(e))
+
+
+def _shown(argv: list[str]) -> list[str]:
+    """The command line as recorded in the results, without the data directory (a path outside the repository)."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--data":
+            skip = True
+        elif not a.startswith("--data="):
+            out.append(a)
+    return out
 
 
 def run_one(job: dict[str, Any]) -> dict[str, Any]:
@@ -143,6 +161,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="runs at a time (default 1: the machine is shared)")
     ap.add_argument("--quick", action="store_true", help="two agent counts per map, scenario 1")
     ap.add_argument("--only", choices=("cbs", "ecbs"), default=None, help="one search's configurations only")
+    ap.add_argument("--configs", default=None,
+                    help="only these configurations: their labels, separated by ';' (e.g. 'CBS + corridor;"
+                         "CBS + corridor + rectangle')")
+    ap.add_argument("--maps", default=None, help=f"only these maps, comma-separated (of {', '.join(AGENTS)})")
+    ap.add_argument("--name", default="ablation-planning",
+                    help="file stem of the outputs in --out (default ablation-planning)")
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
     try:
@@ -152,10 +176,25 @@ def main(argv: list[str] | None = None) -> int:
     if not scens or args.time_limit <= 0 or args.jobs < 1 or args.w < 1:
         _fail("--scens must list at least one scenario, --time-limit > 0, --jobs >= 1, --w >= 1")
     agents = QUICK if args.quick else AGENTS
+    if args.maps is not None:
+        wanted = [m.strip() for m in args.maps.split(",") if m.strip()]
+        unknown = [m for m in wanted if m not in AGENTS]
+        if unknown or not wanted:
+            _fail(f"--maps: unknown map(s) {', '.join(unknown) or '(none given)'}; valid: {', '.join(AGENTS)}")
+        agents = {m: ks for m, ks in agents.items() if m in wanted}
     if args.quick:
         scens = scens[:1]
     data = data_dir(args.data, list(agents), scens)
     configs = [c for c in CONFIGS if args.only is None or c[0] == args.only]
+    if args.configs is not None:
+        labels = [x.strip() for x in args.configs.split(";") if x.strip()]
+        unknown = [x for x in labels if x not in {c[1] for c in CONFIGS}]
+        if unknown or not labels:
+            _fail(f"--configs: unknown configuration(s) {', '.join(unknown) or '(none given)'}; valid: "
+                  f"{'; '.join(c[1] for c in CONFIGS)}")
+        configs = [c for c in configs if c[1] in labels]
+        if not configs:
+            _fail("--configs: none of them is a configuration of --only's search")
     jobs = [{"data": str(data), "map": m, "scen": s, "agents": k, "search": search, "config": label,
              "options": opts, "w": args.w, "limit": args.time_limit}
             for m, ks in agents.items() for k in ks for s in scens for search, label, opts in configs]
@@ -184,15 +223,16 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     info = machine_info()
     settings = {"time_limit_s": args.time_limit, "w": args.w, "scenarios": scens, "agents": agents,
-                "jobs": args.jobs, "engine": engine}
-    with (args.out / "ablation-planning.csv").open("w", newline="") as fh:
+                "jobs": args.jobs, "engine": engine, "configs": [c[1] for c in configs]}
+    with (args.out / f"{args.name}.csv").open("w", newline="") as fh:
         wr = csv.DictWriter(fh, fieldnames=list(runs[0]))
         wr.writeheader()
         wr.writerows(runs)
-    (args.out / "ablation-planning.json").write_text(json.dumps({"machine": info, "settings": settings,
+    (args.out / f"{args.name}.json").write_text(json.dumps({"machine": info, "settings": settings,
                                                                  "summary": rows}, indent=2) + "\n")
     md = [
-        "# Ablation of the EECBS techniques (generated by `python benchmarks/ablation.py`)",
+        "# Ablation of the EECBS techniques (generated by `python benchmarks/ablation.py"
+        + "".join(f" {shlex.quote(a)}" for a in _shown(sys.argv[1:] if argv is None else argv)) + "`)",
         "",
         f"Time limit {args.time_limit:g} s per run, ECBS w = {args.w:g}, scenarios {', '.join(map(str, scens))}, "
         f"agents {'; '.join(f'{m}: {ks}' for m, ks in agents.items())}; {args.jobs} run(s) at a time, one "
@@ -207,8 +247,8 @@ def main(argv: list[str] | None = None) -> int:
         table_markdown(rows, args.time_limit, args.w, scens, engine),
         "",
     ]
-    (args.out / "ablation-planning.md").write_text("\n".join(md))
-    console.print(f"wrote {args.out / 'ablation-planning.md'}")
+    (args.out / f"{args.name}.md").write_text("\n".join(md))
+    console.print(f"wrote {args.out / (args.name + '.md')}")
     return 1 if invalid else 0
 
 

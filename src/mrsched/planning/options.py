@@ -136,7 +136,7 @@ def check_options(planner: str, options: dict[str, Any]) -> dict[str, Any]:
 #: The high-level techniques of the one-shot searches (docs/planning-eecbs.md), each switched on (1) or off (0)
 #: in the ``name:key=value`` form, e.g. ``mrsched plan --planner cbs:wdg=1`` or ``ecbs:ees=1:bypass=1``.
 TECHNIQUES: dict[str, tuple[str, ...]] = {
-    "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg", "corridor"),
+    "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg", "corridor", "rectangle"),
     "ecbs": ("prioritize", "bypass", "ees", "target_reasoning"),
 }
 #: What ``mrsched plan`` switches on when not told otherwise: only what the ablation showed helps

@@ -9,6 +9,7 @@ import sys
 import time
 
 from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
+from servertools import RawClient
 
 
 def test_serve_hosts_a_live_run_and_saves_it(tmp_path):
@@ -36,6 +37,12 @@ def test_serve_hosts_a_live_run_and_saves_it(tmp_path):
                 raise AssertionError("resume without the token was accepted")
             except RosbridgeError as e:
                 assert "token" in str(e)
+            raw = RawClient(url)  # the /mrsched/run action starts compute: serve wants the token for it too
+            raw.send({"op": "send_action_goal", "id": "g", "action": "/mrsched/run", "args": {"tasks": 3}})
+            res = raw.expect(lambda m: m.get("op") == "action_result")
+            assert (res["status"], res["result"]) == (6, False)
+            assert res["values"] == "operator token required (field 'token')"
+            raw.close()
             c.call("/mrsched/override/set_order", {"token": "tok", "drop": 0, "kappa": [0, 4], "services": 0})
             c.call("/mrsched/resume", {"token": "tok"})
             c.call("/mrsched/set_speed", {"token": "tok", "speed": 1000})

@@ -12,6 +12,8 @@ import time
 import pytest
 
 from mrsched.live.run_action import install_run_action
+from mrsched.rosbridge.auth import TokenGuard
+from servertools import TOKEN
 
 VARYING = ("wall_s", "planner_time_s")  # wall-clock measurements, not results
 
@@ -31,15 +33,17 @@ def _strip(summary: dict) -> dict:
 def ros(server):
     import roslibpy
 
-    install_run_action(server.hub)
+    install_run_action(server.hub, TokenGuard(TOKEN))  # as mrsched serve does: goals need the operator token
     client = roslibpy.Ros(host="127.0.0.1", port=server.port)
     client.run(timeout=10)
     yield roslibpy, client
     client.close()
 
 
-def _send(roslibpy, client, goal: dict):
+def _send(roslibpy, client, goal: dict, token: str | None = TOKEN):
     action = roslibpy.ActionClient(client, "/mrsched/run", "mrsched_msgs/action/Run")
+    if token is not None:
+        goal = {**goal, "token": token}
     feedback, results, errors = [], [], []
     done = threading.Event()
 
@@ -55,7 +59,7 @@ def _send(roslibpy, client, goal: dict):
     return action, gid, feedback, results, errors, done
 
 
-def test_run_goal_gives_feedback_and_the_summary_of_mrsched_run(ros):
+def test_run_goal_gives_feedback_and_the_summary_of_mrsched_run(ros, hub_log):
     roslibpy, client = ros
     goal = {"scenario": "paper", "planner": "astar", "scheduler": "darts", "tasks": 25, "seed": 3}
     _, _, feedback, results, errors, done = _send(roslibpy, client, goal)
@@ -74,6 +78,8 @@ def test_run_goal_gives_feedback_and_the_summary_of_mrsched_run(ros):
     dones = [f["done"] for f in feedback]
     assert dones == sorted(dones) and feedback[-1]["done"] == 25 and feedback[-1]["progress"] == 1.0
     assert all(f["total"] == 25 for f in feedback)
+    assert any("started" in r.getMessage() for r in hub_log.records)
+    assert not any(TOKEN in r.getMessage() for r in hub_log.records), "the token is never logged"
 
 
 def test_cancelling_stops_the_run(ros, server):
@@ -111,6 +117,17 @@ def test_bad_goals_are_aborted_with_one_line(ros, goal, words):
     err = errors[0]
     assert err["status"] == roslibpy.core.GoalStatus.ABORTED
     assert words in err["values"] and "\n" not in err["values"]
+
+
+@pytest.mark.parametrize("token, words", [(None, "operator token required (field 'token')"),
+                                          ("guess", "invalid operator token"), (7, "invalid operator token")])
+def test_a_run_goal_without_the_operator_token_is_aborted_before_it_runs(ros, token, words):
+    roslibpy, client = ros
+    goal = {"tasks": 5} if token is None else {"tasks": 5, "token": token}
+    _, _, feedback, results, errors, done = _send(roslibpy, client, goal, token=None)
+    assert done.wait(30)
+    assert results == [] and feedback == [] and len(errors) == 1
+    assert errors[0]["status"] == roslibpy.core.GoalStatus.ABORTED and errors[0]["values"] == words
 
 
 def test_client_advertised_action_relays_goal_feedback_result_and_cancel(raw):

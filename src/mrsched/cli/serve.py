@@ -94,7 +94,7 @@ def register(app: typer.Typer) -> None:
         redact_tokens_in_logs()  # a ?token= in a page URL never reaches the access log
         from mrsched.live.run_action import install_run_action
 
-        install_run_action(built.hub)  # the ROS 2 action /mrsched/run (docs/rosbridge.md)
+        install_run_action(built.hub, built.guard)  # the ROS 2 action /mrsched/run, token required (docs/rosbridge.md)
         live = recorder = console_bag = None
         if scenario is not None:
             from mrsched.live.app import host_live_run

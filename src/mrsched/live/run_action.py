@@ -10,6 +10,10 @@ typed fields. A cancelled goal stops between two simulated seconds and returns t
 
 The run steps the simulator itself (``Simulation.step()``), checking the cancel request every step, in the
 worker thread the hub gives each goal. One run at a time per hub: a second goal is aborted while one runs.
+
+**Operator token.** A goal starts compute on the server, so with a :class:`TokenGuard` (``mrsched serve`` always
+has one) it needs the operator token in the goal's ``token`` field, as every other operator command does;
+without it, or with a wrong one, the goal is aborted (status 6) before anything runs. The token is never logged.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from typing import Any
 
 from mrsched.errors import InputError
 from mrsched.rosbridge.actions import GoalHandle
+from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.hub import Hub, JsonDict, ServiceError
 
 log = logging.getLogger(__name__)
@@ -58,9 +63,10 @@ def goal_config(args: JsonDict):
     from mrsched.sim import SimConfig
     from mrsched.world.builtin import BUILTIN
 
-    unknown = sorted(set(args) - set(DEFAULTS))
+    unknown = sorted(set(args) - set(DEFAULTS) - {"token"})
     if unknown:
-        raise InputError(f"unknown field(s) {', '.join(unknown)}; a goal has {', '.join(DEFAULTS)}", where="goal")
+        raise InputError(f"unknown field(s) {', '.join(unknown)}; a goal has {', '.join(DEFAULTS)} and token",
+                         where="goal")
     scenario = _text(args, "scenario")
     if scenario not in BUILTIN:
         raise InputError(f"must be a built-in scenario ({', '.join(sorted(BUILTIN))}), got {scenario!r}",
@@ -81,11 +87,12 @@ def result_values(summary: dict[str, Any], finished: bool) -> JsonDict:
 
 
 class RunAction:
-    """Serves ``/mrsched/run`` on a hub; ``install()`` registers it."""
+    """Serves ``/mrsched/run`` on a hub; ``install()`` registers it. With ``guard``, goals need its token."""
 
-    def __init__(self, hub: Hub, name: str = RUN_ACTION) -> None:
+    def __init__(self, hub: Hub, name: str = RUN_ACTION, guard: TokenGuard | None = None) -> None:
         self.hub = hub
         self.name = name
+        self.guard = guard
         self._busy = threading.Lock()
 
     def install(self) -> RunAction:
@@ -96,6 +103,8 @@ class RunAction:
         """Run one goal to its end or its cancellation (a worker thread)."""
         from mrsched.sim import Simulation
 
+        if self.guard is not None:
+            self.guard.check(args)  # ServiceError: aborted, nothing runs
         try:
             cfg = goal_config(args)
             cfg.check()
@@ -113,7 +122,8 @@ class RunAction:
         total = len(sim.tasks)
         wall = time.perf_counter()
         next_feedback = 0.0
-        log.info("%s: %s started", self.name, goal.args)
+        asked = {k: v for k, v in goal.args.items() if k != "token"}  # the token never reaches the log
+        log.info("%s: %s started", self.name, asked)
         while not goal.cancel_requested and sim.step():
             now = time.perf_counter()
             if now >= next_feedback:
@@ -122,7 +132,7 @@ class RunAction:
         goal.feedback(self._progress(sim, total))
         finished = sim.finished
         result = sim.result(wall_s=time.perf_counter() - wall)
-        log.info("%s: %s %s at t=%d s", self.name, goal.args, "finished" if finished else "cancelled", sim.t)
+        log.info("%s: %s %s at t=%d s", self.name, asked, "finished" if finished else "cancelled", sim.t)
         return result_values(result.summary, finished)
 
     @staticmethod
@@ -131,6 +141,6 @@ class RunAction:
                 "progress": round(sim.done / total, 4) if total else 1.0}
 
 
-def install_run_action(hub: Hub) -> RunAction:
-    """Register ``/mrsched/run`` on ``hub`` (``cli/serve.py`` calls this)."""
-    return RunAction(hub).install()
+def install_run_action(hub: Hub, guard: TokenGuard | None = None) -> RunAction:
+    """Register ``/mrsched/run`` on ``hub``; with ``guard`` a goal needs the operator token (``cli/serve.py``)."""
+    return RunAction(hub, guard=guard).install()

@@ -151,9 +151,22 @@ class CBS(HighLevel):
         if root.h >= DEAD:
             return self._result(Status.INFEASIBLE, None, 0.0, t0, "two agents have no joint plan (WDG)")
         heap: list[tuple[int, int, int, Node]] = [(root.cost + root.h, len(root.conflicts), root.id, root)]
+        # With WDG (an expensive h) a child's classes and h are computed when it is popped, not when it is
+        # generated (as CBSH2-RTC does): it enters OPEN with the parent's f (pathmax), and goes back if its own
+        # f is larger. Without WDG children are classified at once (the lifelong planners' order, unchanged).
+        lazy = self.wdg is not None
         while heap:
             self._lb_on_stop = float(heap[0][0])
             f, _nc, _id, node = heappop(heap)
+            if node.classes is None and node.conflicts:  # lazy: h not computed yet (node.h is the pathmax bound)
+                bound = node.h
+                self._classify(node)
+                if node.h >= DEAD:
+                    continue
+                node.h = max(node.h, bound)
+                if node.cost + node.h > f:
+                    heappush(heap, (node.cost + node.h, len(node.conflicts), node.id, node))
+                    continue
             if not node.conflicts:
                 self.expanded += 1
                 return self._result(Status.SOLVED, node.paths, float(node.cost), t0)
@@ -189,6 +202,10 @@ class CBS(HighLevel):
                 continue
             for ch in children:
                 if ch is None:
+                    continue
+                if lazy:
+                    ch.h = max(0, node.cost + node.h - ch.cost)
+                    heappush(heap, (ch.cost + ch.h, len(ch.conflicts), ch.id, ch))
                     continue
                 self._classify(ch)
                 if ch.h >= DEAD:

@@ -140,6 +140,24 @@ class HighLevel:
         self.ll_expanded += res.expanded
         return res
 
+    def _low_first(self, cons: Constraints, cat: ConflictTable) -> SearchResult:
+        """``_low`` for agent 0 of a sub-search's root, memoised on the domain: with an empty conflict table its plan
+        depends only on its start, goal and constraint set, and WDG's pair searches re-plan the same agent under
+        the same set (an unchanged node's) again and again. Only budget-independent results are kept."""
+        space = self._space(0, cons)
+        memo = self.dom.plan_memo
+        key = (type(self).__name__, space.start, space.goal, id(space.cons))
+        hit = memo.get(key)
+        if hit is not None and hit[0] is space.cons:
+            return hit[1]
+        res = self._plan(space, cat, max(1, self.max_expansions - self.ll_expanded))
+        self.ll_expanded += res.expanded
+        if not res.status.limited:
+            if len(memo) >= 4096:
+                memo.clear()
+            memo[key] = (space.cons, res)  # holding the set keeps its id unique
+        return res
+
     def _mdd(self, node: Node, i: int) -> array:
         """Agent ``i``'s MDD at its path's cost, as singleton levels (empty if none), computed once per node."""
         m = node.mdds[i]
@@ -249,7 +267,7 @@ class HighLevel:
         # plan agents one by one, each avoiding the already-planned ones when it is free to (CAT)
         cat = conflict_table(self.dom.n)
         for i in range(self.k):
-            res = self._low(i, EMPTY, cat)
+            res = self._low_first(EMPTY, cat) if i == 0 and not self.precheck else self._low(i, EMPTY, cat)
             if res.path is None:
                 if res.status.limited:
                     raise _Stop(res.status)

@@ -27,7 +27,7 @@ INF = 1 << 60
 class Domain:
     """A grid with extra permanently blocked cells, free 4-neighbours and cached BFS distances (lists)."""
 
-    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist", "_native")
+    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist", "_native", "plan_memo")
 
     def __init__(self, grid: Grid, obstacles: Iterable[Cell] = ()) -> None:
         self.grid = grid
@@ -43,6 +43,8 @@ class Domain:
         self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
         self._dist: dict[Cell, list[int]] = {}
         self._native = None  # the native engine's twin (engine.native_domain), built on first use
+        #: plans memoised by the high level (HighLevel._low_first), bounded there
+        self.plan_memo: dict = {}
 
     def vertex_key(self, t: int, c: Cell) -> int:
         """The space-time vertex ``(c, t)`` as one int."""

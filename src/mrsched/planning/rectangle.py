@@ -169,9 +169,9 @@ def rectangle_branches(search: Any, node: Any, c: Conflict) -> list[Branch] | No
 
     A rectangle scores its class (2, 1, 0, see the module docstring) plus one half, an ordinary conflict its class:
     so a rectangle wins ties, and a cardinal rectangle wins over a cardinal conflict. ``c``'s own rectangle is
-    tried first; while nothing scores 2.5, the node's other vertex conflicts are tried too (up to
-    :data:`MAX_SCAN`, most cardinal first), because a rectangle is seldom cardinal as a vertex conflict and so is
-    seldom the one chosen. ``None``: split ``c`` as usual.
+    tried first; if ``c`` is not cardinal, the node's other vertex conflicts are tried too (up to :data:`MAX_SCAN`,
+    most cardinal first), because a rectangle is seldom cardinal as a vertex conflict and so is seldom the one
+    chosen. ``None``: split ``c`` as usual.
     """
     classes = node.classes
     score = classes[node.conflicts.index(c)] if classes else 0
@@ -179,8 +179,8 @@ def rectangle_branches(search: Any, node: Any, c: Conflict) -> list[Branch] | No
     own = find_rectangle(search, node, c)
     if own is not None and own[0][0] + 0.5 > score:
         score, best = own[0][0] + 0.5, own[1]
-    if score >= 2.5 or not classes:
-        return best
+    if score >= 2 or not classes:
+        return best  # beside a cardinal conflict only its own rectangle is tried (scanning costs more than it saves)
     order = sorted((i for i, d in enumerate(node.conflicts) if d[0] == VERTEX and d is not c),
                    key=lambda i: -classes[i])[:MAX_SCAN]
     for i in order:
@@ -203,11 +203,31 @@ def _turns(path: list[Cell], t: int) -> tuple[int, int] | None:
 
 
 def find_rectangle(search: Any, node: Any, c: Conflict) -> tuple[tuple[int, int], list[Branch]] | None:
-    """The best rectangle through vertex conflict ``c``: ((class, area), its two barrier branches), or ``None``."""
+    """The best rectangle through vertex conflict ``c``: ((class, area), its two barrier branches), or ``None``.
+
+    The answer depends only on the conflict, the two paths and the two constraint sets (which fix the MDDs), and
+    children share those with their parents, so it is cached per search by them (by identity, the objects kept).
+    """
     kind, a, b, t, v, _ = c
     if kind != VERTEX or t == 0:
         return None
     paths = (node.paths[a], node.paths[b])
+    memo = search.__dict__.setdefault("_rectangle_memo", {})
+    key = (c, id(paths[0]), id(paths[1]), id(node.cons[a]), id(node.cons[b]))
+    hit = memo.get(key)
+    if hit is not None and hit[0][0] is paths[0] and hit[0][1] is paths[1] and hit[0][2] is node.cons[a] \
+            and hit[0][3] is node.cons[b]:
+        return hit[1]
+    found = _find(search, node, c, paths)
+    if len(memo) > 50_000:
+        memo.clear()
+    memo[key] = ((paths[0], paths[1], node.cons[a], node.cons[b]), found)
+    return found
+
+
+def _find(search: Any, node: Any, c: Conflict, paths: tuple[list[Cell], list[Cell]]
+          ) -> tuple[tuple[int, int], list[Branch]] | None:
+    _kind, a, b, t, v, _ = c
     ta, tb = _turns(paths[0], t), _turns(paths[1], t)
     if ta is None or tb is None:
         return None
@@ -223,21 +243,30 @@ def find_rectangle(search: Any, node: Any, c: Conflict) -> tuple[tuple[int, int]
     cache = search.__dict__.setdefault("_rectangle_fronts", {})
     if len(cache) > 20_000:
         cache.clear()
-    best: tuple[tuple[int, int], list[Branch]] | None = None
+    shapes: dict[tuple, tuple[int, list[dict[int, Cell]]]] = {}
     for s1, g1 in cands[0]:
         for s2, g2 in cands[1]:
-            found = _rectangle(search, dom, w, h, agents, paths, levels, (s1, s2), (g1, g2), t, v, cache)
-            if found is not None and (best is None or found[0] > best[0]):
-                best = found
-                if found[0][0] == 2:
-                    return best
-    return best
+            found = _rectangle(search, dom, w, h, agents, paths, (s1, s2), (g1, g2), t, v, cache)
+            if found is not None:
+                area, cells = found
+                shapes.setdefault(tuple(tuple(sorted(x.items())) for x in cells), (area, cells))
+    best: tuple[tuple[int, int], list[dict[int, Cell]]] | None = None
+    for area, cells in sorted(shapes.values(), key=lambda x: -x[0]):
+        klass = _cuts(levels[0], dom.moves, cells[0]) + _cuts(levels[1], dom.moves, cells[1])
+        if best is None or (klass, area) > best[0]:
+            best = ((klass, area), cells)
+            if klass == 2:
+                break
+    if best is None:
+        return None
+    vk = dom.vertex_key
+    return best[0], [(agents[k], "V", frozenset(vk(tb, cell) for tb, cell in best[1][k].items()), 0) for k in (0, 1)]
 
 
 def _rectangle(search: Any, dom: Any, w: int, h: int, agents: tuple[int, int], paths: tuple[list[Cell], list[Cell]],
-               levels: tuple, ts: tuple[int, int], tg: tuple[int, int], t: int, v: Cell, cache: dict
-               ) -> tuple[tuple[int, int], list[Branch]] | None:
-    """The rectangle of one choice of start and goal times: ((class, area), branches), or ``None``."""
+               ts: tuple[int, int], tg: tuple[int, int], t: int, v: Cell, cache: dict
+               ) -> tuple[int, list[dict[int, Cell]]] | None:
+    """The rectangle of one choice of start and goal times: (area, each agent's barrier {time: cell}), or ``None``."""
     S = [paths[k][ts[k]] for k in (0, 1)]
     G = [paths[k][tg[k]] for k in (0, 1)]
     if S[0] == S[1]:
@@ -265,28 +294,21 @@ def _rectangle(search: Any, dom: Any, w: int, h: int, agents: tuple[int, int], p
     off = t - (sx * (v % w) + sy * (v // w))  # tau(c) = off + phi(c)
     col = [(rg[0], Y, off + rg[0] + Y) for Y in range(rs[1], rg[1] + 1)]
     row = [(X, rg[1], off + X + rg[1]) for X in range(rs[0], rg[0] + 1)]
-    barriers: list[list[tuple[int, int, int]]] = [[], []]
-    for k, cells, west in ((wk, col, True), (sk, row, False)):
-        k_agent = agents[k]
+    out: list[dict[int, Cell]] = [{}, {}]
+    for k, line, west in ((wk, col, True), (sk, row, False)):
+        free = [(X, Y, tb) for X, Y, tb in line
+                if 0 <= sx * X < w and 0 <= sy * Y < h and dom.is_free(sy * Y * w + sx * X)]
+        if not any(_at(paths[k], tb) == sy * Y * w + sx * X for X, Y, tb in free):
+            return None  # the current path keeps this barrier: the child would not differ
         phi0 = SX[k] + SY[k]
-        front = _front(dom, search.starts[k_agent], ts[k], sx, sy, phi0, cache)
+        front = _front(dom, search.starts[agents[k]], ts[k], sx, sy, phi0, cache)
         if front is None:
             return None
-        free = [(X, Y, tb) for X, Y, tb in cells
-                if 0 <= sx * X < w and 0 <= sy * Y < h and dom.is_free(sy * Y * w + sx * X)]
-        barriers[k] = _sound_barrier(front, phi0, ts[k], west, rs, free)
-        if not barriers[k]:
-            return None
-    if len(barriers[0]) + len(barriers[1]) <= 2:
-        return None
-    out: list[Branch] = []
-    klass = 0
-    for k in (0, 1):
-        cells = {tb: sy * Y * w + sx * X for X, Y, tb in barriers[k]}
+        kept = _sound_barrier(front, phi0, ts[k], west, rs, free)
+        cells = {tb: sy * Y * w + sx * X for X, Y, tb in kept}
         if not any(_at(paths[k], tb) == cell for tb, cell in cells.items()):
-            return None  # the current path keeps this barrier: the child would not differ
-        klass += _cuts(levels[k], dom.moves, cells)
-        out.append((agents[k], "V", frozenset(dom.vertex_key(tb, cell) for tb, cell in cells.items()), 0))
-    area = (rg[0] - rs[0] + 1) * (rg[1] - rs[1] + 1)
-    return (klass, area), out
-
+            return None
+        out[k] = cells
+    if len(out[0]) + len(out[1]) <= 2:
+        return None
+    return (rg[0] - rs[0] + 1) * (rg[1] - rs[1] + 1), out

@@ -1,6 +1,6 @@
 """The operator's fault commands from the supervisor page (Playwright + Debian chromium): breaking a robot that has
-a queued task re-auctions the task to another robot of its group; cells blocked by dragging over the map; both the
-fault and the reallocation land in the saved run."""
+a queued task re-auctions the task to another robot of its group; a queued task moved to another robot of its
+group; cells blocked by dragging over the map; the fault, the reallocation and the move land in the saved run."""
 
 from __future__ import annotations
 
@@ -70,6 +70,20 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
             owner = page.evaluate(f"window.supervisor.robots.find(r => r.queue.includes({k}) || r.task === {k}).id")
             assert owner != robot and run.sim.robot_group[owner] == group
 
+        # Move a queued task to another working robot of its group from the page (the run is still paused).
+        pick = """() => { const S = window.supervisor;
+            for (const o of S.robots) for (const k of o.queue) {
+              const t = S.robots.find(r => r.group === o.group && r.id !== o.id && !r.broken);
+              if (t) return [k, o.id, t.id]; }
+            return null; }"""
+        moved, src, dst = page.evaluate(pick)
+        page.select_option("#move-task", str(moved))
+        page.select_option("#move-robot", str(dst))
+        page.click("#move-task-btn")
+        page.wait_for_function(f"window.supervisor.robots[{dst}].queue.includes({moved}) && "
+                               f"!window.supervisor.robots[{src}].queue.includes({moved})", timeout=5_000)
+        assert "fault/move_task: ok" in page.text_content("#cmd-msg")
+
         # Block two cells of the aisle x = 12 by dragging over the map, then see them drawn and known to the run.
         cell = page.evaluate("document.getElementById('map').width") / run.sim.grid.width
 
@@ -104,9 +118,12 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
     assert faults[1]["cells"] == [[12, 8], [12, 9]]
     rows = {int(r["id"]): r for r in csv.DictReader(io.StringIO((out / "tasks.csv").read_text()))}
     for k in tasks:
-        assert rows[k]["reallocations"] == "1" and int(rows[k]["robot"]) != robot
+        assert rows[k]["reallocations"] == str(1 + (k == moved)) and int(rows[k]["robot"]) != robot
+    assert int(rows[moved]["robot"]) == dst and int(rows[moved]["reallocations"]) >= 1
     commands = json.loads((out / "commands.json").read_text())
     brk = next(c for c in commands if c["what"] == "break_robot")
     assert brk["target"] == robot and {e["task"] for e in brk["reallocated"]} >= set(tasks)
+    mv = next(c for c in commands if c["what"] == "move_task")
+    assert (mv["task"], mv["robot"], mv["from"]) == (moved, dst, src)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["robot_faults"] == 1 and summary["reallocations"] >= len(tasks) and summary["tasks_lost"] == 0

@@ -64,7 +64,11 @@ def main() -> None:
     ap.add_argument("--tasks", type=int, default=200)
     ap.add_argument("--replan", choices=("auto", "all"), default="auto")
     ap.add_argument("--out", type=Path, default=Path("docs/results/faults"))
+    ap.add_argument("--replot", type=Path, help="only redraw the figure of this walltime CSV")
     args = ap.parse_args()
+    if args.replot:
+        replot(args.replot)
+        return
     rows, calls = [], []
     todo = [(p, s) for p in PLANNERS for s in seeds(args.seeds)]
     with Progress(console=Console(stderr=True)) as bar:
@@ -122,23 +126,44 @@ def main() -> None:
     console.print(calls_table)
     console.print(machine_line(), highlight=False)
 
+    plot(rows, args.out / f"{stem}.png")
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    """Left: wall time per run, fault-free and faulty, per planner; right: each seed's faulty / fault-free ratio."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 3.4))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9, 3.4), gridspec_kw={"width_ratios": [3, 2]})
     for i, p in enumerate(PLANNERS):
-        free = [r["wall_s"] for r in rows if r["planner"] == p and not r["faults"]]
-        bad = [r["wall_s"] for r in rows if r["planner"] == p and r["faults"]]
-        ax.boxplot([free, bad], positions=[3 * i, 3 * i + 1], widths=0.8)
-    ax.set_xticks([3 * i + 0.5 for i in range(len(PLANNERS))],
-                  [f"{p}\nfault-free | faulty" for p in PLANNERS])
+        free = {r["seed"]: r["wall_s"] for r in rows if r["planner"] == p and not r["faults"]}
+        bad = {r["seed"]: r["wall_s"] for r in rows if r["planner"] == p and r["faults"]}
+        ax.boxplot([list(free.values()), list(bad.values())], positions=[3 * i, 3 * i + 1], widths=0.8)
+        ratios = [bad[s] / free[s] for s in free]
+        bx.scatter([i + (k - len(ratios) / 2) * 0.02 for k in range(len(ratios))], ratios, s=12)
+    ax.set_xticks([3 * i + 0.5 for i in range(len(PLANNERS))], [f"{p}\nfault-free | faulty" for p in PLANNERS])
     ax.set_ylim(bottom=0)
     ax.set_ylabel("wall time per run (s)")
     ax.set_title("Wall time per 200-task run: fault-free vs delay 0.1 + breakdowns", fontsize=9)
+    bx.axhline(2.0, ls="--", lw=1, color="grey")
+    bx.axhline(1.0, lw=0.5, color="grey")
+    bx.set_xticks(range(len(PLANNERS)), PLANNERS)
+    bx.set_ylim(0, max(2.5, max(c.get_offsets()[:, 1].max() for c in bx.collections) + 0.2))
+    bx.set_ylabel("faulty / fault-free, per seed")
+    bx.set_title("Paired ratio (dashed: 2x)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(args.out / f"{stem}.png", dpi=120)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def replot(csv_path: Path) -> None:
+    """Redraw a figure from its CSV (``--replot docs/results/faults/walltime.csv``)."""
+    with csv_path.open() as f:
+        rows = [{**r, "seed": int(r["seed"]), "faults": int(r["faults"]), "wall_s": float(r["wall_s"])}
+                for r in csv.DictReader(f)]
+    plot(rows, csv_path.with_suffix(".png"))
 
 
 if __name__ == "__main__":

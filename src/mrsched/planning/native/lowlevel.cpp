@@ -152,9 +152,9 @@ struct NativeDomain {
 struct NativeCAT {
     int n;
     FlatMap vertex, edge;
-    std::unordered_map<int, std::vector<i64>> hold;  // cell -> times from which some agent rests there
+    std::vector<std::vector<i64>> hold;  // cell -> times from which some agent rests there (indexed by cell)
 
-    explicit NativeCAT(int n_) : n(n_), vertex(1024), edge(1024) {}
+    explicit NativeCAT(int n_) : n(n_), vertex(1024), edge(1024), hold(std::max(n_, 0)) {}
 
     // A count that drops to zero is erased, so a table kept across many nodes holds only the paths now in it.
     static void bump(FlatMap& m, i64 key, int sign) {
@@ -190,10 +190,8 @@ struct NativeCAT {
         i64 nn = n;
         const i64* p = vertex.find(t * nn + v);
         i64 c = p ? *p : 0;
-        auto it = hold.find(v);
-        if (it != hold.end())
-            for (i64 T : it->second)
-                if (T <= t) ++c;
+        for (i64 T : hold[v])
+            if (T <= t) ++c;
         if (u != v) {
             const i64* e = edge.find((t * nn + v) * nn + u);
             if (e) c += *e;
@@ -299,7 +297,7 @@ static Result astar(NativeDomain& dom, int start, int goal, const std::vector<i6
     const std::vector<i64>& hd = *sp.h;
     const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
     MinHeap heap;
-    FlatMap parent(4096), closed(4096);
+    FlatMap parent(256), closed(256);  // small: most searches are short, and the tables double as they fill
     int s = start;
     heap.push({std::max(hd[s], gmin), 0, 0, s});
     parent.set(s, -1);
@@ -352,7 +350,7 @@ static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vec
     std::unordered_map<i64, std::vector<Entry>> pending;
     MinHeap focal;
     focal.push({0, f0, 0, s});
-    FlatMap parent(4096), closed(4096);
+    FlatMap parent(256), closed(256);
     parent.set(s, -1);
     i64 fmin = f0;
     i64 bound = static_cast<i64>(w * static_cast<double>(fmin) + 1e-9);

@@ -1,13 +1,13 @@
 // roslib (npm) in Node against `mrsched serve`: a ROS 2 action, a throttled subscription, a CBOR subscription,
 // a fragmented message, and the message definitions of /rosapi/topics_and_raw_types parsed by @foxglove/rosmsg.
 // Usage: node interop.mjs ws://127.0.0.1:PORT/ [SECTION,...] [EXTRA_TOPICS_JSON] -> one JSON report on stdout's last line.
-// Sections: action, throttle, cbor, fragments, definitions (default: all).
+// Sections: action, throttle, cbor, fragments, png, status, definitions (default: all).
 import { Ros, Topic, Service, Action } from "roslib";
 import { parse } from "@foxglove/rosmsg";
 import WebSocket from "ws";
 
 const url = process.argv[2];
-const sections = new Set((process.argv[3] || "action,throttle,cbor,fragments,definitions").split(","));
+const sections = new Set((process.argv[3] || "action,throttle,cbor,fragments,png,status,definitions").split(","));
 const report = {};
 // exit only once the report is written out: a pipe takes large writes asynchronously
 const emit = (obj, code) => process.stdout.write(JSON.stringify(obj) + "\n", () => process.exit(code));
@@ -88,6 +88,35 @@ try {
       equal: bigGot.length === 1 && JSON.stringify(bigGot[0]) === JSON.stringify(big),
       raw_ops: rawFrames.map((f) => f.op), raw_sizes: rawFrames.map((f) => (f.data || "").length),
     };
+  }
+
+  // 5a. a png subscription: roslib decodes the PNG image back into the message
+  if (sections.has("png")) {
+    const sent = { data: "png ✓ " + "0123456789abcdef".repeat(200) };
+    const got = [];
+    new Topic({ ros: a, name: "/interop/png", messageType: "std_msgs/String", compression: "png" })
+      .subscribe((m) => got.push(m));
+    const pub = new Topic({ ros: b, name: "/interop/png", messageType: "std_msgs/String" });
+    pub.advertise();
+    await sleep(200);
+    pub.publish(sent);
+    await sleep(500);
+    report.png = { sent, got };
+  }
+
+  // 5b. status messages: none until set_level; then roslib emits them ("status:<id>" for an op with an id)
+  if (sections.has("status")) {
+    const heard = [];
+    a.on("status", (s) => heard.push(s));
+    a.on("status:s1", (s) => heard.push({ ...s, via: "status:s1" }));
+    a.callOnConnection({ op: "dance" });
+    await sleep(300);
+    const before = heard.length;
+    a.callOnConnection({ op: "set_level", level: "warning" });
+    a.callOnConnection({ op: "dance" });
+    a.callOnConnection({ op: "unadvertise", id: "s1", topic: "/interop/never" });
+    await sleep(500);
+    report.status = { before, heard };
   }
 
   // 5. every type of /rosapi/topics_and_raw_types parses with @foxglove/rosmsg (ROS 2 syntax), agrees with

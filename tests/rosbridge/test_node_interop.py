@@ -29,7 +29,7 @@ def run_interop(server, sections: str, extra_topics: list[tuple[str, str]] = ())
 @pytest.fixture
 def report(server):
     install_run_action(server.hub)
-    return run_interop(server, "action,throttle,cbor,fragments")
+    return run_interop(server, "action,throttle,cbor,fragments,png,status")
 
 
 def test_roslib_action_gets_feedback_and_the_run_summary(report):
@@ -71,3 +71,15 @@ def test_roslib_reassembles_a_fragmented_message(report):
                                                                         "msg": {"data": "x" * 5003}},
                                                                        separators=(",", ":"))) // 700)
     assert max(fr["raw_sizes"]) <= 700
+
+
+def test_roslib_decodes_a_png_compressed_subscription(report):
+    assert report["png"]["got"] == [report["png"]["sent"]]
+
+
+def test_roslib_hears_status_messages_only_after_set_level(report):
+    st = report["status"]
+    assert st["before"] == 0
+    assert [(s["level"], s["msg"]) for s in st["heard"] if "via" not in s] == [("error", "unknown op 'dance'")]
+    assert [(s["level"], s["msg"]) for s in st["heard"] if s.get("via") == "status:s1"] == [
+        ("warning", "unadvertise /interop/never: this client does not advertise it")]

@@ -20,6 +20,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from mrsched.rosbridge import status
 from mrsched.rosbridge.wire import Payload, ProtocolError
 
 if TYPE_CHECKING:
@@ -87,6 +88,7 @@ class Connection:
         self.actions: set[str] = set()
         self.tasks: set[asyncio.Task] = set()
         self.fragments: dict[str, tuple[int, dict[int, str]]] = {}
+        self.status_level = status.DEFAULT  # what it hears of its own ops (set_level)
         self._rest: list[str | bytes] = []  # frames of a fragmented payload not yet handed out
 
     # -- outgoing queue (loop thread only) --------------------------------------------------------

@@ -33,7 +33,8 @@ from typing import Any
 from mrsched.rosbridge.actions import ActionOps, _Action, _Goal
 from mrsched.rosbridge.connection import Connection, Subscription
 from mrsched.rosbridge.msgdefs import MessageDefinitions, packaged
-from mrsched.rosbridge.ops import ServiceHandler, TopicServiceOps, _Service
+from mrsched.rosbridge.ops import ServiceHandler, TopicServiceOps, _Service, msg_id
+from mrsched.rosbridge.status import status_frame, wanted
 from mrsched.rosbridge.wire import (
     SERVER,
     JsonDict,
@@ -52,6 +53,9 @@ __all__ = ["SERVER", "CallContext", "Connection", "Hub", "JsonDict", "ProtocolEr
            "ServiceHandler", "encode", "norm_name", "norm_type"]
 
 log = logging.getLogger(__name__)
+# ops whose success a client at status level "info" hears of
+INFO_OPS = frozenset(("advertise", "unadvertise", "subscribe", "unsubscribe", "advertise_service",
+                      "unadvertise_service", "advertise_action", "unadvertise_action", "set_level"))
 
 
 
@@ -294,6 +298,7 @@ class Hub(TopicServiceOps, ActionOps):
 
     async def receive(self, conn: Connection, data: str | bytes) -> None:
         """Handle one frame from ``conn`` (text, or binary holding UTF-8 JSON). Never raises."""
+        msg: Any = None
         try:
             if len(data) > self.max_message_bytes:
                 raise ProtocolError(f"message of {len(data)} bytes exceeds the {self.max_message_bytes} limit")
@@ -308,8 +313,10 @@ class Hub(TopicServiceOps, ActionOps):
             self._dispatch(conn, msg)
         except ProtocolError as e:
             log.error("client %s: %s", conn.id, e)
+            self.status(conn, "error", str(e), msg_id(msg) if isinstance(msg, dict) else None)
         except Exception:  # a bug must not take the connection down
             log.exception("client %s: internal error handling a message", conn.id)
+            self.status(conn, "error", "internal error handling the message (logged by the server)")
 
     def _dispatch(self, conn: Connection, msg: JsonDict) -> None:
         op = msg.get("op")
@@ -317,6 +324,14 @@ class Hub(TopicServiceOps, ActionOps):
         if handler is None:
             raise ProtocolError(f"unknown op {op!r}")
         handler(self, conn, msg)
+        if op in INFO_OPS:
+            what = msg.get("topic") or msg.get("service") or msg.get("action") or msg.get("level")
+            self.status(conn, "info", f"{op} {what}: done", msg_id(msg))
+
+    def status(self, conn: Connection, level: str, text: str, mid: Any = None) -> None:
+        """Tell ``conn`` about its own op with a ``status`` message, if it asked for that level (set_level)."""
+        if wanted(conn.status_level, level):
+            conn.push(status_frame(level, text, mid), ("pub", "status"))  # droppable, as any non-latched message
 
     _ops: dict[str, Callable[[Hub, Connection, JsonDict], None]] = {
         "advertise": TopicServiceOps._op_advertise,
@@ -335,7 +350,7 @@ class Hub(TopicServiceOps, ActionOps):
         "unadvertise_action": ActionOps._op_unadvertise_action,
         "action_feedback": ActionOps._op_action_feedback,
         "action_result": ActionOps._op_action_result,
-        "set_level": TopicServiceOps._op_ignored,
+        "set_level": TopicServiceOps._op_set_level,
         "auth": TopicServiceOps._op_ignored,
     }
 

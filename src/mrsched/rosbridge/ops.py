@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from mrsched.rosbridge.connection import Connection, SubOptions, Subscription
+from mrsched.rosbridge.status import check_level
 from mrsched.rosbridge.wire import (
     SERVER,
     JsonDict,
@@ -82,6 +83,8 @@ class TopicServiceOps:
 
     def _op_unadvertise(self: Hub, conn: Connection, msg: JsonDict) -> None:
         name = norm_name(msg.get("topic"))
+        if name not in conn.advertised:
+            self.status(conn, "warning", f"unadvertise {name}: this client does not advertise it", msg_id(msg))
         self._unadvertise(conn.id, name)
         conn.advertised.discard(name)
 
@@ -94,7 +97,12 @@ class TopicServiceOps:
         if t is not None and t.exclusive:
             raise ProtocolError(f"publish on {name}: only the server publishes on this topic")
         latch = msg.get("latch")
+        d = self.definitions.get(t.type) if t is not None and t.typed else None
         self._publish(name, body, None if latch is None else bool(latch), conn.id)
+        missing = [f.name for f in d.fields if body.get(f.name) is None] if d is not None else []
+        if missing:
+            self.status(conn, "warning", f"publish on {name}: no {', '.join(missing)}; the defaults were used",
+                        msg_id(msg))
 
     def _op_subscribe(self: Hub, conn: Connection, msg: JsonDict) -> None:
         spelling = msg.get("topic")
@@ -110,6 +118,9 @@ class TopicServiceOps:
         sub.spelling = spelling
         sub.ids[msg_id(msg)] = opts
         sub.latest = opts.compression
+        if opts.compression == "cbor-raw" and (not t.type or t.type not in self.definitions):
+            self.status(conn, "warning", f"subscribe {name}: no definition of type {t.type!r}, so its messages "
+                        "come as cbor, not cbor-raw", msg_id(msg))
         if t.latched is not None:
             eff = sub.options()
             payload = self._render_publish(t, spelling, t.latched, eff.compression, eff.fragment_size)
@@ -120,6 +131,7 @@ class TopicServiceOps:
         t = self._topics.get(name)
         sub = t.subscribers.get(conn.id) if t else None
         if sub is None:
+            self.status(conn, "warning", f"unsubscribe {name}: this client is not subscribed to it", msg_id(msg))
             return
         sid = msg_id(msg)
         if sid is None:
@@ -158,6 +170,7 @@ class TopicServiceOps:
                 raise ProtocolError(f"timeout must be a positive number of seconds, got {timeout!r}")
         except ProtocolError as e:
             log.error("client %s: call_service: %s", conn.id, e)
+            self.status(conn, "error", f"call_service: {e}", mid)
             reply(False, str(e))
             return
 
@@ -230,3 +243,9 @@ class TopicServiceOps:
 
     def _op_ignored(self: Hub, conn: Connection, msg: JsonDict) -> None:
         log.debug("client %s: op %s accepted and ignored", conn.id, msg.get("op"))
+        self.status(conn, "info", f"{msg.get('op')}: accepted and ignored (the operator token is per call)",
+                    msg_id(msg))
+
+    def _op_set_level(self: Hub, conn: Connection, msg: JsonDict) -> None:
+        """The status level this client hears from now on (a bad level: the op is dropped, as the protocol says)."""
+        conn.status_level = check_level(msg.get("level"))

@@ -1,8 +1,9 @@
 """The rosbridge v2 wire format: names, types, errors, and how one outgoing message becomes frames.
 
-A message leaves the hub as a *payload*: one text frame (compact ASCII JSON), one binary frame (CBOR, for a
-subscriber that asked for ``compression: "cbor"``), or a tuple of text frames (``fragment`` ops, for a
-subscriber that asked for a ``fragment_size`` smaller than the message). Nothing here knows about
+A message leaves the hub as a *payload*: one text frame (compact ASCII JSON, or a ``png`` op carrying it for a
+receiver that asked for ``compression: "png"``), one binary frame (CBOR, for ``compression: "cbor"``), or a
+tuple of text frames (``fragment`` ops, for a receiver that asked for a ``fragment_size`` smaller than the
+message, a ``png`` op included). Nothing here knows about
 connections or topics.
 """
 
@@ -19,7 +20,7 @@ Frame = str | bytes
 Payload = str | bytes | tuple[str, ...]
 
 SERVER = "<server>"  # the advertiser/provider id of server-side (Python) code
-COMPRESSIONS = ("none", "cbor", "cbor-raw")  # what subscribers may ask for; "png" is answered as "none"
+COMPRESSIONS = ("none", "png", "cbor", "cbor-raw")  # what subscribers and callers may ask for
 
 
 class ServiceError(Exception):
@@ -108,8 +109,8 @@ def check_fragment_size(value: Any) -> int | None:
 
 
 def check_compression(value: Any) -> str:
-    """A subscriber's ``compression``: ``none`` (also absent/null/``png``), ``cbor`` or ``cbor-raw``."""
-    if value is None or value == "" or value == "png":
+    """A subscriber's or caller's ``compression``: ``none`` (also absent/null), ``png``, ``cbor`` or ``cbor-raw``."""
+    if value is None or value == "":
         return "none"
     if value not in COMPRESSIONS:
         raise ProtocolError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {value!r}")
@@ -130,6 +131,10 @@ def render(obj: JsonDict, compression: str = "none", fragment_size: int | None =
         return encode_cbor(obj)
     if text is None:
         text = encode(obj)
+    if compression == "png":  # the JSON text as a PNG image; fragmented below like any text
+        from mrsched.rosbridge.png import png_data
+
+        text = encode({"op": "png", "data": png_data(text)})
     if fragment_size is not None and len(text) > fragment_size:
         base = f"{obj.get('op', 'msg')}:{obj.get('topic') or obj.get('service') or obj.get('action') or ''}"
         return fragments(text, fragment_size, base)

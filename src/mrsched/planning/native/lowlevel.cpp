@@ -589,6 +589,64 @@ static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& 
     return out;
 }
 
+// ---- corridor reasoning's searches (reasoning.py: earliest_arrival, earliest_outside_arrival, _dist_avoiding) ----
+// The earliest time the agent (start, constraints) can be at `target`: space-time A* on the consistent heuristic
+// `h`, never entering a cell of `avoid`, never stepping into `target` from a cell of `no_entry_from`; states from
+// t_static on are merged, so an exhausted search means INF. The value is the optimum, whatever the tie-breaking.
+static i64 first_arrival(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,
+                         const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                         i64 t_static, const std::vector<i64>& h, const std::vector<int>& avoid,
+                         const std::vector<int>& no_entry_from) {
+    if (start == target) return 0;
+    if (h[start] >= INF) return INF;
+    Space sp(dom, start, target, vertex, edge, block_from, 0, t_static);
+    std::vector<char> bad(dom.n, 0), inside(dom.n, 0);
+    for (int c : avoid) bad[c] = 1;
+    for (int c : no_entry_from) inside[c] = 1;
+    const i64 n = dom.n, ts = t_static;
+    MinHeap heap;
+    FlatMap closed(256);
+    heap.push({h[start], 0, 0, start});
+    while (!heap.empty()) {
+        Entry e = heap.top();
+        heap.pop();
+        i64 t = e.b;
+        int c = e.d;
+        if (c == target) return t;
+        i64 key = (t < ts ? t : ts) * n + c;
+        if (closed.contains(key)) continue;
+        closed.set(key, 1);
+        i64 t1 = t + 1;
+        bool from_inside = inside[c];
+        sp.successors(c, t1, [&](int v) {
+            if (bad[v] || (v == target && from_inside)) return;
+            if (h[v] < INF) heap.push({t1 + h[v], t1, 0, v});
+        });
+    }
+    return INF;
+}
+
+// Static distances to `target` not passing through `avoid` (BFS; INF where unreachable).
+static std::vector<i64> dist_avoiding(NativeDomain& dom, int target, const std::vector<int>& avoid) {
+    std::vector<i64> table(dom.n, INF);
+    std::vector<char> bad(dom.n, 0);
+    for (int c : avoid) bad[c] = 1;
+    table[target] = 0;
+    std::vector<int> q{target};
+    for (size_t qi = 0; qi < q.size(); ++qi) {
+        int c = q[qi];
+        i64 d = table[c] + 1;
+        for (int k = dom.off[c]; k < dom.off[c + 1] - 1; ++k) {
+            int v = dom.mv[k];
+            if (table[v] == INF && !bad[v]) {
+                table[v] = d;
+                q.push_back(v);
+            }
+        }
+    }
+    return table;
+}
+
 // ---- the WDG's edge-weighted minimum vertex cover (a port of wdg.min_vertex_cover: the same value) ---------
 // min sum x with x_a + x_b >= w on every edge, x >= 0: exact (branch and bound) on connected components of up to
 // `exact_max` agents, the greedy weighted matching (heaviest edge first, ties by larger (a, b)) on larger ones.
@@ -720,6 +778,10 @@ PYBIND11_MODULE(_native, m) {
     m.def("agent_conflicts", &agent_conflicts, py::arg("i"), py::arg("paths"));
     m.def("all_conflicts", &all_conflicts, py::arg("paths"), py::arg("n"));
     m.def("min_vertex_cover", &min_vertex_cover, py::arg("edges"), py::arg("exact_max"));
+    m.def("first_arrival", &first_arrival, py::arg("dom"), py::arg("start"), py::arg("target"), py::arg("vertex"),
+          py::arg("edge"), py::arg("block_from"), py::arg("t_static"), py::arg("h"), py::arg("avoid"),
+          py::arg("no_entry_from"));
+    m.def("dist_avoiding", &dist_avoiding, py::arg("dom"), py::arg("target"), py::arg("avoid"));
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
     m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),

@@ -1,9 +1,10 @@
 """roslibpy's own test suite (tests/ of its sdist from PyPI, fetched by scripts/setup-tests.sh) against our
 server: every test that needs no ROS installation, i.e. nothing but a rosbridge server.
 
-Two tests need ROS nodes besides rosbridge and are left out, each with its reason (NEEDS_ROS). The ROS 2
-action tests call ``/fibonacci`` (``example_interfaces/action/Fibonacci``), which upstream's CI serves with
-the ROS 2 demo node; here a Python action on the hub plays that node. The upstream tests dial port 9090;
+One test needs a ROS 1 rosbridge and is left out, with its reason (NEEDS_ROS). Upstream's CI runs ROS nodes
+beside rosbridge, which two tests use; here Python on the hub plays them: ``/fibonacci``
+(``example_interfaces/action/Fibonacci``, the ROS 2 demo action server) and tf2_web_republisher's
+``/republish_tfs`` over a tree with the one frame ``world``. The upstream tests dial port 9090;
 ``roslibpy_redirect`` sends them to our server's port. Each test directory runs in its own process against
 its own server, at the same time (the tests mostly sleep), so the whole suite takes about as long as its
 slowest directory.
@@ -14,6 +15,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 import xml.etree.ElementTree as ET
 from importlib.metadata import version
 from pathlib import Path
@@ -27,7 +29,6 @@ from servertools import ARTIFACTS, require_tool
 
 HERE = Path(__file__).resolve().parent
 NEEDS_ROS = {
-    "tests/ros1/test_tf.py::test_tf_test": "needs the tf2_web_republisher node and a /tf publisher",
     "tests/ros1/test_actionlib.py::test_action_preemt":
         "ROS 1 only: reads the cancel's GoalID stamp as ROS 1's {secs, nsecs}, which a ROS 1 rosbridge fills "
         "in from the type; ours is the ROS 2 edition (builtin_interfaces/Time {sec, nanosec})",
@@ -64,10 +65,39 @@ def fibonacci(args: dict, goal) -> dict:
     return {"sequence": seq[: order + 1]}
 
 
-def _server() -> ServerThread:
+class TfRepublisher:
+    """tf2_web_republisher's ``/republish_tfs`` over a transform tree of one frame, ``world``: each request gets
+    its own topic, on which the transforms of the asked frames that the tree has go out at the asked rate."""
+
+    IDENTITY = {"translation": {"x": 0.0, "y": 0.0, "z": 0.0}, "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+
+    def __init__(self, hub: Hub, stop: threading.Event) -> None:
+        self.hub, self.stop, self.count = hub, stop, 0
+
+    def republish(self, args: dict, ctx) -> dict:
+        target = str(args.get("target_frame", "")).lstrip("/")
+        rate = float(args.get("rate") or 10.0)
+        if target != "world" or not 0 < rate <= 100:
+            raise ServiceError(f"unknown target frame {target!r} (the tree has 'world') or bad rate {rate!r}")
+        self.count += 1
+        topic = f"/tf_repub_{self.count}"
+        frames = [f.lstrip("/") for f in args.get("source_frames", []) if f.lstrip("/") == "world"]
+        msg = {"transforms": [{"header": {"frame_id": target}, "child_frame_id": f, "transform": self.IDENTITY}
+                              for f in frames]}
+        self.hub.advertise(topic, "tf2_web_republisher/TFArray")
+        threading.Thread(target=self._publish, args=(topic, msg, 1.0 / rate), daemon=True).start()
+        return {"topic_name": topic}
+
+    def _publish(self, topic: str, msg: dict, period: float) -> None:
+        while not self.stop.wait(period):
+            self.hub.publish(topic, msg)
+
+
+def _server(stop: threading.Event) -> ServerThread:
     hub = Hub()
     install_rosapi(hub)
     hub.advertise_action("/fibonacci", "example_interfaces/action/Fibonacci", fibonacci)
+    hub.advertise_service("/republish_tfs", "tf2_web_republisher/RepublishTFs", TfRepublisher(hub, stop).republish)
     return ServerThread(create_app(hub, static_dir=False), hub).start()
 
 
@@ -83,7 +113,8 @@ def _outcomes(xml: Path) -> dict[str, str]:
 
 def test_roslibpy_upstream_suite_passes_against_our_server(tmp_path):
     src = upstream_dir()
-    servers = [_server() for _ in GROUPS]
+    stop = threading.Event()
+    servers = [_server(stop) for _ in GROUPS]
     procs = []
     try:
         for i, (group, srv) in enumerate(zip(GROUPS, servers, strict=True)):
@@ -99,6 +130,7 @@ def test_roslibpy_upstream_suite_passes_against_our_server(tmp_path):
         for p in procs:
             if p.poll() is None:
                 p.kill()
+        stop.set()
         for srv in servers:
             srv.stop()
     outcomes: dict[str, str] = {}
@@ -108,11 +140,11 @@ def test_roslibpy_upstream_suite_passes_against_our_server(tmp_path):
     skipped = sorted(k for k, v in outcomes.items() if v == "skipped")
     passed = sum(v == "passed" for v in outcomes.values())
     print(f"roslibpy {version('roslibpy')} upstream: {passed} passed, {len(failed)} failed, {len(skipped)} skipped, "
-          f"{len(NEEDS_ROS)} left out (need ROS nodes)")
+          f"{len(NEEDS_ROS)} left out (need ROS 1)")
     assert not failed, (failed, "\n".join(log[-3000:] for log in logs))
     # only the asyncio-transport variants skip (they run when ROSLIBPY_TRANSPORT=asyncio)
     assert all("test_transport.py" in k for k in skipped), skipped
-    assert passed >= 51, (passed, logs)
+    assert passed >= 54, (passed, logs)
 
 
 @pytest.mark.parametrize("order, want", [(0, [0]), (1, [0, 1]), (4, [0, 1, 1, 2, 3])])

@@ -82,7 +82,8 @@ def _requests(sim):
 
 
 @pytest.mark.parametrize("execution, planner, incremental", [
-    (None, "cbs", False), ({"delay_prob": 0.1}, "cbs", True), ({"delay_prob": 0.1}, "cbs:replan=all", False)])
+    (None, "cbs", False), ({"delay_prob": 0.1}, "cbs", True), ({"delay_prob": 0.1}, "cbs:replan=all", False),
+    (None, "ecbs:replan=changed", True)])
 def test_only_runs_with_delays_or_faults_plan_incrementally(execution, planner, incremental):
     sim = make(paper_with(execution) if execution else load_scenario("paper"), planner=planner, tasks=8, seed=1)
     seen = _requests(sim)

@@ -57,6 +57,7 @@ class CBS(HighLevel):
         self.heuristic = heuristic
         self.corridor = corridor
         self.rectangle = rectangle
+        self.memo_infeasible = bool(wdg or corridor or rectangle)
         self.wdg = None
         if wdg:
             from mrsched.planning.wdg import PairWeights

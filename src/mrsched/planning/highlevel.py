@@ -23,7 +23,7 @@ from typing import Any
 
 from mrsched.planning.conflicts import EDGE, VERTEX, Conflict, agent_conflicts, all_conflicts, pair_conflicts
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, conflict_table
-from mrsched.planning.space import EMPTY, AgentSpace, Constraints, Domain
+from mrsched.planning.space import EMPTY, INF, AgentSpace, Constraints, Domain
 from mrsched.types import Cell, Deadline, Status
 
 
@@ -97,6 +97,9 @@ class HighLevel:
         self._ids = 0
         self.stats_bypass = 0
         self._lb_on_stop = 0.0
+        #: remember infeasible (start, goal, constraints) on the domain (see ``_low``); CBS sets it when one of the
+        #: one-shot techniques is on, so the lifelong planners' budgets are spent as before
+        self.memo_infeasible = False
         self._cat_table: ConflictTable | None = None  # the one conflict table, moved from node to node by diffs
         self._cat_paths: list[list[Cell]] = []  # the paths it holds now
         self._levels: dict[tuple[int, int, int], tuple[Constraints, list[set[Cell]] | None]] = {}
@@ -135,9 +138,28 @@ class HighLevel:
         return AgentSpace(self.dom, self.starts[i], self.goals[i], cons)
 
     def _low(self, i: int, cons: Constraints, cat: ConflictTable) -> SearchResult:
-        """Plan agent ``i`` under ``cons``; ``cat`` holds the other agents' paths (not agent ``i``'s)."""
-        res = self._plan(self._space(i, cons), cat, max(1, self.max_expansions - self.ll_expanded))
+        """Plan agent ``i`` under ``cons``; ``cat`` holds the other agents' paths (not agent ``i``'s).
+
+        A sub-search (``precheck`` off: WDG's pair searches), and a search with ``memo_infeasible`` set, remembers
+        on the domain which (start, goal, constraints) have no path: infeasibility is proved by exhausting the
+        space, so it does not depend on the conflict table, and pair searches meet the same infeasible child again
+        and again (random-32-32-20, 50 agents: 1133 of 1136 infeasible pair searches were repeats, three quarters
+        of the low-level time).
+        """
+        space = self._space(i, cons)
+        key = None
+        if self.memo_infeasible or not self.precheck:
+            c = space.cons
+            key = (space.start, space.goal, c.vertex, c.edge, frozenset(c.block_from.items()), c.min_arrival)
+            if key in self.dom.infeasible_memo:
+                return SearchResult(Status.INFEASIBLE, None, -1, INF, 0)
+        res = self._plan(space, cat, max(1, self.max_expansions - self.ll_expanded))
         self.ll_expanded += res.expanded
+        if key is not None and res.status is Status.INFEASIBLE:
+            memo = self.dom.infeasible_memo
+            if len(memo) >= 65536:
+                memo.clear()
+            memo.add(key)
         return res
 
     def _low_first(self, cons: Constraints, cat: ConflictTable) -> SearchResult:

@@ -27,7 +27,8 @@ INF = 1 << 60
 class Domain:
     """A grid with extra permanently blocked cells, free 4-neighbours and cached BFS distances (lists)."""
 
-    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist", "_native", "plan_memo")
+    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist", "_native", "plan_memo",
+                 "infeasible_memo")
 
     def __init__(self, grid: Grid, obstacles: Iterable[Cell] = ()) -> None:
         self.grid = grid
@@ -45,6 +46,7 @@ class Domain:
         self._native = None  # the native engine's twin (engine.native_domain), built on first use
         #: plans memoised by the high level (HighLevel._low_first), bounded there
         self.plan_memo: dict = {}
+        self.infeasible_memo: set = set()
 
     def vertex_key(self, t: int, c: Cell) -> int:
         """The space-time vertex ``(c, t)`` as one int."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import resource
 import statistics
 import sys
@@ -52,6 +53,8 @@ ABLATION = [("all on", {}), ("no prioritisation", {"prioritize": False}), ("no b
             ("no CG heuristic", {"heuristic": False}), ("no target reasoning", {"target_reasoning": False}),
             ("all off", {"prioritize": False, "bypass": False, "heuristic": False, "target_reasoning": False})]
 ABLATION_AGENTS = {"random-32-32-20": [30, 40], "warehouse-10-20-10-2-1": [40]}
+#: the machine's 1-minute load average, sampled after every batch (other work on the machine shows in the times)
+LOADS: list[float] = []
 
 
 def data_dir(given: Path | None, maps: list[str], scens: list[int]) -> Path:
@@ -169,6 +172,7 @@ def _run_all(jobs: list[dict], n_jobs: int, console: Console, grow: bool) -> lis
         groups.setdefault((j["map"], j["planner"], j["engine"], j.get("variant", "")), {}).setdefault(
             j["agents"], []).append(j)
     runs: list[dict] = []
+    LOADS.append(os.getloadavg()[0])
     with ProcessPoolExecutor(max_workers=n_jobs, max_tasks_per_child=1) as pool, Progress(
             TextColumn("[bold]planners"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
             TextColumn("{task.description}"), console=console) as bar:
@@ -177,6 +181,7 @@ def _run_all(jobs: list[dict], n_jobs: int, console: Console, grow: bool) -> lis
             for k in sorted(counts):
                 batch = list(pool.map(run_one, counts[k]))
                 runs.extend(batch)
+                LOADS.append(os.getloadavg()[0])
                 bar.update(task, advance=len(batch), description=f"{m} {p} {eng} {var} k={k}")
                 if grow and not any(r["status"] == "solved" for r in batch):
                     for k2 in sorted(counts):  # larger counts: recorded as not run, counted as unsolved
@@ -269,11 +274,14 @@ def main() -> None:
                       f"per map {d['by_map']}; same SoC: {d['identical_soc']}")
     peak = max(r["peak_rss_mb"] for r in runs)
     console.print(f"peak memory of any run: {peak} MB")
+    load = {"min": round(min(LOADS), 2), "median": round(statistics.median(LOADS), 2), "max": round(max(LOADS), 2)}
+    console.print(f"1-minute load average during the run: {load}")
     _write_csv(args.out / "planners.csv", summary)
     _write_csv(args.out / "planners.runs.csv", runs)
     (args.out / "planners.json").write_text(json.dumps(
         {"machine": machine, "time_limit_s": args.time_limit, "scens": args.scens, "jobs": args.jobs,
-         "agent_counts": {m: counts[m] for m in args.maps}, "speedups": sp, "peak_rss_mb": peak}, indent=2) + "\n")
+         "agent_counts": {m: counts[m] for m in args.maps}, "speedups": sp, "peak_rss_mb": peak,
+         "load_average_1min": load}, indent=2) + "\n")
     console.print(f"wrote {args.out / 'planners.csv'}, planners.runs.csv, planners.json")
 
 

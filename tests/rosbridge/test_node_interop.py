@@ -6,11 +6,15 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
 
 from mrsched.live.run_action import install_run_action
-from servertools import NODE_DIR, node_path, require_tool
+from mrsched.rosbridge.server import ServerThread
+from mrsched.study.config import StudyConfig
+from mrsched.study.server import build_study_server
+from servertools import NODE_DIR, TOKEN, node_path, require_tool
 
 
 def run_interop(server, sections: str, extra_topics: list[tuple[str, str]] = ()) -> dict:
@@ -26,10 +30,18 @@ def run_interop(server, sections: str, extra_topics: list[tuple[str, str]] = ())
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-@pytest.fixture
-def report(server):
-    install_run_action(server.hub)
-    return run_interop(server, "action,throttle,cbor,fragments,png,status")
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """One run of the Node client for every test below (a server of its own: it lives as long as the module)."""
+    built = build_study_server(tmp_path_factory.mktemp("interop") / "study.sqlite", StudyConfig(pace=200.0, seed=7),
+                               TOKEN)
+    install_run_action(built.hub)
+    thread = ServerThread(built.app, built.hub).start()
+    try:
+        yield run_interop(SimpleNamespace(url=thread.url), "action,throttle,cbor,fragments,png,status")
+    finally:
+        thread.stop()
+        built.store.close()
 
 
 def test_roslib_action_gets_feedback_and_the_run_summary(report):

@@ -5,9 +5,10 @@ One test needs a ROS 1 rosbridge and is left out, with its reason (NEEDS_ROS). U
 beside rosbridge, which two tests use; here Python on the hub plays them: ``/fibonacci``
 (``example_interfaces/action/Fibonacci``, the ROS 2 demo action server) and tf2_web_republisher's
 ``/republish_tfs`` over a tree with the one frame ``world``. The upstream tests dial port 9090;
-``roslibpy_redirect`` sends them to our server's port. Each test directory runs in its own process against
-its own server, at the same time (the tests mostly sleep), so the whole suite takes about as long as its
-slowest directory.
+``roslibpy_redirect`` sends them to our server's port. Upstream's CI runs the suite once per transport; here
+the twisted run is whole and the asyncio run has the tests the twisted one skips (``TRANSPORTS`` below makes it
+whole too). Each group of test files runs in its own process against its own server, all at the same time (the
+tests mostly sleep), so the whole takes about as long as its slowest group.
 """
 
 from __future__ import annotations
@@ -41,6 +42,13 @@ GROUPS = (  # about equally long (seconds of sleeps in the tests)
     "tests/ros2/test_actions.py tests/ros2/test_action_client.py tests/ros2/test_core.py",
     "tests/ros2/test_ros.py tests/ros2/test_rosapi.py tests/ros2/test_topic.py",
 )
+# Upstream's CI runs the suite once per transport (autobahn binds one async framework per process). Here the
+# twisted run is whole; of the asyncio run, by default only the tests the twisted run must skip (the asyncio
+# protocol's), to keep the suite fast; MRSCHED_ROSLIBPY_TRANSPORTS=twisted,asyncio runs both whole.
+TRANSPORTS = tuple(os.environ.get("MRSCHED_ROSLIBPY_TRANSPORTS", "twisted").split(","))
+RUNS = tuple((group, transport) for transport in TRANSPORTS for group in GROUPS)
+if "asyncio" not in TRANSPORTS:
+    RUNS += (("tests/test_transport.py", "asyncio"),)
 
 
 def upstream_dir() -> Path:
@@ -114,11 +122,11 @@ def _outcomes(xml: Path) -> dict[str, str]:
 def test_roslibpy_upstream_suite_passes_against_our_server(tmp_path):
     src = upstream_dir()
     stop = threading.Event()
-    servers = [_server(stop) for _ in GROUPS]
+    servers = [_server(stop) for _ in RUNS]
     procs = []
     try:
-        for i, (group, srv) in enumerate(zip(GROUPS, servers, strict=True)):
-            env = dict(os.environ, MRSCHED_ROSBRIDGE_PORT=str(srv.port), ROSLIBPY_TRANSPORT="twisted",
+        for i, ((group, transport), srv) in enumerate(zip(RUNS, servers, strict=True)):
+            env = dict(os.environ, MRSCHED_ROSBRIDGE_PORT=str(srv.port), ROSLIBPY_TRANSPORT=transport,
                        PYTHONPATH=os.pathsep.join(filter(None, [str(HERE), os.environ.get("PYTHONPATH")])))
             deselect = [a for k in NEEDS_ROS if k.split("::")[0] in group.split() for a in ("--deselect", k)]
             cmd = [sys.executable, "-m", "pytest", "-p", "roslibpy_redirect", "-p", "no:cacheprovider", "-q",
@@ -134,17 +142,19 @@ def test_roslibpy_upstream_suite_passes_against_our_server(tmp_path):
         for srv in servers:
             srv.stop()
     outcomes: dict[str, str] = {}
-    for i in range(len(GROUPS)):
-        outcomes.update(_outcomes(tmp_path / f"{i}.xml"))
+    for i, (_, transport) in enumerate(RUNS):
+        outcomes.update({f"{k} ({transport})": v for k, v in _outcomes(tmp_path / f"{i}.xml").items()})
     failed = sorted(k for k, v in outcomes.items() if v == "failed")
     skipped = sorted(k for k, v in outcomes.items() if v == "skipped")
     passed = sum(v == "passed" for v in outcomes.values())
     print(f"roslibpy {version('roslibpy')} upstream: {passed} passed, {len(failed)} failed, {len(skipped)} skipped, "
           f"{len(NEEDS_ROS)} left out (need ROS 1)")
     assert not failed, (failed, "\n".join(log[-3000:] for log in logs))
-    # only the asyncio-transport variants skip (they run when ROSLIBPY_TRANSPORT=asyncio)
-    assert all("test_transport.py" in k for k in skipped), skipped
-    assert passed >= 54, (passed, logs)
+    # only the asyncio-protocol tests skip, in the twisted run (the asyncio run has them)
+    assert all("test_transport.py" in k and k.endswith("(twisted)") for k in skipped), skipped
+    for k in skipped:
+        assert outcomes[k.replace("(twisted)", "(asyncio)")] == "passed", k
+    assert passed >= 54 * len(TRANSPORTS), (passed, logs)
 
 
 @pytest.mark.parametrize("order, want", [(0, [0]), (1, [0, 1]), (4, [0, 1, 1, 2, 3])])

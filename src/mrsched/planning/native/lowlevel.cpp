@@ -54,6 +54,12 @@ class FlatMap {
         return vals_[i];
     }
     void set(i64 key, i64 value) { get_or_insert(key, value) = value; }
+    // Inserts key -> value unless key is there; whether it inserted (one probe for "if absent, add").
+    bool insert_new(i64 key, i64 value) {
+        size_t before = size_;
+        get_or_insert(key, value);
+        return size_ != before;
+    }
     bool erase(i64 key) {  // backward-shift deletion keeps probe chains intact
         size_t i = slot(key);
         while (keys_[i] != EMPTY && keys_[i] != key) i = (i + 1) & mask_;
@@ -323,11 +329,10 @@ static Result astar(NativeDomain& dom, int start, int goal, const std::vector<i6
         i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
         sp.successors(c, t1, [&](int v) {
             i64 key = base + v;
-            if (parent.contains(key)) return;
-            i64 hv = hd[v];
+            i64 hv = hd[v];  // the same three tests as lowlevel.py, cheapest first; parent probed once
             if (hv >= INF || closed.contains(ct1 + v)) return;
+            if (!parent.insert_new(key, pkey)) return;
             if (gmin - t1 > hv) hv = gmin - t1;
-            parent.set(key, pkey);
             heap.push({t1 + hv, cat ? conf + cat->count(c, v, t1) : 0, -t1, v});
         });
     }
@@ -379,13 +384,12 @@ static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vec
             i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
             sp.successors(c, t1, [&](int v) {
                 i64 key = base + v;
-                if (parent.contains(key)) return;
                 i64 hv = hd[v];
                 if (hv >= INF) return;
                 const i64* pc = closed.find(ct1 + v);
                 if (pc != nullptr && *pc <= t1) return;
+                if (!parent.insert_new(key, pkey)) return;
                 if (gmin - t1 > hv) hv = gmin - t1;
-                parent.set(key, pkey);
                 i64 f1 = t1 + hv;
                 Entry en{cat ? conf + cat->count(c, v, t1) : 0, f1, -t1, v};
                 open_count.get_or_insert(f1, 0) += 1;

@@ -74,6 +74,7 @@ class PairWeights:
             deadline=own.deadline,
             max_nodes=self.max_nodes, max_expansions=max(1, own.max_expansions - own.ll_expanded),
             target_reasoning=own.target_reasoning, max_memory_mb=own.max_memory_mb,
+            corridor=own.corridor, rectangle=own.rectangle,  # the owner's symmetry reasoning, as in CBSH2-RTC
         )
         res = sub.solve()
         own.ll_expanded += res.low_level_expanded
@@ -86,7 +87,8 @@ class PairWeights:
 
 
 class PairCBS(CBS):
-    """CBS on two agents whose constraints start from ``base`` (a node's sets), with the CG heuristic, no WDG."""
+    """CBS on two agents whose constraints start from ``base`` (a node's sets), with the CG heuristic, no WDG, and
+    the owner's corridor and rectangle reasoning."""
 
     precheck = False  # the pair's starts and goals passed the full instance's precheck
 

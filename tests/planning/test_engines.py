@@ -183,30 +183,34 @@ def test_native_vertex_cover_matches_the_reference(edges):
     assert nat.min_vertex_cover([(a, b, w) for (a, b), w in edges.items()], wdg.EXACT_MAX) == ref
 
 
-def test_native_corridor_searches_match_the_reference():
-    """Corridor reasoning's searches: the native first arrival (avoiding cells) and distances avoiding cells equal
-    reasoning.py's pure-Python ones under random constraints."""
+def test_corridor_searches_are_identical():
+    """Corridor reasoning's searches (reasoning.py: distances avoiding cells, the earliest arrival avoiding cells,
+    the earliest arrival not from inside a chain) return the same values on both engines under random constraints."""
     import random
 
     from mrsched.planning import reasoning
 
     rng = random.Random(5)
     lines = ["".join("@" if rng.random() < 0.2 else "." for _ in range(14)) for _ in range(12)]
-    dom = Domain(Grid.from_lines(lines))
-    free = [c for c in range(dom.n) if dom.is_free(c)]
-    engine.use("native")
-    try:
-        nat, nd = engine.native(), engine.native_domain(dom)
-        for _ in range(150):
-            s, tg = rng.sample(free, 2)
-            vertex = frozenset(rng.randrange(30) * dom.n + rng.choice(free) for _ in range(rng.randint(0, 25)))
-            block = {rng.choice(free): rng.randrange(30) for _ in range(rng.randint(0, 2))}
-            cons = Constraints(vertex, frozenset(), block)
+    dom0 = Domain(Grid.from_lines(lines))
+    free = [c for c in range(dom0.n) if dom0.is_free(c)]
+    cases = []
+    for _ in range(150):
+        s, tg = rng.sample(free, 2)
+        vertex = frozenset(rng.randrange(30) * dom0.n + rng.choice(free) for _ in range(rng.randint(0, 25)))
+        block = {rng.choice(free): rng.randrange(30) for _ in range(rng.randint(0, 2))}
+        cases.append((s, tg, Constraints(vertex, frozenset(), block), frozenset(rng.sample(free, rng.randint(0, 8))),
+                      rng.sample(free, 4)))
+
+    def run():
+        dom = Domain(dom0.grid)
+        out = []
+        for s, tg, cons, avoid, chain in cases:
             sp = AgentSpace(dom, s, tg, cons)
-            avoid = frozenset(rng.sample(free, rng.randint(0, 8)))
             h = reasoning._dist_avoiding(dom, tg, avoid)
-            assert nat.dist_avoiding(nd, tg, list(avoid)) == h
-            args = (nd, s, tg, list(cons.vertex), list(cons.edge), list(cons.block_from.items()), sp.t_static, h)
-            assert nat.first_arrival(*args, list(avoid), []) == reasoning.earliest_arrival(sp, tg, avoid, h)
-    finally:
-        engine.reset()
+            out.append((h, reasoning.earliest_arrival(sp, tg, avoid, h), reasoning.earliest_arrival(sp, tg),
+                        reasoning.earliest_outside_arrival(sp, tg, chain, h)))
+        return out
+
+    py, nat = both(run)
+    assert py == nat

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from heapq import heappop, heappush
 
+from mrsched.planning import engine
 from mrsched.planning.conflicts import EDGE, TARGET, VERTEX, Conflict
 from mrsched.planning.space import INF, AgentSpace, Domain
 from mrsched.types import Cell
@@ -58,7 +59,10 @@ def corridor(dom: Domain, cell: Cell) -> tuple[list[Cell], Cell, Cell] | None:
 
 
 def _dist_avoiding(dom: Domain, target: Cell, avoid: frozenset[Cell]) -> list[int]:
-    """Static distances to ``target`` that do not pass through ``avoid`` (BFS)."""
+    """Static distances to ``target`` that do not pass through ``avoid`` (BFS; compiled on the native engine)."""
+    nat = engine.native()
+    if nat is not None:
+        return nat.dist_avoiding(engine.native_domain(dom), target, list(avoid))
     table = [INF] * dom.n
     table[target] = 0
     front = [target]
@@ -89,6 +93,9 @@ def earliest_arrival(space: AgentSpace, target: Cell, avoid: frozenset[Cell] = f
         h = space.dom.dist(target) if not avoid else _dist_avoiding(space.dom, target, avoid)
     if h[start] >= INF:
         return INF
+    nat = engine.native()
+    if nat is not None:  # the same search compiled (tests/planning/test_engines.py)
+        return _native_arrival(nat, space, target, h, list(avoid), [])
     n = space.dom.n
     ts = space.t_static
     heap = [(h[start], 0, start)]
@@ -123,6 +130,9 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
         return 0
     if h[start] >= INF:
         return INF
+    nat = engine.native()
+    if nat is not None:
+        return _native_arrival(nat, space, target, h, [], list(chain))
     inside = frozenset(chain)
     n = space.dom.n
     ts = space.t_static
@@ -146,6 +156,13 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
             if hv < INF:
                 heappush(heap, (t1 + hv, t1, v))
     return INF
+
+
+def _native_arrival(nat, space: AgentSpace, target: Cell, h: list[int], avoid: list[Cell],  # type: ignore[no-untyped-def]
+                    no_entry_from: list[Cell]) -> int:
+    c = space.cons
+    return nat.first_arrival(engine.native_domain(space.dom), space.start, target, list(c.vertex), list(c.edge),
+                             list(c.block_from.items()), space.t_static, h, avoid, no_entry_from)
 
 
 def _outside_table(dom: Domain, chain: list[Cell], e1: Cell, e2: Cell, target: Cell) -> list[int]:

@@ -2,14 +2,15 @@
 
 Paper scenario, 200 tasks, ``execution.delay_prob=0.1``, ``faults.robot_mtbf_s=3600``,
 ``faults.robot_mttr_s=300`` against the same seeds without them; each seed's two runs go back to back in one
-process, so machine load hits both alike. Prints a table and the machine; writes the figure and a CSV
+process, so machine load hits both alike; ``--repeat k`` runs each pair k times, alternating, and keeps each run's
+fastest time (the least disturbed by other jobs). Prints a table and the machine; writes the figure and a CSV
 (``walltime.csv``; with ``--seeds`` other than 0-9 the files get the seed range in their names). Every planner
 call is recorded (``Simulation.plan_log``): what triggered it (goal, breakdown, repair, cells, delay, stuck,
 deadlock), how many robots, expansions, seconds; the most expensive calls go to ``calls.csv`` and the
 expansions per trigger are printed. ``--replan all`` runs cbs/ecbs with a joint search at every call also under
 faults (the behaviour before incremental re-planning), for comparison.
 
-Run: ``python benchmarks/faults_walltime.py [--seeds 0-9] [--scheduler darts] [--replan auto|all]
+Run: ``python benchmarks/faults_walltime.py [--seeds 0-9] [--scheduler darts] [--replan auto|all] [--repeat 3]
 [--out docs/results/faults]``.
 """
 
@@ -63,6 +64,7 @@ def main() -> None:
     ap.add_argument("--scheduler", default="darts")
     ap.add_argument("--tasks", type=int, default=200)
     ap.add_argument("--replan", choices=("auto", "all"), default="auto")
+    ap.add_argument("--repeat", type=int, default=1, help="run each pair this many times; keep the fastest")
     ap.add_argument("--out", type=Path, default=Path("docs/results/faults"))
     ap.add_argument("--replot", type=Path, help="only redraw the figure of this walltime CSV")
     args = ap.parse_args()
@@ -72,13 +74,23 @@ def main() -> None:
     rows, calls = [], []
     todo = [(p, s) for p in PLANNERS for s in seeds(args.seeds)]
     with Progress(console=Console(stderr=True)) as bar:
-        job = bar.add_task("runs", total=2 * len(todo))
+        job = bar.add_task("runs", total=2 * len(todo) * args.repeat)
         for planner, seed in todo:
-            for faulty in (False, True):
-                row, log = one(planner, args.scheduler, seed, faulty, args.tasks, args.replan)
-                rows.append(row)
-                calls += log
-                bar.advance(job)
+            best: dict[bool, dict] = {}
+            for _ in range(args.repeat):  # fault-free and faulty alternate, so load hits both alike
+                for faulty in (False, True):
+                    row, log = one(planner, args.scheduler, seed, faulty, args.tasks, args.replan)
+                    prev = best.get(faulty)
+                    if prev is None:
+                        best[faulty] = row
+                        calls += log
+                    else:  # the same run again: only its timings may differ
+                        if prev["completion_s"] != row["completion_s"]:
+                            raise SystemExit(f"{planner} seed {seed}: a repeated run gave another result")
+                        for key in ("wall_s", "planner_time_s"):
+                            prev[key] = min(prev[key], row[key])
+                    bar.advance(job)
+            rows += [best[False], best[True]]
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "walltime" + ("" if args.seeds == "0-9" else f"-seeds{args.seeds}") + (
         "" if args.replan == "auto" else f"-replan-{args.replan}")

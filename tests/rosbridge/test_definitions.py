@@ -29,7 +29,7 @@ def sections(full_text: str) -> dict[str, str]:
 
 def test_topics_and_raw_types_lists_typed_topics_with_their_full_definitions(server, raw):
     server.hub.advertise("/typed/poses", "geometry_msgs/PoseArray", typed=True)
-    server.hub.advertise("/untyped/json", "mrsched_msgs/FleetState")
+    server.hub.advertise("/untyped/json", "x_msgs/FreeForm")  # a type no definition describes
     c = raw()
     c.send({"op": "advertise", "topic": "/client/str", "type": "std_msgs/msg/String"})
     c.call("/rosapi/get_time")

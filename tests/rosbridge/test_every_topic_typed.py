@@ -62,7 +62,7 @@ def test_every_topic_of_both_apps_is_typed_and_its_messages_fit(server):
     assert console <= set(listed), console - set(listed)
     assert study_topic not in listed  # hidden: its name carries the session's secret
     for name in (*STATE_TOPICS, *STATIC_TOPICS):  # the types the console's code names are the ones listed
-        assert packaged().require(listed[f"/mrsched/{name}"]).name == packaged().require(TYPES[name]).name
+        assert listed[f"/mrsched/{name}"] == TYPES[name]
     for topic, entry in rep["definitions"].items():
         assert entry["parsed"] and entry["details_agree"], (topic, entry)
         assert entry["fields"] == [f.name for f in packaged().require(entry["type"]).fields], topic

@@ -1,4 +1,4 @@
-"""The supervisor's wire vocabulary: topic names and types, the service type, the speed range and its check."""
+"""The supervisor's wire vocabulary: topic names and their typed messages' types, the service type, the speed range."""
 
 from __future__ import annotations
 
@@ -12,16 +12,16 @@ MIN_SPEED = 0.1
 MAX_SPEED = 1000.0  # 1×–100× is the console's range; more is accepted for tests and demos
 STATE_TOPICS = ("robots", "robots/poses", "drops", "scheduler", "metrics", "overrides", "faults")
 STATIC_TOPICS = ("map", "map/grid")
-TYPES = {
-    "robots": "mrsched_msgs/FleetState",
-    "robots/poses": "geometry_msgs/PoseArray",
-    "drops": "mrsched_msgs/DropState",
-    "scheduler": "mrsched_msgs/SchedulerState",
-    "metrics": "mrsched_msgs/RunMetrics",
-    "overrides": "mrsched_msgs/OverrideLog",
-    "faults": "mrsched_msgs/FaultState",
-    "map": "mrsched_msgs/WarehouseMap",
-    "map/grid": "nav_msgs/OccupancyGrid",
+TYPES = {  # ROS 2 spelling, as /rosapi/topics_and_raw_types gives them (definitions in mrsched/msgs)
+    "robots": "mrsched_msgs/msg/FleetState",
+    "robots/poses": "geometry_msgs/msg/PoseArray",
+    "drops": "mrsched_msgs/msg/DropState",
+    "scheduler": "mrsched_msgs/msg/SchedulerState",
+    "metrics": "mrsched_msgs/msg/RunMetrics",
+    "overrides": "mrsched_msgs/msg/OverrideLog",
+    "faults": "mrsched_msgs/msg/FaultState",
+    "map": "mrsched_msgs/msg/WarehouseMap",
+    "map/grid": "nav_msgs/msg/OccupancyGrid",
 }
 SERVICE_TYPE = "mrsched_msgs/SupervisorCommand"
 

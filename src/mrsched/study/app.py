@@ -34,7 +34,7 @@ from mrsched.study.storage import StudyStore, Trial
 
 log = logging.getLogger(__name__)
 
-STATE_TYPE = "mrsched_msgs/StudyState"
+STATE_TYPE = "mrsched_msgs/msg/StudyState"  # definition in mrsched/msgs/mrsched_msgs/msg
 AGENT_SEED_OFFSET = 1_000_003
 MAX_TICKS_PER_S = 50  # state messages per second while robots move
 

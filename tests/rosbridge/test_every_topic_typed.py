@@ -16,7 +16,7 @@ from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.client import RosbridgeClient
 from mrsched.rosbridge.msgdefs import packaged
 from mrsched.sim.config import SimConfig
-from servertools import TOKEN
+from servertools import TOKEN, RawClient
 
 
 def _busy_run(hub) -> LiveRun:
@@ -72,4 +72,15 @@ def test_every_topic_of_both_apps_is_typed_and_its_messages_fit(server):
         assert sample["mismatches"] == [], (topic, sample["mismatches"][:5])
     untyped = [t for t in listed.values() if t.startswith("std_msgs/msg/String")]
     assert untyped == [], "no JSON-in-a-string topics"
+
+    # the state is the server's alone: a client cannot put a forged state in front of the supervisor
+    forger = RawClient(server.url)
+    forger.send({"op": "set_level", "level": "error"})
+    for i, topic in enumerate(("/mrsched/robots", "/mrsched/ros/poses")):
+        forger.send({"op": "advertise", "id": f"a{i}", "topic": topic, "type": listed[topic]})
+        forger.send({"op": "publish", "id": f"p{i}", "topic": topic, "msg": {}})
+        for op in "ap":
+            st = forger.expect(lambda m, k=f"{op}{i}": m.get("op") == "status" and m.get("id") == k)
+            assert st["level"] == "error" and "only the server publishes on this topic" in st["msg"]
+    forger.close()
     run.stop()

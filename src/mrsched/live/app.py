@@ -162,8 +162,8 @@ class LiveRun:
     def install(self) -> LiveRun:
         """Advertise the topics and services on the hub and publish the map and a first state."""
         hub = self.hub
-        for name in (*STATE_TOPICS, *STATIC_TOPICS):  # typed: every message is held to its definition
-            hub.advertise(self.topic(name), TYPES[name], latch=True, typed=True)
+        for name in (*STATE_TOPICS, *STATIC_TOPICS):  # typed: every message is held to its definition;
+            hub.advertise(self.topic(name), TYPES[name], latch=True, typed=True, exclusive=True)  # no fake state
         hub.publish(self.topic("map"), self._map_msg)
         hub.publish(self.topic("map/grid"), self._grid_msg)
         SupervisorServices(self).install(hub, self.guard, self.topic)

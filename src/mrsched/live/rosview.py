@@ -185,9 +185,9 @@ class RosViewPublisher:
 
     def install(self) -> RosViewPublisher:
         for name, type_ in ROS_TYPES.items():
-            self.hub.advertise(self.topic(name), type_, latch=True, typed=True)
+            self.hub.advertise(self.topic(name), type_, latch=True, typed=True, exclusive=True)
         for r in range(len(self.sim.view().robots)):
-            self.hub.advertise(self.topic(robot_path_topic(r)), PATH_TYPE, latch=True, typed=True)
+            self.hub.advertise(self.topic(robot_path_topic(r)), PATH_TYPE, latch=True, typed=True, exclusive=True)
         for name, msg in static_messages(self.sim).items():
             self.hub.publish(self.topic(name), msg)
         self.publish()

@@ -208,7 +208,7 @@ def test_corridor_searches_are_identical():
         for s, tg, cons, avoid, chain in cases:
             sp = AgentSpace(dom, s, tg, cons)
             h = reasoning._dist_avoiding(dom, tg, avoid)
-            out.append((h, reasoning.earliest_arrival(sp, tg, avoid, h), reasoning.earliest_arrival(sp, tg),
+            out.append((list(h), reasoning.earliest_arrival(sp, tg, avoid, h), reasoning.earliest_arrival(sp, tg),
                         reasoning.earliest_outside_arrival(sp, tg, chain, h)))
         return out
 

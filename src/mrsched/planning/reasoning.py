@@ -28,6 +28,7 @@ otherwise the conflict is split as usual.
 
 from __future__ import annotations
 
+from array import array
 from heapq import heappop, heappush
 
 from mrsched.planning import engine
@@ -61,8 +62,10 @@ def corridor(dom: Domain, cell: Cell) -> tuple[list[Cell], Cell, Cell] | None:
 def _dist_avoiding(dom: Domain, target: Cell, avoid: frozenset[Cell]) -> list[int]:
     """Static distances to ``target`` that do not pass through ``avoid`` (BFS; compiled on the native engine)."""
     nat = engine.native()
-    if nat is not None:
-        return nat.dist_avoiding(engine.native_domain(dom), target, list(avoid))
+    if nat is not None:  # an array('q'): the native searches read it in place
+        table = array("q")
+        table.frombytes(nat.dist_avoiding_bytes(engine.native_domain(dom), target, list(avoid)))
+        return table  # type: ignore[return-value]
     table = [INF] * dom.n
     table[target] = 0
     front = [target]
@@ -89,13 +92,15 @@ def earliest_arrival(space: AgentSpace, target: Cell, avoid: frozenset[Cell] = f
     start = space.start
     if start == target:
         return 0
+    nat = engine.native()
+    if nat is not None:  # the same search compiled (tests/planning/test_engines.py); h=None: the domain's table
+        if h is None and avoid:
+            h = _dist_avoiding(space.dom, target, avoid)
+        return _native_arrival(nat, space, target, h, list(avoid), [])
     if h is None:
         h = space.dom.dist(target) if not avoid else _dist_avoiding(space.dom, target, avoid)
     if h[start] >= INF:
         return INF
-    nat = engine.native()
-    if nat is not None:  # the same search compiled (tests/planning/test_engines.py)
-        return _native_arrival(nat, space, target, h, list(avoid), [])
     n = space.dom.n
     ts = space.t_static
     heap = [(h[start], 0, start)]
@@ -128,11 +133,11 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
     start = space.start
     if start == target:
         return 0
-    if h[start] >= INF:
-        return INF
     nat = engine.native()
     if nat is not None:
         return _native_arrival(nat, space, target, h, [], list(chain))
+    if h[start] >= INF:
+        return INF
     inside = frozenset(chain)
     n = space.dom.n
     ts = space.t_static
@@ -158,7 +163,7 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
     return INF
 
 
-def _native_arrival(nat, space: AgentSpace, target: Cell, h: list[int], avoid: list[Cell],  # type: ignore[no-untyped-def]
+def _native_arrival(nat, space: AgentSpace, target: Cell, h: list[int] | None, avoid: list[Cell],  # type: ignore[no-untyped-def]
                     no_entry_from: list[Cell]) -> int:
     c = space.cons
     return nat.first_arrival(engine.native_domain(space.dom), space.start, target, list(c.vertex), list(c.edge),

@@ -597,11 +597,27 @@ static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& 
 // The earliest time the agent (start, constraints) can be at `target`: space-time A* on the consistent heuristic
 // `h`, never entering a cell of `avoid`, never stepping into `target` from a cell of `no_entry_from`; states from
 // t_static on are merged, so an exhausted search means INF. The value is the optimum, whatever the tie-breaking.
+// `h_obj`: None for the domain's own distances to `target`, a buffer of int64 (array('q'), read in place, not
+// copied: a table is 8 bytes a cell), or any sequence of ints.
 static i64 first_arrival(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,
                          const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
-                         i64 t_static, const std::vector<i64>& h, const std::vector<int>& avoid,
+                         i64 t_static, py::object h_obj, const std::vector<int>& avoid,
                          const std::vector<int>& no_entry_from) {
     if (start == target) return 0;
+    std::vector<i64> copied;
+    const i64* h;
+    if (h_obj.is_none()) {
+        h = dom.h(target).data();
+    } else if (PyObject_CheckBuffer(h_obj.ptr())) {
+        py::buffer_info info = py::reinterpret_borrow<py::buffer>(h_obj).request();
+        if (info.itemsize != 8 || info.ndim != 1 || info.shape[0] < dom.n)
+            throw py::value_error("first_arrival: h must be int64, one entry a cell");
+        h = static_cast<const i64*>(info.ptr);
+    } else {
+        copied = h_obj.cast<std::vector<i64>>();
+        if (static_cast<int>(copied.size()) < dom.n) throw py::value_error("first_arrival: h must have one entry a cell");
+        h = copied.data();
+    }
     if (h[start] >= INF) return INF;
     Space sp(dom, start, target, vertex, edge, block_from, 0, t_static);
     std::vector<char> bad(dom.n, 0), inside(dom.n, 0);
@@ -630,7 +646,9 @@ static i64 first_arrival(NativeDomain& dom, int start, int target, const std::ve
     return INF;
 }
 
-// Static distances to `target` not passing through `avoid` (BFS; INF where unreachable).
+// Static distances to `target` not passing through `avoid` (BFS; INF where unreachable), as packed int64 bytes
+// (Python wraps them in an array('q'), which first_arrival reads without copying).
+static py::bytes dist_avoiding_bytes(NativeDomain& dom, int target, const std::vector<int>& avoid);
 static std::vector<i64> dist_avoiding(NativeDomain& dom, int target, const std::vector<int>& avoid) {
     std::vector<i64> table(dom.n, INF);
     std::vector<char> bad(dom.n, 0);
@@ -649,6 +667,11 @@ static std::vector<i64> dist_avoiding(NativeDomain& dom, int target, const std::
         }
     }
     return table;
+}
+
+static py::bytes dist_avoiding_bytes(NativeDomain& dom, int target, const std::vector<int>& avoid) {
+    std::vector<i64> t = dist_avoiding(dom, target, avoid);
+    return py::bytes(reinterpret_cast<const char*>(t.data()), t.size() * sizeof(i64));
 }
 
 // ---- the WDG's edge-weighted minimum vertex cover (a port of wdg.min_vertex_cover: the same value) ---------
@@ -783,9 +806,10 @@ PYBIND11_MODULE(_native, m) {
     m.def("all_conflicts", &all_conflicts, py::arg("paths"), py::arg("n"));
     m.def("min_vertex_cover", &min_vertex_cover, py::arg("edges"), py::arg("exact_max"));
     m.def("first_arrival", &first_arrival, py::arg("dom"), py::arg("start"), py::arg("target"), py::arg("vertex"),
-          py::arg("edge"), py::arg("block_from"), py::arg("t_static"), py::arg("h"), py::arg("avoid"),
+          py::arg("edge"), py::arg("block_from"), py::arg("t_static"), py::arg("h").none(true), py::arg("avoid"),
           py::arg("no_entry_from"));
     m.def("dist_avoiding", &dist_avoiding, py::arg("dom"), py::arg("target"), py::arg("avoid"));
+    m.def("dist_avoiding_bytes", &dist_avoiding_bytes, py::arg("dom"), py::arg("target"), py::arg("avoid"));
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
     m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),

@@ -104,8 +104,7 @@ def _native_search(nat: Any, space: AgentSpace, w: float | None, cat: Any, max_e
                    deadline: Deadline | None) -> SearchResult:
     """Run the native twin of :func:`astar` (``w=None``) or :func:`focal_astar` on the same space."""
     c = space.cons
-    args = (engine.native_domain(space.dom), space.start, space.goal, list(c.vertex), list(c.edge),
-            list(c.block_from.items()), space.goal_min_t, space.t_static)
+    args = (engine.native_domain(space.dom), space.start, space.goal, *c.lists(), space.goal_min_t, space.t_static)
     dl = -1.0 if deadline is None or deadline.seconds is None else deadline.remaining()
     ncat = _native_cat(nat, cat)
     if w is None:

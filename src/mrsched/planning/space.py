@@ -148,7 +148,7 @@ class Constraints:
     constraint: it may pass its goal earlier, but not rest there for good before then).
     """
 
-    __slots__ = ("vertex", "edge", "block_from", "min_arrival")
+    __slots__ = ("vertex", "edge", "block_from", "min_arrival", "_lists", "_times")
 
     def __init__(
         self,
@@ -161,6 +161,16 @@ class Constraints:
         self.edge = edge
         self.block_from = block_from or {}
         self.min_arrival = min_arrival
+        self._lists: tuple[list[int], list[int], list[tuple[Cell, int]]] | None = None
+        self._times: tuple[int, Cell, int, int] | None = None  # (n, goal, goal_min_t, t_static) last asked
+
+    def lists(self) -> tuple[list[int], list[int], list[tuple[Cell, int]]]:
+        """The sets as lists (vertex keys, move keys, (cell, time) pairs), as the native engine takes them; made
+        once per set (a set is never changed after it is made, and a node's sets are planned against many times)."""
+        out = self._lists
+        if out is None:
+            out = self._lists = (list(self.vertex), list(self.edge), list(self.block_from.items()))
+        return out
 
     def with_vertex(self, key: int) -> Constraints:
         return Constraints(self.vertex | {key}, self.edge, self.block_from, self.min_arrival)
@@ -197,6 +207,10 @@ class AgentSpace:
         self.goal = goal
         self.cons = cons
         n = dom.n
+        known = cons._times
+        if known is not None and known[0] == n and known[1] == goal:
+            self.goal_min_t, self.t_static = known[2], known[3]
+            return
         gmin = cons.min_arrival
         tmax = max(0, cons.min_arrival - 1)
         for key in cons.vertex:
@@ -216,6 +230,7 @@ class AgentSpace:
                 gmin = INF  # the agent may never rest at its goal: infeasible
         self.goal_min_t = gmin
         self.t_static = tmax + 1
+        cons._times = (n, goal, gmin, tmax + 1)  # the same set is searched for the same agent again and again
 
     @property
     def h(self) -> list[int]:
@@ -262,8 +277,7 @@ class AgentSpace:
         nat = engine.native()
         if nat is not None:
             c = self.cons
-            return nat.mdd(engine.native_domain(self.dom), self.start, self.goal, list(c.vertex), list(c.edge),
-                           list(c.block_from.items()), cost)
+            return nat.mdd(engine.native_domain(self.dom), self.start, self.goal, *c.lists(), cost)
         hd = self.h
         levels: list[set[Cell]] = [{self.start}]
         for t in range(1, cost + 1):
@@ -289,8 +303,7 @@ class AgentSpace:
         out = array("i")
         if nat is not None:
             c = self.cons
-            out.frombytes(nat.mdd_singles(engine.native_domain(self.dom), self.start, self.goal, list(c.vertex),
-                                          list(c.edge), list(c.block_from.items()), cost))
+            out.frombytes(nat.mdd_singles(engine.native_domain(self.dom), self.start, self.goal, *c.lists(), cost))
             return out
         levels = self.mdd(cost)
         if levels is not None:

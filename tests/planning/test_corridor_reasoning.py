@@ -111,3 +111,14 @@ def test_the_earliest_arrival_from_outside_may_dip_into_the_corridor():
     assert earliest_arrival(space, e2, cells) == INF  # the old way: never entering the corridor
     t = earliest_outside_arrival(space, e2, chain, _outside_table(dom, chain, e1, e2, e2))
     assert t < INF and t == 2 + _outside_table(dom, chain, e1, e2, e2)[e1]
+
+
+def test_the_outside_distance_tables_stay_under_their_cap(monkeypatch):
+    import mrsched.planning.reasoning as reasoning
+
+    monkeypatch.setattr(reasoning, "MAX_TABLES", 1)
+    g = Grid.from_lines(["...@@@@@@@@...", "..............", "...@@@@@@@@..."])
+    starts, goals = [g.cell(1, 0), g.cell(1, 13)], [g.cell(1, 9), g.cell(0, 0)]
+    search = CBS(Domain(g), starts, goals, deadline=Deadline(30), corridor=True)
+    assert search.solve().sum_of_costs == 33
+    assert len(search._corridor_dist) == 1

@@ -141,3 +141,16 @@ def test_a_barrier_cell_the_agent_could_reach_on_time_another_way_is_dropped():
     on_side = [(x, y) for x, y in front if x <= 2 and y >= 0]
     assert on_side and _sound_barrier(front, 2, 2, True, (2, 1), barrier) != barrier  # (2,0) is south of Rs.Y=1
     assert _sound_barrier([(2, 0)], 2, 2, True, (2, 0), barrier) == barrier
+
+
+def test_the_rectangle_memos_stay_under_their_cap(monkeypatch):
+    import mrsched.planning.rectangle as rectangle
+
+    monkeypatch.setattr(rectangle, "MAX_MEMO", 5)
+    rng = random.Random(3)
+    g = _open(10)
+    cells = list(range(g.size))
+    rng.shuffle(cells)
+    search = CBS(Domain(g), cells[:16], cells[16:32], deadline=Deadline(20), max_nodes=20_000, rectangle=True)
+    assert search.solve().status is Status.SOLVED
+    assert 0 < len(search._rectangle_memo) <= 6 and len(getattr(search, "_rectangle_fronts", {})) <= 6

@@ -36,6 +36,9 @@ from mrsched.planning.conflicts import EDGE, TARGET, VERTEX, Conflict
 from mrsched.planning.space import INF, AgentSpace, Domain
 from mrsched.types import Cell
 
+#: The static distance tables of outside arrivals a search keeps (each as long as the map; cleared when full).
+MAX_TABLES = 256
+
 
 def corridor(dom: Domain, cell: Cell) -> tuple[list[Cell], Cell, Cell] | None:
     """The corridor through ``cell``: its chain of degree-2 cells and its two endpoints (``None`` if none)."""
@@ -211,6 +214,8 @@ def _outside(search, chain: list[Cell], e1: Cell, e2: Cell, target: Cell) -> lis
     key = (target, chain[0], chain[-1])
     table = cache.get(key)
     if table is None:
+        if len(cache) >= MAX_TABLES:
+            cache.clear()  # one table per (endpoint, stretch) is a map's worth of ints: keep at most MAX_TABLES
         table = cache[key] = _outside_table(search.dom, chain, e1, e2, target)
     return table
 

@@ -52,6 +52,11 @@ MAX_FRONT = 4000
 MAX_CANDIDATES = 3
 #: Other vertex conflicts of a node tried for a better rectangle than the chosen conflict's.
 MAX_SCAN = 12
+#: The per-search memos (rectangles by conflict, paths and constraint sets; start-time fronts) are cleared beyond
+#: this many entries, so a long search's memory stays bounded.
+MAX_MEMO = 20_000
+#: Whether the scan also runs when the chosen conflict is cardinal (only a cardinal rectangle could beat it).
+SCAN_BESIDE_CARDINAL = False
 
 
 def _levels(search: Any, node: Any, i: int) -> list[set[Cell]] | None:
@@ -179,7 +184,7 @@ def rectangle_branches(search: Any, node: Any, c: Conflict) -> list[Branch] | No
     own = find_rectangle(search, node, c)
     if own is not None and own[0][0] + 0.5 > score:
         score, best = own[0][0] + 0.5, own[1]
-    if score >= 2 or not classes:
+    if score >= (2.5 if SCAN_BESIDE_CARDINAL else 2) or not classes:
         return best  # beside a cardinal conflict only its own rectangle is tried (scanning costs more than it saves)
     order = sorted((i for i, d in enumerate(node.conflicts) if d[0] == VERTEX and d is not c),
                    key=lambda i: -classes[i])[:MAX_SCAN]
@@ -219,7 +224,7 @@ def find_rectangle(search: Any, node: Any, c: Conflict) -> tuple[tuple[int, int]
             and hit[0][3] is node.cons[b]:
         return hit[1]
     found = _find(search, node, c, paths)
-    if len(memo) > 50_000:
+    if len(memo) > MAX_MEMO:
         memo.clear()
     memo[key] = ((paths[0], paths[1], node.cons[a], node.cons[b]), found)
     return found
@@ -241,7 +246,7 @@ def _find(search: Any, node: Any, c: Conflict, paths: tuple[list[Cell], list[Cel
     levels = (_levels(search, node, a), _levels(search, node, b))
     cands = [_candidates(paths[k], t, v, w, levels[k]) for k in (0, 1)]
     cache = search.__dict__.setdefault("_rectangle_fronts", {})
-    if len(cache) > 20_000:
+    if len(cache) > MAX_MEMO:
         cache.clear()
     shapes: dict[tuple, tuple[int, list[dict[int, Cell]]]] = {}
     for s1, g1 in cands[0]:

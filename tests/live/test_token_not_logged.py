@@ -47,6 +47,8 @@ def test_serve_access_log_has_no_token(tmp_path):
         assert url, "serve did not start"
         with urllib.request.urlopen(f"{url}supervisor.html?token={SECRET}", timeout=10) as r:
             assert r.status == 200
+        while not any("operator token" in x for x in seen) and time.monotonic() < deadline:
+            seen.append(proc.stdout.readline())  # the token line comes after the server is up: wait for it
         time.sleep(0.5)
     finally:
         proc.terminate()

@@ -532,10 +532,36 @@ static std::vector<Conflict> pair_conflicts(int a, const std::vector<int>& pa, i
 }
 
 // Conflicts of agent i's path with every other agent's (the list the high level keeps for a re-planned agent).
-static std::vector<Conflict> agent_conflicts(int i, const std::vector<std::vector<int>>& paths) {
+// The paths are read straight from the Python lists into one reused buffer (no per-path vectors): the high level
+// calls this once per child with every agent's path.
+static void read_path(PyObject* seq, std::vector<int>& buf) {
+    PyObject* fast = PySequence_Fast(seq, "a path must be a sequence of cells");
+    if (fast == nullptr) throw py::error_already_set();
+    Py_ssize_t len = PySequence_Fast_GET_SIZE(fast);
+    PyObject** items = PySequence_Fast_ITEMS(fast);
+    buf.resize(static_cast<size_t>(len));
+    for (Py_ssize_t k = 0; k < len; ++k) {
+        long v = PyLong_AsLong(items[k]);
+        if (v == -1 && PyErr_Occurred()) {
+            Py_DECREF(fast);
+            throw py::error_already_set();
+        }
+        buf[static_cast<size_t>(k)] = static_cast<int>(v);
+    }
+    Py_DECREF(fast);
+}
+
+static std::vector<Conflict> agent_conflicts(int i, const py::sequence& paths) {
     std::vector<Conflict> out;
-    for (size_t j = 0; j < paths.size(); ++j)
-        if (static_cast<int>(j) != i) pair_conflicts_into(i, paths[i], static_cast<int>(j), paths[j], false, out);
+    Py_ssize_t k = static_cast<Py_ssize_t>(py::len(paths));
+    std::vector<int> pi, pj;
+    read_path(paths[static_cast<size_t>(i)].ptr(), pi);
+    for (Py_ssize_t j = 0; j < k; ++j) {
+        if (j == i) continue;
+        read_path(paths[static_cast<size_t>(j)].ptr(), pj);
+        if (pi.empty() || pj.empty()) throw py::value_error("agent_conflicts: an empty path");
+        pair_conflicts_into(i, pi, static_cast<int>(j), pj, false, out);
+    }
     return out;
 }
 

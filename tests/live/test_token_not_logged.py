@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import subprocess
 import sys
+import threading
 import time
 import urllib.request
 
@@ -33,29 +34,32 @@ def test_filter_blanks_the_token_in_uvicorns_access_line():
 
 
 def test_serve_access_log_has_no_token(tmp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "mrsched", "serve", "--port", "0", "--db",
-                             str(tmp_path / "s.sqlite"), "--token", SECRET], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        url, seen = None, []
-        deadline = time.monotonic() + 30
-        while url is None and time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            seen.append(line)
-            if "pages at " in line:
-                url = line.split("pages at ", 1)[1].strip()
-        assert url, "serve did not start"
-        with urllib.request.urlopen(f"{url}supervisor.html?token={SECRET}", timeout=10) as r:
-            assert r.status == 200
-        while not any("operator token" in x for x in seen) and time.monotonic() < deadline:
-            seen.append(proc.stdout.readline())  # the token line comes after the server is up: wait for it
-        time.sleep(0.5)
-    finally:
-        proc.terminate()
-        out, err = proc.communicate(timeout=20)
+    err_path = tmp_path / "stderr.txt"
+    with err_path.open("w") as err_file:
+        proc = subprocess.Popen([sys.executable, "-m", "mrsched", "serve", "--port", "0", "--db",
+                                 str(tmp_path / "s.sqlite"), "--token", SECRET], stdout=subprocess.PIPE,
+                                stderr=err_file, text=True)
+        seen: list[str] = []  # every stdout line, read by one thread until EOF (no line lost in a buffer)
+        reader = threading.Thread(target=lambda: seen.extend(iter(proc.stdout.readline, "")), daemon=True)
+        reader.start()
+        try:
+            deadline = time.monotonic() + 60
+            while not any("operator token" in x for x in seen) and time.monotonic() < deadline:
+                time.sleep(0.05)  # the token line is the last one printed before the server is up
+            url = next((x.split("pages at ", 1)[1].strip() for x in list(seen) if "pages at " in x), None)
+            assert url, f"serve did not start: {seen}"
+            with urllib.request.urlopen(f"{url}supervisor.html?token={SECRET}", timeout=10) as r:
+                assert r.status == 200
+            while "GET /supervisor.html" not in err_path.read_text() and time.monotonic() < deadline:
+                time.sleep(0.05)  # the access-log line is written after the response
+        finally:
+            proc.terminate()
+            proc.wait(timeout=20)
+            reader.join(timeout=5)
+    err = err_path.read_text()
     assert "GET /supervisor.html?token=***" in err  # the access log did log the request ...
     assert SECRET not in err  # ... without the token
-    assert SECRET in "".join(seen) + out  # the operator is told the token on stdout, as before
+    assert SECRET in "".join(seen)  # the operator is told the token on stdout, as before
 
 
 @pytest.mark.browser

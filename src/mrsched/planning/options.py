@@ -140,9 +140,11 @@ TECHNIQUES: dict[str, tuple[str, ...]] = {
     "ecbs": ("prioritize", "bypass", "ees", "target_reasoning"),
 }
 #: What ``mrsched plan`` switches on when not told otherwise: only what the ablation showed helps
-#: (docs/planning-eecbs.md: corridor reasoning halves CBS's nodes on both benchmark maps). ``cbs:corridor=0``
-#: turns it off; the library's ``cbs()``/``solve()`` and the lifelong planners keep every new technique off.
-PLAN_DEFAULTS: dict[str, dict[str, bool]] = {"cbs": {"corridor": True}}
+#: (docs/planning-eecbs.md: corridor reasoning cuts CBS's nodes on both benchmark maps; rectangle reasoning takes
+#: the warehouse map from 8/12 to 12/12 solved in 30 s with it and costs nothing measurable on the random map).
+#: ``cbs:corridor=0`` / ``cbs:rectangle=0`` turn them off; the library's ``cbs()``/``solve()`` and the lifelong
+#: planners keep every new technique off.
+PLAN_DEFAULTS: dict[str, dict[str, bool]] = {"cbs": {"corridor": True, "rectangle": True}}
 _ON = {1: True, 0: False, "true": True, "false": False, "on": True, "off": False, "yes": True, "no": False}
 
 

@@ -16,7 +16,8 @@ from mrsched.cli import main
 @pytest.mark.parametrize("args", [
     ["--seeds", "5-2"], ["--seeds", "x"], ["--planners", "astar,nope"], ["--schedulers", "fcfs,nope"],
     ["--schedulers", "darts:bogus=1"], ["--workers", "0"], ["--tasks", "0"], ["--executor", "dask"],
-    ["--address", "127.0.0.1:6379"],
+    ["--address", "127.0.0.1:6379"], ["--planners", "cbs:replan=bogus"], ["--planners", "cbs:foo=1"],
+    ["--planners", "cbs:replan"],
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args):
     out = tmp_path / "out"
@@ -77,3 +78,14 @@ def test_discounted_darts_is_its_own_row(tmp_path):
     summary = pd.read_csv(out / "summary.csv")
     assert summary.scheduler.tolist() == ["darts", "darts:discount=0.9"]
     assert "(paper)" not in (out / "tables.md").read_text()
+
+
+def test_planner_options_are_their_own_row(tmp_path):
+    out = tmp_path / "replan"
+    rc = main(["bench", "--planners", "cbs, cbs:replan=all", "--schedulers", "fcfs", "--seeds", "0", "--tasks", "2",
+               "--workers", "1", "--out", str(out)])
+    assert rc == 0
+    summary = pd.read_csv(out / "summary.csv")
+    assert summary.planner.tolist() == ["cbs", "cbs:replan=all"]
+    assert (summary.tasks_done == 2).all()
+    assert "cbs:replan=all" in (out / "tables.md").read_text()

@@ -183,6 +183,18 @@ def parse_scheduler(text: str) -> SchedulerSpec:
     return SchedulerSpec(label=label, name=name, options=options)
 
 
+def planner_label(text: str) -> str:
+    """``"cbs"`` or ``"cbs: replan=all"`` → the planner's label in the grid (``cbs:replan=all``): its registry name
+    and its own options in the ``name:key=value`` form ``mrsched run --planner`` takes (not checked yet)."""
+    from mrsched.planning import parse_planner_spec
+
+    try:
+        name, options = parse_planner_spec(text)
+    except InputError as e:
+        raise InputError(str(e)[len(e.where or "") + 2:] if e.where else str(e), where="--planners") from None
+    return name + "".join(f":{k}={v}" for k, v in options.items())
+
+
 def default_planners() -> list[str]:
     """The paper's planners that are registered in this install (astar always; cbs, ecbs once they exist)."""
     from mrsched.planning import PLANNERS
@@ -242,14 +254,21 @@ def make_grid(
         plist = _split_names(planners) if isinstance(planners, str) else list(planners)
     if not plist:
         raise InputError("no planners given", where="--planners")
-    unknown = [p for p in plist if p not in PLANNERS]
+    plist = [planner_label(p) for p in plist]  # "cbs:replan=all": the label summary.csv and the tables use
+    unknown = [p for p in plist if p.partition(":")[0] not in PLANNERS]
     if unknown:
         raise InputError(f"unknown planner(s) {', '.join(unknown)}; registered: {', '.join(sorted(PLANNERS))}",
                          where="--planners")
     # --w goes to the planners that take it (ECBS); one that no planner of the grid takes is refused
     popts = grid_planner_options(plist, time_limit_s=time_limit_s, w=w)
-    for p in plist:
-        make_planner(p, **popts[p])
+    for p in plist:  # every planner is built once here, so a bad option is refused before any run
+        try:
+            make_planner(p, **popts[p])
+        except InputError as e:
+            if e.where and e.where != "--planner":
+                raise
+            msg = str(e)[len(e.where) + 2:] if e.where else str(e)
+            raise InputError(f"{p}: {msg}", where="--planners") from None
     slist = _split_names(schedulers) if isinstance(schedulers, str) else list(schedulers or DEFAULT_SCHEDULERS)
     if not slist:
         raise InputError("no schedulers given", where="--schedulers")

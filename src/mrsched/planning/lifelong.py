@@ -39,6 +39,9 @@ class PlanResult:
     status: Status = Status.SOLVED
     fallback: bool = False  # True when the deadline or budget forced the documented fallback
     expanded: int = 0
+    #: How many robots needed a new route in this call: a new goal, or a ``current`` path that could not be kept
+    #: (through a broken robot or a blocked cell, or no longer fitting the others). ``None``: ``len(changed)``.
+    planned: int | None = None
 
 
 class LifelongPlanner(ABC):

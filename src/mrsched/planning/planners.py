@@ -223,7 +223,8 @@ class ConflictBasedPlanner(LifelongPlanner):
             paths = dict(zip(robots, res.paths, strict=True))
             errors = validate(req.grid, req.starts, req.goals, paths, req.obstacles)
             if not errors:
-                return PlanResult(paths=paths, status=Status.SOLVED, expanded=expanded)
+                return PlanResult(paths=paths, status=Status.SOLVED, expanded=expanded,
+                                  planned=self._needed(req, dom))
             log.error("%s returned an invalid joint plan (%s); using the fallback", self.name, errors[0])
         log.info("%s: %s after %.3fs (%s); prioritized fallback", self.name, res.status.value,
                  res.runtime_s, res.reason)
@@ -236,7 +237,8 @@ class ConflictBasedPlanner(LifelongPlanner):
         status = res.status if res.status is not Status.SOLVED else Status.TIMEOUT
         if waiting:
             log.info("%s fallback: robots %s wait in place", self.name, waiting)
-        return PlanResult(paths=paths, status=status, fallback=True, expanded=expanded)
+        return PlanResult(paths=paths, status=status, fallback=True, expanded=expanded,
+                          planned=self._needed(req, dom))
 
     def _insert(self, req: PlanRequest, dom: Domain, deadline: Deadline) -> tuple[PlanResult | None, int]:
         """Incremental planning: keep the still-valid ``current`` paths, route the other robots one at a time
@@ -254,11 +256,18 @@ class ConflictBasedPlanner(LifelongPlanner):
         if errors:  # cannot happen by construction; the joint search takes over
             log.error("%s: incremental plan invalid (%s); joint search", self.name, errors[0])
             return None, spent
-        return PlanResult(paths=paths, status=Status.SOLVED, expanded=spent), spent
+        return PlanResult(paths=paths, status=Status.SOLVED, expanded=spent, planned=len(req.starts) - len(keep)), spent
+
+    @classmethod
+    def _needed(cls, req: PlanRequest, dom: Domain) -> int:
+        """For a joint plan, which re-plans every moving robot: how many needed it (a new goal, or a ``current``
+        path that no longer holds, e.g. through a broken robot or a blocked cell)."""
+        return len(req.starts) - len(cls._intact(req, dom))
 
     @staticmethod
-    def _valid_current(req: PlanRequest, dom: Domain) -> dict[int, list[Cell]]:
-        """The ``current`` paths that can be kept: still valid, mutually conflict-free, clear of new starts."""
+    def _intact(req: PlanRequest, dom: Domain) -> dict[int, list[Cell]]:
+        """The ``current`` paths of robots without a new goal that still hold on their own: from the robot's
+        cell to its goal, through free cells, one step at a time."""
         cand: dict[int, list[Cell]] = {}
         for r in sorted(req.current):
             p = req.current[r]
@@ -269,6 +278,12 @@ class ConflictBasedPlanner(LifelongPlanner):
             if any(p[t] != p[t - 1] and p[t] not in dom.neighbors[p[t - 1]] for t in range(1, len(p))):
                 continue
             cand[r] = p
+        return cand
+
+    @classmethod
+    def _valid_current(cls, req: PlanRequest, dom: Domain) -> dict[int, list[Cell]]:
+        """The ``current`` paths that can be kept: still valid, mutually conflict-free, clear of new starts."""
+        cand = cls._intact(req, dom)
         keep: dict[int, list[Cell]] = {}
         while True:
             others = {c for r, c in req.starts.items() if r not in cand}

@@ -400,12 +400,14 @@ class Simulation(Disruptions):
         c = self.count
         dt = time.perf_counter() - t0
         c.planner_time_s += dt
-        if self.plan_log is not None:  # per-call instrumentation (benchmarks/faults_walltime.py --calls)
+        # Robots that needed a new route: new goals, and (after a fault) paths the call could not keep.
+        replanned = len(changed) if res.planned is None else res.planned
+        if self.plan_log is not None:  # per-call instrumentation (Simulator.plan_log; benchmarks/faults_walltime.py)
             self.plan_log.append({"t": self.t, "trigger": self._trigger, "robots": len(moving),
-                                  "replanned": len(changed), "incremental": keep_valid, "expanded": res.expanded,
+                                  "replanned": replanned, "incremental": keep_valid, "expanded": res.expanded,
                                   "seconds": round(dt, 5), "status": res.status.value, "fallback": res.fallback})
         c.planner_calls += 1
-        c.replans += len(changed)
+        c.replans += replanned
         if res.fallback:
             c.fallbacks += 1
         c.planner_expansions += res.expanded

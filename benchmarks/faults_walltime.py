@@ -7,8 +7,10 @@ fastest time (the least disturbed by other jobs). Prints a table and the machine
 (``walltime.csv``; with ``--seeds`` other than 0-9 the files get the seed range in their names). Every planner
 call is recorded (``Simulation.plan_log``): what triggered it (goal, breakdown, repair, cells, delay, stuck,
 deadlock), how many robots, expansions, seconds; the most expensive calls go to ``calls.csv`` and the
-expansions per trigger are printed. ``--replan all`` runs cbs/ecbs with a joint search at every call also under
-faults (the behaviour before incremental re-planning), for comparison.
+expansions per trigger are printed. ``walltime.json`` (same stem) records the machine, the load average at the
+start and the end, and the arguments, so the saved CSVs say where they ran. ``--replan all`` runs cbs/ecbs
+with a joint search at every call also under faults (the behaviour before incremental re-planning), for
+comparison.
 
 Run: ``python benchmarks/faults_walltime.py [--seeds 0-9] [--scheduler darts] [--replan auto|all] [--repeat 3]
 [--out docs/results/faults]``.
@@ -18,7 +20,10 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
+import os
 import statistics
+import sys
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -27,7 +32,8 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from mrsched.machine import machine_line
+from mrsched.errors import InputError
+from mrsched.machine import machine_info, machine_line
 from mrsched.sim import SimConfig, Simulation
 from mrsched.world.builtin import load_scenario
 
@@ -35,9 +41,33 @@ FAULTS = {"execution.delay_prob": 0.1, "faults.robot_mtbf_s": 3600, "faults.robo
 PLANNERS = ("astar", "cbs", "ecbs")
 
 
-def seeds(text: str) -> list[int]:
-    lo, _, hi = text.partition("-")
-    return list(range(int(lo), int(hi or lo) + 1))
+def check_args(args: argparse.Namespace) -> list[int]:
+    """Every argument checked before anything runs (InputError naming the flag); returns the seeds."""
+    from mrsched.bench.grid import parse_seeds
+    from mrsched.scheduling import canonical_name
+
+    if args.replot is not None and not args.replot.is_file():
+        raise InputError(f"no such CSV file: {args.replot}", where="--replot")
+    if args.repeat < 1:
+        raise InputError(f"must be a positive integer, got {args.repeat}", where="--repeat")
+    if args.tasks < 1:
+        raise InputError(f"must be a positive integer, got {args.tasks}", where="--tasks")
+    try:
+        canonical_name(args.scheduler)
+    except InputError as e:
+        raise InputError(str(e), where="--scheduler") from None
+    if args.out.exists() and not args.out.is_dir():
+        raise InputError(f"{args.out} is a file, not a directory", where="--out")
+    return parse_seeds(args.seeds)
+
+
+def write_machine(path: Path, args: argparse.Namespace, load_start: tuple[float, ...]) -> None:
+    """``{stem}.json`` beside the CSVs: where and how they were measured (machine, load average, arguments)."""
+    info = {"machine": machine_line(), **machine_info(),
+            "load_average_start": [round(x, 2) for x in load_start],
+            "load_average_end": [round(x, 2) for x in os.getloadavg()],
+            "args": {k: str(v) for k, v in vars(args).items() if k != "replot"}}
+    path.write_text(json.dumps(info, indent=2) + "\n")
 
 
 def one(planner: str, scheduler: str, seed: int, faulty: bool, tasks: int, replan: str) -> tuple[dict, list[dict]]:
@@ -58,7 +88,7 @@ def one(planner: str, scheduler: str, seed: int, faulty: bool, tasks: int, repla
     return row, calls
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--scheduler", default="darts")
@@ -67,12 +97,18 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1, help="run each pair this many times; keep the fastest")
     ap.add_argument("--out", type=Path, default=Path("docs/results/faults"))
     ap.add_argument("--replot", type=Path, help="only redraw the figure of this walltime CSV")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    try:
+        seed_list = check_args(args)
+    except InputError as e:
+        print(f"faults_walltime: error: {e}", file=sys.stderr)
+        return 2
     if args.replot:
         replot(args.replot)
-        return
+        return 0
+    load_start = os.getloadavg()
     rows, calls = [], []
-    todo = [(p, s) for p in PLANNERS for s in seeds(args.seeds)]
+    todo = [(p, s) for p in PLANNERS for s in seed_list]
     with Progress(console=Console(stderr=True)) as bar:
         job = bar.add_task("runs", total=2 * len(todo) * args.repeat)
         for planner, seed in todo:
@@ -137,8 +173,10 @@ def main() -> None:
         calls_table.add_row(p, trig, str(n), str(e), f"{sec:.2f}", str(fb), str(mx))
     console.print(calls_table)
     console.print(machine_line(), highlight=False)
-
+    console.print(f"load average {os.getloadavg()[0]:.2f} (start {load_start[0]:.2f})", highlight=False)
+    write_machine(args.out / f"{stem}.json", args, load_start)
     plot(rows, args.out / f"{stem}.png")
+    return 0
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -179,4 +217,4 @@ def replot(csv_path: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

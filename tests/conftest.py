@@ -1,4 +1,4 @@
-"""Shared fixtures: paths to the public MovingAI data in ../shared (present locally and in CI)."""
+"""Shared fixtures: the public MovingAI data and the paper's figures in ../shared (present locally and in CI)."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ pytest_plugins = ["server_fixtures"]  # the live-server fixtures of tests/rosbri
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 MOVINGAI = SHARED / "data" / "movingai"
+PAPER_FACTS = SHARED / "paper" / "paper_facts.json"
 
 
 @pytest.fixture
@@ -25,3 +26,13 @@ def movingai() -> Path:
     if not MOVINGAI.is_dir():
         pytest.fail(f"MovingAI data not found at {MOVINGAI} (CI copies ../shared beside the repo)")
     return MOVINGAI
+
+
+@pytest.fixture
+def paper_facts() -> dict:
+    """The paper's figures as recorded beside the repository (to check mrsched.bench.paper_facts against)."""
+    import json
+
+    if not PAPER_FACTS.is_file():
+        pytest.fail(f"paper facts not found at {PAPER_FACTS} (CI copies ../shared beside the repo)")
+    return json.loads(PAPER_FACTS.read_text())

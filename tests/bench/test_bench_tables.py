@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -12,8 +9,6 @@ from scipy import stats
 
 from mrsched.bench import tables
 from mrsched.bench.paper_facts import PAPER_TABLES
-
-FACTS = Path(__file__).resolve().parents[3] / "shared" / "paper" / "paper_facts.json"
 
 
 def _summary(planners=("astar",), schedulers=("fcfs", "rm", "mi", "darts"), seeds=range(4)) -> pd.DataFrame:
@@ -28,12 +23,9 @@ def _summary(planners=("astar",), schedulers=("fcfs", "rm", "mi", "darts"), seed
     return pd.DataFrame(rows)
 
 
-def test_paper_figures_match_paper_facts():
-    if not FACTS.is_file():
-        pytest.skip(f"{FACTS} not present")
-    facts = json.loads(FACTS.read_text())
+def test_paper_figures_match_paper_facts(paper_facts):
     for key, table in PAPER_TABLES.items():
-        assert table == facts[key]
+        assert table == paper_facts[key]
 
 
 def test_markdown_has_all_twelve_paper_cells_even_for_planners_not_run():

@@ -1,4 +1,7 @@
-"""The paper's Tables II–IV (one run each, no interval), as the paper prints them, for comparison."""
+"""The paper's Tables II–IV (one run each, no interval), transcribed from the paper as it prints them, for comparison.
+
+The figures are the paper's (Σ completion, Σ waiting and Σ DAPI in seconds per scheduler × planner), not ours.
+"""
 
 PAPER_TABLES: dict[str, dict[str, dict[str, float]]] = {
     "table_II_completion": {

@@ -179,7 +179,7 @@ def test_native_vertex_cover_matches_the_reference(edges):
         ref = wdg.min_vertex_cover(edges)
     finally:
         engine.reset()
-    nat = engine._load()[0]
+    nat = engine.module()
     assert nat.min_vertex_cover([(a, b, w) for (a, b), w in edges.items()], wdg.EXACT_MAX) == ref
 
 

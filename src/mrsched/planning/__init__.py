@@ -60,7 +60,7 @@ def make_planner(name: str, **options: Any) -> LifelongPlanner:
     try:
         return cls(**options)
     except (TypeError, ValueError) as e:
-        raise InputError(f"bad options for planner {name!r}: {e}") from None
+        raise InputError(f"bad options for planner {name!r}: {e}", where="--planner") from None
 
 
 def register_planner(name: str, cls: type[LifelongPlanner]) -> None:

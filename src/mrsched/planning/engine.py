@@ -37,6 +37,12 @@ def available() -> bool:
     return _load()[0] is not None
 
 
+def module() -> ModuleType | None:
+    """The built native extension whatever engine is in use (``None`` if it is not built); for tests that compare a
+    native function with its pure-Python reference directly."""
+    return _load()[0]
+
+
 def native() -> ModuleType | None:
     """The native module if the native engine is in use, else ``None`` (decided on the first call)."""
     global _module, _resolved, _why_not

@@ -66,8 +66,11 @@ class Node:
 class HighLevel:
     """The shared high level; subclasses give the node order (``_search``) and the low-level call (``_plan``)."""
 
-    #: Run :meth:`Domain.precheck` first; a sub-search of an instance that already passed it (WDG's pair
-    #: searches) sets this to ``False``: its agents' starts and goals passed with everyone else's.
+    #: A search run inside another one on some of its agents (WDG's pair searches): it skips the precheck (its
+    #: agents' starts and goals passed the full instance's) and memoises repeated low-level results (``_low``,
+    #: ``_low_first``).
+    subsearch = False
+    #: Run :meth:`Domain.precheck` first (``False`` also marks a sub-search, as ``subsearch`` does).
     precheck = True
 
     def __init__(
@@ -103,6 +106,19 @@ class HighLevel:
         self._cat_table: ConflictTable | None = None  # the one conflict table, moved from node to node by diffs
         self._cat_paths: list[list[Cell]] = []  # the paths it holds now
         self._levels: dict[tuple[int, int, int], tuple[Constraints, list[set[Cell]] | None]] = {}
+        #: the reasoning modules' memos of this search, by name (each bounded by its module)
+        self.memos: dict[str, dict] = {}
+
+    def _sub(self) -> bool:
+        return self.subsearch or not self.precheck
+
+    def memo_sizes(self) -> dict[str, int]:
+        """Entries in each memo this search uses (its own and its domain's), for tests and diagnostics."""
+        out = {name: len(m) for name, m in self.memos.items()}
+        out["mdd_levels"] = len(self._levels)
+        out["domain_infeasible"] = len(self.dom.infeasible_memo)
+        out["domain_first_plans"] = len(self.dom.plan_memo)
+        return out
 
     # --- low level ------------------------------------------------------------------------------
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
@@ -140,7 +156,7 @@ class HighLevel:
     def _low(self, i: int, cons: Constraints, cat: ConflictTable) -> SearchResult:
         """Plan agent ``i`` under ``cons``; ``cat`` holds the other agents' paths (not agent ``i``'s).
 
-        A sub-search (``precheck`` off: WDG's pair searches), and a search with ``memo_infeasible`` set, remembers
+        A sub-search (``subsearch``: WDG's pair searches), and a search with ``memo_infeasible`` set, remembers
         on the domain which (start, goal, constraints) have no path: infeasibility is proved by exhausting the
         space, so it does not depend on the conflict table, and pair searches meet the same infeasible child again
         and again (random-32-32-20, 50 agents: 1133 of 1136 infeasible pair searches were repeats, three quarters
@@ -148,7 +164,7 @@ class HighLevel:
         """
         space = self._space(i, cons)
         key = None
-        if self.memo_infeasible or not self.precheck:
+        if self.memo_infeasible or self._sub():
             c = space.cons
             key = (space.start, space.goal, c.vertex, c.edge, frozenset(c.block_from.items()), c.min_arrival)
             if key in self.dom.infeasible_memo:
@@ -268,7 +284,7 @@ class HighLevel:
     # --- main loop ------------------------------------------------------------------------------
     def solve(self) -> MAPFResult:
         t0 = time.perf_counter()
-        reason = self.dom.precheck(self.starts, self.goals) if self.precheck else None
+        reason = None if self._sub() else self.dom.precheck(self.starts, self.goals)
         if reason is not None:
             return self._result(Status.INFEASIBLE, None, 0.0, t0, reason)
         try:
@@ -289,7 +305,7 @@ class HighLevel:
         # plan agents one by one, each avoiding the already-planned ones when it is free to (CAT)
         cat = conflict_table(self.dom.n)
         for i in range(self.k):
-            res = self._low_first(EMPTY, cat) if i == 0 and not self.precheck else self._low(i, EMPTY, cat)
+            res = self._low_first(EMPTY, cat) if i == 0 and self._sub() else self._low(i, EMPTY, cat)
             if res.path is None:
                 if res.status.limited:
                     raise _Stop(res.status)

@@ -201,15 +201,28 @@ def command_msg(cmd: Mapping[str, Any]) -> JsonDict:
     return out
 
 
+#: How many of the latest log entries (overrides, commands, hand assignments, faults) a state message carries. The
+#: messages go out at every tick, so the whole history would grow through a long session; the totals say how many
+#: there are, and the saved run (overrides.json, commands.json, faults.json) holds them all.
+LOG_TAIL = 50
+
+
+def _tail(log: Sequence[Mapping[str, Any]], n: int = LOG_TAIL) -> Sequence[Mapping[str, Any]]:
+    return log[-n:] if len(log) > n else log
+
+
 def overrides_msg(t: float, applied: Sequence[Mapping[str, Any]], commands: Sequence[Mapping[str, Any]],
                   assigned: Sequence[Mapping[str, Any]], held: Sequence[int],
                   allocation: Mapping[str, Any]) -> JsonDict:
-    """``overrides`` (mrsched_msgs/OverrideLog): overrides applied, commands, hand assignments, held tasks."""
+    """``overrides`` (mrsched_msgs/OverrideLog): the latest overrides applied, commands and hand assignments
+    (:data:`LOG_TAIL` of each, with their totals), the held tasks and the allocation override's state."""
     hand = sorted((int(k), int(r)) for k, r in allocation.get("assigned", {}).items())
-    return {"t": t, "applied": [applied_msg(e) for e in applied], "commands": [command_msg(c) for c in commands],
-            "assigned": [assignment_msg(e) for e in assigned], "held": [int(k) for k in held],
+    return {"t": t, "applied": [applied_msg(e) for e in _tail(applied)],
+            "commands": [command_msg(c) for c in _tail(commands)],
+            "assigned": [assignment_msg(e) for e in _tail(assigned)], "held": [int(k) for k in held],
             "allocation": {"hold_s": float(allocation.get("hold_s") or 0.0),
-                           "tasks": [k for k, _ in hand], "robots": [r for _, r in hand]}}
+                           "tasks": [k for k, _ in hand], "robots": [r for _, r in hand]},
+            "applied_total": len(applied), "commands_total": len(commands), "assigned_total": len(assigned)}
 
 
 def fault_event_msg(e: Mapping[str, Any]) -> JsonDict:
@@ -222,12 +235,14 @@ def fault_event_msg(e: Mapping[str, Any]) -> JsonDict:
 
 
 def faults_msg(grid: Grid, view: SimView, log: Sequence[Mapping[str, Any]]) -> JsonDict:
-    """``faults`` (mrsched_msgs/FaultState): broken and slow robots, closed drop points, blocked cells, the log."""
+    """``faults`` (mrsched_msgs/FaultState): broken and slow robots, closed drop points, blocked cells, and the
+    latest :data:`LOG_TAIL` faults of the log with its total."""
     return {
         "t": float(view.t),
         "broken": [rv.id for rv in view.robots if rv.broken],
         "slow": [{"robot": rv.id, "every": rv.slow_every} for rv in view.robots if rv.slow_every > 1],
         "closed_drops": [dv.id for dv in view.drops if dv.down],
         "blocked_cells": cells_xy(grid, view.blocked_cells),
-        "log": [fault_event_msg(e) for e in log],
+        "log": [fault_event_msg(e) for e in _tail(log)],
+        "log_total": len(log),
     }

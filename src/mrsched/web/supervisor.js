@@ -215,7 +215,7 @@ function refreshMoveTask() {
 function onFaults(f) {
   S.faults = f;
   $("fault-summary").textContent = `${f.broken.length} broken · ${f.closed_drops.length} drop points closed · ` +
-    `${f.blocked_cells.length} cells blocked`;
+    `${f.blocked_cells.length} cells blocked · ${f.log_total} in the log`;
   const items = f.log.slice(-15).reverse().map((e) => el("li", { class: e.end_s === null ? "open" : "" },
     `t=${e.t_s}${e.end_s === null ? "–" : `–${e.end_s}`} ${e.kind} ${e.target}` +
     (e.cells ? ` (${e.cells.length} cells)` : "") + ` · ${e.source}${e.who ? " " + e.who : ""}`));
@@ -395,6 +395,9 @@ function onOverrides(o) {
     `t=${e.t} ${e.who}: task ${e.task} → M${e.robot + 1}`,
     e.overrode ? ` (allocator chose M${e.base_robot + 1})` : " (same as the allocator)"));
   $("override-log").replaceChildren(...assigned, ...items);
+  // the message carries the latest entries only; the totals count them all (the saved run lists every one)
+  $("override-summary").textContent = `${o.applied_total} applied · ${o.assigned_total} assigned · ` +
+    `${o.commands_total} commands`;
   const held = o.held || [];  // tasks held for the operator: click one to fill the task field
   $("held-tasks").replaceChildren(...(held.length ? ["held: "] : []),
     ...held.map((k) => el("a", { href: "#", "data-task": k }, `${k} `)));

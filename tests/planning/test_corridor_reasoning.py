@@ -71,7 +71,7 @@ def test_a_goal_inside_a_corridor_is_split_on_once():
     g = Grid.from_lines(["...@@@@@@@@...", "..............", "...@@@@@@@@..."])
     starts, goals = [g.cell(1, 0), g.cell(1, 13)], [g.cell(1, 9), g.cell(0, 0)]
     search = CBS(Domain(g), starts, goals, deadline=Deadline(30), corridor=True)
-    root = search._root()
+    root = search.root()
     branches = corridor_branches(search, root, root.conflicts[0])
     assert branches is not None  # the stretch to cross ends at agent 0's goal and at the corridor's west end
     assert {(i, kind, cell) for i, kind, cell, _ in branches} == {(0, "r", goals[0]), (1, "r", g.cell(1, 2))}
@@ -87,7 +87,7 @@ def test_corridor_target_split_delays_the_agent_resting_in_the_corridor():
     g = Grid.from_lines(["...@@@@@@...", "............"])
     starts, goals = [g.cell(1, 4), g.cell(1, 0)], [g.cell(1, 5), g.cell(1, 11)]
     search = CBS(Domain(g), starts, goals, deadline=Deadline(30), corridor=True)
-    root = search._root()
+    root = search.root()
     target = next(c for c in root.conflicts if c[1] == 0 or c[2] == 0)
     branches = corridor_branches(search, root, target)
     assert branches is not None
@@ -121,4 +121,4 @@ def test_the_outside_distance_tables_stay_under_their_cap(monkeypatch):
     starts, goals = [g.cell(1, 0), g.cell(1, 13)], [g.cell(1, 9), g.cell(0, 0)]
     search = CBS(Domain(g), starts, goals, deadline=Deadline(30), corridor=True)
     assert search.solve().sum_of_costs == 33
-    assert len(search._corridor_dist) == 1
+    assert search.memo_sizes()["corridor_dist"] == 1

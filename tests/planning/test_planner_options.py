@@ -41,3 +41,12 @@ def test_a_grid_gives_an_option_to_the_planners_that_take_it():
                     "ecbs": {"time_limit_s": 5.0, "w": 1.3}}
     with pytest.raises(InputError, match="--w: applies to none of the planners astar, cbs"):
         grid_planner_options(["astar", "cbs"], w=1.3)
+
+
+def test_a_key_given_twice_in_a_planner_spec_is_refused():
+    from mrsched.planning import parse_planner_spec
+
+    with pytest.raises(InputError, match="'corridor' given twice") as e:
+        parse_planner_spec("cbs:corridor=1:corridor=0")
+    assert e.value.where == "--planner"
+    assert parse_planner_spec("cbs:corridor=1:rectangle=0") == ("cbs", {"corridor": 1, "rectangle": 0})

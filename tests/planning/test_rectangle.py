@@ -114,7 +114,7 @@ def test_barriers_lie_on_the_far_column_and_row_at_their_on_time_times():
     xy = lambda x, y: g.cell(y, x)  # noqa: E731
     starts, goals = [xy(0, 1), xy(1, 0)], [xy(6, 5), xy(5, 6)]
     search = CBS(Domain(g), starts, goals, deadline=Deadline(30), rectangle=True)
-    root = search._root()
+    root = search.root()
     c = next(c for c in root.conflicts if c[0] == VERTEX)
     branches = rectangle_branches(search, root, c)
     assert branches is not None
@@ -153,4 +153,12 @@ def test_the_rectangle_memos_stay_under_their_cap(monkeypatch):
     rng.shuffle(cells)
     search = CBS(Domain(g), cells[:16], cells[16:32], deadline=Deadline(20), max_nodes=20_000, rectangle=True)
     assert search.solve().status is Status.SOLVED
-    assert 0 < len(search._rectangle_memo) <= 6 and len(getattr(search, "_rectangle_fronts", {})) <= 6
+    assert 0 < search.memo_sizes()["rectangle"] <= 6
+    # the fronts memo fills on crossing agents (4 fronts uncapped): with a cap of 1 it is cleared and stays small
+    monkeypatch.setattr(rectangle, "MAX_MEMO", 1)
+    g = _open(8)
+    xy = lambda x, y: g.cell(y, x)  # noqa: E731
+    starts, goals = [xy(0, 1), xy(1, 0), xy(0, 3), xy(3, 0)], [xy(6, 5), xy(5, 6), xy(7, 6), xy(6, 7)]
+    search = CBS(Domain(g), starts, goals, deadline=Deadline(20), rectangle=True)
+    assert search.solve().status is Status.SOLVED
+    assert 0 < search.memo_sizes()["rectangle_fronts"] <= 2

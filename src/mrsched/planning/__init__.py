@@ -25,6 +25,8 @@ def parse_planner_spec(text: str) -> tuple[str, dict[str, Any]]:
         key, eq, value = opt.partition("=")
         if not eq or not key.strip() or not value.strip():
             raise InputError(f"bad planner option {opt!r} in {text!r}; use name:key=value", where="--planner")
+        if key.strip() in options:
+            raise InputError(f"planner option {key.strip()!r} given twice in {text!r}", where="--planner")
         value = value.strip()
         for conv in (int, float):
             try:

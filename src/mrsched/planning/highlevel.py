@@ -296,6 +296,11 @@ class HighLevel:
         except _Stop as stop:
             return self._result(stop.status, None, self._lb_on_stop, t0, f"limit reached ({stop.status.value})")
 
+    def root(self) -> Node:
+        """The root node (every agent planned alone against the ones before it, its conflicts found), as the
+        search starts from; for tests and tools that look at a node's conflicts."""
+        return self._root()
+
     def _root(self) -> Node:
         root = Node()
         root.paths = [[] for _ in range(self.k)]

@@ -169,8 +169,8 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
 def _native_arrival(nat, space: AgentSpace, target: Cell, h: list[int] | None, avoid: list[Cell],  # type: ignore[no-untyped-def]
                     no_entry_from: list[Cell]) -> int:
     c = space.cons
-    return nat.first_arrival(engine.native_domain(space.dom), space.start, target, list(c.vertex), list(c.edge),
-                             list(c.block_from.items()), space.t_static, h, avoid, no_entry_from)
+    return nat.first_arrival(engine.native_domain(space.dom), space.start, target, *c.lists(), space.t_static, h,
+                             avoid, no_entry_from)
 
 
 def _outside_table(dom: Domain, chain: list[Cell], e1: Cell, e2: Cell, target: Cell) -> list[int]:
@@ -210,7 +210,7 @@ def corridor_branches(search, node, c: Conflict) -> list[tuple[int, str, int, in
 
 
 def _outside(search, chain: list[Cell], e1: Cell, e2: Cell, target: Cell) -> list[int]:  # type: ignore[no-untyped-def]
-    cache = search.__dict__.setdefault("_corridor_dist", {})  # static tables of outside arrivals, per search
+    cache = search.memos.setdefault("corridor_dist", {})  # static tables of outside arrivals, per search
     key = (target, chain[0], chain[-1])
     table = cache.get(key)
     if table is None:

@@ -217,7 +217,7 @@ def find_rectangle(search: Any, node: Any, c: Conflict) -> tuple[tuple[int, int]
     if kind != VERTEX or t == 0:
         return None
     paths = (node.paths[a], node.paths[b])
-    memo = search.__dict__.setdefault("_rectangle_memo", {})
+    memo = search.memos.setdefault("rectangle", {})
     key = (c, id(paths[0]), id(paths[1]), id(node.cons[a]), id(node.cons[b]))
     hit = memo.get(key)
     if hit is not None and hit[0][0] is paths[0] and hit[0][1] is paths[1] and hit[0][2] is node.cons[a] \
@@ -245,7 +245,7 @@ def _find(search: Any, node: Any, c: Conflict, paths: tuple[list[Cell], list[Cel
     agents = (a, b)
     levels = (_levels(search, node, a), _levels(search, node, b))
     cands = [_candidates(paths[k], t, v, w, levels[k]) for k in (0, 1)]
-    cache = search.__dict__.setdefault("_rectangle_fronts", {})
+    cache = search.memos.setdefault("rectangle_fronts", {})
     if len(cache) > MAX_MEMO:
         cache.clear()
     shapes: dict[tuple, tuple[int, list[dict[int, Cell]]]] = {}

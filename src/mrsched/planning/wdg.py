@@ -90,7 +90,7 @@ class PairCBS(CBS):
     """CBS on two agents whose constraints start from ``base`` (a node's sets), with the CG heuristic, no WDG, and
     the owner's corridor and rectangle reasoning."""
 
-    precheck = False  # the pair's starts and goals passed the full instance's precheck
+    subsearch = True  # no precheck (the pair passed the full instance's), low-level memos on
 
     def __init__(self, dom: Domain, starts: list[Cell], goals: list[Cell], base: list[Constraints],
                  **options: Any) -> None:

@@ -102,27 +102,7 @@ def earliest_arrival(space: AgentSpace, target: Cell, avoid: frozenset[Cell] = f
         return _native_arrival(nat, space, target, h, list(avoid), [])
     if h is None:
         h = space.dom.dist(target) if not avoid else _dist_avoiding(space.dom, target, avoid)
-    if h[start] >= INF:
-        return INF
-    n = space.dom.n
-    ts = space.t_static
-    heap = [(h[start], 0, start)]
-    closed: set[int] = set()
-    succ = space.successors
-    while heap:
-        _f, t, c = heappop(heap)
-        if c == target:
-            return t
-        key = (t if t < ts else ts) * n + c
-        if key in closed:
-            continue
-        closed.add(key)
-        t1 = t + 1
-        for v in succ(c, t1):
-            hv = h[v]
-            if hv < INF and v not in avoid:
-                heappush(heap, (t1 + hv, t1, v))
-    return INF
+    return _first_arrival(space, target, h, avoid, frozenset())
 
 
 def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell], h: list[int]) -> int:
@@ -139,9 +119,16 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
     nat = engine.native()
     if nat is not None:
         return _native_arrival(nat, space, target, h, [], list(chain))
+    return _first_arrival(space, target, h, frozenset(), frozenset(chain))
+
+
+def _first_arrival(space: AgentSpace, target: Cell, h: list[int], avoid: frozenset[Cell],
+                   no_entry_from: frozenset[Cell]) -> int:
+    """The pure-Python reference of the native ``first_arrival``: space-time A* to ``target`` with heuristic ``h``,
+    never entering ``avoid`` and never stepping onto ``target`` from a cell of ``no_entry_from``; INF if none."""
+    start = space.start
     if h[start] >= INF:
         return INF
-    inside = frozenset(chain)
     n = space.dom.n
     ts = space.t_static
     heap = [(h[start], 0, start)]
@@ -156,9 +143,9 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
             continue
         closed.add(key)
         t1 = t + 1
-        from_inside = c in inside
+        guarded = c in no_entry_from
         for v in succ(c, t1):
-            if v == target and from_inside:
+            if (guarded and v == target) or v in avoid:
                 continue
             hv = h[v]
             if hv < INF:

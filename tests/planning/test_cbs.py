@@ -59,6 +59,22 @@ def joint_optimum(grid: Grid, starts: list[int], goals: list[int], limit: int = 
     return None
 
 
+def check_cbs_against_oracle(grid: Grid, starts: list[int], goals: list[int], **options) -> None:
+    """CBS with ``options`` proves what the exhaustive oracle proves: no plan when none exists, else a valid plan
+    of the optimal sum of costs (a dense instance past the node budget says nothing and passes)."""
+    opt = joint_optimum(grid, starts, goals)
+    res = cbs(Domain(grid), starts, goals, deadline=Deadline(30), max_nodes=2_000 if opt is None else 20_000,
+              **options)
+    if opt is None:
+        assert res.status is not Status.SOLVED
+        return
+    if res.status is Status.NODE_BUDGET:
+        return
+    assert res.status is Status.SOLVED, res.reason
+    assert validate(grid, starts, goals, res.paths) == []
+    assert res.sum_of_costs == opt
+
+
 def _rows(g: Grid) -> list[str]:
     return ["".join("." if g.free[r * g.width + c] else "@" for c in range(g.width)) for r in range(g.height)]
 

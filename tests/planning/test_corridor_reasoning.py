@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_cbs import joint_optimum
+from test_cbs import check_cbs_against_oracle, joint_optimum
 
 from mrsched.planning.cbs import CBS, cbs
 from mrsched.planning.conflicts import validate
@@ -50,17 +50,7 @@ def corridor_instances(draw):
 def test_corridor_reasoning_with_goals_in_corridors_matches_exhaustive_search(inst, rect):
     g, starts, goals = inst
     assume(len(set(goals)) == len(goals))
-    opt = joint_optimum(g, starts, goals)
-    res = cbs(Domain(g), starts, goals, deadline=Deadline(30), max_nodes=2_000 if opt is None else 20_000,
-              corridor=True, rectangle=rect)
-    if opt is None:
-        assert res.status is not Status.SOLVED
-        return
-    if res.status is Status.NODE_BUDGET:  # a dense instance past the budget says nothing about optimality
-        return
-    assert res.status is Status.SOLVED, res.reason
-    assert validate(g, starts, goals, res.paths) == []
-    assert res.sum_of_costs == opt
+    check_cbs_against_oracle(g, starts, goals, corridor=True, rectangle=rect)
 
 
 ROOMS = ["...@@@@@@...", "............", "...@@@@@@..."]  # two rooms joined by a corridor of 6 cells

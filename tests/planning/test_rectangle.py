@@ -7,7 +7,7 @@ import random
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_cbs import joint_optimum, tiny_instances
+from test_cbs import check_cbs_against_oracle, joint_optimum, tiny_instances
 
 from mrsched.planning.cbs import CBS, cbs
 from mrsched.planning.conflicts import VERTEX, validate
@@ -46,17 +46,7 @@ def crossing_instances(draw):
 
 
 def _check(inst, opts):
-    g, starts, goals = inst
-    opt = joint_optimum(g, starts, goals)
-    res = cbs(Domain(g), starts, goals, deadline=Deadline(30), max_nodes=2_000 if opt is None else 20_000, **opts)
-    if opt is None:
-        assert res.status is not Status.SOLVED
-        return
-    if res.status is Status.NODE_BUDGET:  # a dense instance past the budget says nothing about optimality
-        return
-    assert res.status is Status.SOLVED, res.reason
-    assert validate(g, starts, goals, res.paths) == []
-    assert res.sum_of_costs == opt
+    check_cbs_against_oracle(*inst, **opts)
 
 
 @pytest.mark.parametrize("opts", OPTIONS, ids=lambda o: ",".join(f"{k}={int(v)}" for k, v in o.items()))

@@ -1,4 +1,5 @@
-"""Fixtures of the human-on-the-loop suite: a live study server on a free port, and tool discovery."""
+"""Fixtures of the human-on-the-loop suite: a live study server or a served live run on a free port, and tool
+discovery."""
 
 from __future__ import annotations
 
@@ -7,10 +8,34 @@ from types import SimpleNamespace
 
 import pytest
 
-from mrsched.rosbridge.server import ServerThread
+from mrsched.live.app import LiveRun
+from mrsched.rosbridge.auth import TokenGuard
+from mrsched.rosbridge.hub import Hub
+from mrsched.rosbridge.server import ServerThread, create_app
+from mrsched.sim import SimConfig
 from mrsched.study.config import StudyConfig
 from mrsched.study.server import build_study_server
 from servertools import TOKEN, LogCapture, RawClient
+
+
+@pytest.fixture
+def live_run(tmp_path):
+    """Factory: a LiveRun (operator token ``TOKEN``, saved under tmp_path/run<n>) on a served hub, stopped at
+    teardown; returns (run, server thread)."""
+    made = []
+
+    def make(cfg: SimConfig, **kw):
+        hub = Hub()
+        kw.setdefault("run_out", tmp_path / f"run{len(made)}")
+        run = LiveRun(hub, cfg, TokenGuard(TOKEN), **kw)
+        srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
+        made.append((srv, run))
+        return run, srv
+
+    yield make
+    for srv, run in made:
+        run.stop()
+        srv.stop()
 
 
 @pytest.fixture

@@ -17,35 +17,14 @@ from mrsched.live.app import STATE_TOPICS, LiveRun, check_speed, host_live_run
 from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
 from mrsched.rosbridge.hub import Hub, encode
-from mrsched.rosbridge.server import ServerThread, create_app
 from mrsched.sim import SimConfig, Simulation, tasks_csv, write_run
 from mrsched.sim.metrics import TASK_COLUMNS
-
-TOKEN = "supervisor-test-token"
-
-
-@pytest.fixture
-def live(tmp_path):
-    """Factory: a LiveRun on a served hub (stopped at teardown)."""
-    made = []
-
-    def make(cfg: SimConfig, **kw):
-        hub = Hub()
-        kw.setdefault("run_out", tmp_path / f"run{len(made)}")
-        run = LiveRun(hub, cfg, TokenGuard(TOKEN), **kw)
-        srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
-        made.append((srv, run))
-        return run, srv
-
-    yield make
-    for srv, run in made:
-        run.stop()
-        srv.stop()
+from servertools import TOKEN
 
 
-def test_roslibpy_sees_poses_at_the_published_rate_and_overrides_need_the_token(live):
+def test_roslibpy_sees_poses_at_the_published_rate_and_overrides_need_the_token(live_run):
     import roslibpy
-    run, srv = live(SimConfig(scheduler="darts", tasks=30, seed=1), speed=20, rate_hz=10)
+    run, srv = live_run(SimConfig(scheduler="darts", tasks=30, seed=1), speed=20, rate_hz=10)
     ros = roslibpy.Ros(host=srv.host, port=srv.port)
     ros.run(timeout=10)
     try:
@@ -100,9 +79,9 @@ def test_roslibpy_sees_poses_at_the_published_rate_and_overrides_need_the_token(
         ros.close()
 
 
-def test_live_run_at_100x_with_overrides_feeds_the_bench_tables(live):
+def test_live_run_at_100x_with_overrides_feeds_the_bench_tables(live_run):
     from mrsched.bench import report, tables
-    run, srv = live(SimConfig(scheduler="darts", tasks=10, seed=1), speed=100)
+    run, srv = live_run(SimConfig(scheduler="darts", tasks=10, seed=1), speed=100)
     with RosbridgeClient(srv.url) as c:
         # Pin a group-5 robot at D1 and give D2 an order for the next two services.
         c.call("/mrsched/override/pin", {"token": TOKEN, "drop": 0, "robot": 19, "who": "t"})
@@ -143,9 +122,9 @@ def test_live_run_at_100x_with_overrides_feeds_the_bench_tables(live):
     assert "darts+human" in tables.markdown(res.summary, with_paper=False)
 
 
-def test_live_and_unpaced_runs_with_the_same_seed_agree(live, tmp_path):
+def test_live_and_unpaced_runs_with_the_same_seed_agree(live_run, tmp_path):
     cfg = SimConfig(scheduler="darts", tasks=10, seed=3)
-    run, _srv = live(cfg, speed=100, paused=True)
+    run, _srv = live_run(cfg, speed=100, paused=True)
     time.sleep(0.2)
     assert run.sim.t == 0  # started paused
     run.resume()

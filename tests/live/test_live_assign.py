@@ -20,8 +20,7 @@ from mrsched.sim import SimConfig, Simulation, tasks_csv
 from mrsched.sim.replay import replay, run_with_commands
 from mrsched.tasks.override import OverrideAllocator, assign_task
 from mrsched.world.builtin import load_scenario
-
-TOKEN = "assign-test-token"
+from servertools import TOKEN
 
 
 def _supervised(cfg: SimConfig) -> Simulation:
@@ -88,25 +87,8 @@ def test_held_and_queued_tasks_are_assigned_by_hand_logged_and_replayed():
     assert tasks_csv(run_with_commands(again, commands).records) == tasks_csv(res.records)
 
 
-@pytest.fixture
-def served(tmp_path):
-    made = []
-
-    def make(cfg, **kw):
-        hub = Hub()
-        run = LiveRun(hub, cfg, TokenGuard(TOKEN), run_out=tmp_path / "run", **kw)
-        srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
-        made.append((srv, run))
-        return run, srv
-
-    yield make
-    for srv, run in made:
-        run.stop()
-        srv.stop()
-
-
-def test_assign_over_rosbridge_is_saved_and_replays_byte_identical(served):
-    run, srv = served(SimConfig(scheduler="darts", tasks=20, seed=1), speed=50, paused=True)
+def test_assign_over_rosbridge_is_saved_and_replays_byte_identical(live_run):
+    run, srv = live_run(SimConfig(scheduler="darts", tasks=20, seed=1), speed=50, paused=True)
     sim = run.sim
     with RosbridgeClient(srv.url) as c:
         with pytest.raises(RosbridgeError, match="token"):

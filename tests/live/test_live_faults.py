@@ -8,36 +8,14 @@ import time
 
 import pytest
 
-from mrsched.live.app import LiveRun
-from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.client import RosbridgeClient, RosbridgeError
-from mrsched.rosbridge.hub import Hub
-from mrsched.rosbridge.server import ServerThread, create_app
 from mrsched.sim import SimConfig, tasks_csv
 from mrsched.sim.replay import replay
-
-TOKEN = "fault-test-token"
-
-
-@pytest.fixture
-def served(tmp_path):
-    made = []
-
-    def make(cfg, **kw):
-        hub = Hub()
-        run = LiveRun(hub, cfg, TokenGuard(TOKEN), run_out=tmp_path / "run", **kw)
-        srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
-        made.append((srv, run))
-        return run, srv
-
-    yield make
-    for srv, run in made:
-        run.stop()
-        srv.stop()
+from servertools import TOKEN
 
 
-def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(served):
-    run, srv = served(SimConfig(scheduler="darts", tasks=30, seed=1), speed=50, paused=True)
+def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(live_run):
+    run, srv = live_run(SimConfig(scheduler="darts", tasks=30, seed=1), speed=50, paused=True)
     with RosbridgeClient(srv.url) as c:
         with pytest.raises(RosbridgeError, match="token"):
             c.call("/mrsched/fault/break_robot", {"robot": 3})

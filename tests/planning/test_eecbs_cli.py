@@ -29,15 +29,17 @@ def test_plan_with_techniques_solves_and_validates(spec, movingai):
         k: int(v) for k, v in (kv.split("=") for kv in spec.split(":")[1:])})}
 
 
-def test_plan_switches_on_corridor_and_rectangle_reasoning_for_cbs_unless_told_not_to(movingai):
+def test_plan_switches_on_its_default_techniques_for_cbs_unless_told_not_to(movingai):
     mp, sc = movingai / "random-32-32-20.map", movingai / "random-32-32-20-random-1.scen"
-    for spec, on in (("cbs", {"corridor": True, "rectangle": True}),
-                     ("cbs:corridor=0", {"corridor": False, "rectangle": True}),
-                     ("cbs:rectangle=0", {"corridor": True, "rectangle": False})):
+    on = {"corridor": True, "rectangle": True, "disjoint": True, "target_first": True, "target_claim": True}
+    assert PLAN_DEFAULTS["cbs"] == on
+    for spec, want in (("cbs", on), ("cbs:corridor=0", {**on, "corridor": False}),
+                       ("cbs:rectangle=0:disjoint=0", {**on, "rectangle": False, "disjoint": False}),
+                       ("cbs:target_first=0:target_claim=0", {**on, "target_first": False, "target_claim": False})):
         p = mrsched("plan", "--map", str(mp), "--scen", str(sc), "--agents", "8", "--planner", spec, "--json")
         assert p.returncode == 0, p.stderr
         doc = json.loads(p.stdout)
-        assert doc["techniques"] == on and doc["valid"] is True
+        assert doc["techniques"] == want and doc["valid"] is True
 
 
 @pytest.mark.parametrize("spec,message", [

@@ -12,13 +12,14 @@ The parts shared with ECBS (nodes, splitting, limits) are in :mod:`mrsched.plann
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from heapq import heappop, heappush
 from typing import Any
 
 from mrsched.planning.conflicts import EDGE, TARGET, Conflict
 from mrsched.planning.highlevel import HighLevel, MAPFResult, Node
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, astar
-from mrsched.planning.space import INF, AgentSpace, Domain
+from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
 from mrsched.types import Cell, Deadline, Status
 
 #: A node's ``h`` when WDG finds a pair of its agents with no joint plan (see :data:`mrsched.planning.wdg.DEAD`).
@@ -48,6 +49,9 @@ class CBS(HighLevel):
         wdg_nodes: int = 100,
         corridor: bool = False,
         rectangle: bool = False,
+        disjoint: bool = False,
+        target_first: bool = False,
+        target_claim: bool = False,
         max_memory_mb: float = 1536.0,
     ) -> None:
         super().__init__(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
@@ -57,7 +61,11 @@ class CBS(HighLevel):
         self.heuristic = heuristic
         self.corridor = corridor
         self.rectangle = rectangle
-        self.memo_infeasible = bool(wdg or corridor or rectangle)
+        self.disjoint = disjoint
+        self.target_first = target_first
+        self.target_claim = target_claim
+        self._by_dist: dict[int, tuple[list[int], list[Cell]]] = {}  # disjoint splitting: cells by distance
+        self.memo_infeasible = bool(wdg or corridor or rectangle or disjoint)
         self.wdg = None
         if wdg:
             from mrsched.planning.wdg import PairWeights
@@ -127,6 +135,100 @@ class CBS(HighLevel):
 
         return rectangle_branches(self, node, c)
 
+    def _split(self, node: Node, c: Conflict, cat: ConflictTable) -> list[Node | None]:
+        """The children of ``node`` for conflict ``c``: one if a positive constraint or a claim settles it, else
+        corridor or rectangle reasoning's two, else target claims', disjoint splitting's or the plain split's."""
+        if node.pos is not None or node.claims is not None:
+            settled = self._settled(node, c)
+            if settled is not None:
+                return [] if settled[0] < 0 else [self._child(node, settled, cat)]
+        branches = ((self.corridor and self._corridor_branches(node, c))
+                    or (self.rectangle and self._rectangle_branches(node, c)))
+        if branches:
+            return [self._child(node, br, cat) for br in branches]
+        if c[0] == TARGET and self.target_claim and self.target_reasoning:
+            return self._target_children(node, c, cat)
+        if self.disjoint and c[0] != TARGET:
+            return self._disjoint_children(node, c, cat)
+        return [self._child(node, br, cat) for br in self._branches(c)]
+
+    def _settled(self, node: Node, c: Conflict) -> tuple[int, str, Any, int] | None:
+        """The one branch of conflict ``c`` that the node's positive constraints or claims leave (``(-1, ...)``:
+        none, the node has no solution), or ``None`` if they say nothing about ``c``."""
+        kind, a, b, t, u, _v = c
+        if kind == TARGET:
+            claims = node.claims
+            tc = claims.get(u, INF) if claims is not None else INF
+            return (b, "b", u, tc) if tc <= t else None
+        pos = node.pos
+        if pos is None:
+            return None
+        fa = all(x in pos[a] for x in self._must(c, True))
+        fb = all(x in pos[b] for x in self._must(c, False))
+        if not (fa or fb):
+            return None
+        if fa and fb:
+            return (-1, "", 0, 0)
+        br = self._branches(c)
+        return br[1] if fa else br[0]
+
+    def _target_children(self, node: Node, c: Conflict, cat: ConflictTable) -> list[Node | None]:
+        """Target reasoning with claims (as CBSH2-RTC's length constraints): agent ``a`` rests at its goal ``u``
+        since ``t`` or earlier and ``b`` is there at ``t``. Either ``a`` arrives after ``t``, or ``a`` is done by
+        ``t`` and then no other agent may be at ``u`` from ``t`` on: the second child claims ``u`` from ``t``, so a
+        later target conflict there with any agent has one child (:meth:`_settled`: that agent keeps off ``u`` from
+        ``t``)."""
+        t, u = c[3], c[4]
+        claims = node.claims
+        first, second = (self._child(node, br, cat) for br in self._branches(c))
+        if second is not None:
+            second.claims = {**claims, u: t} if claims is not None else {u: t}
+        return [first, second]
+
+    # --- disjoint splitting ---------------------------------------------------------------------
+    @staticmethod
+    def _must(c: Conflict, a_side: bool) -> tuple[tuple[int, Cell], ...]:
+        """The positive constraints ``(t, cell)`` that put one side of vertex or edge conflict ``c`` where it is (an
+        edge: its two ends)."""
+        kind, _a, _b, t, u, v = c
+        if kind != EDGE:
+            return ((t, u),)
+        return ((t - 1, u), (t, v)) if a_side else ((t - 1, v), (t, u))
+
+    def _disjoint_children(self, node: Node, c: Conflict, cat: ConflictTable) -> list[Node | None]:
+        """Disjoint splitting (Li, Harabor, Stuckey, Ma & Koenig, ICAPS 2019) of a vertex or edge conflict:
+        agent ``p`` keeps out of the conflict, or ``p`` must be there and the other agent keeps out. The two
+        children share no solution, so no plan is searched twice. A positive constraint is held as the negative
+        constraints it implies on ``p`` (every other cell ``p`` could reach by then, at that time), so the low
+        level, MDDs and reasoning need nothing new; ``node.pos`` keeps it to settle later conflicts at once
+        (:meth:`_settled`)."""
+        br = self._branches(c)
+        p = c[1]  # the positive goes to the first agent (either is sound; choosing by cardinality measured no better)
+        first = self._child(node, br[0], cat)
+        second = self._child(node, br[1], cat)
+        if second is not None:
+            must = self._must(c, True)
+            cons = second.cons[p]
+            keys = frozenset().union(*(self._positive_keys(p, t, u) for t, u in must))
+            second.cons[p] = Constraints(cons.vertex | keys, cons.edge, cons.block_from, cons.min_arrival)
+            pos = list(node.pos) if node.pos is not None else [frozenset()] * self.k
+            pos[p] = pos[p].union(must)
+            second.pos = pos
+            second.mdds[p] = None  # p's MDD narrows to the paths through the positive constraint
+        return [first, second]
+
+    def _positive_keys(self, i: int, t: int, u: Cell) -> frozenset[int]:
+        """The vertex keys of every cell except ``u`` that agent ``i`` could be at at time ``t`` ("``i`` is at ``u``
+        at ``t``" as negative constraints)."""
+        by = self._by_dist.get(i)
+        if by is None:
+            d = self.dom.dist(self.starts[i])
+            cells = sorted((c for c in range(self.dom.n) if d[c] < INF), key=d.__getitem__)
+            by = self._by_dist[i] = ([d[c] for c in cells], cells)
+        dists, cells = by
+        base = t * self.dom.n
+        return frozenset(base + c for c in cells[:bisect_right(dists, t)] if c != u)
+
     def _wdg_h(self, node: Node, classes: list[int]) -> int:
         from mrsched.planning.wdg import wdg_h
 
@@ -139,8 +241,16 @@ class CBS(HighLevel):
         assert node.classes is not None
         best = None
         best_key = None
+        pos, claims = node.pos, node.claims
+        first = self.target_first
         for c, cl in zip(node.conflicts, node.classes, strict=True):
-            key = (-cl, c[3], c[0] != TARGET)
+            kind = c[0]
+            if kind == TARGET:
+                if claims is not None and claims.get(c[4], INF) <= c[3]:
+                    return c  # a claim settles it: one child, no branching
+            elif pos is not None and self._settled(node, c) is not None:
+                return c  # a positive constraint settles it: one child (or none)
+            key = (-cl, kind != TARGET, c[3]) if first else (-cl, c[3], kind != TARGET)
             if best_key is None or key < best_key:
                 best, best_key = c, key
         assert best is not None
@@ -176,9 +286,7 @@ class CBS(HighLevel):
             cat = self._cat(node.paths)
             for _ in range(64):  # bypass loop: adopt a child's path while it keeps the cost and helps
                 c = self._choose(node)
-                branches = ((self.corridor and self._corridor_branches(node, c))
-                            or (self.rectangle and self._rectangle_branches(node, c)) or self._branches(c))
-                children = [self._child(node, br, cat) for br in branches]
+                children = self._split(node, c, cat)
                 assert node.classes is not None
                 if not self.bypass or node.classes[node.conflicts.index(c)] == 2:
                     break

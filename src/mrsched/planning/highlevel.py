@@ -47,7 +47,7 @@ class MAPFResult:
 class Node:
     """A high-level node: one path and one constraint set per agent, plus its conflicts."""
 
-    __slots__ = ("paths", "cons", "lbs", "conflicts", "cost", "lb", "h", "mdds", "id", "classes")
+    __slots__ = ("paths", "cons", "lbs", "conflicts", "cost", "lb", "h", "mdds", "id", "classes", "pos", "claims")
 
     def __init__(self) -> None:
         self.paths: list[list[Cell]] = []
@@ -61,6 +61,10 @@ class Node:
         self.mdds: list[array | None] = []
         self.id = 0
         self.classes: list[int] | None = None
+        #: per agent, its positive constraints ``(t, cell)`` (disjoint splitting); ``None`` while there are none
+        self.pos: list[frozenset[tuple[int, Cell]]] | None = None
+        #: target claims: goal cell -> the time from which only its own agent may be there (``None``: none)
+        self.claims: dict[Cell, int] | None = None
 
 
 class HighLevel:
@@ -276,6 +280,8 @@ class HighLevel:
         child.conflicts.extend(self._agent_conflicts(i, child.paths))
         child.mdds = list(node.mdds)
         child.mdds[i] = None
+        child.pos = node.pos
+        child.claims = node.claims
         self._ids += 1
         child.id = self._ids
         self.generated += 1

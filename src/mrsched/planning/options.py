@@ -136,15 +136,18 @@ def check_options(planner: str, options: dict[str, Any]) -> dict[str, Any]:
 #: The high-level techniques of the one-shot searches (docs/planning-eecbs.md), each switched on (1) or off (0)
 #: in the ``name:key=value`` form, e.g. ``mrsched plan --planner cbs:wdg=1`` or ``ecbs:ees=1:bypass=1``.
 TECHNIQUES: dict[str, tuple[str, ...]] = {
-    "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg", "corridor", "rectangle"),
+    "cbs": ("prioritize", "bypass", "heuristic", "target_reasoning", "wdg", "corridor", "rectangle", "disjoint",
+            "target_first", "target_claim"),
     "ecbs": ("prioritize", "bypass", "ees", "target_reasoning"),
 }
 #: What ``mrsched plan`` switches on when not told otherwise: only what the ablation showed helps
 #: (docs/planning-eecbs.md: corridor reasoning cuts CBS's nodes on both benchmark maps; rectangle reasoning takes
-#: the warehouse map from 8/12 to 12/12 solved in 30 s with it and costs nothing measurable on the random map).
-#: ``cbs:corridor=0`` / ``cbs:rectangle=0`` turn them off; the library's ``cbs()``/``solve()`` and the lifelong
-#: planners keep every new technique off.
-PLAN_DEFAULTS: dict[str, dict[str, bool]] = {"cbs": {"corridor": True, "rectangle": True}}
+#: the warehouse map from 8/12 to 12/12 solved in 30 s with it; target conflicts first, target claims and disjoint
+#: splitting solve random-32-32-20 scenario 1 with 50 agents, 21 of the 24 benchmark instances).
+#: ``cbs:corridor=0`` etc. turn them off; the library's ``cbs()``/``solve()`` and the lifelong planners keep every
+#: new technique off.
+PLAN_DEFAULTS: dict[str, dict[str, bool]] = {"cbs": {"corridor": True, "rectangle": True, "disjoint": True,
+                                                     "target_first": True, "target_claim": True}}
 _ON = {1: True, 0: False, "true": True, "false": False, "on": True, "off": False, "yes": True, "no": False}
 
 

@@ -55,8 +55,11 @@ MAX_SCAN = 12
 #: The per-search memos (rectangles by conflict, paths and constraint sets; start-time fronts) are cleared beyond
 #: this many entries, so a long search's memory stays bounded.
 MAX_MEMO = 20_000
-#: Whether the scan also runs when the chosen conflict is cardinal (only a cardinal rectangle could beat it).
-SCAN_BESIDE_CARDINAL = False
+#: The scan runs only when the chosen conflict's class is below this: 1, beside a non-cardinal conflict only.
+#: (Scanning beside a semi-cardinal one too, 2, cost more than it saved: CBS with corridor, rectangle and target
+#: claims took 14.9 s instead of 1.4 s on warehouse-10-20-10-2-1 scenario 2 with 100 agents, 48.6 s instead of
+#: 27 s on random-32-32-20 scenario 1 with 50; scanning beside cardinal ones as well had not helped the latter.)
+SCAN_BELOW = 1
 
 
 def _levels(search: Any, node: Any, i: int) -> list[set[Cell]] | None:
@@ -174,9 +177,9 @@ def rectangle_branches(search: Any, node: Any, c: Conflict) -> list[Branch] | No
 
     A rectangle scores its class (2, 1, 0, see the module docstring) plus one half, an ordinary conflict its class:
     so a rectangle wins ties, and a cardinal rectangle wins over a cardinal conflict. ``c``'s own rectangle is
-    tried first; if ``c`` is not cardinal, the node's other vertex conflicts are tried too (up to :data:`MAX_SCAN`,
-    most cardinal first), because a rectangle is seldom cardinal as a vertex conflict and so is seldom the one
-    chosen. ``None``: split ``c`` as usual.
+    tried first; if ``c`` is non-cardinal (:data:`SCAN_BELOW`), the node's other vertex conflicts are tried too
+    (up to :data:`MAX_SCAN`, most cardinal first), because a rectangle is seldom cardinal as a vertex conflict and
+    so is seldom the one chosen. ``None``: split ``c`` as usual.
     """
     classes = node.classes
     score = classes[node.conflicts.index(c)] if classes else 0
@@ -184,8 +187,8 @@ def rectangle_branches(search: Any, node: Any, c: Conflict) -> list[Branch] | No
     own = find_rectangle(search, node, c)
     if own is not None and own[0][0] + 0.5 > score:
         score, best = own[0][0] + 0.5, own[1]
-    if score >= (2.5 if SCAN_BESIDE_CARDINAL else 2) or not classes:
-        return best  # beside a cardinal conflict only its own rectangle is tried (scanning costs more than it saves)
+    if score >= SCAN_BELOW or not classes:
+        return best  # beside a cardinal or semi-cardinal conflict only its own rectangle is tried (SCAN_BELOW)
     order = sorted((i for i, d in enumerate(node.conflicts) if d[0] == VERTEX and d is not c),
                    key=lambda i: -classes[i])[:MAX_SCAN]
     for i in order:

@@ -173,18 +173,40 @@ class Constraints:
         return out
 
     def with_vertex(self, key: int) -> Constraints:
-        return Constraints(self.vertex | {key}, self.edge, self.block_from, self.min_arrival)
+        out = Constraints(self.vertex | {key}, self.edge, self.block_from, self.min_arrival)
+        k = self._times
+        if k is not None:  # the child's times follow from the parent's and the one new constraint
+            n, goal, gmin, ts = k
+            t, c = divmod(key, n)
+            out._times = (n, goal, t + 1 if c == goal and t + 1 > gmin else gmin, t + 1 if t + 1 > ts else ts)
+        return out
 
     def with_edge(self, key: int) -> Constraints:
-        return Constraints(self.vertex, self.edge | {key}, self.block_from, self.min_arrival)
+        out = Constraints(self.vertex, self.edge | {key}, self.block_from, self.min_arrival)
+        k = self._times
+        if k is not None:
+            n, goal, gmin, ts = k
+            t = key // n // n
+            out._times = (n, goal, gmin, t + 1 if t + 1 > ts else ts)
+        return out
 
     def with_block(self, cell: Cell, t: int) -> Constraints:
         bf = dict(self.block_from)
         bf[cell] = min(t, bf.get(cell, INF))
-        return Constraints(self.vertex, self.edge, bf, self.min_arrival)
+        out = Constraints(self.vertex, self.edge, bf, self.min_arrival)
+        k = self._times
+        if k is not None and cell not in self.block_from:  # (a lowered block time: recomputed when asked)
+            n, goal, gmin, ts = k
+            out._times = (n, goal, INF if cell == goal else gmin, t + 1 if t + 1 > ts else ts)
+        return out
 
     def with_min_arrival(self, t: int) -> Constraints:
-        return Constraints(self.vertex, self.edge, self.block_from, max(t, self.min_arrival))
+        out = Constraints(self.vertex, self.edge, self.block_from, max(t, self.min_arrival))
+        k = self._times
+        if k is not None:
+            n, goal, gmin, ts = k
+            out._times = (n, goal, max(gmin, t), max(ts, t))
+        return out
 
 
 EMPTY = Constraints()

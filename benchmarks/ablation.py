@@ -1,6 +1,7 @@
 """Ablation of the EECBS high-level techniques: each one on and off, on public MovingAI instances (issue #15).
 
-CBS (optimal) with WDG, corridor and rectangle reasoning on their own and together, and ECBS(w) with each of
+CBS (optimal) with WDG, corridor and rectangle reasoning on their own and together (and with target conflicts
+first, target claims and disjoint splitting on top), and ECBS(w) with each of
 conflict prioritisation, bypass and explicit estimation search on its own and all together, on random-32-32-20
 (30-60 agents) and warehouse-10-20-10-2-1 (40-100 agents), scenarios 1-2 by default (``--scens 1,2,3`` for
 three). Per configuration: instances solved within the time limit, median runtime (an unsolved run counts as
@@ -49,6 +50,15 @@ CONFIGS: list[tuple[str, str, dict[str, bool]]] = [
     ("cbs", "CBS + rectangle", {"rectangle": True}),
     ("cbs", "CBS + corridor + rectangle", {"corridor": True, "rectangle": True}),
     ("cbs", "CBS + WDG + corridor + rectangle", {"wdg": True, "corridor": True, "rectangle": True}),
+    ("cbs", "CBS + corridor + rectangle + target first", {"corridor": True, "rectangle": True, "target_first": True}),
+    ("cbs", "CBS + corridor + rectangle + target first + claims",
+     {"corridor": True, "rectangle": True, "target_first": True, "target_claim": True}),
+    ("cbs", "CBS + corridor + rectangle + disjoint", {"corridor": True, "rectangle": True, "disjoint": True}),
+    ("cbs", "CBS + corridor + rectangle + target first + claims + disjoint (mrsched plan)",
+     {"corridor": True, "rectangle": True, "target_first": True, "target_claim": True, "disjoint": True}),
+    ("cbs", "CBS + WDG + corridor + rectangle + target first + claims + disjoint",
+     {"wdg": True, "corridor": True, "rectangle": True, "target_first": True, "target_claim": True,
+      "disjoint": True}),
     ("ecbs", "ECBS", {}),
     ("ecbs", "ECBS + prioritize", {"prioritize": True}),
     ("ecbs", "ECBS + bypass", {"bypass": True}),

@@ -17,6 +17,7 @@ from test_cbs import tiny_instances
 from mrsched.planning import engine
 from mrsched.planning.cbs import ConflictSearch, cbs, ecbs
 from mrsched.planning.lowlevel import ConflictTable, astar, focal_astar
+from mrsched.planning.options import PLAN_DEFAULTS
 from mrsched.planning.space import AgentSpace, Constraints, Domain
 from mrsched.world.grid import Grid
 
@@ -117,6 +118,23 @@ def test_cbs_and_ecbs_are_identical_on_tiny_instances(inst, prio, target):
         return out
 
     py, nat = both(run)
+    assert py == nat
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(tiny_instances())
+def test_cbs_with_the_plan_defaults_is_identical_on_tiny_instances(inst):
+    g, starts, goals = inst
+    py, nat = both(lambda: _key(cbs(Domain(g), starts, goals, max_nodes=2_000, **PLAN_DEFAULTS["cbs"])))
+    assert py == nat
+
+
+def test_cbs_with_the_plan_defaults_is_identical_on_a_movingai_instance(mapf_instance):
+    grid, entries = mapf_instance("random-32-32-20", 2, 40)
+    starts, goals = [e.start for e in entries], [e.goal for e in entries]
+    py, nat = both(lambda: _key(cbs(Domain(grid), starts, goals, max_nodes=20_000, **PLAN_DEFAULTS["cbs"])))
+    assert py[0].value == "solved"
     assert py == nat
 
 

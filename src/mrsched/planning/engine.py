@@ -91,6 +91,6 @@ def native_domain(dom: Any) -> Any:
         free = [bool(f) for f in dom.grid.free]
         for c in dom.obstacles:
             free[c] = False
-        nd = _module.NativeDomain([list(m) for m in dom.moves], free)
+        nd = _module.NativeDomain(dom.moves, free)  # (tuples convert as lists do)
         dom._native = nd
     return nd

@@ -30,12 +30,15 @@ class _DomainCache:
     def __init__(self, size: int = 4) -> None:
         self._cache: OrderedDict[tuple[int, frozenset[int]], Domain] = OrderedDict()
         self._size = size
+        self._base: Domain | None = None  # the grid without obstacles, which a new obstacle set's domain patches
 
     def get(self, grid: Grid, obstacles: frozenset[int]) -> Domain:
         key = (id(grid), obstacles)
         dom = self._cache.get(key)
         if dom is None or dom.grid is not grid:
-            dom = Domain(grid, obstacles)
+            if self._base is None or self._base.grid is not grid:
+                self._base = Domain(grid)
+            dom = Domain(grid, obstacles, base=self._base)
             self._cache[key] = dom
             if len(self._cache) > self._size:
                 self._cache.popitem(last=False)

@@ -30,18 +30,29 @@ class Domain:
     __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist", "_native", "plan_memo",
                  "infeasible_memo")
 
-    def __init__(self, grid: Grid, obstacles: Iterable[Cell] = ()) -> None:
+    def __init__(self, grid: Grid, obstacles: Iterable[Cell] = (), base: Domain | None = None) -> None:
+        """``base``: a domain of the same grid without obstacles, whose tables are copied and patched only next to
+        the obstacles (the lifelong planners make one domain per set of stationary robots, call after call)."""
         self.grid = grid
         self.n = grid.size
         self.width = grid.width
         self.obstacles = frozenset(obstacles)
         obs = self.obstacles
-        if obs:
-            self.neighbors = [tuple(v for v in nb if v not in obs) for nb in grid.neighbors]
+        if obs and base is not None and base.grid is grid and not base.obstacles:
+            gnb = grid.neighbors
+            self.neighbors = list(gnb)
+            self.moves = list(base.moves)
+            for c in {v for o in obs for v in gnb[o]}:  # only a cell next to an obstacle loses a neighbour
+                nb = tuple(v for v in gnb[c] if v not in obs)
+                self.neighbors[c] = nb
+                self.moves[c] = (*nb, c)
         else:
-            self.neighbors = grid.neighbors
-        #: ``moves[c]``: the cells an agent at ``c`` may be at one step later (its free neighbours, then ``c``).
-        self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
+            if obs:
+                self.neighbors = [tuple(v for v in nb if v not in obs) for nb in grid.neighbors]
+            else:
+                self.neighbors = grid.neighbors
+            #: ``moves[c]``: the cells an agent at ``c`` may be at one step later (its free neighbours, then ``c``).
+            self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
         self._dist: dict[Cell, list[int]] = {}
         self._native = None  # the native engine's twin (engine.native_domain), built on first use
         #: plans memoised by the high level (HighLevel._low_first), bounded there
@@ -111,15 +122,20 @@ class Domain:
             comp_of[s] = s
             stack = [s]
             is_path = True
-            while stack:
+            while stack and is_path:
                 c = stack.pop()
                 if len(nb[c]) > 2:
-                    is_path = False
+                    is_path = False  # a junction: not a corridor, stop here (the cells seen so far stay marked)
+                    break
                 for v in nb[c]:
-                    if v not in comp_of:
+                    k = comp_of.get(v)
+                    if k is None:
                         comp_of[v] = s
                         cells.append(v)
                         stack.append(v)
+                    elif k != s:  # marked by a search that stopped at a junction of this same component
+                        is_path = False
+                        break
             if not is_path:
                 continue
             ends = [c for c in cells if len(nb[c]) <= 1]

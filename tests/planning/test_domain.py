@@ -30,7 +30,8 @@ def test_a_domain_patched_from_the_obstacle_free_one_equals_a_fresh_one(g, data)
 
 
 def _whole_components(dom: Domain, starts: list[int], goals: list[int]) -> str | None:
-    """The reference: search each start's whole component, then check the order in the simple paths."""
+    """The reference: search each start's whole component, then check the order in the simple paths (positions
+    taken from the distance to one end, not by walking the path as the precheck does)."""
     nb = dom.neighbors
     comp_of: dict[int, int] = {}
     for s in starts:
@@ -47,12 +48,7 @@ def _whole_components(dom: Domain, starts: list[int], goals: list[int]) -> str |
         ends = [c for c in cells if len(nb[c]) <= 1]
         if any(len(nb[c]) > 2 for c in cells) or not ends:
             continue
-        order: dict[int, int] = {}
-        prev, cur = -1, ends[0]
-        while cur >= 0:
-            order[cur] = len(order)
-            nxt = [v for v in nb[cur] if v != prev]
-            prev, cur = cur, (nxt[0] if nxt else -1)
+        order = dom.dist(ends[0])  # along a simple path, the distance from one end is the position on it
         members = [i for i, c in enumerate(starts) if comp_of.get(c) == s]
         if sorted(members, key=lambda i: order[starts[i]]) != sorted(members, key=lambda i: order[goals[i]]):
             return f"agents {sorted(members, key=lambda i: order[starts[i]])} are in a corridor"

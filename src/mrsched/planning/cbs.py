@@ -5,7 +5,8 @@ with the ICBS improvements of Boyarski et al. 2015 (conflict prioritisation card
 non-cardinal via MDDs, and bypassing), the CG heuristic of Felner et al. 2018 (here the size of a maximal
 matching of the cardinal conflict graph, a lower bound on its minimum vertex cover, made consistent by
 pathmax) and target reasoning of Li et al. 2021 (symmetry reasoning: a target conflict branches on the
-finished agent's arrival time, the other branch bars the target cell for ever from that time).
+finished agent's arrival time, the other branch bars the target cell for ever from that time); as options,
+CBSH2-RTC's target-first conflict order and target claims, and disjoint splitting (Li et al. 2019).
 The parts shared with ECBS (nodes, splitting, limits) are in :mod:`mrsched.planning.highlevel`; ECBS is in
 :mod:`mrsched.planning.ecbs`.
 """
@@ -29,8 +30,9 @@ DEAD = INF
 class CBS(HighLevel):
     """Optimal CBS; ``prioritize``, ``bypass``, ``heuristic``, ``target_reasoning`` and ``wdg`` switch the
     improvements (``wdg``, the WDG heuristic of :mod:`mrsched.planning.wdg`, ``corridor``, corridor reasoning
-    of :mod:`mrsched.planning.reasoning`, and ``rectangle``, rectangle reasoning of
-    :mod:`mrsched.planning.rectangle`, are off unless asked for)."""
+    of :mod:`mrsched.planning.reasoning`, ``rectangle``, rectangle reasoning of :mod:`mrsched.planning.rectangle`,
+    ``target_first`` (target conflicts split first), ``target_claim`` (target reasoning with claims) and
+    ``disjoint`` (disjoint splitting) are off unless asked for)."""
 
     def __init__(
         self,

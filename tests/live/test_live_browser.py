@@ -87,7 +87,8 @@ def test_page_shows_moving_robots_and_pin_takes_effect_and_is_saved(browser, tmp
         page.wait_for_function(
             f"document.querySelector(\"[data-testid='drop-{j}-pending']\").textContent.includes('pin M{pinned + 1}')",
             timeout=5_000)
-        assert "pin: ok" in page.text_content("#cmd-msg") or "override/pin: ok" in page.text_content("#cmd-msg")
+        # the reply line can reach the page after the state that shows the pin ("override/pin: ok" holds "pin: ok")
+        page.wait_for_function("document.getElementById('cmd-msg').textContent.includes('pin: ok')", timeout=5_000)
         other = (j + 1) % 3  # and a priority order at another drop point, typed into the page
         page.fill(f"[data-testid='drop-{other}-order']", "5,1")
         page.fill(f"[data-testid='drop-{other}-order-k']", "2")

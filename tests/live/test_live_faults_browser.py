@@ -64,7 +64,7 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
         page.wait_for_function(f"window.supervisor.faults.broken.includes({robot})", timeout=5_000)
         page.wait_for_function(f"window.supervisor.robots[{robot}].broken && "
                                f"window.supervisor.robots[{robot}].queue.length === 0", timeout=5_000)
-        assert "fault/break_robot: ok" in page.text_content("#cmd-msg")
+        _wait_reply(page, "fault/break_robot: ok")
         assert f"robot M{robot + 1}" in page.text_content("#fault-log")
         for k in tasks:  # re-auctioned, to a working robot of the same group
             owner = page.evaluate(f"window.supervisor.robots.find(r => r.queue.includes({k}) || r.task === {k}).id")
@@ -82,7 +82,7 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
         page.click("#move-task-btn")
         page.wait_for_function(f"window.supervisor.robots[{dst}].queue.includes({moved}) && "
                                f"!window.supervisor.robots[{src}].queue.includes({moved})", timeout=5_000)
-        assert "fault/move_task: ok" in page.text_content("#cmd-msg")
+        _wait_reply(page, "fault/move_task: ok")
 
         # Block two cells of the aisle x = 12 by dragging over the map, then see them drawn and known to the run.
         cell = page.evaluate("document.getElementById('map').width") / run.sim.grid.width
@@ -127,3 +127,8 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
     assert (mv["task"], mv["robot"], mv["from"]) == (moved, dst, src)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["robot_faults"] == 1 and summary["reallocations"] >= len(tasks) and summary["tasks_lost"] == 0
+
+
+def _wait_reply(page, text: str) -> None:
+    """Wait for the command's reply line: it can reach the page after the state that shows the command's effect."""
+    page.wait_for_function(f"document.getElementById('cmd-msg').textContent.includes({text!r})", timeout=5_000)

@@ -4,10 +4,10 @@ Data flows one way each step: new tasks → auction → robot state updates → 
 → move execution → invariant check. Robots keep their state in flat per-robot lists (ints for cells) so the
 step loop stays lean; per-task timestamps go into ``TaskRecord``s.
 
-About 600 lines, kept in one module on purpose: the step's phases share those per-robot lists, and splitting them
-across modules would pass a dozen lists around. What faults do lives apart (``sim/disruption.py``), as do the move rule
-(``sim/moves.py``), robust execution (``sim/adg.py``), the fault book (``sim/faults.py``) and the read model
-(``sim/view.py``).
+Over 600 lines, and kept in one module on purpose: the step's phases share those per-robot lists, and splitting
+them across modules would pass a dozen lists around. What faults do lives apart (``sim/disruption.py``), as do the
+move rule (``sim/moves.py``), robust execution (``sim/adg.py``), the fault book (``sim/faults.py``) and the read
+model (``sim/view.py``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""Shared fixtures: the public MovingAI data and the paper's figures in ../shared (present locally and in CI)."""
+"""Shared fixtures: the public MovingAI maps the tests use and the paper's figures, shipped in tests/data.
+
+The maps and scenario files are copies of the public MovingAI MAPF benchmarks (https://movingai.com/benchmarks/mapf.html);
+the suite needs nothing outside the repository.
+"""
 
 from __future__ import annotations
 
@@ -16,23 +20,23 @@ settings.load_profile("repeatable")
 pytest_plugins = ["server_fixtures"]  # the live-server fixtures of tests/rosbridge, study and live
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
-MOVINGAI = SHARED / "data" / "movingai"
-PAPER_FACTS = SHARED / "paper" / "paper_facts.json"
+DATA = REPO / "tests" / "data"
+MOVINGAI = DATA / "movingai"
+PAPER_FACTS = DATA / "paper_facts.json"
 
 
 @pytest.fixture
 def movingai() -> Path:
     if not MOVINGAI.is_dir():
-        pytest.fail(f"MovingAI data not found at {MOVINGAI} (CI copies ../shared beside the repo)")
+        pytest.fail(f"MovingAI test maps not found at {MOVINGAI} (they ship with the repository)")
     return MOVINGAI
 
 
 @pytest.fixture
 def paper_facts() -> dict:
-    """The paper's figures as recorded beside the repository (to check mrsched.bench.paper_facts against)."""
+    """The paper's figures as recorded in tests/data (to check mrsched.bench.paper_facts against)."""
     import json
 
     if not PAPER_FACTS.is_file():
-        pytest.fail(f"paper facts not found at {PAPER_FACTS} (CI copies ../shared beside the repo)")
+        pytest.fail(f"paper facts not found at {PAPER_FACTS} (they ship with the repository)")
     return json.loads(PAPER_FACTS.read_text())

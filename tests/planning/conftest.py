@@ -1,4 +1,4 @@
-"""Fixtures: every planning test runs on both engines (native and pure Python); MovingAI instances from ../shared.
+"""Fixtures: every planning test runs on both engines (native and pure Python); MovingAI instances from tests/data.
 
 The native engine must be built (``pip install -e .`` builds it); with ``MRSCHED_PURE_PYTHON=1`` only the
 pure-Python engine is tested. A module that compares the two engines itself sets ``COMPARES_ENGINES = True``

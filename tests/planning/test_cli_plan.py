@@ -12,7 +12,7 @@ import pytest
 from mrsched.planning.conflicts import validate
 from mrsched.world.movingai import read_map, read_scen
 
-DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "movingai"
+DATA = Path(__file__).resolve().parents[1] / "data" / "movingai"
 
 MAP = DATA / "random-32-32-20.map"
 SCEN = DATA / "random-32-32-20-random-1.scen"

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Test set-up for the human-on-the-loop suite (tests/rosbridge, tests/study, tests/live): Debian chromium for the browser test and the
-# npm packages (roslib, ws, @foxglove/rosmsg) of the Node rosbridge client tests, roslibpy's upstream test suite. Idempotent: re-running changes nothing.
+# npm packages (roslib, ws, @foxglove/rosmsg) of the Node rosbridge client tests, axe-core (the browser tests'
+# accessibility check), roslibpy's upstream test suite. Idempotent: re-running changes nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -43,5 +44,6 @@ else
   npm install --no-audit --no-fund
 fi
 node -e 'Promise.all([import("roslib"), import("@foxglove/rosmsg"), import("ws")]).then(() => console.log("setup-tests: roslib, @foxglove/rosmsg, ws importable"))'
+test -f node_modules/axe-core/axe.min.js && echo "setup-tests: axe-core $(node -p 'require("axe-core/package.json").version') present"
 # a marker the test suite reads: the set-up ran, so missing tools are failures, not skips
 touch node_modules/.mrsched-setup-done

@@ -27,6 +27,31 @@ function el(tag, attrs = {}, ...kids) {
 const fmt = (x, d = 1) => (x === null || x === undefined ? "–" : Number(x).toFixed(d));
 const gname = (g) => (S.map && S.map.groups[g] ? S.map.groups[g].name : `Ψ${g + 1}`);
 
+// ---------------------------------------------------------------- updating the page in place
+// The state topics arrive ~10 times a second. The page never rebuilds what it shows: it keeps one element per
+// thing (a drop point, a waiting robot, a log entry), keyed by what it stands for, and changes only the text or
+// attribute that changed, so a click in progress, the keyboard focus, a hover or an open menu survive the updates.
+function setText(e, text) { const s = String(text); if (e.textContent !== s) e.textContent = s; }
+function setAttr(e, k, v) { const s = String(v); if (e.getAttribute(k) !== s) e.setAttribute(k, s); }
+function setClass(e, c) { if (e.className !== c) e.className = c; }
+// The children of `box` become one element per item, in order: kept by key(item), made by make(item) when new,
+// brought up to date by update(el, item); the rest are removed. An element already in its place is never moved.
+function keyed(box, items, key, make, update) {
+  const old = new Map();
+  for (const c of box.children) old.set(c.dataset.key, c);
+  const want = items.map((it) => {
+    const k = String(key(it));
+    let e = old.get(k);
+    if (e) old.delete(k);
+    else { e = make(it); e.dataset.key = k; }
+    update(e, it);
+    return e;
+  });
+  for (const e of old.values()) e.remove();
+  want.forEach((e, i) => { if (box.children[i] !== e) box.insertBefore(e, box.children[i] || null); });
+}
+const onSubmit = (form, fn) => form.addEventListener("submit", (ev) => { ev.preventDefault(); fn(); });
+
 // ---------------------------------------------------------------- commands
 function say(text, ok = true) {
   const m = $("cmd-msg");
@@ -34,11 +59,12 @@ function say(text, ok = true) {
   m.className = ok ? "msg ok" : "msg err";
 }
 
+// A reply that says nothing changed (`changed: false`, with its `note`) is shown as such, not as "ok".
 async function command(name, args = {}) {
   const token = $("token").value;
   try {
     const res = await S.ros.call(`${P}/${name}`, { ...args, token, who: $("who").value || "operator" });
-    say(`${name}: ok`);
+    say(res && res.changed === false ? `${name}: no change${res.note ? ` (${res.note})` : ""}` : `${name}: ok`);
     return res;
   } catch (e) {
     say(`${name}: ${e.message}`, false);
@@ -171,19 +197,34 @@ function legendItems() {
     text));
 }
 
+// The map's cell size: as large as fits beside the tools and the right column (wide screens, where the page does
+// not scroll), or the window's width (narrow ones); 8–32 px a cell.
+function fitMap() {
+  const m = S.map;
+  if (!m) return;
+  const wide = innerWidth >= 1000;
+  const top = $("left").getBoundingClientRect().top + (wide ? 0 : scrollY);
+  const availW = wide ? innerWidth - $("tools").offsetWidth - 330 - 56 : innerWidth - 24;
+  const availH = wide ? innerHeight - top - 12 : Math.max(300, innerHeight * 0.8);
+  const c = Math.max(8, Math.min(32, Math.floor(Math.min(availW / m.width, availH / m.height))));
+  if (c === cell && $("map").width === m.width * c) return;
+  cell = c;
+  $("map").width = m.width * cell;
+  $("map").height = m.height * cell;
+}
+window.addEventListener("resize", fitMap);
+
 function onMap(m) {
   S.map = m;
-  const cv = $("map");
-  cell = Math.max(8, Math.floor(Math.min(780 / m.width, 840 / m.height)));
-  cv.width = m.width * cell;
-  cv.height = m.height * cell;
+  fitMap();
   const lg = $("legend");
   lg.replaceChildren(...m.groups.map((g) => el("span", { class: "chip" },
     el("i", { style: `background:${colour(g.id)}` }), `${g.name}: ${g.robots.map((r) => "M" + (r + 1)).join(" ")}`)),
     ...legendItems());
   $("run-info").textContent = `${m.scenario} · ${m.tasks} tasks`;
-  $("fault-robot").replaceChildren(...m.robots.map((r) => el("option", { value: r.id }, `${r.name} (${gname(r.group)})`)));
-  $("fault-drop").replaceChildren(...m.drops.map((d) => el("option", { value: d.id }, d.name)));
+  keyed($("fault-robot"), m.robots, (r) => r.id, (r) => el("option", { value: r.id }),
+    (o, r) => setText(o, `${r.name} (${gname(r.group)})`));
+  keyed($("fault-drop"), m.drops, (d) => d.id, (d) => el("option", { value: d.id }), (o, d) => setText(o, d.name));
 }
 
 function onRobots(msg) {
@@ -199,27 +240,33 @@ function onRobots(msg) {
 }
 
 // ---------------------------------------------------------------- faults (operator)
+// The queued tasks and, for the chosen one, the other robots of its group; the options are kept, so an open menu
+// and the choice survive the updates.
 function refreshMoveTask() {
-  const sel = $("move-task"), keep = sel.value;
-  const opts = [];
-  for (const r of S.robots) for (const k of r.queue || []) opts.push(el("option", { value: k }, `task ${k} (M${r.id + 1})`));
-  sel.replaceChildren(...opts);
-  if ([...sel.options].some((o) => o.value === keep)) sel.value = keep;
+  const sel = $("move-task");
+  const queued = [];
+  for (const r of S.robots) for (const k of r.queue || []) queued.push([k, r.id]);
+  keyed(sel, queued, ([k]) => k, ([k]) => el("option", { value: k }), (o, [k, r]) => setText(o, `task ${k} (M${r + 1})`));
   const k = Number(sel.value), owner = S.robots.find((r) => (r.queue || []).includes(k));
-  const rsel = $("move-robot"), rkeep = rsel.value;
-  rsel.replaceChildren(...(owner ? S.robots.filter((r) => r.group === owner.group && r.id !== owner.id) : [])
-    .map((r) => el("option", { value: r.id }, `M${r.id + 1}`)));
-  if ([...rsel.options].some((o) => o.value === rkeep)) rsel.value = rkeep;
+  const others = owner ? S.robots.filter((r) => r.group === owner.group && r.id !== owner.id) : [];
+  keyed($("move-robot"), others, (r) => r.id, (r) => el("option", { value: r.id }), (o, r) => setText(o, `M${r.id + 1}`));
+}
+
+function faultText(e) {
+  return `t=${e.t_s}${e.end_s === null ? "–" : `–${e.end_s}`} ${e.kind} ${e.target}` +
+    (e.cells ? ` (${e.cells.length} cells)` : "") + ` · ${e.source}${e.who ? " " + e.who : ""}`;
 }
 
 function onFaults(f) {
   S.faults = f;
-  $("fault-summary").textContent = `${f.broken.length} broken · ${f.closed_drops.length} drop points closed · ` +
-    `${f.blocked_cells.length} cells blocked · ${f.log_total} in the log`;
-  const items = f.log.slice(-15).reverse().map((e) => el("li", { class: e.end_s === null ? "open" : "" },
-    `t=${e.t_s}${e.end_s === null ? "–" : `–${e.end_s}`} ${e.kind} ${e.target}` +
-    (e.cells ? ` (${e.cells.length} cells)` : "") + ` · ${e.source}${e.who ? " " + e.who : ""}`));
-  $("fault-log").replaceChildren(...items);
+  setText($("fault-summary"), `${f.broken.length} broken · ${f.closed_drops.length} drop points closed · ` +
+    `${f.blocked_cells.length} cells blocked · ${f.log_total} in the log`);
+  const first = f.log_total - f.log.length;  // the entries' places in the whole log: their keys
+  const items = f.log.map((e, i) => [first + i, e]).slice(-15).reverse();
+  keyed($("fault-log"), items, ([i]) => i, () => el("li"), (li, [, e]) => {
+    setClass(li, e.end_s === null ? "open" : "");
+    setText(li, faultText(e));
+  });
 }
 
 const robotArg = () => ({ robot: Number($("fault-robot").value) });
@@ -231,6 +278,21 @@ $("open-drop").addEventListener("click", () => command("fault/open_drop", dropAr
 $("move-task").addEventListener("change", refreshMoveTask);
 $("move-task-btn").addEventListener("click", () => command("fault/move_task",
   { task: Number($("move-task").value), robot: Number($("move-robot").value) }));
+
+// Cells typed as "x,y x,y" (the keyboard's way to block or unblock them); null with a message if malformed.
+function typedCells() {
+  const text = $("cells-text").value.trim(), cells = [];
+  for (const part of text.split(/[\s;]+/).filter(Boolean)) {
+    const m = /^\(?(\d+)\s*,\s*(\d+)\)?$/.exec(part);
+    if (!m) { say(`cells: "${part}" is not x,y (e.g. 12,8 12,9)`, false); return null; }
+    cells.push([Number(m[1]), Number(m[2])]);
+  }
+  if (!cells.length) { say("cells: type cells as x,y pairs (e.g. 12,8 12,9)", false); return null; }
+  return cells;
+}
+for (const [id, name] of [["block-cells", "fault/block_cells"], ["unblock-cells", "fault/unblock_cells"]]) {
+  $(id).addEventListener("click", () => { const cells = typedCells(); if (cells) command(name, { cells }); });
+}
 
 function cellAt(ev) {
   const r = $("map").getBoundingClientRect();
@@ -245,6 +307,7 @@ $("map").addEventListener("mousedown", (ev) => {
     if (hit) $("fault-robot").value = String(hit.id);
     return;
   }
+  ev.preventDefault();  // a drag paints cells, it does not select text
   S.drag = { mode, cells: freeCell(c) ? [c] : [] };
 });
 $("map").addEventListener("mousemove", (ev) => {
@@ -259,104 +322,147 @@ window.addEventListener("mouseup", () => {
 });
 
 // ---------------------------------------------------------------- drop points
-function dropPanel(d) {
-  const kappa = d.kappa ? d.kappa.map(gname).join(" ≻ ") : "–";
-  const pend = d.pending || { pins: [], order: null };
-  const pendTxt = [
-    ...pend.pins.map((r) => `pin M${r + 1}`),
-    ...(pend.order ? [`order ${pend.order.kappa.map(gname).join(" ≻ ")} (${pend.order.remaining ?? "until cleared"})`] : []),
-  ].join(", ") || "none";
-  const sv = d.serving;
-  const serving = sv
-    ? el("div", { class: "serving" }, `transfer: M${sv.robot + 1} (${gname(sv.group)}) task ${sv.task} `,
-      el("progress", { max: "1", value: String(sv.progress), "data-testid": `drop-${d.id}-progress` }),
-      ` ${Math.round(sv.progress * 100)}%`)
-    : el("div", { class: "serving idle" }, "fixed-base robot idle");
-  const rows = d.queue.map((w) => el("tr", {},
-    el("td", {}, el("i", { class: "dot", style: `background:${colour(w.group)}` }), `M${w.robot + 1}`),
-    el("td", {}, gname(w.group)), el("td", {}, fmt(w.waited_s, 0) + " s"),
-    el("td", {}, el("button", { class: "pin", "data-drop": d.id, "data-robot": w.robot,
-      onclick: () => command("override/pin", { drop: d.id, robot: w.robot }) }, "serve next"))));
-  const pinIn = el("input", { size: "4", placeholder: "M#", "data-testid": `drop-${d.id}-pin-robot` });
-  const orderIn = el("input", { size: "10", placeholder: "e.g. 5,1,2", "data-testid": `drop-${d.id}-order` });
-  const nIn = el("input", { size: "3", placeholder: "K", "data-testid": `drop-${d.id}-order-k` });
-  return el("div", { class: "panel drop", id: `drop-${d.id}` },
-    el("h2", {}, `${d.name} `, el("small", {}, `κ: ${kappa}`)),
-    serving,
-    el("div", {}, `pending: `, el("span", { "data-testid": `drop-${d.id}-pending` }, pendTxt)),
-    el("table", { class: "queue", "data-testid": `drop-${d.id}-queue` },
-      el("tr", {}, el("th", {}, "waiting"), el("th", {}, "group"), el("th", {}, "waited"), el("th", {}, "")), ...rows),
-    el("div", { class: "row" }, "serve robot ", pinIn,
-      el("button", { onclick: () => {
-        const r = parseInt(String(pinIn.value).trim().replace(/^M/i, ""), 10) - 1, n = S.map ? S.map.robots.length : 0;
-        if (!Number.isInteger(r)) say("robot: a number like 7 or M7", false);
-        else if (n && (r < 0 || r >= n)) say(`no robot M${r + 1} (M1–M${n})`, false);
-        else command("override/pin", { drop: d.id, robot: r });
-      } }, "next")),
-    el("div", { class: "row" }, "order ", orderIn, " for ", nIn, " services ",
-      el("button", { onclick: () => {
-        const kappa = String(orderIn.value).split(/[ ,≻>]+/).filter(Boolean).map((g) => parseInt(g.replace(/^\D+/, ""), 10) - 1);
-        const k = parseInt(nIn.value, 10);
-        command("override/set_order", { drop: d.id, kappa, services: Number.isInteger(k) ? k : 0 });
-      } }, "set"),
-      el("button", { onclick: () => command("override/clear", { drop: d.id }) }, "clear")));
+// One panel per drop point, made once; each update changes its texts and its queue's rows (one per waiting robot,
+// kept while the robot waits), so a focused "serve next" button or a half-typed order survives. The panel has a
+// fixed height (the queue scrolls inside it): nothing below it moves as queues grow and shrink.
+function makeDropPanel(d) {
+  const id = (s) => `drop-${d.id}-${s}`;
+  const pinIn = el("input", { id: id("pin-robot"), size: "4", placeholder: "M#", "data-testid": id("pin-robot") });
+  const orderIn = el("input", { id: id("order"), size: "10", placeholder: "e.g. 5,1,2", "data-testid": id("order") });
+  const nIn = el("input", { id: id("order-k"), size: "3", placeholder: "K", "data-testid": id("order-k"),
+    inputmode: "numeric" });
+  const pinForm = el("form", { class: "row" }, el("label", { for: id("pin-robot") }, "serve robot "), pinIn, " ",
+    el("button", { type: "submit" }, "next"));
+  onSubmit(pinForm, () => {
+    const r = parseInt(String(pinIn.value).trim().replace(/^M/i, ""), 10) - 1, n = S.map ? S.map.robots.length : 0;
+    if (!Number.isInteger(r)) say("robot: a number like 7 or M7", false);
+    else if (n && (r < 0 || r >= n)) say(`no robot M${r + 1} (M1–M${n})`, false);
+    else command("override/pin", { drop: d.id, robot: r });
+  });
+  const orderForm = el("form", { class: "row" }, el("label", { for: id("order") }, "order "), orderIn,
+    el("label", { for: id("order-k") }, " for "), nIn, " services ", el("button", { type: "submit" }, "set"), " ",
+    el("button", { type: "button", onclick: () => command("override/clear", { drop: d.id }) }, "clear"));
+  onSubmit(orderForm, () => {
+    const kappa = String(orderIn.value).split(/[ ,≻>]+/).filter(Boolean).map((g) => parseInt(g.replace(/^\D+/, ""), 10) - 1);
+    const k = parseInt(nIn.value, 10);
+    command("override/set_order", { drop: d.id, kappa, services: Number.isInteger(k) ? k : 0 });
+  });
+  const kappa = el("small"), serving = el("div", { class: "serving idle" }), pending = el("span", { "data-testid": id("pending") });
+  const rows = el("tbody");
+  const panel = el("section", { class: "panel drop", id: `drop-${d.id}`, "aria-label": `drop point ${d.name}` },
+    el("h2", {}, `${d.name} `, kappa), serving, el("div", { class: "pending" }, "pending: ", pending),
+    el("div", { class: "queue-box" }, el("table", { class: "queue", "data-testid": id("queue") },
+      el("thead", {}, el("tr", {}, el("th", {}, "waiting"), el("th", {}, "group"), el("th", {}, "waited"),
+        el("th", {}, el("span", { class: "sr" }, "serve")))), rows)),
+    pinForm, orderForm);
+  panel.parts = { kappa, serving, pending, rows };
+  return panel;
 }
 
-// Rebuilding the drop panels on every message would eat clicks and typing: only when what they show changes.
-let dropsKey = "";
+function makeQueueRow(d, w) {
+  const dot = el("i", { class: "dot" }), name = el("span"), group = el("td"), waited = el("td");
+  const tr = el("tr", {}, el("td", {}, dot, name), group, waited,
+    el("td", {}, el("button", { class: "pin", "data-drop": d.id, "data-robot": w.robot,
+      "aria-label": `serve next: M${w.robot + 1} at ${d.name}`,
+      onclick: () => command("override/pin", { drop: d.id, robot: w.robot }) }, "serve next")));
+  tr.parts = { dot, name, group, waited };
+  return tr;
+}
+
+function updateDropPanel(panel, d) {
+  const p = panel.parts;
+  setText(p.kappa, `κ: ${d.kappa ? d.kappa.map(gname).join(" ≻ ") : "–"}`);
+  const pend = d.pending || { pins: [], order: null };
+  setText(p.pending, [
+    ...pend.pins.map((r) => `pin M${r + 1}`),
+    ...(pend.order ? [`order ${pend.order.kappa.map(gname).join(" ≻ ")} (${pend.order.remaining ?? "until cleared"})`] : []),
+  ].join(", ") || "none");
+  const sv = d.serving;
+  if (sv) {
+    if (!p.bar) {
+      p.bar = el("progress", { max: "1", "data-testid": `drop-${d.id}-progress`, "aria-label": `${d.name} transfer` });
+      p.svText = document.createTextNode("");
+      p.pct = document.createTextNode("");
+    }
+    if (p.serving.firstChild !== p.svText) p.serving.replaceChildren(p.svText, p.bar, p.pct);
+    setClass(p.serving, "serving");
+    p.svText.data = `${d.down ? "down · " : ""}transfer: M${sv.robot + 1} (${gname(sv.group)}) task ${sv.task} `;
+    if (p.bar.value !== sv.progress) p.bar.value = sv.progress;
+    p.pct.data = ` ${Math.round(sv.progress * 100)}%`;
+  } else {
+    setClass(p.serving, "serving idle");
+    setText(p.serving, d.down ? "drop point down" : "fixed-base robot idle");
+  }
+  keyed(p.rows, d.queue, (w) => w.robot, (w) => makeQueueRow(d, w), (tr, w) => {
+    setAttr(tr.parts.dot, "style", `background:${colour(w.group)}`);
+    setText(tr.parts.name, `M${w.robot + 1}`);
+    setText(tr.parts.group, gname(w.group));
+    setText(tr.parts.waited, fmt(w.waited_s, 0) + " s");
+  });
+}
+
 function onDrops(msg) {
   S.drops = msg;
-  const key = JSON.stringify(msg.drops.map((d) => [d.queue.map((w) => [w.robot, Math.round(w.waited_s / 5)]),
-    d.serving && [d.serving.robot, Math.round(d.serving.progress * 20)], d.pending, d.kappa]));
-  if (key === dropsKey) return;
-  dropsKey = key;
-  const box = $("drops");
-  const focused = document.activeElement && box.contains(document.activeElement) ? document.activeElement : null;
-  if (focused && focused.tagName === "INPUT") return;  // the operator is typing: refresh on the next change
-  const typed = new Map([...box.querySelectorAll("input[data-testid]")].map((i) => [i.dataset.testid, i.value]));
-  box.replaceChildren(...msg.drops.map(dropPanel));
-  for (const i of box.querySelectorAll("input[data-testid]")) i.value = typed.get(i.dataset.testid) || "";  // keep typing
+  keyed($("drops"), msg.drops, (d) => d.id, makeDropPanel, updateDropPanel);
 }
 
 // ---------------------------------------------------------------- scheduler, metrics, overrides
 function onScheduler(s) {
   S.scheduler = s;
-  $("sched-name").textContent = s.name;
-  const n = (S.map ? S.map.groups.length : (s.estimates || s.true_p || []).length);
-  const rows = [el("tr", {}, el("th", {}, "group"), el("th", {title: "the bandit's per-group posterior mean α/(α+β); not normalised, need not sum to 1"}, "posterior mean (not normalised)"), el("th", {}, s.hidden ? "true p (hidden)" : "true p"), el("th", {}, "rank in κ"))];
-  for (let g = 0; g < n; g++) {
-    const est = s.estimates ? s.estimates[g] : null;
-    const tru = s.true_p ? s.true_p[g] : null;
-    const rank = s.kappa ? s.kappa.indexOf(g) + 1 : null;
-    rows.push(el("tr", {},
-      el("td", {}, el("i", { class: "dot", style: `background:${colour(g)}` }), gname(g)),
-      el("td", {}, bar(est, "#555"), fmt(est, 3)),
-      el("td", { class: s.hidden ? "hidden-truth" : "" }, ...(s.hidden ? ["hidden"] : [bar(tru, "#2a2"), fmt(tru, 2)])),
-      el("td", {}, rank || "–")));
+  setText($("sched-name"), s.name);
+  const tab = $("estimates");
+  if (!tab.tHead) {
+    tab.append(el("thead", {}, el("tr", {}, el("th", {}, "group"),
+      el("th", { title: "the bandit's per-group posterior mean α/(α+β); not normalised, need not sum to 1" },
+        "posterior mean (not normalised)"), el("th", { id: "true-p-head" }), el("th", {}, "rank in κ"))), el("tbody"));
   }
-  $("estimates").replaceChildren(...rows);
+  setText($("true-p-head"), s.hidden ? "true p (hidden)" : "true p");
+  const n = (S.map ? S.map.groups.length : (s.estimates || s.true_p || []).length);
+  const groups = Array.from({ length: n }, (_, g) => g);
+  keyed(tab.tBodies[0], groups, (g) => g, (g) => {
+    const est = el("td"), tru = el("td"), rank = el("td");
+    const tr = el("tr", {}, el("td", {}, el("i", { class: "dot", style: `background:${colour(g)}` }), gname(g)), est, tru, rank);
+    tr.parts = { est, tru, rank, estBar: bar(), truBar: bar(), estTxt: document.createTextNode(""), truTxt: document.createTextNode("") };
+    est.append(tr.parts.estBar, tr.parts.estTxt);
+    return tr;
+  }, (tr, g) => {
+    const p = tr.parts, est = s.estimates ? s.estimates[g] : null, tru = s.true_p ? s.true_p[g] : null;
+    setBar(p.estBar, est, "#555");
+    p.estTxt.data = fmt(est, 3);
+    if (s.hidden) { setClass(p.tru, "hidden-truth"); setText(p.tru, "hidden"); }
+    else {
+      setClass(p.tru, "");
+      if (p.tru.firstChild !== p.truBar) p.tru.replaceChildren(p.truBar, p.truTxt);
+      setBar(p.truBar, tru, "#2a2");
+      p.truTxt.data = fmt(tru, 2);
+    }
+    const rank = s.kappa ? s.kappa.indexOf(g) + 1 : null;
+    setText(p.rank, rank || "–");
+  });
 }
-function bar(v, c) {
-  const w = v === null || v === undefined ? 0 : Math.round(Math.max(0, Math.min(1, v)) * 80);
-  return el("span", { class: "bar", style: `width:${w}px;background:${c}` });
+function bar() { return el("span", { class: "bar" }); }
+function setBar(e, v, c) {
+  const w = v === null || v === undefined ? 0 : Math.round(Math.max(0, Math.min(1, v)) * 60);
+  setAttr(e, "style", `width:${w}px;background:${c}`);
 }
 
+const METRIC_ROWS = ["tasks done", "mean completion", "mean waiting", "Σ DAPI", "waiting now", "throughput",
+  "collisions", "lag", "saved"];
 function onMetrics(m) {
   S.metrics = m;
-  $("simtime").textContent = Math.floor(m.t);
-  $("status").textContent = m.status + (m.error ? `: ${m.error}` : "");
-  $("status").className = m.status;
+  setText($("simtime"), Math.floor(m.t));
+  setText($("status"), m.status + (m.error ? `: ${m.error}` : ""));
+  setClass($("status"), m.status);
   if (document.activeElement !== $("speed")) {
-    $("speed").value = sliderFromSpeed(m.speed);
-    $("speed-val").textContent = `${m.speed}×`;
+    const v = String(sliderFromSpeed(m.speed));
+    if ($("speed").value !== v) $("speed").value = v;
+    setText($("speed-val"), `${m.speed}×`);
   }
-  const rows = [
-    ["tasks done", `${m.tasks_done} / ${m.tasks} (released ${m.released})`],
-    ["mean completion", `${fmt(m.mean_completion_s)} s`], ["mean waiting", `${fmt(m.mean_waiting_s)} s`],
-    ["Σ DAPI", `${fmt(m.dapi)} s`], ["waiting now", m.waiting_now], ["throughput", `${fmt(m.throughput_per_h)} /h`],
-    ["collisions", m.collisions], ["lag", `${fmt(m.lag_s)} s`], ["saved", m.saved_to || "–"],
-  ];
-  $("metrics").replaceChildren(...rows.map(([k, v]) => el("tr", {}, el("th", {}, k), el("td", {}, String(v)))));
+  const vals = [`${m.tasks_done} / ${m.tasks} (released ${m.released})`, `${fmt(m.mean_completion_s)} s`,
+    `${fmt(m.mean_waiting_s)} s`, `${fmt(m.dapi)} s`, m.waiting_now, `${fmt(m.throughput_per_h)} /h`, m.collisions,
+    `${fmt(m.lag_s)} s`, m.saved_to || "–"];
+  keyed($("metrics"), METRIC_ROWS.map((k, i) => [k, vals[i]]), ([k]) => k,
+    ([k]) => el("tr", {}, el("th", { scope: "row" }, k), el("td")), (tr, [, v]) => setText(tr.cells[1], v));
   const h = m.history ? m.history.rows : [];
   chart("chart-done", h, 1); chart("chart-comp", h, 2); chart("chart-wait", h, 3); chart("chart-dapi", h, 4);
 }
@@ -387,37 +493,45 @@ function chart(id, rows, col) {
 
 function onOverrides(o) {
   S.overrides = o;
-  const items = o.applied.slice(-12).reverse().map((e) => el("li", { class: e.overrode ? "overrode" : "" },
-    `t=${e.t} ${e.who}: ${e.what} at D${e.drop + 1} → served M${e.robot + 1}`,
-    e.overrode ? ` (scheduler would have served M${e.base_robot + 1})` : " (same as the scheduler)"));
-  // hand assignments of tasks (the allocation override), with the allocator's own choice
-  const assigned = (o.assigned || []).slice(-6).reverse().map((e) => el("li", { class: e.overrode ? "overrode" : "" },
-    `t=${e.t} ${e.who}: task ${e.task} → M${e.robot + 1}`,
-    e.overrode ? ` (allocator chose M${e.base_robot + 1})` : " (same as the allocator)"));
-  $("override-log").replaceChildren(...assigned, ...items);
-  // the message carries the latest entries only; the totals count them all (the saved run lists every one)
-  $("override-summary").textContent = `${o.applied_total} applied · ${o.assigned_total} assigned · ` +
-    `${o.commands_total} commands`;
-  const held = o.held || [];  // tasks held for the operator: click one to fill the task field
-  $("held-tasks").replaceChildren(...(held.length ? ["held: "] : []),
-    ...held.map((k) => el("a", { href: "#", "data-task": k }, `${k} `)));
+  // the message carries the latest entries only: an entry's key is its place in the whole log
+  const a0 = o.applied_total - o.applied.length, s0 = o.assigned_total - (o.assigned || []).length;
+  const applied = o.applied.map((e, i) => ["a" + (a0 + i), e]).slice(-12).reverse();
+  const assigned = (o.assigned || []).map((e, i) => ["s" + (s0 + i), e]).slice(-6).reverse();  // hand assignments
+  keyed($("override-log"), [...assigned, ...applied], ([k]) => k, () => el("li"), (li, [k, e]) => {
+    setClass(li, e.overrode ? "overrode" : "");
+    setText(li, k[0] === "s"
+      ? `t=${e.t} ${e.who}: task ${e.task} → M${e.robot + 1}` +
+        (e.overrode ? ` (allocator chose M${e.base_robot + 1})` : " (same as the allocator)")
+      : `t=${e.t} ${e.who}: ${e.what} at D${e.drop + 1} → served M${e.robot + 1}` +
+        (e.overrode ? ` (scheduler would have served M${e.base_robot + 1})` : " (same as the scheduler)"));
+  });
+  // the totals count them all (the saved run lists every one)
+  setText($("override-summary"), `${o.applied_total} applied · ${o.assigned_total} assigned · ` +
+    `${o.commands_total} commands`);
+  // tasks held for the operator: choose one to fill the task field (links kept while the task is held)
+  keyed($("held-tasks"), o.held || [], (k) => k, (k) => el("a", { href: "#", "data-task": k,
+    "aria-label": `task ${k}: put in the assign field` }), (a, k) => setText(a, String(k)));
 }
 
-// one listener on the list, which is rebuilt at every message: a click is never lost to a rebuild
 $("held-tasks").addEventListener("click", (ev) => {
   const a = ev.target.closest("a[data-task]");
   if (!a) return;
   ev.preventDefault();
   $("assign-task").value = a.dataset.task;
+  $("assign-robot").focus();
 });
 
-$("assign-btn").addEventListener("click", () => {
+function assign() {
   const k = parseInt(String($("assign-task").value).trim(), 10);
   const r = parseInt(String($("assign-robot").value).trim().replace(/^M/i, ""), 10) - 1;
   if (!Number.isInteger(k) || !Number.isInteger(r)) say("assign: a task id and a robot like 7 or M7", false);
   else command("override/assign", { task: k, robot: r });
-});
+}
+$("assign-btn").addEventListener("click", assign);
+for (const id of ["assign-task", "assign-robot"]) $(id).addEventListener("keydown", (ev) => { if (ev.key === "Enter") assign(); });
 $("hold-btn").addEventListener("click", () => command("override/hold_arrivals", { seconds: Number($("hold-s").value) }));
+$("hold-s").addEventListener("keydown", (ev) => { if (ev.key === "Enter") $("hold-btn").click(); });
+$("cells-text").addEventListener("keydown", (ev) => { if (ev.key === "Enter") $("block-cells").click(); });
 
 // ---------------------------------------------------------------- wiring
 // The operator token comes in the URL fragment (supervisor.html#token=…), which the browser never sends to the

@@ -9,7 +9,7 @@ from mrsched.scheduling import SCHEDULERS, DartsScheduler, canonical_name, make_
 
 
 def test_registry_holds_the_issue_names():
-    assert set(SCHEDULERS) == {"fcfs", "rm", "mi", "darts", "darts-full", "oracle"}
+    assert set(SCHEDULERS) == {"fcfs", "rm", "mi", "darts", "darts-full", "oracle", "cmu"}
 
 
 @pytest.mark.parametrize(

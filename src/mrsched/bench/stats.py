@@ -80,3 +80,54 @@ def detectable_effect(diff: Sequence[float], alpha: float = 0.05, power: float =
         return math.nan
     q = float(stats.t.ppf(1.0 - alpha / 2.0, n - 1)) + float(stats.t.ppf(power, n - 1))
     return q * float(d.std(ddof=1)) / math.sqrt(n)
+
+
+def holm(pvalues: Sequence[float]) -> list[float]:
+    """Holm–Bonferroni adjusted p-values over one family (statsmodels' ``multipletests``); NaNs stay NaN, uncounted.
+
+    The adjusted p controls the family-wise error rate: a claim is significant at 5 % over the family if its
+    adjusted p is below 0.05. The family is whatever the caller passes, so callers state it.
+    """
+    from statsmodels.stats.multitest import multipletests
+
+    p = np.asarray(pvalues, dtype=float)
+    out = np.full(p.shape, math.nan)
+    ok = ~np.isnan(p)
+    if ok.any():
+        out[ok] = multipletests(p[ok], method="holm")[1]
+    return [float(x) for x in out]
+
+
+@dataclass(frozen=True)
+class Equivalence:
+    """TOST of a paired mean difference against ± ``margin``: equivalent when both one-sided tests reject."""
+
+    margin: float  # absolute, in the metric's unit
+    p: float  # max of the two one-sided p-values (NaN if undefined)
+    low90: float  # the 90 % t-interval of the mean difference: equivalence at 5 % ⇔ it lies inside ± margin
+    high90: float
+
+    @property
+    def equivalent(self) -> bool:
+        return not math.isnan(self.p) and self.p < 0.05
+
+
+def tost(diff: Sequence[float], margin: float) -> Equivalence:
+    """Two one-sided paired t-tests (Schuirmann): H0 mean ≤ −margin and H0 mean ≥ +margin, each at 5 %."""
+    d = np.asarray(diff, dtype=float)
+    if not (margin > 0) or d.size < 2 or float(d.std(ddof=1)) == 0:
+        ci = t_interval(d, 0.90)
+        return Equivalence(float(margin), math.nan, ci.low, ci.high)
+    lo = stats.ttest_1samp(d, -margin, alternative="greater").pvalue
+    hi = stats.ttest_1samp(d, margin, alternative="less").pvalue
+    ci = t_interval(d, 0.90)
+    return Equivalence(float(margin), float(max(lo, hi)), ci.low, ci.high)
+
+
+def jain(values: Sequence[float]) -> float:
+    """Jain's fairness index (Σx)² / (n Σx²): 1 when all are equal, 1/n when one takes everything; NaN if all 0."""
+    x = np.asarray([v for v in values if not math.isnan(float(v))], dtype=float)
+    s2 = float(np.sum(x * x))
+    if x.size == 0 or s2 == 0:
+        return math.nan
+    return float(np.sum(x)) ** 2 / (x.size * s2)

@@ -1,4 +1,4 @@
-"""Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle (docs/design.md §5)."""
+"""Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle, cμ (docs/design.md §5)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Any
 
 from mrsched.errors import InputError
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
+from mrsched.scheduling.cmu import CMuScheduler
 from mrsched.scheduling.darts import DartsFullScheduler, DartsScheduler, OracleScheduler, darts_order
 from mrsched.scheduling.fcfs import FCFSScheduler
 from mrsched.scheduling.min_interference import MinInterferenceScheduler, min_interference_key
@@ -21,6 +22,7 @@ SCHEDULERS: dict[str, Callable[..., Scheduler]] = {
     "darts": DartsScheduler,
     "darts-full": DartsFullScheduler,
     "oracle": OracleScheduler,
+    "cmu": CMuScheduler,
 }
 
 #: Other accepted spellings.
@@ -39,6 +41,7 @@ _OPTIONS: dict[str, tuple[str, ...]] = {
     "darts": ("agents", "epsilon", "prior", "discount", "shared", "history", "scope", "lookahead"),
     "darts-full": ("prior", "discount", "history", "scope", "lookahead"),
     "oracle": ("history", "lookahead"),
+    "cmu": ("known", "scope", "prior"),
 }
 
 
@@ -89,12 +92,15 @@ def make_scheduler(name: str, *, true_p: Sequence[float] | None = None, **option
         )
     if key == "oracle":
         return OracleScheduler(true_p, **options)  # type: ignore[arg-type]
+    if key == "cmu":
+        return CMuScheduler(true_p, **options)
     return SCHEDULERS[key](**options)
 
 
 __all__ = [
     "ALIASES",
     "SCHEDULERS",
+    "CMuScheduler",
     "DartsFullScheduler",
     "DartsScheduler",
     "FCFSScheduler",

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from servertools import NODE_DIR, node_path
+from servertools import NODE_DIR, TOKEN, node_path
 
 
 def _wait(pred, timeout=5.0):
@@ -87,17 +87,26 @@ def test_roslibpy_topics_services_and_rosapi(ros_pair, server):
     # rosapi: time and params (JSON strings on the wire)
     t = a.get_time()
     assert abs(t["secs"] + t["nsecs"] / 1e9 - time.time()) < 5
+    # params writes need the operator token (roslibpy's Param.set cannot send one: refused)
+    from roslibpy.core import RosTimeoutError, ServiceException
+
     p = roslibpy.Param(a, "/py/param")
-    p.set({"speed": 1.5, "names": ["a", "b"]})
+    with pytest.raises(ServiceException, match="operator token required"):
+        p.set({"speed": 1.5}, timeout=5)
+    setter = roslibpy.Service(a, "/rosapi/set_param", "rosapi/SetParam")
+    value = json.dumps({"speed": 1.5, "names": ["a", "b"]})
+    setter.call(roslibpy.ServiceRequest({"name": "/py/param", "value": value, "token": TOKEN}), timeout=5)
     assert _wait(lambda: "/py/param" in server.hub.params)
     assert roslibpy.Param(b, "py/param").get(timeout=5) == {"speed": 1.5, "names": ["a", "b"]}
     assert "/py/param" in a.get_params()
-    p.delete()
+    with pytest.raises(ServiceException, match="invalid operator token"):
+        roslibpy.Service(b, "/rosapi/delete_param", "rosapi/DeleteParam").call(
+            roslibpy.ServiceRequest({"name": "/py/param", "token": "guess"}), timeout=5)
+    roslibpy.Service(b, "/rosapi/delete_param", "rosapi/DeleteParam").call(
+        roslibpy.ServiceRequest({"name": "/py/param", "token": TOKEN}), timeout=5)
     assert _wait(lambda: "/py/param" not in server.hub.params)
 
     # a call to an unknown service reports failure
-    from roslibpy.core import RosTimeoutError, ServiceException
-
     with pytest.raises((ServiceException, RosTimeoutError)):
         roslibpy.Service(a, "/no/such", "std_srvs/Trigger").call(roslibpy.ServiceRequest({}), timeout=5)
 
@@ -120,7 +129,25 @@ def test_roslibpy_receives_server_publishes_from_a_thread(ros_pair, server):
     assert [m["step"] for m in got] == sorted(m["step"] for m in got)
 
 
-def test_roslib_node_client(server):
+@pytest.fixture
+def open_server():
+    """A plain rosbridge (rosapi with params anyone may write, as rosbridge_suite has them): roslib's Param.set
+    sends no token."""
+    from types import SimpleNamespace
+
+    from mrsched.rosbridge.hub import Hub
+    from mrsched.rosbridge.rosapi import install_rosapi
+    from mrsched.rosbridge.server import ServerThread, create_app
+
+    hub = Hub()
+    install_rosapi(hub, open_params=True)
+    srv = ServerThread(create_app(hub, static_dir=False), hub).start()
+    yield SimpleNamespace(url=srv.url, hub=hub)
+    srv.stop()
+
+
+def test_roslib_node_client(open_server):
+    server = open_server
     node = node_path()
     if not (NODE_DIR / "node_modules" / "roslib").is_dir():
         from servertools import require_tool

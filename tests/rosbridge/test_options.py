@@ -91,20 +91,20 @@ def test_queue_length_without_throttle_bounds_unsent_messages():
 def test_fragment_size_splits_large_messages(server, raw):
     server.hub.advertise("/big", "x/Big")
     c = raw()
-    c.send({"op": "subscribe", "topic": "/big", "fragment_size": 64})
+    c.send({"op": "subscribe", "topic": "/big", "fragment_size": 640})
     c.call("/rosapi/get_time")
-    body = {"data": "z" * 1000, "n": list(range(50))}
+    body = {"data": "z" * 3000, "n": list(range(50))}
     server.hub.publish("/big", body)
     server.hub.publish("/big", {"data": "small"})
     frames = [json.loads(f) for f in _frames(c, 0.5)]
     frags = [f for f in frames if f["op"] == "fragment"]
-    assert frags and all(len(f["data"]) <= 64 for f in frags)
+    assert len(frags) > 4 and all(len(f["data"]) <= 640 for f in frags)
     assert [f["num"] for f in frags] == list(range(frags[0]["total"])) and len({f["id"] for f in frags}) == 1
     whole = json.loads("".join(f["data"] for f in frags))
     assert whole == {"op": "publish", "topic": "/big", "msg": body}
     assert frames[-1] == {"op": "publish", "topic": "/big", "msg": {"data": "small"}}, "small ones go whole"
     # a service reply fragments too
-    c.send({"op": "call_service", "id": "f", "service": "/rosapi/services", "fragment_size": 100})
+    c.send({"op": "call_service", "id": "f", "service": "/rosapi/services", "fragment_size": 600})
     reply_frags = [json.loads(f) for f in _frames(c, 0.5)]
     assert len(reply_frags) > 1 and all(f["op"] == "fragment" for f in reply_frags)
     reply = json.loads("".join(f["data"] for f in reply_frags))

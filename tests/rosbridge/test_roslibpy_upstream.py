@@ -103,7 +103,7 @@ class TfRepublisher:
 
 def _server(stop: threading.Event) -> ServerThread:
     hub = Hub()
-    install_rosapi(hub)
+    install_rosapi(hub, open_params=True)  # roslibpy's Param test writes without a token, as on a plain rosbridge
     hub.advertise_action("/fibonacci", "example_interfaces/action/Fibonacci", fibonacci)
     hub.advertise_service("/republish_tfs", "tf2_web_republisher/RepublishTFs", TfRepublisher(hub, stop).republish)
     return ServerThread(create_app(hub, static_dir=False), hub).start()

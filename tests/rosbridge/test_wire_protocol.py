@@ -11,6 +11,7 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 
 from mrsched.rosbridge.hub import ServiceError
+from servertools import TOKEN
 
 
 def test_binary_frames_with_null_id_get_text_replies(raw):
@@ -178,16 +179,17 @@ def test_disconnect_cleans_up_everything(raw, server):
 
 def test_rosapi_params_are_json_strings(raw):
     c = raw()
-    assert c.call("/rosapi/set_param", {"name": "gain", "value": json.dumps({"k": [1, 2]})})["result"]
+    assert c.call("/rosapi/set_param", {"name": "gain", "value": json.dumps({"k": [1, 2]}), "token": TOKEN}
+                  )["result"]
     got = c.call("/rosapi/get_param", {"name": "/gain"}, cid="2")["values"]
     assert json.loads(got["value"]) == {"k": [1, 2]}
     assert c.call("/rosapi/get_param_names", cid="3")["values"]["names"] == ["/gain"]
     assert c.call("/rosapi/has_param", {"name": "gain"}, cid="4")["values"]["exists"] is True
-    assert c.call("/rosapi/delete_param", {"name": "gain"}, cid="5")["result"]
+    assert c.call("/rosapi/delete_param", {"name": "gain", "token": TOKEN}, cid="5")["result"]
     assert json.loads(c.call("/rosapi/get_param", {"name": "gain"}, cid="6")["values"]["value"]) is None
     dflt = c.call("/rosapi/get_param", {"name": "gain", "default": "3.5"}, cid="7")["values"]["value"]
     assert json.loads(dflt) == 3.5
-    bad = c.call("/rosapi/set_param", {"name": "gain", "value": "{not json"}, cid="8")
+    bad = c.call("/rosapi/set_param", {"name": "gain", "value": "{not json", "token": TOKEN}, cid="8")
     assert bad["result"] is False and "JSON" in bad["values"]
 
 
@@ -239,14 +241,32 @@ BAD_FRAMES = [
 ]
 
 
-@pytest.mark.parametrize("frame", BAD_FRAMES, ids=range(len(BAD_FRAMES)))
-def test_bad_frames_are_logged_and_connection_survives(raw, hub_log, frame):
+# frames that are not a JSON object at all (malformed, not UTF-8, NaN, too deep): one error status each
+UNREADABLE = {0, 1, 2, 12, 13, 14}
+
+
+@pytest.mark.parametrize("i", range(len(BAD_FRAMES)))
+def test_bad_frames_are_logged_and_connection_survives(raw, hub_log, i):
+    frame = BAD_FRAMES[i]
     c, other = raw(), raw()
     c.send(frame, binary=isinstance(frame, bytes))
     assert c.call("/rosapi/get_time", cid="after")["result"] is True
     assert other.call("/rosapi/get_time", cid="other")["result"] is True
     assert hub_log.errors(), "the bad frame was logged"
-    assert all(json.loads(f).get("op") not in ("status", "fragment") for f in c.frames)
+    statuses = [m for m in map(json.loads, c.frames) if m.get("op") == "status"]
+    if i in UNREADABLE:  # as rosbridge_suite: an unreadable frame is answered even without set_level
+        assert [m["level"] for m in statuses] == ["error"] and statuses[0]["msg"]
+    else:  # about an op: heard only after set_level
+        assert statuses == []
+    assert all(json.loads(f).get("op") != "fragment" for f in c.frames)
+
+
+def test_unreadable_frame_status_is_silenced_by_level_none(raw):
+    c = raw()
+    c.send({"op": "set_level", "level": "none"})
+    c.send("{not json")
+    assert c.call("/rosapi/get_time", cid="after")["result"] is True
+    assert all(json.loads(f).get("op") != "status" for f in c.frames)
 
 
 def test_call_service_errors_are_answered(raw):

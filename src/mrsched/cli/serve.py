@@ -24,6 +24,20 @@ def _check_host(host: str) -> None:
                          where=f"--host {host}") from None
 
 
+def _check_origins(origins: list[str]) -> list[str]:
+    """Each ``--allow-origin`` must be ``scheme://host[:port]`` (http or https)."""
+    from mrsched.rosbridge.limits import OriginPolicy
+
+    out = []
+    for origin in origins:
+        try:
+            out.append(OriginPolicy.canonical(origin))
+        except ValueError:
+            raise InputError("not an origin: give scheme://host[:port], e.g. https://studio.foxglove.dev",
+                             where=f"--allow-origin {origin}") from None
+    return out
+
+
 def register(app: typer.Typer) -> None:
     @app.command("serve")
     def serve_cmd(
@@ -36,6 +50,9 @@ def register(app: typer.Typer) -> None:
         token: str | None = typer.Option(
             None, help="Operator token (default: $MRSCHED_TOKEN or a fresh random one)."),
         log_level: str = typer.Option("info", help="debug, info, warning or error."),
+        allow_origin: list[str] = typer.Option(
+            [], "--allow-origin", help="Also accept WebSockets from browser pages of this origin "
+            "(scheme://host[:port]; repeatable). Always accepted: no Origin, this server's own, loopback."),
         # A live warehouse run for the supervisor console (issue #6); hosted only when --scenario is given.
         scenario: str | None = typer.Option(
             None, help="Host a live warehouse run of this scenario (paper, paper-shift or a .toml file)."),
@@ -68,6 +85,7 @@ def register(app: typer.Typer) -> None:
         if seed < 0:
             raise InputError(f"must be a non-negative integer, got {seed}", where="--seed")
         _check_host(host)
+        origins = _check_origins(allow_origin)
         if bag is not None:
             from mrsched.bag import check_bag_path
 
@@ -88,6 +106,8 @@ def register(app: typer.Typer) -> None:
         except BaseException:
             sock.close()
             raise
+        for origin in origins:
+            built.hub.allow_origin(origin)
         logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
         from mrsched.rosbridge.auth import redact_tokens_in_logs
 

@@ -13,7 +13,8 @@ The ops (as roslibpy's ``ActionClient`` and roslibjs's ``Action`` send them):
 
 Server-side code registers with ``hub.advertise_action(name, type, handler)``; ``handler(args, goal)`` runs in
 a worker thread, reports progress with ``goal.feedback(values)``, polls ``goal.cancel_requested`` and returns
-the result values (raising :class:`ServiceError` aborts the goal with its text).
+the result values (raising :class:`ServiceError` aborts the goal with its text). :class:`Actions` holds the
+actions and the running goals; the hub composes it.
 """
 
 from __future__ import annotations
@@ -24,14 +25,12 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from mrsched.rosbridge.clients import Clients
 from mrsched.rosbridge.connection import Connection
 from mrsched.rosbridge.ops import msg_id, reply_options
 from mrsched.rosbridge.wire import SERVER, JsonDict, ProtocolError, ServiceError, norm_name, norm_type, render
-
-if TYPE_CHECKING:
-    from mrsched.rosbridge.hub import Hub
 
 log = logging.getLogger("mrsched.rosbridge.hub")
 
@@ -42,8 +41,8 @@ _goal_ids = itertools.count(1)
 class GoalHandle:
     """One goal of a server-side action, as its handler sees it (thread-safe)."""
 
-    def __init__(self, hub: Hub, goal: _Goal, args: JsonDict) -> None:
-        self.hub = hub
+    def __init__(self, actions: Actions, goal: _Goal, args: JsonDict) -> None:
+        self._actions = actions
         self.action = goal.action
         self.args = args
         self.client = goal.caller
@@ -55,13 +54,17 @@ class GoalHandle:
         """True once the caller asked to cancel (or disconnected)."""
         return self._cancel.is_set()
 
+    def request_cancel(self) -> None:
+        """Ask the handler to stop (the caller cancelled or went away, the server shuts down)."""
+        self._cancel.set()
+
     def wait_cancel(self, timeout: float) -> bool:
         """Sleep up to ``timeout`` s, waking early on a cancel request; returns whether one came."""
         return self._cancel.wait(timeout)
 
     def feedback(self, values: JsonDict) -> None:
         """Send ``values`` to the caller as ``action_feedback`` (from any thread)."""
-        self.hub.call_soon(self.hub._send_feedback, self._goal, values)
+        self._actions.call_soon(self._actions.send_feedback, self._goal, values)
 
 
 ActionHandler = Callable[[JsonDict, GoalHandle], JsonDict | None]
@@ -90,41 +93,51 @@ class _Goal:
     handle: GoalHandle | None = None
 
 
-class ActionOps:
-    """Actions: the server-side API and the client ops; mixed into the hub."""
+class Actions:
+    """Every action of the hub and every running goal; the server-side API and the client ops."""
 
-    # ---------------------------------------------------------------- server-side API
-    def advertise_action(self: Hub, name: str, type_: str | None, handler: ActionHandler) -> None:
-        """Serve the action ``name`` from Python; ``handler(args, goal)`` runs in a worker thread per goal."""
-        canon = norm_name(name, "action")
+    def __init__(self, clients: Clients, call_soon: Callable[..., None]) -> None:
+        self.clients = clients
+        self.call_soon = call_soon  # runs a function on the hub's loop (from any thread)
+        self._actions: dict[str, _Action] = {}
+        self._goals: dict[str, _Goal] = {}
+        self._goal_tasks: set[asyncio.Task] = set()
 
-        def add() -> None:
-            self._actions[canon] = _Action(canon, type_, SERVER, canon, handler)
+    def ops(self) -> dict[str, Callable[[Connection, JsonDict], None]]:
+        return {"send_action_goal": self.op_send_action_goal, "cancel_action_goal": self.op_cancel_action_goal,
+                "advertise_action": self.op_advertise_action, "unadvertise_action": self.op_unadvertise_action,
+                "action_feedback": self.op_action_feedback, "action_result": self.op_action_result}
 
-        self.call_soon(add)
+    def __len__(self) -> int:
+        return len(self._actions)
 
-    def unadvertise_action(self: Hub, name: str) -> None:
-        canon = norm_name(name, "action")
-        self.call_soon(self._drop_action, canon, "action was unadvertised")
+    # ---------------------------------------------------------------- server side (loop thread)
+    def add(self, name: str, type_: str | None, handler: ActionHandler) -> None:
+        self._actions[name] = _Action(name, type_, SERVER, name, handler)
 
-    def cancel_all_goals(self: Hub) -> int:
+    def cancel_all_goals(self) -> int:
         """Ask every running server-side goal to stop (the server is shutting down); how many were asked."""
         n = 0
         for goal in list(self._goals.values()):
             if goal.handle is not None and not goal.handle.cancel_requested:
-                goal.handle._cancel.set()
+                goal.handle.request_cancel()
                 n += 1
         return n
 
-    def action_names(self: Hub) -> list[tuple[str, str]]:
+    def names(self) -> list[tuple[str, str]]:
         """``(name, type)`` of every action served, sorted."""
         return sorted((a.name, a.type or "") for a in self._actions.values())
 
     # ---------------------------------------------------------------- client ops
-    def _op_send_action_goal(self: Hub, conn: Connection, msg: JsonDict) -> None:
+    def refuse_goal(self, conn: Connection, msg: JsonDict, why: str) -> None:
+        """Answer a goal that is not started (the rate limit) with an aborted ``action_result``."""
+        goal = _Goal("", norm_name(msg.get("action"), "action"), conn.id, msg_id(msg), msg.get("action"), "")
+        self._send_result(goal, why, ABORTED, False)
+
+    def op_send_action_goal(self, conn: Connection, msg: JsonDict) -> None:
         spelling = msg.get("action")
         caller_id = msg_id(msg)
-        compression, fragment_size = reply_options(msg)
+        compression, fragment_size = reply_options(self.clients, conn, msg)
         name = norm_name(spelling, "action")
         goal = _Goal(f"goal:{name}:{next(_goal_ids)}", name, conn.id, caller_id, spelling, "",
                      feedback=msg.get("feedback", True) is not False, compression=compression,
@@ -146,7 +159,7 @@ class ActionOps:
         goal.provider = act.provider
         self._goals[goal.key] = goal
         if act.handler is None:
-            provider = self._conns.get(act.provider)
+            provider = self.clients.get(act.provider)
             if provider is None:
                 self._finish(goal, "action server disconnected", ABORTED, False)
                 return
@@ -158,7 +171,7 @@ class ActionOps:
         self._goal_tasks.add(task)
         task.add_done_callback(self._goal_tasks.discard)
 
-    def _op_cancel_action_goal(self: Hub, conn: Connection, msg: JsonDict) -> None:
+    def op_cancel_action_goal(self, conn: Connection, msg: JsonDict) -> None:
         name = norm_name(msg.get("action"), "action")
         caller_id = msg_id(msg)
         goal = next((g for g in self._goals.values()
@@ -167,7 +180,7 @@ class ActionOps:
             raise ProtocolError(f"cancel_action_goal: no goal {caller_id!r} of {name} from this client")
         self._cancel_goal(goal)
 
-    def _op_advertise_action(self: Hub, conn: Connection, msg: JsonDict) -> None:
+    def op_advertise_action(self, conn: Connection, msg: JsonDict) -> None:
         spelling = msg.get("action")
         name = norm_name(spelling, "action")
         old = self._actions.get(name)
@@ -175,34 +188,34 @@ class ActionOps:
             raise ProtocolError(f"action {name} is provided by the server and cannot be replaced")
         if old is not None and old.provider != conn.id:
             log.warning("action %s: client %s replaces client %s", name, conn.id, old.provider)
-            self._drop_action(name, "action server was replaced")
+            self.drop(name, "action server was replaced")
         type_ = msg.get("type") or msg.get("action_type")
         norm_type(type_)
         self._actions[name] = _Action(name, type_, conn.id, spelling)
         conn.actions.add(name)
 
-    def _op_unadvertise_action(self: Hub, conn: Connection, msg: JsonDict) -> None:
+    def op_unadvertise_action(self, conn: Connection, msg: JsonDict) -> None:
         name = norm_name(msg.get("action"), "action")
         act = self._actions.get(name)
         if act is None or act.provider != conn.id:
             raise ProtocolError(f"unadvertise_action {name}: not advertised by this client")
-        self._drop_action(name, "action was unadvertised")
+        self.drop(name, "action was unadvertised")
 
-    def _provider_goal(self: Hub, conn: Connection, msg: JsonDict, op: str) -> _Goal:
+    def _provider_goal(self, conn: Connection, msg: JsonDict, op: str) -> _Goal:
         gid = msg.get("id")
         goal = self._goals.get(gid) if isinstance(gid, str) else None
         if goal is None or goal.provider != conn.id:
             raise ProtocolError(f"{op} with unknown goal id {gid!r}")
         return goal
 
-    def _op_action_feedback(self: Hub, conn: Connection, msg: JsonDict) -> None:
+    def op_action_feedback(self, conn: Connection, msg: JsonDict) -> None:
         goal = self._provider_goal(conn, msg, "action_feedback")
         values = msg.get("values", {})
         if not isinstance(values, dict):
             raise ProtocolError("action_feedback: values must be an object")
-        self._send_feedback(goal, values)
+        self.send_feedback(goal, values)
 
-    def _op_action_result(self: Hub, conn: Connection, msg: JsonDict) -> None:
+    def op_action_result(self, conn: Connection, msg: JsonDict) -> None:
         goal = self._provider_goal(conn, msg, "action_result")
         status = msg.get("status", SUCCEEDED)
         if isinstance(status, bool) or not isinstance(status, int):
@@ -216,7 +229,7 @@ class ActionOps:
         self._finish(goal, values, status, ok)
 
     # ---------------------------------------------------------------- internals (loop thread)
-    async def _run_goal(self: Hub, act: _Action, goal: _Goal) -> None:
+    async def _run_goal(self, act: _Action, goal: _Goal) -> None:
         handle = goal.handle
         assert handle is not None and act.handler is not None
         try:
@@ -232,19 +245,19 @@ class ActionOps:
             log.exception("action %s failed", act.name)
             self._finish(goal, f"action {act.name} failed: {type(e).__name__}: {e}", ABORTED, False)
 
-    def _cancel_goal(self: Hub, goal: _Goal) -> None:
+    def _cancel_goal(self, goal: _Goal) -> None:
         if goal.handle is not None:
-            goal.handle._cancel.set()
+            goal.handle.request_cancel()
             return
-        provider = self._conns.get(goal.provider)
+        provider = self.clients.get(goal.provider)
         if provider is not None:
             spelling = self._actions[goal.action].spelling if goal.action in self._actions else goal.action
             provider.push(render({"op": "cancel_action_goal", "id": goal.key, "action": spelling}))
 
-    def _send_feedback(self: Hub, goal: _Goal, values: JsonDict) -> None:
+    def send_feedback(self, goal: _Goal, values: JsonDict) -> None:
         if goal.key not in self._goals or not goal.feedback:
             return
-        conn = self._conns.get(goal.caller)
+        conn = self.clients.get(goal.caller)
         if conn is None:
             return
         out: JsonDict = {"op": "action_feedback", "action": goal.spelling, "values": values}
@@ -252,8 +265,8 @@ class ActionOps:
             out["id"] = goal.caller_id
         conn.push(render(out, goal.compression, goal.fragment_size), ("pub", f"feedback:{goal.key}"))
 
-    def _send_result(self: Hub, goal: _Goal, values: Any, status: int, ok: bool) -> None:
-        conn = self._conns.get(goal.caller)
+    def _send_result(self, goal: _Goal, values: Any, status: int, ok: bool) -> None:
+        conn = self.clients.get(goal.caller)
         if conn is None:
             return
         out: JsonDict = {"op": "action_result", "action": goal.spelling, "values": values, "status": status,
@@ -262,31 +275,31 @@ class ActionOps:
             out["id"] = goal.caller_id
         conn.push(render(out, goal.compression, goal.fragment_size))
 
-    def _finish(self: Hub, goal: _Goal, values: Any, status: int, ok: bool) -> None:
+    def _finish(self, goal: _Goal, values: Any, status: int, ok: bool) -> None:
         if self._goals.pop(goal.key, None) is None:
             return
         self._send_result(goal, values, status, ok)
 
-    def _drop_action(self: Hub, name: str, why: str) -> None:
+    def drop(self, name: str, why: str) -> None:
         act = self._actions.pop(name, None)
         if act is None:
             return
-        prov = self._conns.get(act.provider)
+        prov = self.clients.get(act.provider)
         if prov is not None:
             prov.actions.discard(name)
         for goal in list(self._goals.values()):
             if goal.action == name:
                 if goal.handle is not None:
-                    goal.handle._cancel.set()
+                    goal.handle.request_cancel()
                 else:
                     self._finish(goal, why, ABORTED, False)
 
-    def _forget_actions_of(self: Hub, conn: Connection) -> None:
+    def forget(self, conn: Connection) -> None:
         """A disconnecting client: its actions go, its goals are cancelled."""
         for name in list(conn.actions):
             act = self._actions.get(name)
             if act is not None and act.provider == conn.id:
-                self._drop_action(name, "action server disconnected")
+                self.drop(name, "action server disconnected")
         for goal in list(self._goals.values()):
             if goal.caller == conn.id:
                 self._cancel_goal(goal)

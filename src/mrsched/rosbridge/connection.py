@@ -2,8 +2,10 @@
 
 The queue holds payloads (see :mod:`mrsched.rosbridge.wire`) with a key saying what may be dropped: replies
 (key ``None``) never are; messages of non-latched topics (``("pub", topic)``) go oldest-first when the queue
-is full; a latched topic's message (``("latch", topic)``) replaces its own older queued copy. A client that
-lets replies pile up past a hard limit (4 × the queue) is disconnected, so nobody grows a backlog.
+is full; a latched topic's message (``("latch", topic)``) replaces its own older queued copy. The queue is
+counted in payloads, bytes and frames (a fragmented payload is many frames), each with its bound in
+:class:`~mrsched.rosbridge.limits.Limits`. A client that lets replies pile up past a bound (4 × the payload
+bound, or the byte or frame bound) is disconnected, so nobody grows a backlog.
 
 A subscription's ``throttle_rate`` (ms) and ``queue_length`` are applied here, per client and topic: at most
 one message per ``throttle_rate`` goes out, the newest ``max(queue_length, 1)`` of those published in between
@@ -16,20 +18,27 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
-from collections import deque
+from collections import Counter, deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from mrsched.rosbridge import status
-from mrsched.rosbridge.wire import Payload, ProtocolError
-
-if TYPE_CHECKING:
-    from mrsched.rosbridge.hub import Hub
+from mrsched.rosbridge.fragments import FragmentSets
+from mrsched.rosbridge.limits import Limits, TokenBucket
+from mrsched.rosbridge.wire import Payload
 
 log = logging.getLogger("mrsched.rosbridge.hub")
 
 Key = tuple[str, str] | None
-MAX_FRAGMENT_SETS = 16  # incomplete incoming fragment sets kept per connection (oldest dropped)
+LoopGetter = Callable[[], "asyncio.AbstractEventLoop | None"]
+
+
+def payload_size(payload: Payload) -> tuple[int, int]:
+    """(bytes, frames) of one payload."""
+    if isinstance(payload, tuple):
+        return sum(len(f) for f in payload), len(payload)
+    return len(payload), 1
 
 
 @dataclass
@@ -72,50 +81,101 @@ class Subscription:
 
 
 class Connection:
-    """One WebSocket client's state in the hub: its outgoing queue and what it owns."""
+    """One WebSocket client's state in the hub: its outgoing queue, what it owns, its rate buckets."""
 
-    def __init__(self, hub: Hub, cid: str, max_queue: int) -> None:
-        self.hub = hub
+    def __init__(self, cid: str, limits: Limits, loop: LoopGetter = lambda: None) -> None:
         self.id = cid
-        self.max_queue = max_queue
-        self.hard_limit = 4 * max_queue
+        self.limits = limits
+        self.max_queue = limits.max_queue
+        self.hard_limit = 4 * limits.max_queue
+        self._loop = loop
         self.queue: deque[tuple[Payload, Key]] = deque()
+        self.queued_bytes = 0
+        self.queued_frames = 0
+        self._keys: Counter[Key] = Counter()
         self.wakeup = asyncio.Event()
         self.closed = False
+        self.close_reason = ""
         self.dropped = 0
         self.advertised: set[str] = set()
         self.services: set[str] = set()
         self.actions: set[str] = set()
         self.tasks: set[asyncio.Task] = set()
-        self.fragments: dict[str, tuple[int, dict[int, str]]] = {}
+        self.fragments = FragmentSets(limits)
         self.status_level = status.DEFAULT  # what it hears of its own ops (set_level)
+        self.level_set = False  # whether it sent set_level (until then it hears only unsolicited errors)
+        self.publish_bucket = TokenBucket(limits.publish_rate, limits.publish_burst)
+        self.call_bucket = TokenBucket(limits.call_rate, limits.call_burst)
+        self._reports = TokenBucket(limits.reports_per_s, 2 * limits.reports_per_s)
+        self.unreported = 0  # reports over the report rate, said with the next one
         self._rest: list[str | bytes] = []  # frames of a fragmented payload not yet handed out
 
+    @property
+    def loop(self) -> asyncio.AbstractEventLoop | None:
+        return self._loop()
+
+    def may_report(self) -> int | None:
+        """None if a report (status and log line) about this client is over its rate (it is counted);
+        else how many were held back since the last one."""
+        if not self._reports.take():
+            self.unreported += 1
+            return None
+        n, self.unreported = self.unreported, 0
+        return n
+
     # -- outgoing queue (loop thread only) --------------------------------------------------------
+    def _over(self) -> bool:
+        lim = self.limits
+        return self.queued_bytes > lim.max_queue_bytes or self.queued_frames > lim.max_queue_frames
+
     def push(self, payload: Payload, key: Key = None, limit: int | None = None) -> None:
         """Queue one payload; ``limit`` caps how many payloads with this ``key`` may wait (queue_length)."""
         if self.closed:
             return
-        q = self.queue
         if key is not None and key[0] == "latch":
             self._drop_first(lambda k: k == key)
         elif key is not None and limit is not None and limit > 0:
-            while sum(1 for _, k in q if k == key) >= limit and self._drop_first(lambda k: k == key):
+            while self._keys[key] >= limit and self._drop_first(lambda k: k == key):
                 pass
-        if len(q) >= self.max_queue:  # drop the oldest message of a non-latched topic
+        if len(self.queue) >= self.max_queue:  # drop the oldest message of a non-latched topic
             self._drop_first(lambda k: k is not None and k[0] == "pub")
-        if len(q) >= self.hard_limit:
-            log.warning("client %s is not reading its replies; disconnecting it", self.id)
-            self.closed = True
-            q.clear()
-        else:
-            q.append((payload, key))
+        size, frames = payload_size(payload)
+        self.queue.append((payload, key))
+        self._keys[key] += 1
+        self.queued_bytes += size
+        self.queued_frames += frames
+        while self._over() and self._drop_first(lambda k: k is not None and k[0] == "pub"):
+            pass
+        if len(self.queue) > self.hard_limit or self._over():
+            self.close(f"not reading its replies ({len(self.queue)} messages, {self.queued_bytes} bytes, "
+                       f"{self.queued_frames} frames unsent)")
+            return
         self.wakeup.set()
+
+    def close(self, reason: str) -> None:
+        """Stop this connection: its queue goes, the server closes the socket."""
+        if not self.closed:
+            log.warning("client %s: %s; disconnecting it", self.id, reason)
+        self.closed = True
+        self.close_reason = reason
+        self.queue.clear()
+        self._keys.clear()
+        self.queued_bytes = self.queued_frames = 0
+        self.wakeup.set()
+
+    def _take(self, i: int) -> Payload:
+        payload, key = self.queue[i]
+        del self.queue[i]
+        self._keys[key] -= 1
+        size, frames = payload_size(payload)
+        self.queued_bytes -= size
+        self.queued_frames -= frames
+        return payload
 
     def _drop_first(self, match: Any) -> bool:
         for i, (_, k) in enumerate(self.queue):
             if match(k):
-                del self.queue[i]
+                self._take(i)
                 self.dropped += 1
                 return True
         return False
@@ -123,7 +183,8 @@ class Connection:
     def deliver(self, sub: Subscription, payload: Payload, key: Key) -> None:
         """Send a topic message to this subscriber, honouring its throttle and queue length."""
         opts = sub.options()
-        if opts.throttle_ms <= 0 or self.hub.loop is None:
+        loop = self.loop
+        if opts.throttle_ms <= 0 or loop is None:
             self.push(payload, key, limit=opts.queue_length)
             return
         now = time.monotonic()
@@ -137,7 +198,7 @@ class Connection:
             sub.pending.popleft()
             self.dropped += 1
         if sub.timer is None:
-            sub.timer = self.hub.loop.call_later(max(wait, 0.0), self._release, sub)
+            sub.timer = loop.call_later(max(wait, 0.0), self._release, sub)
 
     def _release(self, sub: Subscription) -> None:
         sub.timer = None
@@ -146,8 +207,9 @@ class Connection:
         payload, key = sub.pending.popleft()
         sub.last_sent = time.monotonic()
         self.push(payload, key)
-        if sub.pending and self.hub.loop is not None:
-            sub.timer = self.hub.loop.call_later(sub.options().throttle_ms / 1000.0, self._release, sub)
+        loop = self.loop
+        if sub.pending and loop is not None:
+            sub.timer = loop.call_later(sub.options().throttle_ms / 1000.0, self._release, sub)
 
     async def next_frames(self) -> tuple[str | bytes, ...] | None:
         """The frames of the next payload to send, or ``None`` once the connection is closed."""
@@ -156,7 +218,9 @@ class Connection:
                 return None
             self.wakeup.clear()
             await self.wakeup.wait()
-        payload = self.queue.popleft()[0]
+        if self.closed:
+            return None
+        payload = self._take(0)
         return payload if isinstance(payload, tuple) else (payload,)
 
     async def next_message(self) -> str | bytes | None:
@@ -168,36 +232,3 @@ class Connection:
             return None
         self._rest = list(frames[1:])
         return frames[0]
-
-    # -- incoming fragments -------------------------------------------------------------------------
-    def add_fragment(self, msg: dict[str, Any], max_bytes: int) -> str | None:
-        """Store one incoming ``fragment`` op; returns the joined text once every piece has arrived."""
-        fid, data, num, total = msg.get("id"), msg.get("data"), msg.get("num"), msg.get("total")
-        if not isinstance(fid, str | int) or isinstance(fid, bool):
-            raise ProtocolError(f"fragment: id must be a string, got {fid!r}")
-        if not isinstance(data, str):
-            raise ProtocolError("fragment: data must be a string")
-        for name, v in (("num", num), ("total", total)):
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ProtocolError(f"fragment: {name} must be an integer, got {v!r}")
-        if not 0 <= num < total:
-            raise ProtocolError(f"fragment: num {num} is outside 0..{total - 1}")
-        key = str(fid)
-        entry = self.fragments.get(key)
-        if entry is None:
-            if len(self.fragments) >= MAX_FRAGMENT_SETS:
-                oldest = next(iter(self.fragments))
-                del self.fragments[oldest]
-                log.warning("client %s: incomplete fragments %s dropped", self.id, oldest)
-            entry = self.fragments[key] = (total, {})
-        if entry[0] != total:
-            del self.fragments[key]
-            raise ProtocolError(f"fragment {key}: total changed from {entry[0]} to {total}")
-        entry[1][num] = data
-        if sum(len(d) for d in entry[1].values()) > max_bytes:
-            del self.fragments[key]
-            raise ProtocolError(f"fragmented message {key} exceeds the {max_bytes} limit")
-        if len(entry[1]) < total:
-            return None
-        del self.fragments[key]
-        return "".join(entry[1][i] for i in range(total))

@@ -3,9 +3,13 @@
 Params hold JSON strings on the wire, as in rosapi: ``set_param`` takes ``value`` as a JSON text and
 ``get_param`` answers one (``default`` too is a JSON text; a missing param with no default is ``"null"``).
 ``/rosout`` is reported with its ROS 2 type ``rcl_interfaces/msg/Log`` (Foxglove tells ROS 2 from ROS 1 by it).
-``/rosapi/topics_and_raw_types`` lists the typed topics (see :meth:`Hub.advertise`; every topic the apps
-publish is typed) that are not hidden: a client topic whose messages follow no definition could not be decoded
-by one, so it is left out there (``/rosapi/topics`` lists every visible topic).
+Params writes (``set_param``, ``delete_param``) need the operator token (field ``token``) when rosapi is installed
+with a guard, as ``mrsched serve`` does; without one they are refused unless ``open_params`` (a plain
+rosbridge with no operator, as roslibpy's own tests expect). The store is bounded in count and size
+(:class:`~mrsched.rosbridge.params.Params`). ``/rosapi/topics_and_raw_types`` lists the typed topics (see
+:meth:`Hub.advertise`; every topic the apps publish is typed) that are not hidden: a client topic whose
+messages follow no definition could not be decoded by one, so it is left out there (``/rosapi/topics`` lists
+every visible topic).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import json
 import time
 from typing import Any
 
+from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError, norm_name
 
 ROSOUT = ("/rosout", "rcl_interfaces/msg/Log")
@@ -39,8 +44,8 @@ def _json_arg(args: JsonDict, field: str) -> Any:
         raise ServiceError(f"{field} is not valid JSON: {e}") from None
 
 
-def install_rosapi(hub: Hub) -> None:
-    """Register ``/rosapi/*`` services on ``hub``."""
+def install_rosapi(hub: Hub, guard: TokenGuard | None = None, *, open_params: bool = False) -> None:
+    """Register ``/rosapi/*`` services on ``hub``; params writes need ``guard``'s token (or ``open_params``)."""
 
     def topics(args: JsonDict, ctx: CallContext) -> JsonDict:
         pairs = dict(hub.topic_names())
@@ -104,12 +109,22 @@ def install_rosapi(hub: Hub) -> None:
         name = _name(args)
         if "value" not in args:
             raise ServiceError("value (a JSON string) is required")
-        hub.params[name] = _json_arg(args, "value")
+        if isinstance(args["value"], str):
+            hub.params.check_size(name, args["value"])
+        hub.params.set(name, _json_arg(args, "value"))
         return {}
 
     def delete_param(args: JsonDict, ctx: CallContext) -> JsonDict:
-        hub.params.pop(_name(args), None)
+        hub.params.delete(_name(args))
         return {}
+
+    def read_only(args: JsonDict, ctx: CallContext) -> JsonDict:
+        raise ServiceError("params are read-only on this server (it has no operator token)")
+
+    if guard is not None:
+        set_param, delete_param = guard.require(set_param), guard.require(delete_param)
+    elif not open_params:
+        set_param = delete_param = read_only
 
     def has_param(args: JsonDict, ctx: CallContext) -> JsonDict:
         return {"exists": _name(args) in hub.params}

@@ -27,7 +27,7 @@ from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from mrsched.rosbridge.hub import Hub
+from mrsched.rosbridge.hub import Hub, Refused
 
 log = logging.getLogger(__name__)
 
@@ -40,11 +40,28 @@ def web_dir() -> Path:
 
 
 async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
-    """Pump one WebSocket: frames in to the hub, the connection's queue out to the socket."""
-    await websocket.accept()
-    conn = hub.connect()
+    """Pump one WebSocket: frames in to the hub, the connection's queue out to the socket.
+
+    The handshake is refused (HTTP 403, logged) for a page whose ``Origin`` is not allowed and over the
+    connection cap. Reader and writer each give the event loop back after every frame they handle once they
+    have held it for ``Limits.slice_s``, so one client's flood cannot stall the others.
+    """
+    try:
+        conn = hub.connect(websocket.headers.get("origin"), websocket.headers.get("host"))
+    except Refused as e:
+        log.warning("WebSocket from %s refused: %s", websocket.client.host if websocket.client else "?", e)
+        await websocket.close(code=1008)
+        return
+    try:
+        await websocket.accept()
+    except BaseException:
+        hub.disconnect(conn)
+        raise
+    slice_s = hub.limits.slice_s
+    loop = asyncio.get_running_loop()
 
     async def writer() -> None:
+        held = loop.time()
         while True:
             frames = await conn.next_frames()
             if frames is None:
@@ -54,11 +71,15 @@ async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
                     await websocket.send_bytes(frame)
                 else:
                     await websocket.send_text(frame)
+                if loop.time() - held > slice_s:
+                    await asyncio.sleep(0)
+                    held = loop.time()
         with contextlib.suppress(Exception):
             await websocket.close()
 
     wtask = asyncio.create_task(writer())
     try:
+        held = loop.time()
         while True:
             event = await websocket.receive()
             if event["type"] == "websocket.disconnect":
@@ -70,6 +91,9 @@ async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
                 await hub.receive(conn, data)
             if conn.closed:
                 break
+            if loop.time() - held > slice_s:  # frames already buffered are read without a pause: make one
+                await asyncio.sleep(0)
+                held = loop.time()
     except (WebSocketDisconnect, RuntimeError):
         pass
     finally:

@@ -31,11 +31,23 @@ class ProtocolError(Exception):
     """A client message the hub cannot act on; logged, never fatal to the connection."""
 
 
+MAX_NAME_CHARS = 1024  # a topic, service, action or param name
+
+
 def norm_name(name: Any, what: str = "topic") -> str:
-    """Canonical topic/service/action/param name: a non-empty string with exactly one leading slash."""
+    """Canonical topic/service/action/param name: one leading slash, no doubled or trailing slash.
+
+    ``chatter``, ``//chatter`` and ``/chatter/`` are all ``/chatter``; ``/a//b`` is ``/a/b`` (so a trailing
+    slash cannot make a second, unguarded ``/mrsched/robots``). Empty names and names longer than
+    ``MAX_NAME_CHARS`` are refused.
+    """
     if not isinstance(name, str) or not name.strip("/"):
         raise ProtocolError(f"{what} must be a non-empty string, got {name!r}")
-    return "/" + name.lstrip("/")
+    if len(name) > MAX_NAME_CHARS:
+        raise ProtocolError(f"{what} of {len(name)} characters is longer than {MAX_NAME_CHARS}")
+    if "//" in name or name.endswith("/") or not name.startswith("/"):
+        return "/" + "/".join(part for part in name.split("/") if part)
+    return name
 
 
 def norm_type(type_: Any) -> str | None:

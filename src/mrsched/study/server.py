@@ -35,8 +35,8 @@ def build_study_server(
 ) -> StudyServer:
     """Everything ``mrsched serve`` runs for the study; ``cli/serve.py`` plugs the live supervisor into ``hub``."""
     hub = Hub(max_queue=max_queue, max_message_bytes=max_message_bytes)
-    install_rosapi(hub)
     guard = TokenGuard(token or new_token())
+    install_rosapi(hub, guard)  # params writes need the operator token
     store = StudyStore(db)
     study = StudyApp(hub, store, config or StudyConfig(), guard).install()
     return StudyServer(create_app(hub), hub, store, study, guard)

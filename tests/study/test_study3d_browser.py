@@ -65,11 +65,12 @@ def test_3d_page_renders_arena_and_a_clicked_panel_is_a_trial(browser, make_serv
                         " return [r.left, r.top, r.width, r.height]; })()")
     x0, y0, w, h = (int(v) for v in box)
     canvas = img[y0:y0 + h, x0:x0 + w]
-    # not blank: many colours, and a good part of the canvas differs from the background
+    # not blank: many colours, and a good part of the canvas differs from the background (about a quarter since
+    # the view backs off to show the whole status board with the practice's instructions)
     colours = {tuple(c) for c in canvas[::4, ::4].reshape(-1, 3)}
     assert len(colours) > 200, f"only {len(colours)} colours: is the canvas blank?"
     bg = patch(img, x0 + 5, y0 + 5)
-    assert (abs(canvas - bg).sum(axis=2) > 30).mean() > 0.3
+    assert (abs(canvas - bg).sum(axis=2) > 30).mean() > 0.18
     # every station's pedestal is violet where the page projects it; the base is blue; the floor is neither
     stations = page.evaluate("window.study3d.stationInfo()")
     assert [s["name"] for s in stations] == ["A", "B", "C", "D", "E"]

@@ -107,7 +107,9 @@ async function start() {
     $("next").hidden = true;
     $("agent-legend").hidden = current.case !== 2;
     $("play-head").textContent = `${current.label} · session ${current.session} · ${CONDITION[current.case]}`;
+    $("done-note").hidden = true;
     makeButtons();
+    fitScene();
     ros.subscribe(current.topic, (msg) => { state = Msgs.study(msg); render(); }, "mrsched_msgs/StudyState");
     draw();
   } catch (e) { showError(e); }
@@ -146,18 +148,65 @@ function render() {
   if (state.done) s += " — session complete";
   $("status").textContent = s;
   $("status").dataset.trialsDone = state.trials_done;
+  const ended = state.done && $("next").hidden;
   $("next").hidden = !state.done;
+  $("done-note").hidden = !state.done;
+  if (ended) {  // the end of the session and the next action, in view and focused
+    $("next").scrollIntoView({ block: "nearest" });
+    $("next").focus({ preventScroll: true });
+  }
   setProgress();
   draw();
+}
+
+// The canvas's size: the arena at the largest whole cell size that fits the box's width and, on a wide screen,
+// the window's height below it (so the controls beside it stay in view); drawn at the screen's pixel density.
+let view = { w: 760, h: 520, dpr: 1, cs: 0 };
+function fitScene() {
+  if (!current) return;
+  const sc = current.scene, rows = sc.map.length, cols = sc.map[0].length, cv = $("scene");
+  const boxW = $("scene-box").clientWidth - 2;  // the canvas's 1 px border
+  const wide = innerWidth > 800;
+  const availH = wide ? innerHeight - $("scene-box").getBoundingClientRect().top - scrollY - 16 : Infinity;
+  // 12 px above the top row for the rewards' labels, half a cell below the bottom one for a robot at the base
+  const cs = Math.max(8, Math.floor(Math.min(boxW / cols, (Math.max(200, availH) - 12) / (rows + 0.5), 56)));
+  const dpr = window.devicePixelRatio || 1;
+  view = { w: cols * cs, h: rows * cs + 12 + Math.ceil(cs / 2), dpr, cs };
+  cv.style.width = `${view.w}px`;
+  cv.style.height = `${view.h}px`;
+  cv.width = Math.round(view.w * dpr);
+  cv.height = Math.round(view.h * dpr);
+  draw();
+}
+window.addEventListener("resize", fitScene);
+
+// A tap or click on a station (within about a cell of it) sends the robot there, as its button does.
+$("scene").addEventListener("click", (ev) => {
+  if (!current) return;
+  const sc = current.scene, r = $("scene").getBoundingClientRect(), g = geometry();
+  const x = ev.clientX - r.left, y = ev.clientY - r.top;
+  let best = null, bestD = Infinity;
+  for (const st of sc.stations) {
+    const d = Math.hypot(x - g.cx(st.cell[0]), y - g.cy(st.cell[1]));
+    if (d < bestD) { bestD = d; best = st; }
+  }
+  const b = best && $(`station-${best.index}`);
+  if (b && bestD <= g.cs * 1.1 && !b.disabled) press(best.index);
+});
+
+function geometry() {
+  const sc = current.scene, rows = sc.map.length, cols = sc.map[0].length;
+  const cs = view.cs || Math.floor(Math.min(view.w / cols, (view.h - 12) / (rows + 0.5)));
+  const ox = (view.w - cs * cols) / 2, oy = 12;
+  return { cs, ox, oy, cx: (x) => ox + x * cs + cs / 2, cy: (y) => oy + y * cs + cs / 2 };
 }
 
 function draw() {
   const cv = $("scene"), ctx = cv.getContext("2d");
   const sc = current.scene, rows = sc.map.length, cols = sc.map[0].length;
-  const cs = Math.floor(Math.min(cv.width / cols, (cv.height - 10) / rows));
-  const ox = (cv.width - cs * cols) / 2, oy = 10;
-  const cx = (x) => ox + x * cs + cs / 2, cy = (y) => oy + y * cs + cs / 2;
-  ctx.clearRect(0, 0, cv.width, cv.height);
+  const { cs, ox, oy, cx, cy } = geometry();
+  ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
+  ctx.clearRect(0, 0, view.w, view.h);
   for (let y = 0; y < rows; y++) for (let x = 0; x < cols; x++) {
     ctx.fillStyle = sc.map[y][x] === "@" ? "#555b66" : "#1a1f26";
     ctx.fillRect(ox + x * cs, oy + y * cs, cs - 1, cs - 1);
@@ -217,6 +266,7 @@ async function showQuestionnaire() {
       lab.className = "opt";
       const r = document.createElement("input");
       r.type = "radio"; r.name = item.id; r.value = String(v); r.id = `q-${item.id}-${v}`;
+      r.setAttribute("aria-label", String(v));  // the tick under it may be blank (a 0–100 scale in steps of 5)
       lab.appendChild(r);
       const tick = document.createElement("span");  // every option has a tick line, labelled or blank
       tick.textContent = max - min <= 10 || v % 25 === 0 ? String(v) : "\u00a0";

@@ -109,7 +109,12 @@ function onState(msg) {
   if (msg.done) s += " — session complete";
   $("status").textContent = s;
   $("status").dataset.trialsDone = msg.trials_done;
+  const ended = msg.done && $("next").hidden;
   $("next").hidden = !msg.done;
+  if (ended && !xr.session) {  // the end of the session and the next action, in view and focused
+    $("next").scrollIntoView({ block: "nearest" });
+    $("next").focus({ preventScroll: true });
+  }
 }
 
 const canPress = () => !!(S.state && S.current && !S.state.busy && !S.state.done && !S.pressing);
@@ -164,7 +169,9 @@ function statusText() {
   if (!st) return label;
   let t = `${label} · trial ${Math.min(st.trials_done + 1, st.trials)} of ${st.trials} · your total ${st.total_reward.toFixed(1)}`;
   if (st.done) t = `${label} complete · your total ${st.total_reward.toFixed(1)}`;
-  else if (st.trials_done === 0 && !st.busy && c.instructions) t += "\n" + wrap(c.instructions, 70);
+  // the case's instructions before its first trial: on the board in a headset or a wide view (on a narrow one
+  // they are in the page above the view, and the board would hide the arena)
+  else if (st.trials_done === 0 && !st.busy && c.instructions && (xr.session || !narrowView())) t += "\n" + wrap(c.instructions, wideView() ? 100 : 70);
   else if (st.busy) t += " · robot on its way…";
   return t;
 }
@@ -182,17 +189,73 @@ function wrap(text, n) {  // break a long text into lines of at most ~n characte
 function drawScene(view, proj, viewport, eye, rays) {
   if (!S.arena) return;
   const items = S.arena.items(performance.now() / 1000, {
-    state: S.state, enabled: canPress(), showNext: showNext() && !!xr.session, hover: S.hover,
+    state: S.state, enabled: canPress(), showNext: showNext(), hover: S.hover,
     status: statusText(), rays, additive: !!(xr.session && xr.session.environmentBlendMode === "additive") });
   renderer.render(items, view, proj, viewport, eye);
   S.frames++;
 }
 
+const narrowView = () => $("view").clientWidth < 1.1 * $("view").clientHeight;
+const wideView = () => !xr.session && $("view").clientWidth > 1.8 * $("view").clientHeight;  // fewer, longer lines
+
+// The status board's box on the page (CSS pixels) and whether it lies inside the canvas, with a small margin.
+function boardRect() {
+  const text = statusText();
+  if (!S.arena || !text) return null;
+  const pts = S.arena.boardCorners(text, camera.eye()).map((p) => camera.project(p));
+  const r = $("view").getBoundingClientRect(), m = 4;
+  const box = { left: Math.min(...pts.map((p) => p[0])), right: Math.max(...pts.map((p) => p[0])),
+    top: Math.min(...pts.map((p) => p[1])), bottom: Math.max(...pts.map((p) => p[1])) };
+  box.inside = box.left >= r.left + m && box.right <= r.right - m && box.top >= r.top + m && box.bottom <= r.bottom - m;
+  return box;
+}
+S.boardRect = boardRect;
+
+// Whether the station panels (and the next one, when shown) lie wholly inside the canvas, ends included.
+function panelsInView() {
+  if (!S.arena) return true;
+  const r = $("view").getBoundingClientRect(), L = S.arena.L;
+  const panels = showNext() ? [...S.arena.panels, S.arena.nextPanel] : S.arena.panels;
+  return panels.every((p) => {
+    const half = (p.id === "next" ? L.panelW : L.panelW / 2);
+    return [-half, half].every((dx) => {
+      const [x, y] = camera.project([p.centre[0] + dx, p.centre[1], p.centre[2]]);
+      return x >= r.left && x <= r.right && y >= r.top && y <= r.bottom;
+    });
+  });
+}
+
+// When the board's text or the canvas's size changes and the board is not wholly in view, the board shrinks (to
+// 75% at most) until it is; if it or a panel is still out of view, the camera backs off until they are (a zoom by
+// the participant is otherwise kept).
+let fitted = "", fit = { base: null, got: null };  // the distance before backing off (the participant's), and after
+function fitBoard() {
+  const cv = $("view"), text = statusText();
+  const key = `${cv.width}x${cv.height}|${text}`;
+  if (!S.arena || !text || key === fitted) return;
+  fitted = key;
+  if (fit.got === null || camera.distance !== fit.got) fit.base = camera.distance;  // a zoom of the participant's
+  camera.distance = fit.base;  // a shorter text lets the view come back to it
+  S.arena.boardScale = 1;
+  while (S.arena.boardScale > 0.75 && !boardRect().inside) S.arena.boardScale *= 0.93;
+  for (let i = 0; i < 60; i++) {
+    const b = boardRect();
+    if ((!b || b.inside) && panelsInView()) break;
+    camera.distance *= 1.05;
+  }
+  fit.got = camera.distance;
+}
+
 function desktopFrame() {
   if (xr.session) return;  // the XR session's own frame loop draws now
   const cv = $("view"), dpr = window.devicePixelRatio || 1;
+  if (innerWidth > 800) {  // a wide window: the view takes the height left below the bars, so nothing scrolls
+    const want = `${Math.max(240, Math.floor(innerHeight - cv.getBoundingClientRect().top - scrollY - 8))}px`;
+    if (cv.style.height !== want) cv.style.height = want;
+  } else if (cv.style.height) cv.style.height = "";
   const w = Math.round(cv.clientWidth * dpr), h = Math.round(cv.clientHeight * dpr);
   if (cv.width !== w || cv.height !== h) { cv.width = w; cv.height = h; }
+  fitBoard();
   const gl = renderer.gl;
   gl.bindFramebuffer(gl.FRAMEBUFFER, null);
   renderer.clear([0, 0, cv.width, cv.height], [0.08, 0.09, 0.11, 1]);

@@ -140,10 +140,24 @@
         const l = this.labels.get(p.text, { fg: on ? "#ffffff" : "#9aa0a8", px: 40, aspect: (0.94 * w) / (0.86 * L.panelH) });
         out.push({ mesh: this.r.unitQuad, model: p.label, tex: l.tex });
       }
-      if (ui.status) label(ui.status, [this.L.centre[0], this.L.centre[1] + 0.22, this.L.centre[2] - (this.rows / 2 + 1) * s],
-        0.08 * ui.status.split("\n").length, { fg: "#ffffff", bg: "rgba(20,24,30,0.85)", px: 36, bold: false });
+      if (ui.status) { const b = this.board(ui.status); out.push({ billboard: b, tex: b.tex }); }
       for (const ray of ui.rays || []) out.push(...this.pointer(ray));
       return out;
+    }
+
+    // The status board: a billboard behind the arena, 0.08 m a line times boardScale (a page may shrink it to keep
+    // it in view): {pos, w, h, tex}
+    board(status) {
+      const l = this.labels.get(status, { fg: "#ffffff", bg: "rgba(20,24,30,0.85)", px: 36, bold: false });
+      const h = 0.08 * (this.boardScale || 1) * status.split("\n").length, L = this.L;
+      return { pos: [L.centre[0], L.centre[1] + 0.22, L.centre[2] - (this.rows / 2 + 1) * this.cell], w: h * l.aspect, h, tex: l.tex };
+    }
+
+    // The board's four corners (world) as the renderer turns it to face `eye`
+    boardCorners(status, eye) {
+      const b = this.board(status), d = M3.norm(M3.sub(eye, b.pos));
+      const model = M3.trs(b.pos, Math.atan2(d[0], d[2]), Math.asin(-d[1]), [b.w, b.h, 1]);
+      return [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]].map(([x, y]) => M3.point(model, [x, y, 0]));
     }
 
     // A thin beam along an XR input source's target ray, up to the panel it hits (or 1.5 m).

@@ -328,8 +328,8 @@ window.addEventListener("mouseup", () => {
 function makeDropPanel(d) {
   const id = (s) => `drop-${d.id}-${s}`;
   const pinIn = el("input", { id: id("pin-robot"), size: "4", placeholder: "M#", "data-testid": id("pin-robot") });
-  const orderIn = el("input", { id: id("order"), size: "10", placeholder: "e.g. 5,1,2", "data-testid": id("order") });
-  const nIn = el("input", { id: id("order-k"), size: "3", placeholder: "K", "data-testid": id("order-k"),
+  const orderIn = el("input", { id: id("order"), size: "7", placeholder: "e.g. 5,1,2", "data-testid": id("order") });
+  const nIn = el("input", { id: id("order-k"), size: "2", placeholder: "K", "data-testid": id("order-k"),
     inputmode: "numeric" });
   const pinForm = el("form", { class: "row" }, el("label", { for: id("pin-robot") }, "serve robot "), pinIn, " ",
     el("button", { type: "submit" }, "next"));

@@ -6,8 +6,9 @@ metrics, every simulated second ``t = 0, 1, …, T`` (the state at the end of th
 grid and static markers once at ``t = 0``. Log times are simulated time (nanoseconds from the run's start).
 The file is written with ``mcap`` and ``mcap-ros2-support``; Foxglove and ``ros2 bag play`` open it.
 
-:class:`BagRecorder` steps in for the simulation (``step()`` then record), so it records ``mrsched run``
-(:func:`record_run`) and a live run (:func:`attach_bag`) alike. The bag is written to a temporary file beside
+:class:`BagRecorder` is an observer of the simulation (:mod:`mrsched.sim.observe`): it records after every
+step, so it records ``mrsched run`` (:func:`record_run`) and a live run (:func:`attach_bag`) alike.
+The bag is written to a temporary file beside
 the target and moved in place by :meth:`BagRecorder.close`: a failed run leaves nothing half-written.
 """
 
@@ -24,6 +25,7 @@ from typing import Any
 from mrsched.errors import InputError
 from mrsched.live.rosview import PER_SECOND, PREFIX, ROS_TYPES, static_messages, view_messages
 from mrsched.rosbridge.msgdefs import MessageDefinitions, packaged
+from mrsched.sim.observe import Observer
 
 log = logging.getLogger(__name__)
 NS = 1_000_000_000
@@ -44,8 +46,9 @@ def check_bag_path(path: Path, flag: str = "--bag") -> Path:
     return path
 
 
-class BagRecorder:
-    """Records ``sim`` into ``path``; a steppable stand-in for the simulation (``step()``, then record)."""
+class BagRecorder(Observer):
+    """Records ``sim`` into ``path``: the static topics and the state now at once, then after every step it
+    observes (attach it with ``sim.add_observer``)."""
 
     def __init__(self, sim: Any, path: Path | str, *, prefix: str = PREFIX,
                  definitions: MessageDefinitions | None = None) -> None:
@@ -70,6 +73,9 @@ class BagRecorder:
             self._write(name, msg, 0)
         self.observe()
 
+    def after_step(self, sim: Any, more: bool) -> None:
+        self.observe()
+
     def topic(self, name: str) -> str:
         return f"{self.prefix}/{name}"
 
@@ -82,6 +88,8 @@ class BagRecorder:
 
     def observe(self) -> None:
         """Note the simulation's state now; a second is written once the run has moved past it (or ends)."""
+        if self.closed:
+            return
         view = self.sim.view()
         msgs = view_messages(self.sim, view)  # now: plans and records belong to this moment
         with self._lock:
@@ -96,11 +104,6 @@ class BagRecorder:
             self._write(name, msgs[name], t)
         self.seconds += 1
         self._pending = None
-
-    def step(self) -> bool:
-        more = self.sim.step()
-        self.observe()
-        return more
 
     def close(self) -> Path:
         """Write the last second, finish the file and move it to ``path``."""
@@ -127,37 +130,24 @@ class BagRecorder:
                 self._file.close()
                 self._tmp.unlink(missing_ok=True)
 
-    def __getattr__(self, name: str) -> Any:  # everything else is the simulation's
-        return getattr(self.sim, name)
-
 
 def record_run(sim: Any, path: Path | str, progress: Callable[[int, int], None] | None = None) -> Any:
     """Run ``sim`` to the end as ``Simulation.run`` does, recording it into the bag ``path``; its RunResult."""
-    import time
-
-    wall = time.perf_counter()
-    rec = BagRecorder(sim, path)
+    rec = sim.add_observer(BagRecorder(sim, path))
     try:
-        last = -1
-        while rec.step():
-            if progress is not None and sim.done != last:
-                last = sim.done
-                progress(sim.done, len(sim.tasks))
-        if progress is not None:
-            progress(sim.done, len(sim.tasks))
-        result = sim.result(wall_s=time.perf_counter() - wall)
+        result = sim.run(progress)
     except BaseException:
         rec.abort()
         raise
+    finally:
+        sim.remove_observer(rec)
     rec.close()
     return result
 
 
 def attach_bag(run: Any, path: Path | str) -> BagRecorder:
-    """Record a live run (a :class:`~mrsched.live.app.LiveRun`): its pacer steps the recorder.
+    """Record a live run (a :class:`~mrsched.live.app.LiveRun`): the recorder observes its simulation.
 
     Call before the run starts; close the recorder (``.close()``) when the run has ended or been stopped.
     """
-    rec = BagRecorder(run.runner.sim, path)
-    run.runner.sim = rec
-    return rec
+    return run.sim.add_observer(BagRecorder(run.sim, path))

@@ -112,13 +112,10 @@ def test_a_failed_run_leaves_no_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_recorder_is_steppable_like_the_simulation(tmp_path):
+def test_recorder_observes_the_simulation_it_is_attached_to(tmp_path):
     sim = Simulation(SimConfig(tasks=3, seed=2))
-    rec = BagRecorder(sim, tmp_path / "s.mcap")
-    steps = 0
-    while rec.step():
-        steps += 1
-    assert rec.t == sim.t and rec.finished
+    rec = sim.add_observer(BagRecorder(sim, tmp_path / "s.mcap"))
+    assert sim.advance() == sim.t and sim.finished
     rec.close()
     assert rec.seconds == sim.t + 1 and (tmp_path / "s.mcap").stat().st_size > 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.mcap"]

@@ -18,15 +18,13 @@ from mrsched.rosbridge.hub import Hub
 from mrsched.rosbridge.server import ServerThread, create_app
 from mrsched.sim import SimConfig, Simulation, tasks_csv
 from mrsched.sim.replay import replay, run_with_commands
-from mrsched.tasks.override import OverrideAllocator, assign_task
+from mrsched.tasks.override import OverrideAllocator
 from mrsched.world.builtin import load_scenario
 from servertools import TOKEN
 
 
 def _supervised(cfg: SimConfig) -> Simulation:
-    sim = Simulation(cfg)
-    sim.auction = OverrideAllocator(sim.auction)
-    return sim
+    return Simulation(cfg, wrap_allocator=OverrideAllocator)
 
 
 def _until(sim: Simulation, cond, limit: int = 3000) -> None:
@@ -46,37 +44,37 @@ def test_held_and_queued_tasks_are_assigned_by_hand_logged_and_replayed():
     busy = load_scenario("paper", {"task.arrival_rate_per_s": 0.2})  # queues form behind the current tasks
     cfg = SimConfig(scenario=busy, scheduler="fcfs", tasks=25, seed=4)
     sim = _supervised(cfg)
-    sim.auction.set_hold(40)
+    sim.hold_arrivals(40)
     commands = [{"t": 0.0, "what": "hold_arrivals", "seconds": 40}]
-    _until(sim, lambda: bool(sim.held_tasks))
-    task = sim.held_tasks[0]
+    _until(sim, lambda: bool(sim.book.held))
+    task = sim.book.held[0]
     assert sim.records[task.id].robot == -1 and sim.tasks_lost() == 0  # held, not lost
-    mates = sim.group_robots[task.pickup]
+    mates = sim.fleet.group_robots[task.pickup]
     robot = mates[-1]
-    stranger = next(r for r in range(sim.n) if sim.robot_group[r] != task.pickup)
+    stranger = next(r for r in range(sim.n) if sim.fleet.group[r] != task.pickup)
     with pytest.raises(InputError) as e:
-        assign_task(sim, task.id, stranger)
+        sim.assign(task.id, stranger)
     assert "\n" not in str(e.value) and f"robot M{stranger + 1} is in group" in str(e.value)
     with pytest.raises(InputError, match="not released yet"):
-        assign_task(sim, len(sim.tasks) - 1, robot)
+        sim.assign(len(sim.tasks) - 1, robot)
     with pytest.raises(InputError, match=r"no robot M99 \(M1–M20\)"):
-        assign_task(sim, task.id, 98)
-    assign_task(sim, task.id, robot, who="op")
+        sim.assign(task.id, 98)
+    sim.assign(task.id, robot, who="op")
     commands.append({"t": float(sim.t), "what": "assign", "task": task.id, "robot": robot, "who": "op"})
     sim.step()
-    assert sim.records[task.id].robot == robot and task.id not in {h.id for h in sim.held_tasks}
+    assert sim.records[task.id].robot == robot and task.id not in {h.id for h in sim.book.held}
     # A task queued behind another one: moved to a mate by hand, logged with the allocator's choice.
-    _until(sim, lambda: any(len(q) > 0 and sim.cur_task[r] >= 0 for r, q in enumerate(sim.queue)))
-    owner = next(r for r, q in enumerate(sim.queue) if q and sim.cur_task[r] >= 0)
-    k = sim.queue[owner][-1]
-    mate = next(r for r in sim.group_robots[sim.robot_group[owner]] if r != owner)
-    assign_task(sim, k, mate, who="op")
+    _until(sim, lambda: any(len(q) > 0 and sim.fleet.cur_task[r] >= 0 for r, q in enumerate(sim.fleet.queue)))
+    owner = next(r for r, q in enumerate(sim.fleet.queue) if q and sim.fleet.cur_task[r] >= 0)
+    k = sim.fleet.queue[owner][-1]
+    mate = next(r for r in sim.fleet.group_robots[sim.fleet.group[owner]] if r != owner)
+    sim.assign(k, mate, who="op")
     commands.append({"t": float(sim.t), "what": "assign", "task": k, "robot": mate, "who": "op"})
-    assert k in sim.queue[mate] and sim.records[k].robot == mate
-    started = sim.cur_task[owner]
+    assert k in sim.fleet.queue[mate] and sim.records[k].robot == mate
+    started = sim.fleet.cur_task[owner]
     with pytest.raises(InputError, match="only a released task not yet started"):
-        assign_task(sim, started, mate)
-    sim.auction.set_hold(0)
+        sim.assign(started, mate)
+    sim.hold_arrivals(0)
     commands.append({"t": float(sim.t), "what": "hold_arrivals", "seconds": 0})
     res = sim.run()
     log = [e for e in res.overrides if e["what"] == "assign"]
@@ -98,12 +96,12 @@ def test_assign_over_rosbridge_is_saved_and_replays_byte_identical(live_run):
         c.call("/mrsched/override/hold_arrivals", {"token": TOKEN, "seconds": 60, "who": "op"})
         c.call("/mrsched/resume", {"token": TOKEN})
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and not sim.held_tasks:
+        while time.monotonic() < deadline and not sim.book.held:
             time.sleep(0.01)
         c.call("/mrsched/pause", {"token": TOKEN})
-        task = sim.held_tasks[0]
-        robot = sim.group_robots[task.pickup][-1]
-        stranger = next(r for r in range(sim.n) if sim.robot_group[r] != task.pickup)
+        task = sim.book.held[0]
+        robot = sim.fleet.group_robots[task.pickup][-1]
+        stranger = next(r for r in range(sim.n) if sim.fleet.group[r] != task.pickup)
         with pytest.raises(RosbridgeError) as e:
             c.call("/mrsched/override/assign", {"token": TOKEN, "task": task.id, "robot": stranger})
         assert "is in group" in str(e.value) and "\n" not in str(e.value)
@@ -163,7 +161,7 @@ def test_supervisor_page_holds_arrivals_and_assigns_a_held_task(tmp_path):
             page.wait_for_function("document.getElementById('assign-task').value !== ''", timeout=5_000)
             k = int(page.input_value("#assign-task"))
             task = run.sim.tasks[k]
-            robot = run.sim.group_robots[task.pickup][-1]
+            robot = run.sim.fleet.group_robots[task.pickup][-1]
             page.fill("#assign-robot", f"M{robot + 1}")
             page.click("#assign-btn")
             page.wait_for_function("document.getElementById('cmd-msg').textContent.includes('override/assign: ok')",

@@ -38,14 +38,14 @@ def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(live_run):
         assert view.robots[busy.id].broken and view.drops[2].down and len(view.blocked_cells) == 2
         for k in queued:
             rec = run.sim.records[k]
-            assert rec.robot != busy.id and run.sim.robot_group[rec.robot] == busy.group
+            assert rec.robot != busy.id and run.sim.fleet.group[rec.robot] == busy.group
         # Move a queued task to another robot of its group (and a robot of another group is refused).
         owner = next((rv for rv in run.sim.view().robots if rv.queue and not rv.broken), None)
         moved = None
         if owner is not None:
             moved = owner.queue[-1]
-            mates = [o for o in run.sim.group_robots[owner.group] if o != owner.id]
-            stranger = next(o for o in range(run.sim.n) if run.sim.robot_group[o] != owner.group)
+            mates = [o for o in run.sim.fleet.group_robots[owner.group] if o != owner.id]
+            stranger = next(o for o in range(run.sim.n) if run.sim.fleet.group[o] != owner.group)
             with pytest.raises(RosbridgeError, match="not in group"):
                 c.call("/mrsched/fault/move_task", {"token": TOKEN, "task": moved, "robot": stranger})
             c.call("/mrsched/fault/move_task", {"token": TOKEN, "task": moved, "robot": mates[0]})

@@ -58,7 +58,7 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
         else:
             pytest.fail("never paused with a queued task")
         tasks = page.evaluate(f"window.supervisor.robots[{robot}].queue")
-        group = run.sim.robot_group[robot]
+        group = run.sim.fleet.group[robot]
         page.select_option("#fault-robot", str(robot))
         page.click("#break-robot")
         page.wait_for_function(f"window.supervisor.faults.broken.includes({robot})", timeout=5_000)
@@ -68,7 +68,7 @@ def test_operator_breaks_a_robot_with_a_queued_task_from_the_page(browser, tmp_p
         assert f"robot M{robot + 1}" in page.text_content("#fault-log")
         for k in tasks:  # re-auctioned, to a working robot of the same group
             owner = page.evaluate(f"window.supervisor.robots.find(r => r.queue.includes({k}) || r.task === {k}).id")
-            assert owner != robot and run.sim.robot_group[owner] == group
+            assert owner != robot and run.sim.fleet.group[owner] == group
 
         # Move a queued task to another working robot of its group from the page (the run is still paused).
         pick = """() => { const S = window.supervisor;

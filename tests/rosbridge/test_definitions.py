@@ -111,11 +111,11 @@ def test_cbor_raw_subscription_gets_cdr_bytes_of_the_message(server, raw):
 def test_every_ros_view_message_fits_its_definition():
     defs = packaged()
     sim = Simulation(SimConfig(tasks=8, seed=5))
-    pub = RosViewPublisher(Hub(), sim)
+    sim.add_observer(RosViewPublisher(Hub(), sim))  # it publishes after every step it observes
     from mrsched.live.rosview import static_messages, view_messages
 
     for _ in range(150):
-        pub.step()
+        sim.step()
     msgs = {**view_messages(sim), **static_messages(sim)}
     assert set(msgs) == set(ROS_TYPES)
     for name, msg in msgs.items():

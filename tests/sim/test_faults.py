@@ -77,7 +77,7 @@ def test_a_broken_robots_queued_tasks_go_to_working_robots_of_its_group():
     for k in queued:
         rec = res.records[k]
         assert rec.reallocations == 1 and rec.robot != busy.id
-        assert sim.robot_group[rec.robot] == group
+        assert sim.fleet.group[rec.robot] == group
     assert res.summary["robot_faults"] == 1 and res.summary["reallocations"] >= len(queued)
     (entry,) = res.faults
     assert entry == {"t_s": 400, "end_s": 1000, "kind": "robot", "target": f"M{busy.id + 1}",

@@ -93,20 +93,21 @@ def test_only_runs_with_delays_or_faults_plan_incrementally(execution, planner, 
 
 
 def _put(sim, r, cell):
-    sim.occ[sim.pos[r]] = -1
-    sim.pos[r], sim.occ[cell] = cell, r
+    fl = sim.fleet
+    fl.occ[fl.pos[r]] = -1
+    fl.pos[r], fl.occ[cell] = cell, r
 
 
 def test_a_robot_whose_goal_a_broken_robot_cuts_off_holds():
     sim = make(paper_with(faults={"robot_mtbf_s": 10**9, "robot_mttr_s": 1}), planner="cbs", tasks=4, seed=0)
     w = sim.grid.width
     park, door, out = 7, w + 7, w + 2  # parking cell (7, 0), the only cell in front of it (7, 1), and (2, 1)
-    a = sim.parking.index(park)
+    a = sim.fleet.parking.index(park)
     b = next(r for r in range(sim.n) if r != a)
     _put(sim, a, out)
     _put(sim, b, door)
-    sim.goal[a] = park  # robot a drives home, and robot b breaks down in front of its parking cell
+    sim.fleet.goal[a] = park  # robot a drives home, and robot b breaks down in front of its parking cell
     sim.inject_fault("robot", b, True)
-    assert sim.held(a) and sim.held(b)
+    assert sim.faults.held(a) and sim.faults.held(b)
     sim.inject_fault("robot", b, False)
-    assert not sim.held(a)
+    assert not sim.faults.held(a)

@@ -20,11 +20,21 @@ class Counter:
         self.steps = 0
         self.limit = limit
 
+    @property
+    def finished(self) -> bool:
+        return self.steps >= self.limit
+
     def step(self) -> bool:
         if self.steps >= self.limit:
             return False
         self.steps += 1
         return True
+
+    def advance(self, steps=None, stop=None) -> int:  # as Simulation.advance: stop() is asked before each step
+        done = 0
+        while (steps is None or done < steps) and not (stop is not None and stop()) and self.step():
+            done += 1
+        return done
 
 
 def test_paces_to_the_wall_clock_at_its_speed():

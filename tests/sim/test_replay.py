@@ -76,7 +76,7 @@ def test_supervised_commands_replay_at_the_same_simulated_second(tmp_path):
             queued = [(rv.id, k) for rv in live.view().robots for k in rv.queue]
             if queued:
                 r, k = queued[0]
-                other = next(o for o in live.group_robots[live.robot_group[r]] if o != r)
+                other = next(o for o in live.fleet.group_robots[live.fleet.group[r]] if o != r)
                 live.move_task(k, other, who="test")
                 log(t, what="move_task", task=k, robot=other)
         live.step()

@@ -59,7 +59,7 @@ from mrsched.sim.metrics import RunResult, summarize_records, write_run
 from mrsched.sim.realtime import RealtimeRunner
 from mrsched.sim.record import run_record, write_run_record
 from mrsched.sim.view import SimView
-from mrsched.tasks.override import OverrideAllocator, assign_task
+from mrsched.tasks.override import OverrideAllocator
 
 __all__ = ["STATE_TOPICS", "LiveRun", "check_speed", "host_live_run"]
 
@@ -113,11 +113,10 @@ class LiveRun:
         self._outbox = _Outbox(threading.Lock(), {})
         self._dirty = threading.Event()  # a command arrived: publish at the next tick, whatever the schedule
 
-        # The run; its scheduler is the override wrapper around the one cfg names.
-        self.sim = Simulation(cfg, wrap_scheduler=OverrideScheduler)
+        # The run; its scheduler and its allocator are wrapped in the override wrappers around the ones cfg names.
+        self.sim = Simulation(cfg, wrap_scheduler=OverrideScheduler, wrap_allocator=OverrideAllocator)
         self.override: OverrideScheduler = self.sim.scheduler  # type: ignore[assignment]
-        self.allocation = OverrideAllocator(self.sim.auction)  # and its allocator in the allocation override
-        self.sim.auction = self.allocation
+        self.allocation: OverrideAllocator = self.sim.allocator  # type: ignore[assignment]
         self.runner = RealtimeRunner(self.sim, check_speed(speed), paused=bool(paused),
                                      max_debt_s=1.0 / self.rate_hz)
         first = self.sim.view()
@@ -136,7 +135,7 @@ class LiveRun:
         self._last_done = -1
         self._summary: dict[str, Any] = {}
         sc = self.sim.scenario
-        self._map_msg = messages.map_msg(sc, self.sim.group_robots, len(self.sim.tasks))
+        self._map_msg = messages.map_msg(sc, self.sim.fleet.group_robots, len(self.sim.tasks))
         self._grid_msg = messages.occupancy_msg(sc.grid)
 
     # ------------------------------------------------------------------ lifecycle
@@ -225,48 +224,46 @@ class LiveRun:
     def pin(self, drop: int, robot: int, who: str = "supervisor") -> None:
         """Serve ``robot`` next at ``drop`` (the wrapper applies it at that drop point's next service)."""
         with self._cond:
-            self.override.pin(drop, robot, who=who, t=float(self.sim.t))
+            self.sim.pin(drop, robot, who=who)
             self._log_command({"what": "pin", "drop": int(drop), "robot": int(robot), "who": who})
 
     def set_order(self, drop: int, kappa: list[int], services: int | None = None, who: str = "supervisor") -> None:
         with self._cond:
-            self.override.set_order(drop, kappa, services, who=who, t=float(self.sim.t))
+            self.sim.set_order(drop, kappa, services, who=who)
             self._log_command({"what": "order", "drop": int(drop), "kappa": [int(g) for g in kappa],
                                "services": services, "who": who})
 
     def clear(self, drop: int | None = None, who: str = "supervisor") -> None:
         with self._cond:
-            self.override.clear(drop, who=who, t=float(self.sim.t))
+            self.sim.clear_overrides(drop, who=who)
             self._log_command({"what": "clear", "drop": drop, "who": who})
 
     def operator_fault(self, kind: str, target: Any, on: bool, who: str = "supervisor") -> dict[str, Any]:
         """Break/repair a robot, close/open a drop point, block/unblock cells (``[x, y]`` pairs) now."""
         with self._cond:
-            if kind == "cells":
-                entry = self.sim.inject_fault("cells", list(target), on, who=who)
-            else:
-                entry = self.sim.inject_fault(kind, target, on, who=who)
-            self._log_command(dict(entry, t=float(self.sim.t)))
+            entry = self.sim.inject_fault(kind, list(target) if kind == "cells" else target, on, who=who)
+            if entry["changed"]:  # a command that changed nothing (closing a closed drop point) is not logged
+                self._log_command({k: v for k, v in entry.items() if k != "changed"})
             return entry
 
     def move_task(self, task: int, robot: int, who: str = "supervisor") -> dict[str, Any]:
         """Move a queued task to another robot of the same group."""
         with self._cond:
             entry = self.sim.move_task(task, robot, who=who)
-            self._log_command(dict(entry))
+            self._log_command({k: v for k, v in entry.items() if k != "changed"})
             return entry
 
     def assign(self, task: int, robot: int, who: str = "supervisor") -> dict[str, Any]:
         """Give a released task that has not started (held or queued) to ``robot`` of its group."""
         with self._cond:
-            entry = assign_task(self.sim, task, robot, who=who)
+            entry = self.sim.assign(task, robot, who=who)
             self._log_command({"what": "assign", "task": entry["task"], "robot": entry["robot"], "who": who})
             return entry
 
     def hold_arrivals(self, seconds: Any, who: str = "supervisor") -> float:
         """Hold each arriving task for up to ``seconds`` (0: off) for the operator before the allocator decides."""
         with self._cond:
-            s = self.allocation.set_hold(seconds)
+            s = self.sim.hold_arrivals(seconds, who=who)
             self._log_command({"what": "hold_arrivals", "seconds": s, "who": who})
             return s
 
@@ -333,14 +330,14 @@ class LiveRun:
                     runner.advance(max_wall_s=period)  # never longer than one publishing period unpublished
                     self.finished = runner.finished
                     frac = runner.fraction()
-                if time.monotonic() >= next_pub or self.finished or self._dirty.is_set():
+                if self.finished:  # saved first, then published: a client seeing "finished" sees where it went
+                    self._finish()
+                    return
+                if time.monotonic() >= next_pub or self._dirty.is_set():
                     self._dirty.clear()
                     with self._cond:
                         self._post(self.messages(frac))
                     next_pub = max(next_pub + period, time.monotonic())
-                if self.finished:
-                    self._finish()
-                    return
                 wait = min(next_pub - time.monotonic(), runner.wait_s())
                 with self._cond:
                     if not self._stop and wait > 0 and not self._dirty.is_set():

@@ -6,8 +6,8 @@ as ``mrsched run --bag`` does (:mod:`mrsched.bag`). ``/mrsched/bag/stop`` ``{tok
 answers its path, seconds and messages; ``/mrsched/bag/status`` ``{}`` tells whether a bag is being recorded.
 Bags go only into the server's ``--run-out`` directory: a client names a file, never a path.
 
-The recorder runs on the run's own thread: :class:`LiveBag` steps in for the simulation in the run's pacer,
-and starts or feeds the recorder between two steps, so every second in the bag is one consistent moment.
+The recorder runs on the run's own thread: :class:`LiveBag` observes the run's simulation and starts or feeds
+the recorder after a step, between two steps, so every second in the bag is one consistent moment.
 """
 
 from __future__ import annotations
@@ -22,14 +22,15 @@ from typing import Any
 from mrsched.bag import BagRecorder, check_bag_path
 from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError
+from mrsched.sim.observe import Observer
 
 log = logging.getLogger(__name__)
 SERVICE_TYPE = "mrsched_msgs/BagControl"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,80}$")
 
 
-class LiveBag:
-    """A steppable stand-in for a live run's simulation that records into a bag while started."""
+class LiveBag(Observer):
+    """Observes a live run's simulation and records it into a bag while started."""
 
     def __init__(self, sim: Any, directory: Path | None, label: str = "run") -> None:
         self.sim = sim
@@ -41,18 +42,13 @@ class LiveBag:
         self.last: JsonDict | None = None
 
     # ---------------------------------------------------------------- run thread
-    def step(self) -> bool:
-        more = self.sim.step()
+    def after_step(self, sim: Any, more: bool) -> None:
         with self._lock:
             if self._want is not None:
                 self.recorder = BagRecorder(self.sim, self._want)
                 self._want = None
             elif self.recorder is not None:
                 self.recorder.observe()
-        return more
-
-    def __getattr__(self, name: str) -> Any:  # everything else is the simulation's
-        return getattr(self.sim, name)
 
     # ---------------------------------------------------------------- any thread
     def start(self, name: str | None = None) -> Path:
@@ -105,11 +101,10 @@ class LiveBag:
 
 def install_bag_control(run: Any, guard: TokenGuard, directory: Path | None, *,
                         prefix: str = "/mrsched/bag") -> LiveBag:
-    """Put a :class:`LiveBag` into a live run's pacer and serve its start/stop/status services on the run's hub."""
-    sim = run.runner.sim
+    """Let a :class:`LiveBag` observe a live run and serve its start/stop/status services on the run's hub."""
+    sim = run.sim
     label = f"{sim.scenario.name}-{sim.cfg.scheduler}-seed{sim.cfg.seed}"
-    bag = LiveBag(sim, directory, label)
-    run.runner.sim = bag
+    bag = sim.add_observer(LiveBag(sim, directory, label))
     hub: Hub = run.hub
 
     def start(args: JsonDict, ctx: CallContext) -> JsonDict:

@@ -19,9 +19,8 @@ topic (under the prefix)  type                                   what
 
 A path's first pose is the robot's cell; pose ``k`` is stamped ``t + k``, the second the plan puts it there.
 
-:class:`RosViewPublisher` publishes them on a hub as typed topics (``/mrsched/ros/…``); it steps in for the
-simulation it watches (``step()`` then publish, at most ``rate_hz`` times per wall second), so it can be put
-between a :class:`~mrsched.sim.realtime.RealtimeRunner` and its simulation: see :func:`attach_ros_view`.
+:class:`RosViewPublisher` publishes them on a hub as typed topics (``/mrsched/ros/…``); it observes the
+simulation it watches (after a step, at most ``rate_hz`` times per wall second): see :func:`attach_ros_view`.
 """
 
 from __future__ import annotations
@@ -32,6 +31,7 @@ from typing import Any
 
 from mrsched.live.markers import header, markers_msg, stamp, static_markers_msg
 from mrsched.sim.metrics import summarize_records
+from mrsched.sim.observe import Observer
 from mrsched.sim.view import SimView
 from mrsched.world.grid import Grid
 from mrsched.world.scenario import Scenario
@@ -165,11 +165,11 @@ def view_messages(sim: Any, view: SimView | None = None) -> dict[str, JsonDict]:
     }
 
 
-class RosViewPublisher:
+class RosViewPublisher(Observer):
     """Publishes the ROS view of ``sim`` on ``hub`` as typed, latched topics under ``prefix``.
 
-    It is itself steppable: ``step()`` steps ``sim`` and publishes when ``1 / rate_hz`` wall seconds have
-    passed since the last publish, or when the run ends.
+    An observer of ``sim``: after a step it publishes when ``1 / rate_hz`` wall seconds have passed since the
+    last publish, or when the run ends.
     """
 
     def __init__(self, hub: Any, sim: Any, *, prefix: str = PREFIX, rate_hz: float = 2.0) -> None:
@@ -202,23 +202,15 @@ class RosViewPublisher:
         self._last = time.monotonic()
         self.published += 1
 
-    def step(self) -> bool:
-        more = self.sim.step()
+    def after_step(self, sim: Any, more: bool) -> None:
         if not more or time.monotonic() - self._last >= self.period:
             self.publish()
-        return more
-
-    def __getattr__(self, name: str) -> Any:  # everything else is the simulation's
-        return getattr(self.sim, name)
 
 
 def attach_ros_view(run: Any, *, prefix: str = PREFIX, rate_hz: float = 2.0) -> RosViewPublisher:
-    """Publish a live run's ROS view: the run's pacer steps the publisher, which steps the simulation.
+    """Publish a live run's ROS view: the publisher observes the run's simulation.
 
-    ``run`` is a :class:`~mrsched.live.app.LiveRun` (anything with ``hub`` and a ``runner`` whose ``sim`` it
-    steps). The publisher runs on the run's own thread, between two steps, so every message is one consistent
-    moment of the run.
+    ``run`` is a :class:`~mrsched.live.app.LiveRun` (anything with ``hub`` and ``sim``). The publisher runs on
+    the run's own thread, after a step, so every message is one consistent moment of the run.
     """
-    pub = RosViewPublisher(run.hub, run.runner.sim, prefix=prefix, rate_hz=rate_hz).install()
-    run.runner.sim = pub
-    return pub
+    return run.sim.add_observer(RosViewPublisher(run.hub, run.sim, prefix=prefix, rate_hz=rate_hz).install())

@@ -8,8 +8,9 @@ the run's summary as ``summary_json`` (what ``mrsched run --format json`` prints
 typed fields. A cancelled goal stops between two simulated seconds and returns the summary so far with
 ``finished: false``.
 
-The run steps the simulator itself (``Simulation.step()``), checking the cancel request every step, in the
-worker thread the hub gives each goal. One run at a time per hub: a second goal is aborted while one runs.
+The run is the simulation's own loop (``Simulation.advance``), which checks the cancel request before every
+step, in the worker thread the hub gives each goal; the feedback is an observer of the run.
+One run at a time per hub: a second goal is aborted while one runs.
 
 **Operator token.** A goal starts compute on the server, so with a :class:`TokenGuard` (``mrsched serve`` always
 has one) it needs the operator token in the goal's ``token`` field, as every other operator command does;
@@ -28,6 +29,7 @@ from mrsched.errors import InputError
 from mrsched.rosbridge.actions import GoalHandle
 from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.hub import Hub, JsonDict, ServiceError
+from mrsched.sim.observe import Observer
 
 log = logging.getLogger(__name__)
 
@@ -86,6 +88,25 @@ def result_values(summary: dict[str, Any], finished: bool) -> JsonDict:
     return out
 
 
+class Feedback(Observer):
+    """Sends a goal's feedback after a step, at most ``FEEDBACK_HZ`` times per wall second."""
+
+    def __init__(self, goal: GoalHandle) -> None:
+        self.goal = goal
+        self.next = 0.0
+
+    def after_step(self, sim: Any, more: bool) -> None:
+        now = time.perf_counter()
+        if more and now >= self.next:
+            self.next = now + 1.0 / FEEDBACK_HZ
+            self.send(sim)
+
+    def send(self, sim: Any) -> None:
+        total = len(sim.tasks)
+        self.goal.feedback({"done": sim.done, "total": total, "sim_time_s": sim.t,
+                            "progress": round(sim.done / total, 4) if total else 1.0})
+
+
 class RunAction:
     """Serves ``/mrsched/run`` on a hub; ``install()`` registers it. With ``guard``, goals need its token."""
 
@@ -119,26 +140,16 @@ class RunAction:
             self._busy.release()
 
     def _run(self, sim: Any, goal: GoalHandle) -> JsonDict:
-        total = len(sim.tasks)
         wall = time.perf_counter()
-        next_feedback = 0.0
         asked = {k: v for k, v in goal.args.items() if k != "token"}  # the token never reaches the log
         log.info("%s: %s started", self.name, asked)
-        while not goal.cancel_requested and sim.step():
-            now = time.perf_counter()
-            if now >= next_feedback:
-                next_feedback = now + 1.0 / FEEDBACK_HZ
-                goal.feedback(self._progress(sim, total))
-        goal.feedback(self._progress(sim, total))
+        feedback = sim.add_observer(Feedback(goal))
+        sim.advance(stop=lambda: goal.cancel_requested)
+        feedback.send(sim)
         finished = sim.finished
         result = sim.result(wall_s=time.perf_counter() - wall)
         log.info("%s: %s %s at t=%d s", self.name, asked, "finished" if finished else "cancelled", sim.t)
         return result_values(result.summary, finished)
-
-    @staticmethod
-    def _progress(sim: Any, total: int) -> JsonDict:
-        return {"done": sim.done, "total": total, "sim_time_s": sim.t,
-                "progress": round(sim.done / total, 4) if total else 1.0}
 
 
 def install_run_action(hub: Hub, guard: TokenGuard | None = None) -> RunAction:

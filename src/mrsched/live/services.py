@@ -151,35 +151,36 @@ class SupervisorServices:
         return {"ok": True, "path": str(path)}
 
     # -- faults (issue 10) --------------------------------------------------------------------------
+    def _fault(self, kind: str, target: Any, on: bool, args: JsonDict, ctx: CallContext) -> JsonDict:
+        """One fault command; ``changed: false`` (and a note) when it changed nothing, e.g. closing a closed drop."""
+        entry = self._call(self.run.operator_fault, kind, target, on, who=who(args, ctx))
+        if entry["changed"]:
+            return self._ok(changed=True)
+        return self._ok(changed=False, note=f"nothing to {entry['what'].replace('_', ' ')}: already so")
+
     def break_robot(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         robot = int_arg(args, "robot")
-        self._call(self.run.operator_fault, "robot", robot, True, who=who(args, ctx))
-        return self._ok()
+        return self._fault("robot", robot, True, args, ctx)
 
     def repair_robot(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         robot = int_arg(args, "robot")
-        self._call(self.run.operator_fault, "robot", robot, False, who=who(args, ctx))
-        return self._ok()
+        return self._fault("robot", robot, False, args, ctx)
 
     def block_cells(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         cells = cells_arg(args)
-        self._call(self.run.operator_fault, "cells", cells, True, who=who(args, ctx))
-        return self._ok()
+        return self._fault("cells", cells, True, args, ctx)
 
     def unblock_cells(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         cells = cells_arg(args)
-        self._call(self.run.operator_fault, "cells", cells, False, who=who(args, ctx))
-        return self._ok()
+        return self._fault("cells", cells, False, args, ctx)
 
     def close_drop(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         drop = int_arg(args, "drop")
-        self._call(self.run.operator_fault, "drop", drop, True, who=who(args, ctx))
-        return self._ok()
+        return self._fault("drop", drop, True, args, ctx)
 
     def open_drop(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         drop = int_arg(args, "drop")
-        self._call(self.run.operator_fault, "drop", drop, False, who=who(args, ctx))
-        return self._ok()
+        return self._fault("drop", drop, False, args, ctx)
 
     def move_task(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         task, robot = int_arg(args, "task"), int_arg(args, "robot")

@@ -1,8 +1,9 @@
 """Pace a simulation to the wall clock: ``speed`` simulated seconds per wall second, pausable, speed adjustable.
 
 The runner knows nothing of servers or threads: its owner calls :meth:`RealtimeRunner.advance` as often as it
-likes (a console's run thread, a test with a fake clock) and the runner steps the simulation as many times as
-the wall clock owes it. Falling behind by more than ``max_debt_s`` wall seconds drops the debt (the simulation
+likes (a console's run thread, a test with a fake clock) and the runner lets the simulation's own loop
+(``Simulation.advance``) take as many steps as the wall clock owes it: it paces, it never steps itself.
+Falling behind by more than ``max_debt_s`` wall seconds drops the debt (the simulation
 cannot keep up) and reports it as ``lag_s``.
 """
 
@@ -14,9 +15,12 @@ from typing import Protocol
 
 
 class Steppable(Protocol):
-    """Anything with ``step() -> bool`` (False once finished): a :class:`~mrsched.sim.Simulation`."""
+    """Anything with ``advance(steps, stop) -> steps taken`` and ``finished``: a :class:`~mrsched.sim.Simulation`."""
 
-    def step(self) -> bool: ...
+    @property
+    def finished(self) -> bool: ...
+
+    def advance(self, steps: int | None = None, stop: Callable[[], bool] | None = None) -> int: ...
 
 
 class RealtimeRunner:
@@ -73,22 +77,19 @@ class RealtimeRunner:
     def advance(self, max_wall_s: float = float("inf")) -> int:
         """Step the simulation as often as the wall clock owes it, for at most ``max_wall_s`` wall seconds.
 
-        Returns the number of steps taken. Once ``sim.step()`` returns False, ``finished`` is set.
+        Returns the number of steps taken. Once the simulation has finished, ``finished`` is set.
         """
         if self._paused or self.finished:
             self._last = self.clock()
             return 0
         self._catch_up()
-        start, steps = self.clock(), 0
-        while self.budget >= 1.0:
-            if not self.sim.step():
-                self.finished = True
-                self.budget = 0.0
-                break
-            steps += 1
-            self.budget -= 1.0
-            if self.clock() - start > max_wall_s:
-                break
+        start = self.clock()
+        owed = int(self.budget)
+        steps = self.sim.advance(owed, stop=lambda: self.clock() - start > max_wall_s) if owed else 0
+        self.budget -= steps
+        if steps < owed and self.sim.finished:
+            self.finished = True
+            self.budget = 0.0
         cap = max(1.0, self._speed * self.max_debt_s)
         self.lag_s = max(0.0, self.budget - 1.0)
         self.budget = min(self.budget, cap)

@@ -1,7 +1,8 @@
 """Replay a saved run from its records: run.json (scenario, overrides, planner, scheduler, options, seed) and, for
 a supervised run, commands.json (the operator's overrides and fault commands with the simulated second each was
-applied at). No pacing: the commands are applied between the same two steps as in the original run, so the
-replay's tasks.csv is byte-identical (the faults themselves are fixed by the scenario and the seed).
+applied at). No pacing: an observer applies the commands between the same two steps as in the original run,
+through the same kernel methods the console used, so the replay's tasks.csv is byte-identical (the faults
+themselves are fixed by the scenario and the seed).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from mrsched.scheduling.override import OverrideScheduler
 from mrsched.sim.config import SimConfig
 from mrsched.sim.engine import Simulation
 from mrsched.sim.metrics import RunResult
-from mrsched.tasks.override import OverrideAllocator, assign_task
+from mrsched.sim.observe import Observer
+from mrsched.tasks.override import OverrideAllocator
 
 COMMANDS_JSON = "commands.json"
 #: Commands that change what happens (pause/resume/speed only change the pacing, which changes nothing).
@@ -51,31 +53,40 @@ def read_commands(run_dir: Path) -> list[dict[str, Any]]:
 
 
 def apply_command(sim: Simulation, cmd: dict[str, Any]) -> None:
-    """Apply one logged command to ``sim`` now (between two steps), as the supervisor did."""
+    """Apply one logged command to ``sim`` now (between two steps) through the kernel's operator methods."""
     what, who = cmd["what"], cmd.get("who", "operator")
-    ov = sim.scheduler
-    if what in ("pin", "order", "clear") and not isinstance(ov, OverrideScheduler):
-        raise InputError(f"command {what!r} needs a run with the override wrapper (a supervised run)")
     if what == "pin":
-        ov.pin(cmd["drop"], cmd["robot"], who=who, t=float(sim.t))  # type: ignore[attr-defined]
+        sim.pin(cmd["drop"], cmd["robot"], who=who)
     elif what == "order":
-        ov.set_order(cmd["drop"], cmd["kappa"], cmd.get("services"), who=who, t=float(sim.t))  # type: ignore[attr-defined]
+        sim.set_order(cmd["drop"], cmd["kappa"], cmd.get("services"), who=who)
     elif what == "clear":
-        ov.clear(cmd.get("drop"), who=who, t=float(sim.t))  # type: ignore[attr-defined]
+        sim.clear_overrides(cmd.get("drop"), who=who)
     elif what == "move_task":
         sim.move_task(cmd["task"], cmd["robot"], who=who)
     elif what == "assign":
-        assign_task(sim, cmd["task"], cmd["robot"], who=who)
+        sim.assign(cmd["task"], cmd["robot"], who=who)
     elif what == "hold_arrivals":
-        if not isinstance(sim.auction, OverrideAllocator):
-            raise InputError("command 'hold_arrivals' needs a run with the allocation override (a supervised run)")
-        sim.auction.set_hold(cmd["seconds"])
+        sim.hold_arrivals(cmd["seconds"], who=who)
     else:
         verb, kind = what.split("_", 1)
         target = cmd["target"]
         if kind == "cells":
             target = [tuple(c) for c in target]
         sim.inject_fault(kind, target, verb in ("break", "close", "block"), who=who)
+
+
+class Commands(Observer):
+    """Applies each logged command before the step numbered by its ``t`` (same-second commands in order)."""
+
+    def __init__(self, commands: list[dict[str, Any]]) -> None:
+        self.todo = sorted(commands, key=lambda c: float(c["t"]))  # stable: same-second commands keep their order
+        self.next = 0
+
+    def before_step(self, sim: Simulation) -> None:
+        todo = self.todo
+        while self.next < len(todo) and float(todo[self.next]["t"]) <= sim.t:
+            apply_command(sim, todo[self.next])
+            self.next += 1
 
 
 def replay(run_dir: Path, progress: Callable[[int, int], None] | None = None) -> RunResult:
@@ -86,24 +97,17 @@ def replay(run_dir: Path, progress: Callable[[int, int], None] | None = None) ->
     cfg = config_from_record(rec)
     commands = read_commands(Path(run_dir))
     supervised = bool(rec.get("supervised")) or any(c["what"] in ("pin", "order", "clear") for c in commands)
-    sim = Simulation(cfg, wrap_scheduler=OverrideScheduler if supervised else None)
-    if supervised or any(c["what"] in ("assign", "hold_arrivals") for c in commands):
-        sim.auction = OverrideAllocator(sim.auction)  # hand assignments, as in the live console
+    hand = supervised or any(c["what"] in ("assign", "hold_arrivals") for c in commands)
+    sim = Simulation(cfg, wrap_scheduler=OverrideScheduler if supervised else None,
+                     wrap_allocator=OverrideAllocator if hand else None)  # hand assignments, as in the console
     return run_with_commands(sim, commands, progress)
 
 
 def run_with_commands(sim: Simulation, commands: list[dict[str, Any]],
                       progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Step ``sim`` to the end, applying each command before the step numbered by its ``t``."""
-    todo = sorted(commands, key=lambda c: float(c["t"]))  # stable: same-second commands keep their order
-    i, last = 0, -1
-    while True:
-        while i < len(todo) and float(todo[i]["t"]) <= sim.t:
-            apply_command(sim, todo[i])
-            i += 1
-        if not sim.step():
-            break
-        if progress is not None and sim.done != last:
-            last = sim.done
-            progress(sim.done, len(sim.tasks))
-    return sim.result()
+    """Run ``sim`` to the end, applying each command before the step numbered by its ``t``."""
+    cmds = sim.add_observer(Commands(commands))
+    try:
+        return sim.run(progress)
+    finally:
+        sim.remove_observer(cmds)

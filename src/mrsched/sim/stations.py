@@ -16,54 +16,52 @@ simulator behaves exactly as before:
 from __future__ import annotations
 
 from collections import deque
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from mrsched.sim.engine import Simulation
+from mrsched.sim.state import DropPoints, Fleet
+from mrsched.world.scenario import Scenario
 
 
 class Stations:
     """Shared loading cells and drop-point queue cells of one run."""
 
-    def __init__(self, sim: Simulation) -> None:
-        sc = sim.scenario
-        self.sim = sim
+    def __init__(self, sc: Scenario, fleet: Fleet, drops: DropPoints) -> None:
+        self.fleet = fleet
+        self.drops = drops
         self.pooled = [len(pk.cells) < grp.size for pk, grp in zip(sc.pickups, sc.groups, strict=True)]
         self.free_cells = [list(pk.cells) if pooled else [] for pk, pooled in zip(sc.pickups, self.pooled,
                                                                                     strict=True)]
         self.cell_wait: list[deque[int]] = [deque() for _ in sc.pickups]
-        self.cell_of = [-1] * sim.n  # the shared loading cell a robot holds
+        self.cell_of = [-1] * fleet.n  # the shared loading cell a robot holds
         self.queue_mode = sc.hold == "queue"
         self.queue_free = [list(d.queue) for d in sc.drops]
-        self.queue_of = [-1] * sim.n
+        self.queue_of = [-1] * fleet.n
         self.waits_for_cell = 0  # times a robot had to wait for a loading cell
         self.queued = 0  # times a robot went to a queue cell
 
     @staticmethod
-    def needed(sim: Simulation) -> bool:
-        sc = sim.scenario
+    def needed(sc: Scenario) -> bool:
         return sc.hold == "queue" or any(len(pk.cells) < g.size for pk, g in zip(sc.pickups, sc.groups,
                                                                                    strict=True))
 
     def loading_goal(self, r: int) -> int:
         """Where robot ``r`` drives when it starts a task: its loading cell, or its parking to wait for one."""
-        sim = self.sim
-        gi = sim.robot_group[r]
+        fleet = self.fleet
+        gi = fleet.group[r]
         if not self.pooled[gi]:
-            return sim.load_cell[r]
+            return fleet.load_cell[r]
         if self.cell_of[r] >= 0:
             return self.cell_of[r]
         if self.free_cells[gi]:
             self.cell_of[r] = c = self.free_cells[gi].pop(0)
-            sim.load_cell[r] = c
+            fleet.load_cell[r] = c
             return c
         self.cell_wait[gi].append(r)
         self.waits_for_cell += 1
-        return sim.parking[r]
+        return fleet.parking[r]
 
     def at_loading_cell(self, r: int) -> bool:
         """Whether robot ``r`` (driving to its pickup point) has a loading cell, i.e. is not waiting for one."""
-        return not self.pooled[self.sim.robot_group[r]] or self.cell_of[r] >= 0
+        return not self.pooled[self.fleet.group[r]] or self.cell_of[r] >= 0
 
     def left_pickup(self, r: int) -> None:
         """Robot ``r`` leaves its loading cell: hand the cell to the first robot waiting for one."""
@@ -71,13 +69,13 @@ class Stations:
         if c < 0:
             return
         self.cell_of[r] = -1
-        sim = self.sim
-        gi = sim.robot_group[r]
+        fleet = self.fleet
+        gi = fleet.group[r]
         if self.cell_wait[gi]:
             nxt = self.cell_wait[gi].popleft()
             self.cell_of[nxt] = c
-            sim.load_cell[nxt] = c
-            sim._set_goal(nxt, c)  # noqa: SLF001 - the engine's own transition helper
+            fleet.load_cell[nxt] = c
+            fleet.set_goal(nxt, c)
         else:
             self.free_cells[gi].append(c)
             self.free_cells[gi].sort()
@@ -88,7 +86,7 @@ class Stations:
             return
         self.queue_of[r] = c = self.queue_free[j].pop(0)
         self.queued += 1
-        self.sim._set_goal(r, c)  # noqa: SLF001
+        self.fleet.set_goal(r, c)
         self.left_pickup(r)
 
     def granted(self, r: int, j: int) -> None:
@@ -100,7 +98,7 @@ class Stations:
         self.queue_of[r] = -1
         self.queue_free[j].append(c)
         self.queue_free[j].sort()
-        for o in self.sim.bay_requests[j]:  # the earliest requester still holding at its pickup moves up
+        for o in self.drops.bay_requests[j]:  # the earliest requester still holding at its pickup moves up
             if self.queue_of[o] < 0:
                 self.hold(o, j)
                 break

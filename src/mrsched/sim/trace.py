@@ -1,6 +1,6 @@
 """Every robot's cell over time (trace.parquet), recorded from the simulation's public view between steps.
 
-The recorder is fed from outside the step loop: once before the first step and after every ``step()``, it reads
+The recorder is an observer (:mod:`mrsched.sim.observe`): when attached and after every step it reads
 ``Simulation.view()``, so row ``t`` holds where each robot stands at the start of second ``t`` — the cell in which
 the step of second ``t`` finds it (a task's ``loaded_s = t`` means its robot is at its loading cell in row ``t``).
 This is what ``mrsched plot trajectories`` draws, like the paper's Figure 6.
@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -18,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
+from mrsched.sim.observe import Observer
 from mrsched.sim.view import SimView
 
 if TYPE_CHECKING:
@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 TRACE_COLUMNS = ("t", "robot", "group", "x", "y", "state", "task")
 
 
-class TraceRecorder:
+class TraceRecorder(Observer):
     """Collects one row per robot per recorded view; ``frame()`` gives the trace as a DataFrame."""
 
     def __init__(self, width: int) -> None:
@@ -40,6 +40,12 @@ class TraceRecorder:
         self._state: list[int] = []
         self._task: list[int] = []
         self._last_t: int | None = None
+
+    def attached(self, sim: Simulation) -> None:
+        self.record(sim.view())
+
+    def after_step(self, sim: Simulation, more: bool) -> None:
+        self.record(sim.view())
 
     def record(self, view: SimView) -> None:
         """Append the robots of ``view`` (a second already recorded is skipped)."""
@@ -73,18 +79,12 @@ class TraceRecorder:
 
 def run_traced(sim: Simulation, progress: Callable[[int, int], None] | None = None) -> tuple[RunResult, pd.DataFrame]:
     """Run ``sim`` to the end as ``Simulation.run`` does, recording the trace; returns (result, trace)."""
-    rec = TraceRecorder(sim.grid.width)
-    wall = time.perf_counter()
-    rec.record(sim.view())
-    last = -1
-    while sim.step():
-        rec.record(sim.view())
-        if progress is not None and sim.done != last:
-            last = sim.done
-            progress(sim.done, len(sim.tasks))
-    if progress is not None:
-        progress(sim.done, len(sim.tasks))
-    return sim.result(wall_s=time.perf_counter() - wall), rec.frame()
+    rec = sim.add_observer(TraceRecorder(sim.grid.width))
+    try:
+        result = sim.run(progress)
+    finally:
+        sim.remove_observer(rec)
+    return result, rec.frame()
 
 
 def write_trace(out: Path, trace: pd.DataFrame) -> Path:

@@ -5,7 +5,7 @@ The allocation twin of :mod:`mrsched.scheduling.override`. The supervisor consol
 * ``assign(task, robot)`` — give a released task that has not started to ``robot``, which must be of the task's
   group Ψ. A task the wrapper holds back is given to ``robot`` when the engine next offers it (the next
   second); a task already in a robot's queue is moved to the end of ``robot``'s queue
-  (:func:`assign_task` does both, with the checks).
+  (``Simulation.assign`` does both, with the checks: sim/operator.py).
 * ``set_hold(seconds)`` — hold each arriving task back for up to ``seconds`` (0: off) before the base
   allocator decides, so the operator has time to assign it. Held tasks wait in the engine's ``held_tasks``;
   the engine offers them again every second (an allocator answers robot -1 to hold).
@@ -20,14 +20,11 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from mrsched.errors import InputError
 from mrsched.tasks.allocation import Allocator, Bidder
 from mrsched.types import Task
-
-if TYPE_CHECKING:
-    from mrsched.sim.engine import Simulation
 
 HOLD = -1  # the robot an allocator names to hold a task back
 
@@ -98,45 +95,4 @@ class OverrideAllocator(Allocator):
         })
 
 
-def assign_task(sim: Simulation, task: Any, robot: Any, who: str = "operator") -> dict[str, Any]:
-    """Assign released, unstarted task ``task`` to ``robot`` (0-based) in ``sim``; InputError in one line else.
-
-    ``sim.auction`` must be an :class:`OverrideAllocator` (a supervised run). A held task goes to ``robot`` at
-    its next offer; a queued one moves to the end of ``robot``'s queue now.
-    """
-    ov = sim.auction
-    if not isinstance(ov, OverrideAllocator):
-        raise InputError("assign needs a run with the allocation override (a supervised run)")
-    k = _index(task, len(sim.tasks), "task")
-    r = _index(robot, sim.n, "robot")
-    tk = sim.tasks[k]
-    if k >= sim.next_task:
-        raise InputError(f"task {k} is not released yet (at t={tk.created_s:g} s; now t={sim.t} s)")
-    group = sim.robot_group[r]
-    if group != tk.pickup:
-        names = [g.name for g in sim.scenario.groups]
-        raise InputError(f"robot M{r + 1} is in group {names[group]}, task {k} needs group {names[tk.pickup]}")
-    t = float(sim.t)
-    if any(h.id == k for h in sim.held_tasks):
-        ov.assign_held(k, r, who, t)
-        return {"what": "assign", "task": k, "robot": r, "from": -1, "who": who, "t": t}
-    owner = sim.records[k].robot
-    if owner < 0 or k not in sim.queue[owner]:
-        state = "done" if sim.records[k].transfer_end_s is not None else f"started by M{owner + 1}"
-        raise InputError(f"task {k} is {state}; only a released task not yet started can be assigned")
-    if r != owner:
-        sim.move_task(k, r, who=who)
-    ov.moved(k, r, owner, who, t)
-    return {"what": "assign", "task": k, "robot": r, "from": owner, "who": who, "t": t}
-
-
-def _index(v: Any, n: int, what: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, int | float) or int(v) != v:
-        raise InputError(f"{what} must be an integer index, got {v!r}")
-    if not 0 <= v < n:
-        raise InputError(f"no robot M{int(v) + 1} (M1–M{n})" if what == "robot" else
-                         f"no task {int(v)} (tasks 0–{n - 1})")
-    return int(v)
-
-
-__all__ = ["HOLD", "OverrideAllocator", "assign_task"]
+__all__ = ["HOLD", "OverrideAllocator"]

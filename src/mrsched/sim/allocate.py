@@ -1,0 +1,124 @@
+"""The release-and-allocate phase: tasks whose time has come go to the robot the allocator names.
+
+The allocator (docs/design.md §4: the auction or the demand-aware auction, possibly wrapped by the operator's
+override) sees each robot as a :class:`~mrsched.tasks.allocation.Bidder`: when it will have finished all its
+allocated tasks and where it will stand then, estimated from grid distances.
+"""
+
+from __future__ import annotations
+
+from mrsched.scheduling.base import Scheduler
+from mrsched.sim.state import DropPoints, Fleet, TaskBook
+from mrsched.sim.view import RobotState, Tally
+from mrsched.tasks.allocation import Allocator, Bidder
+from mrsched.types import Task
+from mrsched.world.scenario import Scenario
+
+_BUSY = (RobotState.TO_PICKUP, RobotState.LOADING, RobotState.HOLDING, RobotState.TO_DROP, RobotState.IN_BAY,
+         RobotState.SERVING)
+
+
+class Distances:
+    """Grid distances the nominal figures use: to each robot's loading cell and to each drop point's anchor."""
+
+    def __init__(self, sc: Scenario, fleet: Fleet, drops: DropPoints) -> None:
+        g = sc.grid
+        self.load_cell = fleet.load_cell
+        self.to_load = [g.dist(c) for c in fleet.load_cell]
+        self.to_drop = [g.dist(c) for c in drops.anchor]
+
+    def travel(self, robot: int, cell: int, pickup: int, drop: int) -> tuple[int, int]:
+        """(from ``cell`` to robot's loading cell, from its loading cell to ``drop``), in cells."""
+        return int(self.to_load[robot][cell]), int(self.to_drop[drop][self.load_cell[robot]])
+
+
+class Allocation:
+    """Releases tasks and allocates each to a robot of its group Ψ; ``allocator`` may be swapped only through
+    the kernel's ``wrap_allocator`` hook."""
+
+    def __init__(self, sc: Scenario, fleet: Fleet, drops: DropPoints, book: TaskBook, dist: Distances,
+                 scheduler: Scheduler, count: Tally) -> None:
+        self.sc, self.fleet, self.drops, self.book, self.dist = sc, fleet, drops, book, dist
+        self.scheduler = scheduler
+        self.count = count
+        self.allocator: Allocator | None = None  # set by the kernel once the allocator is built
+
+    def release(self, t: int) -> None:
+        """Offer the held tasks again, then release the tasks created by ``t``."""
+        book = self.book
+        held, book.held = book.held, []
+        for task in held:  # tasks held back earlier go first, in release order
+            self.allocate(task, t)
+        shift = self.sc.shift
+        while book.next_task < len(book.tasks) and book.tasks[book.next_task].created_s <= t:
+            task = book.tasks[book.next_task]
+            book.next_task += 1
+            if shift is not None and task.id == shift.after_tasks:
+                self.scheduler.on_demand_shift(shift.p)  # only the oracle uses it
+            self.allocate(task, t)
+
+    def allocate(self, task: Task, t: int) -> None:
+        """Give a released task to the robot the allocator names; robot -1 holds it (tasks/override.py)."""
+        assert self.allocator is not None
+        robot, _bid = self.allocator.allocate(task, self.bidders(task.pickup, t), float(t))
+        if robot < 0:
+            self.book.held.append(task)
+            return
+        rec = self.book.records[task.id]
+        rec.robot, rec.allocated_s = robot, float(t)
+        self.fleet.queue[robot].append(task.id)
+        self.fleet.backlog[robot] += 1
+        self.scheduler.on_task_allocated(task, self.fleet.group[robot], float(t))
+        snap = self.scheduler.snapshot()
+        if snap:
+            self.book.estimates.append({"t": float(t), "task": task.id, **snap})
+
+    def reallocate(self, k: int, t: int) -> int:
+        """Put task ``k`` (in nobody's queue now) back to auction; returns the robot that wins it."""
+        assert self.allocator is not None
+        task = self.book.tasks[k]
+        robot, _bid = self.allocator.allocate(task, self.bidders(task.pickup, t), float(t))
+        rec = self.book.records[k]
+        rec.robot = robot
+        rec.reallocations += 1
+        self.count.reallocations += 1
+        self.fleet.queue[robot].append(k)
+        self.fleet.backlog[robot] += 1
+        return robot
+
+    def bidders(self, group: int, t: int) -> list[Bidder]:
+        """The bidders for a task of ``group``: its working robots (all of them if none works)."""
+        robots = self.fleet.group_robots[group]
+        broken = self.fleet.broken
+        working = [r for r in robots if not broken[r]]
+        return [self.bidder(r, t) for r in (working or robots)]
+
+    def bidder(self, r: int, t: int) -> Bidder:
+        """Estimate when robot ``r`` finishes all its allocated tasks, and where it will be then."""
+        fl, dist, tasks = self.fleet, self.dist, self.book.tasks
+        load, service = self.sc.load_time_s, self.sc.service_time_s
+        anchor = self.drops.anchor
+
+        def whole_task(cell: int, task: Task) -> int:  # from ``cell``: to P_i, load, to D_j, transfer
+            to_pickup, to_drop = dist.travel(r, cell, task.pickup, task.drop)
+            return to_pickup + load + to_drop + service
+
+        st, cell, free_at = fl.state[r], fl.pos[r], float(t)
+        if st in _BUSY:
+            task = tasks[fl.cur_task[r]]
+            if st == RobotState.TO_PICKUP:
+                free_at += whole_task(cell, task)
+            elif st in (RobotState.LOADING, RobotState.HOLDING):
+                free_at += max(0, fl.timer[r] - t) + dist.to_drop[task.drop][fl.load_cell[r]] + service
+            elif st == RobotState.TO_DROP:
+                free_at += dist.to_drop[task.drop][cell] + service
+            elif st == RobotState.IN_BAY:
+                free_at += service
+            else:
+                free_at += max(0, self.drops.serve_end[task.drop] - t)
+            cell = anchor[task.drop]
+        for k in fl.queue[r]:
+            task = tasks[k]
+            free_at += whole_task(cell, task)
+            cell = anchor[task.drop]
+        return Bidder(robot=r, group=fl.group[r], free_at_s=float(free_at), free_cell=int(cell), load=fl.backlog[r])

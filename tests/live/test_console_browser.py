@@ -262,3 +262,10 @@ def test_console_has_no_serious_accessibility_problem_and_a_favicon(browser):
         with urllib.request.urlopen(icon, timeout=10) as r:
             assert r.status == 200 and b"<svg" in r.read()
         assert errors == [] and failed == []
+        # the read-only 3-D view of the same run, and the index page
+        for name in ("warehouse3d.html", "index.html"):
+            page.goto(f"{srv.http_url}/{name}")
+            page.wait_for_load_state("load")
+            bad = axe_violations(page)
+            assert not bad, f"{name}: {describe(bad)}"
+        assert failed == []

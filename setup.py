@@ -3,17 +3,24 @@
 Everything else about the package is in pyproject.toml. The C++ low level is compiled with pybind11 when a
 compiler is there; if pybind11 is missing or the compiler fails, the build says so and goes on, ``pip install``
 still succeeds, and mrsched runs on its pure-Python engine (saying so once when it first plans).
+
+The extension carries the sha256 of the sources it was compiled from (``SOURCE_SHA256``, computed by
+``mrsched.planning.engine.source_hash``, loaded here by its path); mrsched does not use a build whose hash differs
+from the installed sources' (a stale build: one warning, the pure-Python engine).
 """
 
 from __future__ import annotations
 
+import runpy
 import sys
+from pathlib import Path
 
 from setuptools import setup
 from setuptools.command.build_ext import build_ext
 
 NATIVE = "mrsched.planning._native"
-SOURCE = "src/mrsched/planning/native/lowlevel.cpp"
+SOURCES = ["src/mrsched/planning/native/lowlevel.cpp"]
+HERE = Path(__file__).resolve().parent
 
 
 def _say(msg: str) -> None:
@@ -42,8 +49,12 @@ def _extensions() -> list:
     except ImportError:
         _say("pybind11 is not available; the native planning engine is not built")
         return []
+    # engine.py imports only the standard library at module level, so it runs here without the package installed
+    source_hash = runpy.run_path(str(HERE / "src/mrsched/planning/engine.py"))["source_hash"]
+    digest = source_hash(HERE / "src/mrsched/planning/native")
     # -ffp-contract=off: the focal bound int(w * f_min + 1e-9) must round exactly as Python's floats do
-    return [Pybind11Extension(NATIVE, [SOURCE], cxx_std=17, extra_compile_args=["-O2", "-ffp-contract=off"])]
+    return [Pybind11Extension(NATIVE, SOURCES, cxx_std=17, extra_compile_args=["-O2", "-ffp-contract=off"],
+                              define_macros=[("MRSCHED_SOURCE_SHA256", f'"{digest}"')])]
 
 
 setup(ext_modules=_extensions(), cmdclass={"build_ext": OptionalBuildExt})

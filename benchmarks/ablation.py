@@ -110,7 +110,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     return {
         "map": job["map"], "scen": job["scen"], "agents": job["agents"], "config": job["config"],
         "search": job["search"], "w": job["w"] if job["search"] == "ecbs" else "",
-        "engine": "native" if engine.native() is not None else "python",
+        "engine": engine.name(),
         "status": res.status.value, "valid": res.stats.get("valid", ""), "runtime_s": round(wall, 4),
         "sum_of_costs": res.sum_of_costs if res.paths is not None else "", "lower_bound": res.lower_bound,
         "high_level_expanded": res.high_level_expanded, "high_level_generated": res.high_level_generated,

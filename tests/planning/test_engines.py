@@ -2,12 +2,18 @@
 
 Low level (A*, focal A*, MDDs, conflict tables) under random constraints, CBS/ECBS on tiny random instances (the
 exhaustive-oracle instances of test_cbs.py) and on MovingAI instances. The planning tests also run on each
-engine separately (conftest.py); this module compares them directly.
+engine separately (conftest.py); this module compares them directly, in one process: each run builds its domains
+with an explicit backend (``Domain(grid, backend=...)``), whatever the process default is. Also here: the seam
+itself (a stale build is not used, the shared constants are checked, ``MRSCHED_PURE_PYTHON``).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -27,14 +33,15 @@ pytestmark = pytest.mark.skipif(os.environ.get(engine.ENV) == "1", reason=f"{eng
 
 
 def both(fn):
-    """``fn()`` on the pure-Python engine, then on the native one."""
+    """``fn(backend)`` with the pure-Python backend, then with the native one (the default stays the opposite of
+    the backend asked for, so a call that ignores its domain's backend shows as a difference or a failure)."""
     if not engine.available():
-        pytest.fail("the native planning engine is not built (pip install -e .)")
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
     try:
-        engine.use("python")
-        a = fn()
         engine.use("native")
-        b = fn()
+        a = fn("python")
+        engine.use("python")
+        b = fn("native")
     finally:
         engine.reset()
     return a, b
@@ -87,8 +94,8 @@ def constrained_spaces(draw):
 def test_low_level_searches_and_mdds_are_identical(inst, w):
     g, start, goal, cons, others = inst
 
-    def run():
-        dom = Domain(g)
+    def run(backend):
+        dom = Domain(g, backend=backend)
         space = AgentSpace(dom, start, goal, cons)
         cat = ConflictTable(dom.n)  # a pure-Python table: the native engine copies it
         for p in others:
@@ -110,11 +117,12 @@ def test_low_level_searches_and_mdds_are_identical(inst, w):
 def test_cbs_and_ecbs_are_identical_on_tiny_instances(inst, prio, target):
     g, starts, goals = inst
 
-    def run():
-        out = [_key(ConflictSearch(Domain(g), starts, goals, max_nodes=2_000, prioritize=prio, bypass=prio,
-                                   heuristic=prio, target_reasoning=target).solve())]
+    def run(backend):
+        out = [_key(ConflictSearch(Domain(g, backend=backend), starts, goals, max_nodes=2_000, prioritize=prio,
+                                   bypass=prio, heuristic=prio, target_reasoning=target).solve())]
         for w in (1.0, 1.2, 2.0):
-            out.append(_key(ecbs(Domain(g), starts, goals, w=w, max_nodes=2_000, target_reasoning=target)))
+            out.append(_key(ecbs(Domain(g, backend=backend), starts, goals, w=w, max_nodes=2_000,
+                                 target_reasoning=target)))
         return out
 
     py, nat = both(run)
@@ -126,14 +134,15 @@ def test_cbs_and_ecbs_are_identical_on_tiny_instances(inst, prio, target):
 @given(tiny_instances())
 def test_cbs_with_the_plan_defaults_is_identical_on_tiny_instances(inst):
     g, starts, goals = inst
-    py, nat = both(lambda: _key(cbs(Domain(g), starts, goals, max_nodes=2_000, **PLAN_DEFAULTS["cbs"])))
+    py, nat = both(lambda b: _key(cbs(Domain(g, backend=b), starts, goals, max_nodes=2_000, **PLAN_DEFAULTS["cbs"])))
     assert py == nat
 
 
 def test_cbs_with_the_plan_defaults_is_identical_on_a_movingai_instance(mapf_instance):
     grid, entries = mapf_instance("random-32-32-20", 2, 40)
     starts, goals = [e.start for e in entries], [e.goal for e in entries]
-    py, nat = both(lambda: _key(cbs(Domain(grid), starts, goals, max_nodes=20_000, **PLAN_DEFAULTS["cbs"])))
+    py, nat = both(lambda b: _key(cbs(Domain(grid, backend=b), starts, goals, max_nodes=20_000,
+                                      **PLAN_DEFAULTS["cbs"])))
     assert py[0].value == "solved"
     assert py == nat
 
@@ -146,10 +155,10 @@ def test_movingai_instances_are_identical(mapf_instance, mapname, agents, w):
     grid, entries = mapf_instance(mapname, 1, agents)
     starts, goals = [e.start for e in entries], [e.goal for e in entries]
 
-    def run():
+    def run(backend):
         if w is None:
-            return _key(cbs(Domain(grid), starts, goals, max_nodes=20_000))
-        return _key(ecbs(Domain(grid), starts, goals, w=w, max_nodes=20_000))
+            return _key(cbs(Domain(grid, backend=backend), starts, goals, max_nodes=20_000))
+        return _key(ecbs(Domain(grid, backend=backend), starts, goals, w=w, max_nodes=20_000))
 
     py, nat = both(run)
     assert py[0].value == "solved"
@@ -167,14 +176,14 @@ def test_conflict_table_kept_across_nodes_holds_only_its_paths():
     drops = [rng.randrange(i + 1) if rng.random() < 0.5 else None for i in range(len(paths))]
     probes = [(rng.randrange(30), rng.randrange(30), rng.randrange(14)) for _ in range(300)]
 
-    def run():
-        kept, held = conflict_table(30), []
+    def run(backend):
+        kept, held = conflict_table(30, backend), []
         for p, drop in zip(paths, drops, strict=True):
             kept.add(p)
             held.append(p)
             if drop is not None:
                 kept.add(held.pop(drop % len(held)), -1)
-        fresh = conflict_table(30)
+        fresh = conflict_table(30, backend)
         for p in held:
             fresh.add(p)
         return [kept.count(u, v, t) for u, v, t in probes], [fresh.count(u, v, t) for u, v, t in probes]
@@ -190,15 +199,8 @@ def test_native_vertex_cover_matches_the_reference(edges):
     """The WDG's edge-weighted vertex cover: the native one has the reference's value (exact or matching bound)."""
     from mrsched.planning import wdg
 
-    if not engine.available():
-        pytest.fail("the native planning engine is not built (pip install -e .)")
-    engine.use("python")
-    try:
-        ref = wdg.min_vertex_cover(edges)
-    finally:
-        engine.reset()
-    nat = engine.module()
-    assert nat.min_vertex_cover([(a, b, w) for (a, b), w in edges.items()], wdg.EXACT_MAX) == ref
+    ref, nat = both(lambda b: wdg.min_vertex_cover(edges, b))
+    assert nat == ref
 
 
 def test_corridor_searches_are_identical():
@@ -220,8 +222,8 @@ def test_corridor_searches_are_identical():
         cases.append((s, tg, Constraints(vertex, frozenset(), block), frozenset(rng.sample(free, rng.randint(0, 8))),
                       rng.sample(free, 4)))
 
-    def run():
-        dom = Domain(dom0.grid)
+    def run(backend):
+        dom = Domain(dom0.grid, backend=backend)
         out = []
         for s, tg, cons, avoid, chain in cases:
             sp = AgentSpace(dom, s, tg, cons)
@@ -232,3 +234,72 @@ def test_corridor_searches_are_identical():
 
     py, nat = both(run)
     assert py == nat
+
+
+def test_both_backends_run_side_by_side_in_one_process():
+    """Two domains of one grid, one per backend, searched in turn: each keeps its own engine and the results agree;
+    a domain made from a base takes the base's backend."""
+    g = Grid.from_lines(["......", ".@@.@.", "......", ".@.@@.", "......"])
+    if not engine.available():
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+    py, nat = Domain(g, backend="python"), Domain(g, backend="native")
+    assert (py.backend.name, nat.backend.name) == ("python", "native")
+    assert Domain(g, [7], base=py).backend is py.backend and Domain(g, [7], base=nat).backend is nat.backend
+    for s, t in ((0, 29), (5, 24), (12, 17), (29, 0)):
+        a, b = astar(AgentSpace(py, s, t)), astar(AgentSpace(nat, s, t))
+        assert (a.status, a.path, a.expanded) == (b.status, b.path, b.expanded)
+    assert nat._twin is not None and py._twin is None  # only the native domain built a compiled twin
+    with pytest.raises(ValueError, match="unknown planning backend 'fortran'"):
+        Domain(g, backend="fortran")
+
+
+def test_check_constants_names_a_constant_that_differs():
+    """The constants the extension exports are checked against the Python ones; a difference raises, naming it."""
+    mod = engine.module()
+    if mod is None:
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+    engine.check_constants(mod)  # the real build agrees
+
+    class Drifted:
+        def __getattr__(self, key):
+            return getattr(mod, key)
+
+    bad = Drifted()
+    bad.INF = 1 << 62
+    with pytest.raises(RuntimeError, match=r"_native\.INF is 4611686018427387904, the Python side has "):
+        engine.check_constants(bad)
+    bad = Drifted()
+    bad.edge_key = lambda n, t, u, v: (t * n + v) * n + u
+    with pytest.raises(RuntimeError, match="key encodings"):
+        engine.check_constants(bad)
+
+
+_PROBE = ("import mrsched.planning.space as s; from mrsched.world.grid import Grid; "
+          "print(s.Domain(Grid.from_lines(['..'])).backend.name)")
+
+
+def _probe(root: Path, **env: str) -> subprocess.CompletedProcess:
+    full = {k: v for k, v in os.environ.items() if k != engine.ENV}
+    return subprocess.run([sys.executable, "-c", _PROBE], cwd=root, capture_output=True, text=True, timeout=120,
+                          env={**full, "PYTHONPATH": str(root), **env})
+
+
+def test_a_stale_build_is_not_used(tmp_path):
+    """A copy of the package whose C++ source changed after the build (one comment added): importing it says so in
+    one warning line and plans on the Python backend; the untouched copy uses the native one."""
+    import mrsched
+
+    if not engine.available():
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+    shutil.copytree(Path(mrsched.__file__).parent, tmp_path / "mrsched",
+                    ignore=shutil.ignore_patterns("__pycache__", "web", "msgs"))
+    fresh = _probe(tmp_path)
+    assert (fresh.returncode, fresh.stdout, fresh.stderr) == (0, "native\n", "")
+    src = tmp_path / "mrsched" / "planning" / "native" / "lowlevel.cpp"
+    src.write_text(src.read_text() + "// an edit after the build\n")
+    stale = _probe(tmp_path)
+    assert stale.returncode == 0 and stale.stdout == "python\n"
+    lines = stale.stderr.splitlines()
+    assert len(lines) == 1 and "stale build" in lines[0] and "pure-Python engine" in lines[0], stale.stderr
+    forced = _probe(tmp_path, **{engine.ENV: "1"})  # forced pure Python: no warning, the stale build is not looked at
+    assert (forced.returncode, forced.stdout, forced.stderr) == (0, "python\n", "")

@@ -24,10 +24,12 @@ Conflict = tuple[int, int, int, int, int, int]
 
 
 def pair_conflicts(
-    a: int, pa: Sequence[Cell], b: int, pb: Sequence[Cell], first: bool = False
+    a: int, pa: Sequence[Cell], b: int, pb: Sequence[Cell], first: bool = False,
+    backend: str | engine.Backend | None = None,
 ) -> list[Conflict]:
-    """All (or the first) conflicts between agent ``a``'s and agent ``b``'s paths."""
-    nat = engine.native()
+    """All (or the first) conflicts between agent ``a``'s and agent ``b``'s paths (``backend``: the engine that
+    looks, e.g. the searching domain's; ``None``: the process default)."""
+    nat = engine.get(backend).native
     if nat is not None:
         return nat.pair_conflicts(a, pa, b, pb, first)
     la, lb = len(pa), len(pb)
@@ -62,26 +64,28 @@ def pair_conflicts(
     return out
 
 
-def agent_conflicts(i: int, paths: Sequence[Sequence[Cell]]) -> list[Conflict]:
+def agent_conflicts(i: int, paths: Sequence[Sequence[Cell]],
+                    backend: str | engine.Backend | None = None) -> list[Conflict]:
     """Every conflict of agent ``i``'s path with each other agent's, in agent order."""
-    nat = engine.native()
+    nat = engine.get(backend).native
     if nat is not None:
         return nat.agent_conflicts(i, paths)
     out: list[Conflict] = []
     pi = paths[i]
     for j, pj in enumerate(paths):
         if j != i:
-            out.extend(pair_conflicts(i, pi, j, pj))
+            out.extend(pair_conflicts(i, pi, j, pj, backend=engine.PYTHON))
     return out
 
 
-def all_conflicts(paths: Sequence[Sequence[Cell]], n: int) -> list[Conflict]:
+def all_conflicts(paths: Sequence[Sequence[Cell]], n: int,
+                  backend: str | engine.Backend | None = None) -> list[Conflict]:
     """Conflicts among all paths (``n`` = number of grid cells), found with space-time hash tables.
 
     Every conflicting pair appears at least once (at a resting cell, once per pair), which is what CBS/ECBS
     need to seed their conflict lists; use :func:`pair_conflicts` for a complete per-pair list.
     """
-    nat = engine.native()
+    nat = engine.get(backend).native
     if nat is not None:
         return nat.all_conflicts(paths, n)
     occ: dict[int, list[int]] = {}  # t * n + cell -> agents there (while moving)

@@ -137,7 +137,7 @@ class HighLevel:
         with their ancestors, so consecutive nodes differ in a few agents)."""
         cat = self._cat_table
         if cat is None:
-            cat = self._cat_table = conflict_table(self.dom.n)
+            cat = self._cat_table = conflict_table(self.dom.n, self.dom.backend)
             self._cat_paths = list(paths)
             for p in paths:
                 if p:
@@ -224,7 +224,7 @@ class HighLevel:
 
     # --- conflicts and splitting ----------------------------------------------------------------
     def _agent_conflicts(self, i: int, paths: list[list[Cell]]) -> list[Conflict]:
-        return agent_conflicts(i, paths)
+        return agent_conflicts(i, paths, self.dom.backend)
 
     def _branches(self, c: Conflict) -> list[tuple[int, str, Any, int]]:
         """The two constraints a conflict splits on: (agent, kind, key, extra)."""
@@ -314,7 +314,7 @@ class HighLevel:
         root.lbs = [0] * self.k
         root.mdds = [None] * self.k
         # plan agents one by one, each avoiding the already-planned ones when it is free to (CAT)
-        cat = conflict_table(self.dom.n)
+        cat = conflict_table(self.dom.n, self.dom.backend)
         for i in range(self.k):
             res = self._low_first(EMPTY, cat) if i == 0 and self._sub() else self._low(i, EMPTY, cat)
             if res.path is None:
@@ -326,10 +326,10 @@ class HighLevel:
             cat.add(res.path)
         root.cost = sum(len(p) - 1 for p in root.paths)
         root.lb = sum(root.lbs)
-        found = all_conflicts(root.paths, self.dom.n)
+        found = all_conflicts(root.paths, self.dom.n, self.dom.backend)
         pairs = sorted({(min(c[1], c[2]), max(c[1], c[2])) for c in found})
         for a, b in pairs:
-            root.conflicts.extend(pair_conflicts(a, root.paths[a], b, root.paths[b]))
+            root.conflicts.extend(pair_conflicts(a, root.paths[a], b, root.paths[b], backend=self.dom.backend))
         self.generated = 1
         return root
 

@@ -21,8 +21,8 @@ from mrsched.planning import engine
 from mrsched.planning.space import INF, AgentSpace
 from mrsched.types import Cell, Deadline, Status
 
-#: The native engine's status codes (src/mrsched/planning/native/lowlevel.cpp).
-_STATUS = (Status.SOLVED, Status.INFEASIBLE, Status.EXPANSION_BUDGET, Status.TIMEOUT)
+#: The native engine's status codes by number (exported by the extension as ``STATUS_<NAME>``, checked on loading).
+STATUS = (Status.SOLVED, Status.INFEASIBLE, Status.EXPANSION_BUDGET, Status.TIMEOUT)
 
 
 class ConflictTable:
@@ -86,32 +86,18 @@ class ConflictTable:
         return c
 
 
-def conflict_table(n: int) -> Any:
-    """An empty conflict table for ``n`` cells, of the engine in use (both have ``add`` and ``count``)."""
-    nat = engine.native()
-    return nat.NativeCAT(n) if nat is not None else ConflictTable(n)
+def conflict_table(n: int, backend: str | engine.Backend | None = None) -> Any:
+    """An empty conflict table for ``n`` cells, of ``backend`` (default: the process default; both kinds have
+    ``add`` and ``count``, and either kind can be handed to either backend's searches)."""
+    nat = engine.get(backend).native
+    return nat.conflict_table(n) if nat is not None else ConflictTable(n)
 
 
-def _native_cat(nat: Any, cat: Any) -> Any:
-    if cat is None or not isinstance(cat, ConflictTable):
-        return cat
-    out = nat.NativeCAT(cat.n)  # a pure-Python table handed to the native engine: copy it once
-    out.load(cat.vertex, cat.edge, cat.hold)
-    return out
-
-
-def _native_search(nat: Any, space: AgentSpace, w: float | None, cat: Any, max_expansions: int,
+def _native_search(nat: engine.NativeBackend, space: AgentSpace, w: float | None, cat: Any, max_expansions: int,
                    deadline: Deadline | None) -> SearchResult:
     """Run the native twin of :func:`astar` (``w=None``) or :func:`focal_astar` on the same space."""
-    c = space.cons
-    args = (engine.native_domain(space.dom), space.start, space.goal, *c.lists(), space.goal_min_t, space.t_static)
-    dl = -1.0 if deadline is None or deadline.seconds is None else deadline.remaining()
-    ncat = _native_cat(nat, cat)
-    if w is None:
-        st, path, cost, lb, expanded, _bytes = nat.astar(*args, ncat, max_expansions, dl)
-    else:
-        st, path, cost, lb, expanded, _bytes = nat.focal_astar(*args, float(w), ncat, max_expansions, dl)
-    return SearchResult(_STATUS[st], path, cost, lb, expanded)
+    st, path, cost, lb, expanded, _bytes = nat.search(space, w, cat, max_expansions, deadline)
+    return SearchResult(STATUS[st], path, cost, lb, expanded)
 
 
 @dataclass
@@ -146,7 +132,7 @@ def astar(
     deadline: Deadline | None = None,
 ) -> SearchResult:
     """Optimal space-time A*; ties on ``f`` go to fewer conflicts in ``cat`` (if given), then larger ``t``."""
-    nat = engine.native()
+    nat = space.dom.backend.native
     if nat is not None:
         return _native_search(nat, space, None, cat, max_expansions, deadline)
     if _trivial_infeasible(space):
@@ -204,7 +190,7 @@ def focal_astar(
     deadline: Deadline | None = None,
 ) -> SearchResult:
     """Bounded-suboptimal focal A*: cost ``<= w * lb`` where ``lb`` is the minimum ``f`` over OPEN."""
-    nat = engine.native()
+    nat = space.dom.backend.native
     if nat is not None:
         return _native_search(nat, space, w, cat, max_expansions, deadline)
     if _trivial_infeasible(space):

@@ -28,10 +28,8 @@ otherwise the conflict is split as usual.
 
 from __future__ import annotations
 
-from array import array
 from heapq import heappop, heappush
 
-from mrsched.planning import engine
 from mrsched.planning.conflicts import EDGE, TARGET, VERTEX, Conflict
 from mrsched.planning.space import INF, AgentSpace, Domain
 from mrsched.types import Cell
@@ -64,11 +62,9 @@ def corridor(dom: Domain, cell: Cell) -> tuple[list[Cell], Cell, Cell] | None:
 
 def _dist_avoiding(dom: Domain, target: Cell, avoid: frozenset[Cell]) -> list[int]:
     """Static distances to ``target`` that do not pass through ``avoid`` (BFS; compiled on the native engine)."""
-    nat = engine.native()
+    nat = dom.backend.native
     if nat is not None:  # an array('q'): the native searches read it in place
-        table = array("q")
-        table.frombytes(nat.dist_avoiding_bytes(engine.native_domain(dom), target, list(avoid)))
-        return table  # type: ignore[return-value]
+        return nat.dist_avoiding(dom, target, list(avoid))  # type: ignore[return-value]
     table = [INF] * dom.n
     table[target] = 0
     front = [target]
@@ -95,11 +91,11 @@ def earliest_arrival(space: AgentSpace, target: Cell, avoid: frozenset[Cell] = f
     start = space.start
     if start == target:
         return 0
-    nat = engine.native()
+    nat = space.dom.backend.native
     if nat is not None:  # the same search compiled (tests/planning/test_engines.py); h=None: the domain's table
         if h is None and avoid:
             h = _dist_avoiding(space.dom, target, avoid)
-        return _native_arrival(nat, space, target, h, list(avoid), [])
+        return nat.first_arrival(space, target, h, list(avoid), [])
     if h is None:
         h = space.dom.dist(target) if not avoid else _dist_avoiding(space.dom, target, avoid)
     return _first_arrival(space, target, h, avoid, frozenset())
@@ -116,9 +112,9 @@ def earliest_outside_arrival(space: AgentSpace, target: Cell, chain: list[Cell],
     start = space.start
     if start == target:
         return 0
-    nat = engine.native()
+    nat = space.dom.backend.native
     if nat is not None:
-        return _native_arrival(nat, space, target, h, [], list(chain))
+        return nat.first_arrival(space, target, h, [], list(chain))
     return _first_arrival(space, target, h, frozenset(), frozenset(chain))
 
 
@@ -151,13 +147,6 @@ def _first_arrival(space: AgentSpace, target: Cell, h: list[int], avoid: frozens
             if hv < INF:
                 heappush(heap, (t1 + hv, t1, v))
     return INF
-
-
-def _native_arrival(nat, space: AgentSpace, target: Cell, h: list[int] | None, avoid: list[Cell],  # type: ignore[no-untyped-def]
-                    no_entry_from: list[Cell]) -> int:
-    c = space.cons
-    return nat.first_arrival(engine.native_domain(space.dom), space.start, target, *c.lists(), space.t_static, h,
-                             avoid, no_entry_from)
 
 
 def _outside_table(dom: Domain, chain: list[Cell], e1: Cell, e2: Cell, target: Cell) -> list[int]:

@@ -27,13 +27,20 @@ INF = 1 << 60
 class Domain:
     """A grid with extra permanently blocked cells, free 4-neighbours and cached BFS distances (lists)."""
 
-    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "_dist", "_native", "plan_memo",
+    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "backend", "_dist", "_twin", "plan_memo",
                  "infeasible_memo")
 
-    def __init__(self, grid: Grid, obstacles: Iterable[Cell] = (), base: Domain | None = None) -> None:
+    def __init__(self, grid: Grid, obstacles: Iterable[Cell] = (), base: Domain | None = None,
+                 backend: str | engine.Backend | None = None) -> None:
         """``base``: a domain of the same grid without obstacles, whose tables are copied and patched only next to
-        the obstacles (the lifelong planners make one domain per set of stationary robots, call after call)."""
+        the obstacles (the lifelong planners make one domain per set of stationary robots, call after call).
+        ``backend``: the engine that runs this domain's searches (``"python"``, ``"native"``, a
+        :class:`~mrsched.planning.engine.Backend`); ``None``: ``base``'s, else the process default."""
         self.grid = grid
+        if backend is None and base is not None:
+            backend = base.backend
+        #: the engine of every search over this domain (:mod:`mrsched.planning.engine`)
+        self.backend: engine.Backend = engine.get(backend)
         self.n = grid.size
         self.width = grid.width
         self.obstacles = frozenset(obstacles)
@@ -54,7 +61,7 @@ class Domain:
             #: ``moves[c]``: the cells an agent at ``c`` may be at one step later (its free neighbours, then ``c``).
             self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
         self._dist: dict[Cell, list[int]] = {}
-        self._native = None  # the native engine's twin (engine.native_domain), built on first use
+        self._twin = None  # the native backend's twin of this domain (NativeBackend.twin), built on first use
         #: plans memoised by the high level (HighLevel._low_first), bounded there
         self.plan_memo: dict = {}
         self.infeasible_memo: set = set()
@@ -73,8 +80,8 @@ class Domain:
     def dist(self, goal: Cell) -> list[int]:
         """Shortest 4-connected distance to ``goal`` avoiding obstacles (``INF`` where unreachable)."""
         table = self._dist.get(goal)
-        if table is None and engine.native() is not None:
-            table = self._dist[goal] = engine.native_domain(self).dist(goal)  # the same BFS, compiled
+        if table is None and self.backend.native is not None:
+            table = self._dist[goal] = self.backend.native.dist(self, goal)  # the same BFS, compiled
         if table is None:
             table = [INF] * self.n
             if self.is_free(goal):
@@ -312,10 +319,9 @@ class AgentSpace:
 
     def mdd(self, cost: int) -> list[set[Cell]] | None:
         """Multi-valued decision diagram: per time step, the cells on some path of exactly ``cost`` steps."""
-        nat = engine.native()
+        nat = self.dom.backend.native
         if nat is not None:
-            c = self.cons
-            return nat.mdd(engine.native_domain(self.dom), self.start, self.goal, *c.lists(), cost)
+            return nat.mdd(self, cost)
         hd = self.h
         levels: list[set[Cell]] = [{self.start}]
         for t in range(1, cost + 1):
@@ -337,11 +343,10 @@ class AgentSpace:
     def mdd_singles(self, cost: int) -> array:
         """The MDD's singleton levels: ``out[t]`` is the one cell of level ``t``, or -1 if it has several; empty if
         there is no MDD. All that conflict classification needs, at 4 bytes a level (a node keeps one per agent)."""
-        nat = engine.native()
+        nat = self.dom.backend.native
         out = array("i")
         if nat is not None:
-            c = self.cons
-            out.frombytes(nat.mdd_singles(engine.native_domain(self.dom), self.start, self.goal, *c.lists(), cost))
+            out.frombytes(nat.mdd_singles(self, cost))
             return out
         levels = self.mdd(cost)
         if levels is not None:

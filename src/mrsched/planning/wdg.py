@@ -101,16 +101,16 @@ class PairCBS(CBS):
         return AgentSpace(self.dom, self.starts[i], self.goals[i], merge(self.base[i], cons))
 
 
-def min_vertex_cover(edges: dict[tuple[int, int], int]) -> int:
+def min_vertex_cover(edges: dict[tuple[int, int], int], backend: str | engine.Backend | None = None) -> int:
     """The edge-weighted minimum vertex cover: min ``sum x`` with ``x_a + x_b >= w`` on every edge, ``x >= 0``.
 
     Exact on connected components of up to :data:`EXACT_MAX` agents (branch and bound); a larger component
     gets a greedy weighted matching, a lower bound on its cover (the bound stays admissible). The native engine
     computes the same value in C++.
     """
-    nat = engine.native()
+    nat = engine.get(backend).native
     if nat is not None:
-        return nat.min_vertex_cover([(a, b, w) for (a, b), w in edges.items()], EXACT_MAX)
+        return nat.min_vertex_cover(edges, EXACT_MAX)
     adj: dict[int, dict[int, int]] = {}
     for (a, b), w in edges.items():
         if w <= 0:
@@ -188,4 +188,4 @@ def wdg_h(weights: PairWeights, node: Node, classes: list[int]) -> int:
         if w >= DEAD:
             return DEAD
         edges[(a, b)] = w
-    return min_vertex_cover(edges)
+    return min_vertex_cover(edges, weights.owner.dom.backend)

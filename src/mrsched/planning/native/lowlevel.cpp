@@ -30,8 +30,17 @@
 namespace py = pybind11;
 using i64 = long long;
 
+// The constants and encodings the Python side shares; exported below and checked against it when the module is
+// loaded (mrsched.planning.engine.check_constants), so they cannot drift apart silently.
 static const i64 INF = 1LL << 60;  // mrsched.planning.space.INF
-enum StatusCode { SOLVED = 0, INFEASIBLE = 1, EXPANSION_BUDGET = 2, TIMEOUT = 3 };
+enum StatusCode { SOLVED = 0, INFEASIBLE = 1, EXPANSION_BUDGET = 2, TIMEOUT = 3 };  // lowlevel.STATUS, by number
+static inline i64 vertex_key(i64 n, i64 t, i64 c) { return t * n + c; }               // space.Domain.vertex_key
+static inline i64 edge_key(i64 n, i64 t, i64 u, i64 v) { return (t * n + u) * n + v; }  // space.Domain.edge_key
+
+// setup.py compiles in the sha256 of the sources it builds from (engine.source_hash); a build without it is stale.
+#ifndef MRSCHED_SOURCE_SHA256
+#define MRSCHED_SOURCE_SHA256 ""
+#endif
 
 // ---- an open-addressing hash map i64 -> i64 for non-negative keys (linear probing, power-of-two capacity) ----
 class FlatMap {
@@ -183,12 +192,12 @@ struct NativeCAT {
         int prev = path[0];
         for (size_t t = 0; t < last; ++t) {
             int c = path[t];
-            bump(vertex, static_cast<i64>(t) * nn + c, sign);
-            if (t && c != prev) bump(edge, (static_cast<i64>(t) * nn + prev) * nn + c, sign);
+            bump(vertex, vertex_key(nn, static_cast<i64>(t), c), sign);
+            if (t && c != prev) bump(edge, edge_key(nn, static_cast<i64>(t), prev, c), sign);
             prev = c;
         }
         int c = path[last];
-        if (last && c != prev) bump(edge, (static_cast<i64>(last) * nn + prev) * nn + c, sign);
+        if (last && c != prev) bump(edge, edge_key(nn, static_cast<i64>(last), prev, c), sign);
         auto& lst = hold[c];
         if (sign > 0) {
             lst.push_back(static_cast<i64>(last));
@@ -201,12 +210,12 @@ struct NativeCAT {
 
     i64 count(int u, int v, i64 t) const {
         i64 nn = n;
-        const i64* p = vertex.find(t * nn + v);
+        const i64* p = vertex.find(vertex_key(nn, t, v));
         i64 c = p ? *p : 0;
         for (i64 T : hold[v])
             if (T <= t) ++c;
         if (u != v) {
-            const i64* e = edge.find((t * nn + v) * nn + u);
+            const i64* e = edge.find(edge_key(nn, t, v, u));
             if (e) c += *e;
         }
         return c;
@@ -588,10 +597,10 @@ static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& 
             if (t > 0) {
                 int u = p[t - 1];
                 if (u != c) {
-                    auto it = moves.find((t * n + c) * n + u);
+                    auto it = moves.find(edge_key(n, t, c, u));
                     if (it != moves.end())
                         for (int j : it->second) out.emplace_back(EDGE, j, i, t, c, u);
-                    moves[(t * n + u) * n + c].push_back(i);
+                    moves[edge_key(n, t, u, c)].push_back(i);
                 }
             }
             auto ht = hold.find(c);
@@ -602,7 +611,7 @@ static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& 
                         out.emplace_back(TARGET, jt.first, i, t, c, c);
                     }
             if (t < last) {
-                auto& lst = occ[t * n + c];
+                auto& lst = occ[vertex_key(n, t, c)];
                 for (int j : lst) out.emplace_back(VERTEX, j, i, t, c, c);
                 lst.push_back(i);
                 visits[c].emplace_back(t, i);
@@ -805,6 +814,16 @@ static i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges,
 PYBIND11_MODULE(_native, m) {
     m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
     m.attr("INF") = INF;
+    m.attr("VERTEX") = static_cast<int>(VERTEX);
+    m.attr("EDGE") = static_cast<int>(EDGE);
+    m.attr("TARGET") = static_cast<int>(TARGET);
+    m.attr("STATUS_SOLVED") = static_cast<int>(SOLVED);
+    m.attr("STATUS_INFEASIBLE") = static_cast<int>(INFEASIBLE);
+    m.attr("STATUS_EXPANSION_BUDGET") = static_cast<int>(EXPANSION_BUDGET);
+    m.attr("STATUS_TIMEOUT") = static_cast<int>(TIMEOUT);
+    m.attr("SOURCE_SHA256") = MRSCHED_SOURCE_SHA256;
+    m.def("vertex_key", &vertex_key, py::arg("n"), py::arg("t"), py::arg("c"));
+    m.def("edge_key", &edge_key, py::arg("n"), py::arg("t"), py::arg("u"), py::arg("v"));
     py::class_<NativeDomain>(m, "NativeDomain")
         .def(py::init<const std::vector<std::vector<int>>&, const std::vector<int>&>(), py::arg("moves"),
              py::arg("free"))

@@ -14,7 +14,7 @@ import typer
 from mrsched.errors import InputError
 from mrsched.sim.errors import SimulationError
 
-COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study", "plot")
+COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study", "plot", "lorr")
 
 app = typer.Typer(
     name="mrsched",

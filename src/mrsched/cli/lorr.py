@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -71,6 +72,6 @@ def register(app: typer.Typer) -> None:
         report = check_output(read_output(output), prob, where=str(output))
         if not report.ok:
             typer.echo(f"{output}: INVALID: {report.problems[0]}")
-            raise typer.Exit(1)
+            sys.exit(1)  # checked and refused: not bad input (2), a failed check (1)
         typer.echo(f"{output}: valid; {report.steps} steps, {report.finished} tasks finished "
                    f"(file says {report.claimed})")

@@ -9,8 +9,8 @@ import subprocess
 import sys
 
 import pytest
-from conftest import write_problem
 
+from conftest import write_problem
 from mrsched.errors import InputError
 from mrsched.lorr.check import check_output, read_output
 from mrsched.lorr.problem import read_problem

@@ -238,6 +238,20 @@ def test_map_and_fault_tools_share_one_1280x720_screen(browser):
         page.focus("#unblock-cells")
         page.keyboard.press("Enter")
         page.wait_for_function("window.supervisor.faults.blocked_cells.length === 1", timeout=10_000)
+        # the fault record follows: the freed cell's record ends, the still-blocked cell has an open one
+        page.wait_for_function("window.supervisor.faults.log.length === 2", timeout=10_000)
+        log = page.evaluate("window.supervisor.faults.log")
+        assert [(e["cells"], e["end_s"] is None) for e in log] == [([[12, 9]], False), ([[12, 8]], True)], log
+        assert page.locator("#fault-log li.open").count() == 1
+        assert "1 cell)" in page.text_content("#fault-log li.open")
+        # a command that changes nothing says so, and is not logged as a command
+        commands = page.evaluate("window.supervisor.overrides.commands_total")
+        assert commands >= 2  # the block and the unblock were logged
+        page.keyboard.press("Enter")  # unblock 12,9 again
+        page.wait_for_function("document.getElementById('cmd-msg').textContent.includes('no change')",
+                               timeout=10_000)
+        page.wait_for_timeout(300)  # (a logged command would reach the page with the next tick)
+        assert page.evaluate("window.supervisor.overrides.commands_total") == commands
         ARTIFACTS.mkdir(exist_ok=True)
         page.screenshot(path=str(ARTIFACTS / "console-1280x720.png"))
         assert errors == [] and failed == []

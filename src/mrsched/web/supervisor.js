@@ -254,7 +254,7 @@ function refreshMoveTask() {
 
 function faultText(e) {
   return `t=${e.t_s}${e.end_s === null ? "–" : `–${e.end_s}`} ${e.kind} ${e.target}` +
-    (e.cells ? ` (${e.cells.length} cells)` : "") + ` · ${e.source}${e.who ? " " + e.who : ""}`;
+    (e.cells ? ` (${e.cells.length} cell${e.cells.length === 1 ? "" : "s"})` : "") + ` · ${e.source}${e.who ? " " + e.who : ""}`;
 }
 
 function onFaults(f) {

@@ -250,6 +250,7 @@ def test_map_and_fault_tools_share_one_1280x720_screen(browser):
         page.keyboard.press("Enter")  # unblock 12,9 again
         page.wait_for_function("document.getElementById('cmd-msg').textContent.includes('no change')",
                                timeout=10_000)
+        assert page.get_attribute("#cmd-msg", "class") == "msg same"  # not shown as done
         page.wait_for_timeout(300)  # (a logged command would reach the page with the next tick)
         assert page.evaluate("window.supervisor.overrides.commands_total") == commands
         ARTIFACTS.mkdir(exist_ok=True)

@@ -53,10 +53,10 @@ function keyed(box, items, key, make, update) {
 const onSubmit = (form, fn) => form.addEventListener("submit", (ev) => { ev.preventDefault(); fn(); });
 
 // ---------------------------------------------------------------- commands
-function say(text, ok = true) {
+function say(text, ok = true) {  // ok: true (done), false (refused) or "same" (accepted, nothing changed)
   const m = $("cmd-msg");
   m.textContent = text;
-  m.className = ok ? "msg ok" : "msg err";
+  m.className = ok === "same" ? "msg same" : ok ? "msg ok" : "msg err";
 }
 
 // A reply that says nothing changed (`changed: false`, with its `note`) is shown as such, not as "ok".
@@ -64,7 +64,8 @@ async function command(name, args = {}) {
   const token = $("token").value;
   try {
     const res = await S.ros.call(`${P}/${name}`, { ...args, token, who: $("who").value || "operator" });
-    say(res && res.changed === false ? `${name}: no change${res.note ? ` (${res.note})` : ""}` : `${name}: ok`);
+    if (res && res.changed === false) say(`${name}: no change${res.note ? ` (${res.note})` : ""}`, "same");
+    else say(`${name}: ok`);
     return res;
   } catch (e) {
     say(`${name}: ${e.message}`, false);
@@ -260,7 +261,7 @@ function faultText(e) {
 function onFaults(f) {
   S.faults = f;
   setText($("fault-summary"), `${f.broken.length} broken · ${f.closed_drops.length} drop points closed · ` +
-    `${f.blocked_cells.length} cells blocked · ${f.log_total} in the log`);
+    `${f.blocked_cells.length} cell${f.blocked_cells.length === 1 ? "" : "s"} blocked · ${f.log_total} in the log`);
   const first = f.log_total - f.log.length;  // the entries' places in the whole log: their keys
   const items = f.log.map((e, i) => [first + i, e]).slice(-15).reverse();
   keyed($("fault-log"), items, ([i]) => i, () => el("li"), (li, [, e]) => {

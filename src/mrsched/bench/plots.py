@@ -1,4 +1,4 @@
-"""PNG plots of a benchmark (matplotlib, Agg): Tables II–IV as grouped bars, waiting per group, bandit estimates."""
+"""PNG plots of a benchmark (matplotlib, Agg): Tables II–IV as grouped bars, waiting per group, fairness, estimates."""
 
 from __future__ import annotations
 
@@ -153,6 +153,42 @@ def plot_estimates(estimates: pd.DataFrame, truth: pd.DataFrame, out: Path) -> P
     axes[0][0].set_ylabel("posterior mean α/(α+β) per group")
     axes[0][0].legend(fontsize=8)
     path = out / "estimates.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_fairness(summary: pd.DataFrame, out: Path) -> Path:
+    """fairness.png: each group's p95 waiting (bars) and max waiting (dots), mean over seeds, per scheduler, one
+    panel per planner; the legend gives each scheduler's Jain index over the groups' mean waiting."""
+    from mrsched.bench import fairness
+
+    planners = list(dict.fromkeys(summary["planner"]))
+    schedulers = _order(summary["scheduler"])
+    groups = fairness.groups_in(summary)
+    fr = fairness.fairness_frame(summary)
+    fig, axes = plt.subplots(1, len(planners), figsize=(5.5 * len(planners), 4.2), squeeze=False,
+                             constrained_layout=True)
+    width = 0.8 / max(1, len(schedulers))
+    for ax, p in zip(axes[0], planners, strict=True):
+        sub = fr[fr["planner"] == p]
+        for k, s in enumerate(schedulers):
+            rs = sub[sub["scheduler"] == s].set_index("group").reindex(groups)
+            x = np.arange(len(groups)) - 0.4 + width * (k + 0.5)
+            jain = float(rs["jain"].iloc[0]) if len(rs) else float("nan")
+            bars = ax.bar(x, rs["p95"].to_numpy(), width, label=f"{PAPER_ROWS.get(s, s)} (Jain {jain:.2f})")
+            ax.plot(x, rs["max"].to_numpy(), "o", ms=3, color=bars.patches[0].get_facecolor() if bars.patches
+                    else None, markeredgecolor="black", markeredgewidth=0.4)
+        ax.set_xticks(np.arange(len(groups)), [f"Ψ{g} (P{g})" for g in groups])
+        ax.set_ylabel("waiting per task (s)")
+        ax.set_ylim(bottom=0.0)
+        ax.set_title(f"95th percentile (bars) and maximum (dots) waiting by group · {p}", fontsize=9)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 4), fontsize=8)
+    n = summary.groupby(["planner", "scheduler"])["seed"].nunique()
+    fig.suptitle(f"per run statistics, mean over {_seeds_note(n)}; Jain: index over the groups' mean waiting "
+                 "(1 = equal)", fontsize=9)
+    path = out / "fairness.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -12,7 +12,7 @@ from typing import Any
 
 import pandas as pd
 
-from mrsched.bench import plots, tables
+from mrsched.bench import fairness, plots, tables
 from mrsched.bench.bound import percent_above, run_bound
 from mrsched.bench.executors import Done, execute
 from mrsched.bench.grid import SUMMARY_COLUMNS, ExperimentGrid
@@ -48,8 +48,10 @@ def bound_columns(task_rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def collect(results: list[dict[str, Any]], wall_s: float) -> BenchResult:
-    """Frames from the executors' per-run dicts, summary columns in the documented order, the bound added."""
-    summary = pd.DataFrame([{**r["summary"], **bound_columns(r["tasks"])} for r in results])
+    """Frames from the executors' per-run dicts, summary columns in the documented order, the bound and the
+    per-group waiting (fairness) added."""
+    summary = pd.DataFrame([{**r["summary"], **bound_columns(r["tasks"]), **fairness.run_columns(r["tasks"])}
+                            for r in results])
     cols = [c for c in SUMMARY_COLUMNS if c in summary] + [c for c in summary if c not in SUMMARY_COLUMNS]
     summary = summary[cols]
     tasks = pd.DataFrame([row for r in results for row in r["tasks"]])
@@ -78,8 +80,13 @@ def truth_frame(scenario: str, n_tasks: int, overrides: dict[str, Any] | None = 
     return pd.DataFrame(rows)
 
 
-def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[str, Any] | None = None) -> list[Path]:
-    """Write everything into a temp dir next to ``out``, then move the files in; returns the files written."""
+def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[str, Any] | None = None, *,
+                  margin_pct: float | None = None, pairs: tuple[tuple[str, str], ...] = ()) -> list[Path]:
+    """Write everything into a temp dir next to ``out``, then move the files in; returns the files written.
+
+    ``margin_pct`` adds TOST (± that % of the other's mean) to every paired comparison; ``pairs`` adds a − b
+    comparisons beyond DARTS − each other scheduler (all of them in the one Holm family).
+    """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".mrsched-bench-", dir=out.parent))
@@ -100,9 +107,11 @@ def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[
         if phases is not None:
             phases.to_csv(tmp / "phases.csv", index=False)
         (tmp / "tables.md").write_text(
-            tables.markdown(res.summary, info, with_paper=with_paper, phases=phases, after_tasks=shift) + "\n")
+            tables.markdown(res.summary, info, with_paper=with_paper, phases=phases, after_tasks=shift,
+                            margin_pct=margin_pct, pairs=pairs) + "\n")
         tables.cells_frame(res.summary, with_paper=with_paper).to_csv(tmp / "tables.csv", index=False)
-        tables.comparisons_frame(res.summary).to_csv(tmp / "comparisons.csv", index=False)
+        tables.comparisons_frame(res.summary, margin_pct=margin_pct, pairs=pairs).to_csv(tmp / "comparisons.csv",
+                                                                                         index=False)
         (tmp / "tables.tex").write_text(tables.latex(res.summary, with_paper=with_paper) + "\n")
         write_plots(res, grid.scenario, grid.tasks, tmp, with_paper=with_paper, overrides=grid.overrides)
         out.mkdir(parents=True, exist_ok=True)
@@ -117,8 +126,10 @@ def write_outputs(res: BenchResult, grid: ExperimentGrid, out: Path, meta: dict[
 
 def write_plots(res: BenchResult, scenario: str, n_tasks: int, out: Path, with_paper: bool | None = None,
                 overrides: dict[str, Any] | None = None) -> list[Path]:
-    """tables.png, waiting_by_group.png and estimates.png of a benchmark into ``out``."""
+    """tables.png, waiting_by_group.png, fairness.png and estimates.png of a benchmark into ``out``."""
     paths = [plots.plot_tables(res.summary, out, with_paper=scenario == "paper" if with_paper is None else with_paper)]
+    if "jain_waiting" in res.summary:
+        paths.append(plots.plot_fairness(res.summary, out))
     if not res.tasks.empty:
         paths.append(plots.plot_waiting_by_group(res.tasks, out))
     est = plots.plot_estimates(res.estimates, truth_frame(scenario, n_tasks, overrides), out)

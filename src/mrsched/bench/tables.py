@@ -8,8 +8,9 @@ from typing import Any
 
 import pandas as pd
 
+from mrsched.bench import fairness
 from mrsched.bench.paper_facts import PAPER_TABLES
-from mrsched.bench.stats import Interval, Paired, paired, t_interval
+from mrsched.bench.stats import Equivalence, Interval, Paired, holm, paired, t_interval, tost
 
 #: (table number, summary column, title, paper_facts key)
 TABLES = (
@@ -70,31 +71,56 @@ def build_cells(summary: pd.DataFrame, *, with_paper: bool = True) -> list[Cell]
 
 @dataclass(frozen=True)
 class Comparison:
-    """DARTS (or another reference) minus one other scheduler on one metric and planner, paired by seed."""
+    """DARTS (or another reference) minus one other scheduler on one metric and planner, paired by seed.
+
+    ``p_holm``: the paired t-test's p adjusted by Holm over the family of every comparison built together
+    (``build_comparisons``); ``equivalence``: TOST at ± a margin of the other's mean, when one was asked for.
+    """
 
     planner: str
     metric: str
     reference: str
     other: str
     result: Paired
+    p_holm: float = math.nan
+    equivalence: Equivalence | None = None
 
 
-def build_comparisons(summary: pd.DataFrame, reference: str = "darts") -> list[Comparison]:
-    """For each planner and metric, ``reference`` against every other scheduler, paired on the common seeds."""
-    out = []
-    if reference not in set(summary["scheduler"]):
-        return out
-    others = [s for s in _row_order(list(dict.fromkeys(summary["scheduler"]))) if s != reference]
+def family_text(comps: list[Comparison]) -> str:
+    """The family the Holm adjustment is over, in words: how many tests of what."""
+    n = sum(1 for c in comps if not math.isnan(c.result.p_t))
+    planners = len(dict.fromkeys(c.planner for c in comps))
+    metrics = len(dict.fromkeys(c.metric for c in comps))
+    pairs = len(dict.fromkeys((c.reference, c.other) for c in comps))
+    return (f"all {n} paired t-tests of this benchmark ({planners} planner(s) × {metrics} metric(s) × {pairs} "
+            "scheduler pair(s))")
+
+
+def build_comparisons(summary: pd.DataFrame, reference: str = "darts", *, margin_pct: float | None = None,
+                      pairs: tuple[tuple[str, str], ...] = ()) -> list[Comparison]:
+    """For each planner and metric, ``reference`` against every other scheduler (then each extra ``(a, b)`` of
+    ``pairs``: a − b), paired on the common seeds; Holm over all of them; TOST at ± ``margin_pct`` % if given."""
+    present = set(summary["scheduler"])
+    todo = []
+    if reference in present:
+        todo += [(reference, s) for s in _row_order(list(dict.fromkeys(summary["scheduler"]))) if s != reference]
+    todo += [(a, b) for a, b in pairs if (a, b) not in todo]
+    raw = []
     for p in dict.fromkeys(summary["planner"]):
         sub = summary[summary["planner"] == p]
         for _num, col, _title, _key in TABLES:
             wide = sub.pivot_table(index="seed", columns="scheduler", values=col, aggfunc="first")
-            for o in others:
-                if o not in wide or reference not in wide:
+            for a, b in todo:
+                if a not in wide or b not in wide:
                     continue
-                both = wide[[reference, o]].dropna()
-                out.append(Comparison(p, col, reference, o, paired(both[reference], both[o])))
-    return out
+                both = wide[[a, b]].dropna()
+                eq = None
+                if margin_pct is not None:
+                    eq = tost((both[a] - both[b]).to_numpy(), margin_pct / 100.0 * abs(float(both[b].mean())))
+                raw.append(Comparison(p, col, a, b, paired(both[a], both[b]), equivalence=eq))
+    adjusted = holm([c.result.p_t for c in raw])
+    return [Comparison(c.planner, c.metric, c.reference, c.other, c.result, q, c.equivalence)
+            for c, q in zip(raw, adjusted, strict=True)]
 
 
 def _fmt(x: float | None, digits: int = 2) -> str:
@@ -189,8 +215,10 @@ def _bound_lines(summary: pd.DataFrame) -> list[str]:
 
 
 def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_paper: bool = True,
-             phases: pd.DataFrame | None = None, after_tasks: int | None = None) -> str:
-    """tables.md: run metadata, Tables II–IV (ours ± 95 % CI next to the paper's), paired comparisons."""
+             phases: pd.DataFrame | None = None, after_tasks: int | None = None, margin_pct: float | None = None,
+             pairs: tuple[tuple[str, str], ...] = ()) -> str:
+    """tables.md: run metadata, Tables II–IV (ours ± 95 % CI next to the paper's), paired comparisons (raw and
+    Holm-adjusted p, TOST with ``margin_pct``), fairness per group."""
     cells = build_cells(summary, with_paper=with_paper)
     n_seeds = summary.groupby(["planner", "scheduler"])["seed"].nunique()
     lines = ["# Benchmark: the paper's Tables II–IV", ""]
@@ -225,25 +253,46 @@ def markdown(summary: pd.DataFrame, meta: dict[str, Any] | None = None, *, with_
                     row.append(_fmt(c.paper if c else None))
             lines.append("| " + " | ".join(row) + " |")
         lines.append("")
-    comps = build_comparisons(summary)
+    comps = build_comparisons(summary, margin_pct=margin_pct, pairs=pairs)
     if comps:
-        lines += ["## Paired comparisons: DARTS − other scheduler, per planner (negative = DARTS lower = better)", "",
+        refs = list(dict.fromkeys(c.reference for c in comps))
+        title = "DARTS − other scheduler" if refs == ["darts"] else "a − b"
+        eq_head = f" | TOST p (± {margin_pct:g} %)" if margin_pct is not None else ""
+        lines += [f"## Paired comparisons: {title}, per planner (negative = the first lower = better)", "",
                   "Paired by seed (identical task streams). CI: 95 % t-interval of the mean difference; p: paired "
-                  "t-test and Wilcoxon signed-rank test (two-sided); wins: seeds where DARTS is lower; "
+                  "t-test and Wilcoxon signed-rank test (two-sided); **p (Holm)**: the t-test's p adjusted by "
+                  f"Holm–Bonferroni over the family of {family_text(comps)} — a claim holds at 5 % over the "
+                  "family if it is below 0.05; wins: seeds where the first is lower; "
                   "MDE: the smallest true mean difference these seeds detect with 80 % power at the 5 % level "
-                  "(from the spread of the paired differences).", ""]
+                  "(from the spread of the paired differences)."
+                  + (f" TOST: two one-sided paired t-tests against ± {margin_pct:g} % of the second's mean; "
+                     "p < 0.05 means equivalent within that margin (not corrected: each equivalence claim "
+                     "needs both tests)." if margin_pct is not None else ""), ""]
         for p in dict.fromkeys(c.planner for c in comps):
             lines += [f"### {p}", "",
-                      "| metric | vs | mean diff | 95 % CI | t | p (t-test) | p (Wilcoxon) | wins | MDE |",
-                      "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+                      "| metric | a − b | mean diff | 95 % CI | t | p (t-test) | p (Holm) | p (Wilcoxon) | wins | MDE"
+                      + eq_head + " |",
+                      "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|" + ("---:|" if eq_head else "")]
             for c in comps:
                 if c.planner != p:
                     continue
                 r = c.result
                 ci = f"[{_fmt(r.diff.low)}, {_fmt(r.diff.high)}]"
-                lines.append(f"| {c.metric} | {_row_name(c.other)} | {_fmt(r.diff.mean)} | {ci} | {_fmt(r.t)} | "
-                             f"{_fmt_p(r.p_t)} | {_fmt_p(r.p_wilcoxon)} | {r.wins}/{r.diff.n} | {_fmt(r.mde)} |")
+                pair = (f"vs {_row_name(c.other)}" if c.reference == "darts"
+                        else f"{_row_name(c.reference)} − {_row_name(c.other)}")
+                eq = ""
+                if c.equivalence is not None:
+                    e = c.equivalence
+                    eq = f" | {_fmt_p(e.p)}{' equivalent' if e.equivalent else ''}"
+                lines.append(f"| {c.metric} | {pair} | {_fmt(r.diff.mean)} | {ci} | {_fmt(r.t)} | "
+                             f"{_fmt_p(r.p_t)} | {_fmt_p(c.p_holm)} | {_fmt_p(r.p_wilcoxon)} | {r.wins}/{r.diff.n} | "
+                             f"{_fmt(r.mde)}{eq} |")
             lines.append("")
+    lines += fairness.markdown_lines(summary, _row_order(list(dict.fromkeys(summary["scheduler"]))), _row_name)
+    if with_paper:
+        from mrsched.bench import ranks
+
+        lines += ranks.differ_lines(summary) + ranks.markdown_lines(summary)
     lines += _bound_lines(summary)
     if phases is not None and after_tasks is not None and not phases.empty:
         lines += _phase_lines(phases, after_tasks)
@@ -261,14 +310,22 @@ def cells_frame(summary: pd.DataFrame, *, with_paper: bool = True) -> pd.DataFra
     return pd.DataFrame(rows)
 
 
-def comparisons_frame(summary: pd.DataFrame) -> pd.DataFrame:
-    """comparisons.csv: one row per (planner, metric, other scheduler) paired comparison with DARTS."""
+def comparisons_frame(summary: pd.DataFrame, *, margin_pct: float | None = None,
+                      pairs: tuple[tuple[str, str], ...] = ()) -> pd.DataFrame:
+    """comparisons.csv: one row per (planner, metric, pair) paired comparison; ``p_holm`` over all the rows,
+    and the TOST columns when a margin is given."""
     rows = []
-    for c in build_comparisons(summary):
+    for c in build_comparisons(summary, margin_pct=margin_pct, pairs=pairs):
         r = c.result
-        rows.append({"planner": c.planner, "metric": c.metric, "reference": c.reference, "other": c.other,
-                     "mean_diff": r.diff.mean, "ci_low": r.diff.low, "ci_high": r.diff.high, "n": r.diff.n,
-                     "t": r.t, "p_ttest": r.p_t, "p_wilcoxon": r.p_wilcoxon, "wins": r.wins, "mde_80": r.mde})
+        row = {"planner": c.planner, "metric": c.metric, "reference": c.reference, "other": c.other,
+               "mean_diff": r.diff.mean, "ci_low": r.diff.low, "ci_high": r.diff.high, "n": r.diff.n,
+               "t": r.t, "p_ttest": r.p_t, "p_holm": c.p_holm, "p_wilcoxon": r.p_wilcoxon, "wins": r.wins,
+               "mde_80": r.mde}
+        if c.equivalence is not None:
+            e = c.equivalence
+            row.update(tost_margin=e.margin, tost_p=e.p, ci90_low=e.low90, ci90_high=e.high90,
+                       equivalent=e.equivalent)
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

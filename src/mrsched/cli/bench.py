@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
         scenario: str = typer.Option("paper", help="Built-in scenario (paper, paper-shift) or a .toml file."),
         planners: str = typer.Option(None, help="Comma-separated planners (default: astar,cbs,ecbs if registered)."),
         schedulers: str = typer.Option(
-            "fcfs,rm,mi,darts",
+            "fcfs,rm,mi,darts,cmu",
             help="Comma-separated schedulers; options as name:key=value, e.g. darts:discount=0.95.",
         ),
         seeds: str = typer.Option("0-9", help="Seeds: a range 0-9, a list 0,3,5, or both."),
@@ -40,6 +40,12 @@ def register(app: typer.Typer) -> None:
             help="Add an axis to the grid: run every value of a scenario field, e.g. "
                  "task.arrival_rate_per_s=0.02,0.03 (repeatable; summary.csv gets a column per key)."),
         allocator: str = typer.Option("auction", help="Task allocator for every run: auction or demand."),
+        equivalence_margin: float | None = typer.Option(
+            None, "--equivalence-margin", metavar="PCT",
+            help="Add a TOST equivalence test (± PCT % of the other's mean) to every paired comparison."),
+        pair: list[str] | None = typer.Option(
+            None, "--pair", metavar="A,B",
+            help="Also compare scheduler A − B (labels as in --schedulers), e.g. --pair cmu,cmu:known=1 (repeatable)."),
     ) -> None:
         """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""
         from mrsched.bench import make_grid, run_grid, write_outputs
@@ -47,10 +53,17 @@ def register(app: typer.Typer) -> None:
         from mrsched.bench.grid import FEW_SEEDS, seeds_text
         from mrsched.bench.tables import markdown
         from mrsched.cli.run import check_out_dir
+        from mrsched.errors import InputError
         from mrsched.world.overrides import format_value
 
+        margin, pairs = _equivalence_args(equivalence_margin, pair)
         grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
                          time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps, allocator=allocator)
+        labels = {s.label for s in grid.schedulers}
+        for a, b in pairs:
+            for name in (a, b):
+                if name not in labels:
+                    raise InputError(f"--pair names {name!r}, which is not in --schedulers ({', '.join(labels)})")
         n_workers = check_executor(executor, workers, address)
         check_out_dir(out)
         specs = grid.runs()
@@ -81,10 +94,33 @@ def register(app: typer.Typer) -> None:
             meta["overrides"] = ", ".join(f"{k}={format_value(v)}" for k, v in grid.overrides.items())
         if grid.sweep:
             meta["sweep"] = "; ".join(f"{k} = {', '.join(map(format_value, v))}" for k, v in grid.sweep.items())
-        write_outputs(res, grid, out, meta)
-        typer.echo(markdown(grid.labelled(res.summary), None, with_paper=grid.with_paper))
+        meta["command"] += (f" --equivalence-margin {margin:g}" if margin is not None else "") + "".join(
+            f" --pair {shlex.quote(a + ',' + b)}" for a, b in pairs)
+        if margin is not None:
+            meta["equivalence margin"] = f"± {margin:g} % of the other scheduler's mean (TOST)"
+        write_outputs(res, grid, out, meta, margin_pct=margin, pairs=pairs)
+        typer.echo(markdown(grid.labelled(res.summary), None, with_paper=grid.with_paper, margin_pct=margin,
+                            pairs=pairs))
         console.print(f"{len(specs)} runs in {time.perf_counter() - t0:.1f} s; wrote summary.csv, tasks.parquet, "
                       f"tables.md/.csv/.tex and plots to {out}")
+
+
+def _equivalence_args(margin: float | None,
+                      pairs: list[str] | None) -> tuple[float | None, tuple[tuple[str, str], ...]]:
+    """``--equivalence-margin`` (a percentage in (0, 100)) and each ``--pair A,B`` checked; InputError otherwise."""
+    import math
+
+    from mrsched.errors import InputError
+
+    if margin is not None and not (math.isfinite(margin) and 0 < margin < 100):
+        raise InputError(f"--equivalence-margin must be a percentage in (0, 100), got {margin}")
+    out = []
+    for text in pairs or []:
+        a, comma, b = text.partition(",")
+        if not comma or not a.strip() or not b.strip() or "," in b:
+            raise InputError(f"--pair takes two scheduler labels A,B, got {text!r}")
+        out.append((a.strip(), b.strip()))
+    return margin, tuple(out)
 
 
 def _args_text(scenario, planners, schedulers, seeds, tasks, executor, workers, sets=None, sweeps=None) -> str:

@@ -1,0 +1,62 @@
+"""Re-table a finished ``mrsched bench`` directory with issue 23's statistics, without rerunning it.
+
+Usage: ``python benchmarks/paper_stats.py DIR [--margin PCT] [--pair A,B ...]``.
+
+Reads DIR/summary.csv and DIR/tasks.parquet; adds the per-group waiting columns (fairness) to summary.csv if
+they are missing (a bench older than them); rewrites tables.md (keeping its run metadata lines), comparisons.csv
+(raw and Holm-adjusted p, TOST at ± PCT % with ``--margin``) and fairness.png; writes ranks.csv (every
+single-run ranking and how many seeds show it). The runs themselves are untouched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from mrsched.bench import fairness, plots, ranks, tables
+from mrsched.bench.report import load_outputs
+
+
+def meta_lines(md: str) -> dict[str, str]:
+    """The ``- **key**: value`` lines at the top of a tables.md, as a dict."""
+    out = {}
+    for line in md.splitlines():
+        if line.startswith("- **") and "**: " in line:
+            k, v = line[4:].split("**: ", 1)
+            out[k] = v
+        elif line.startswith("## "):
+            break
+    return out
+
+
+def run(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("dir", type=Path)
+    ap.add_argument("--margin", type=float, default=None, help="TOST margin, %% of the other scheduler's mean.")
+    ap.add_argument("--pair", action="append", default=[], help="Also compare A − B (labels), e.g. cmu,cmu:known=1.")
+    args = ap.parse_args(argv)
+    d: Path = args.dir
+    res = load_outputs(d)
+    summary = fairness.with_fairness(res.summary, res.tasks)
+    summary.to_csv(d / "summary.csv", index=False)
+    pairs = tuple(tuple(p.split(",", 1)) for p in args.pair)
+    meta = meta_lines((d / "tables.md").read_text()) if (d / "tables.md").is_file() else {}
+    if args.margin is not None:
+        meta["equivalence margin"] = f"± {args.margin:g} % of the other scheduler's mean (TOST)"
+    meta["re-tabled by"] = "python benchmarks/paper_stats.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    with_paper = bool((summary["scenario"] == "paper").all()) if "scenario" in summary else True
+    (d / "tables.md").write_text(tables.markdown(summary, meta, with_paper=with_paper, margin_pct=args.margin,
+                                                 pairs=pairs) + "\n")
+    tables.comparisons_frame(summary, margin_pct=args.margin, pairs=pairs).to_csv(d / "comparisons.csv", index=False)
+    plots.plot_fairness(summary, d)
+    ranks.rank_counts(summary).to_csv(d / "ranks.csv", index=False)
+    pd.DataFrame(ranks.rank_summary(summary)).to_csv(d / "ranks_summary.csv", index=False)
+    print(f"re-tabled {d}: tables.md, comparisons.csv, fairness.png, ranks.csv, ranks_summary.csv")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run())

@@ -41,24 +41,27 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("dir", type=Path)
     ap.add_argument("--margin", type=float, default=None, help="TOST margin, %% of the other scheduler's mean.")
     ap.add_argument("--pair", action="append", default=[], help="Also compare A − B (labels), e.g. cmu,cmu:known=1.")
-    ap.add_argument("--merge", type=Path, help="Another bench directory whose runs are appended first.")
+    ap.add_argument("--merge", type=Path, action="append", default=[],
+                    help="Another bench directory whose runs are appended first (repeatable).")
+    ap.add_argument("--no-paper", action="store_true", help="Leave the paper's figures out of Tables II–IV.")
     args = ap.parse_args(argv)
     d: Path = args.dir
     res = load_outputs(d)
     meta = meta_lines((d / "tables.md").read_text()) if (d / "tables.md").is_file() else {}
     summary, tasks, est = fairness.with_fairness(res.summary, res.tasks), res.tasks, res.estimates
-    if args.merge is not None:
-        more = load_outputs(args.merge)
-        clash = set(summary["scheduler"]) & set(more.summary["scheduler"])
-        if clash:
-            raise SystemExit(f"--merge: both directories ran {', '.join(sorted(clash))}")
+    for k, merge in enumerate(args.merge):
+        more = load_outputs(merge)
+        cells = [set(zip(f["planner"], f["scheduler"], strict=True)) for f in (summary, more.summary)]
+        if cells[0] & cells[1]:
+            raise SystemExit(f"--merge: both directories ran {', '.join(map(':'.join, sorted(cells[0] & cells[1])))}")
         summary = pd.concat([summary, fairness.with_fairness(more.summary, more.tasks)], ignore_index=True)
         tasks = pd.concat([tasks, more.tasks], ignore_index=True)
         est = pd.concat([est, more.estimates], ignore_index=True)
-        other = meta_lines((args.merge / "tables.md").read_text())
-        for k in ("command", "git", "wall time"):
-            if k in other:
-                meta[f"{k} (merged runs)"] = other[k]
+        other = meta_lines((merge / "tables.md").read_text())
+        for key in ("command", "git", "wall time"):
+            if key in other:
+                meta[f"{key} (merged runs {k + 1})"] = other[key]
+    if args.merge:
         tasks.to_parquet(d / "tasks.parquet", index=False)
         if not est.empty:
             est.to_parquet(d / "estimates.parquet", index=False)
@@ -67,7 +70,8 @@ def run(argv: list[str] | None = None) -> int:
     if args.margin is not None:
         meta["equivalence margin"] = f"± {args.margin:g} % of the other scheduler's mean (TOST)"
     meta["re-tabled by"] = "python benchmarks/paper_stats.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    with_paper = bool((summary["scenario"] == "paper").all()) if "scenario" in summary else True
+    with_paper = not args.no_paper and (bool((summary["scenario"] == "paper").all()) if "scenario" in summary
+                                        else True)
     (d / "tables.md").write_text(tables.markdown(summary, meta, with_paper=with_paper, margin_pct=args.margin,
                                                  pairs=pairs) + "\n")
     tables.comparisons_frame(summary, margin_pct=args.margin, pairs=pairs).to_csv(d / "comparisons.csv", index=False)
@@ -76,8 +80,10 @@ def run(argv: list[str] | None = None) -> int:
     plots.plot_tables(summary, d, with_paper=with_paper)
     plots.plot_waiting_by_group(tasks, d)
     plots.plot_fairness(summary, d)
-    ranks.rank_counts(summary).to_csv(d / "ranks.csv", index=False)
-    pd.DataFrame(ranks.rank_summary(summary)).to_csv(d / "ranks_summary.csv", index=False)
+    counts = ranks.rank_counts(summary)
+    if not counts.empty:  # only a grid with the paper's four schedulers ranks them
+        counts.to_csv(d / "ranks.csv", index=False)
+        ranks.rank_summary(summary).to_csv(d / "ranks_summary.csv", index=False)
     print(f"re-tabled {d}: tables.md/.csv/.tex, comparisons.csv, tables.png, waiting_by_group.png, fairness.png, "
           "ranks.csv, ranks_summary.csv")
     return 0

@@ -81,3 +81,14 @@ def test_cli_run_then_check(tmp_path) -> None:
     bad = subprocess.run([sys.executable, "-m", "mrsched", "lorr", "run", str(SMALL), "--assign", "nearest",
                           "--out", str(tmp_path / "x.json")], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown scheduler 'nearest'" in bad.stderr
+
+
+def test_batch_schedulers_fall_back_to_greedy_above_the_pair_limit(monkeypatch) -> None:
+    import mrsched.lorr.assign as assign
+
+    p = read_problem(SMALL)
+    monkeypatch.setattr(assign, "BATCH_LIMIT", 20)  # 8 robots x 12 tasks at step 0 is over it
+    small_limit = LorrRun(p, assign="rematch").run(60)
+    assert check_output(small_limit, p).ok
+    monkeypatch.setattr(assign, "BATCH_LIMIT", 0)  # always over: exactly the greedy rule on free robots
+    assert strip_times(LorrRun(p, assign="hungarian").run(60)) == strip_times(LorrRun(p, assign="greedy").run(60))

@@ -92,6 +92,9 @@ class Greedy(_Base):
         return out
 
 
+BATCH_LIMIT = 2_000_000  # robot x task pairs above which a batch assignment step falls back to greedy
+
+
 class Hungarian(_Base):
     name = "hungarian"
     rematch = False  # also re-deal the tasks robots hold but have not opened
@@ -111,6 +114,13 @@ class Hungarian(_Base):
             return super().propose(pool, nodes, t)
         proposal = pool.assignment.copy()
         robots, tasks = self.candidates(pool)
+        if robots.size * tasks.size > BATCH_LIMIT:  # too big to re-deal this step: only the free robots
+            robots, tasks = _Base.candidates(self, pool)
+            if robots.size and tasks.size:
+                for r, k in self.match(pool, robots, tasks, nodes, t):
+                    proposal[r] = k
+            self.forget(pool)
+            return proposal
         if robots.size and tasks.size:
             cost = self.costs(pool, robots, tasks, nodes)
             col_of = {int(k): j for j, k in enumerate(tasks.tolist())}
@@ -127,6 +137,8 @@ class Hungarian(_Base):
         return proposal
 
     def match(self, pool: TaskPool, robots: np.ndarray, tasks: np.ndarray, nodes: np.ndarray, t: int):
+        if robots.size * tasks.size > BATCH_LIMIT:  # e.g. step 0 of a 4,000-robot problem
+            return Greedy.match(self, pool, robots, tasks, nodes, t)
         cost = self.costs(pool, robots, tasks, nodes)
         rows, cols = linear_sum_assignment(cost)
         return [(int(robots[i]), int(tasks[j])) for i, j in zip(rows, cols, strict=True) if cost[i, j] < _INF]

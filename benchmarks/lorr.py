@@ -102,7 +102,7 @@ def main() -> None:
                       f"{kit[0]:,} / {kit[1]} steps, {kit[2]:.0f} s" if kit else "—",
                       f"{r['setup']:.2f}", f"{r['first']:.2f}", f"{r['steps'] / r['wall']:.2f}", f"{r['cpu']:.1f}",
                       f"{r['peak']:,.0f}", f"{r['tables']:,}", "yes" if r["valid"] else f"NO: {r['why']}")
-    con = Console()
+    con = Console(width=200)
     con.print(table)
     con.print(f"machine: {machine_line()}; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 

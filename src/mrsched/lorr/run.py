@@ -64,10 +64,8 @@ class LorrRun:
         self.setup_s = time.perf_counter() - t0
 
     def goals(self, proposal: np.ndarray) -> np.ndarray:
-        goals = np.full(self.problem.team_size, -1, dtype=np.int64)
-        for a in np.flatnonzero(proposal >= 0).tolist():
-            goals[a] = self.grid.node_of[self.pool.goal_cell(a, proposal)]
-        return goals
+        cells = self.pool.goal_cells(proposal)
+        return np.where(cells >= 0, self.grid.node_of[np.maximum(cells, 0)], -1).astype(np.int64)
 
     def step(self) -> None:
         t0 = time.perf_counter()

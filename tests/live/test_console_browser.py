@@ -108,9 +108,12 @@ def _serve_next_target(page):
 
 
 def test_focus_and_hover_stay_on_serve_next_while_the_queue_updates(browser):
-    with console(browser, speed=3) as (page, _run, _srv, errors, _failed):
+    with console(browser, speed=50) as (page, run, _srv, errors, _failed):
         for _attempt in range(6):
+            run.set_speed(50)  # fast until queues form, then slowly: the robot at the back stays a few seconds
             page.wait_for_function("window.supervisor.drops.drops.some(d => d.queue.length >= 2)", timeout=120_000)
+            run.set_speed(2)
+            page.wait_for_function("window.supervisor.metrics.speed === 2", timeout=10_000)
             target = _serve_next_target(page)
             if target is None:
                 continue

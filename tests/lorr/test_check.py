@@ -62,6 +62,8 @@ def test_move_into_a_wall(tmp_path) -> None:
 def test_unknown_action_and_ragged_paths(tmp_path) -> None:
     data, p = hand(tmp_path, ["...."], [0, 2], ["F,X", "W,W"])
     assert check_output(data, p).problems[0].startswith("robot 0: unknown action 'X'")
+    data["actualPaths"] = ["F,,W", "W,W,W"]
+    assert check_output(data, p).problems[0].startswith("robot 0: unknown action ''")
     data["actualPaths"] = ["F", "W,W"]
     assert "differ in length" in check_output(data, p).problems[0]
 

@@ -60,6 +60,21 @@ def read_output(path: str | Path) -> dict:
     return data
 
 
+_LUT = np.full(256, -1, dtype=np.int8)
+for _letter, _code in CODE_OF.items():
+    _LUT[ord(_letter)] = _code
+
+
+def _codes(path: str) -> np.ndarray | None:
+    """Action codes of one well-formed path ('F,R,W'), or None (left to the token-by-token reading)."""
+    if not path:
+        return np.zeros(0, dtype=np.int8)
+    if len(path) % 2 == 0 or path[1::2] != "," * (len(path) // 2) or not path.isascii():
+        return None
+    codes = _LUT[np.frombuffer(path[::2].encode(), dtype=np.uint8)]
+    return codes if (codes >= 0).all() else None
+
+
 def _parse_paths(paths: list, n: int, where: str) -> tuple[np.ndarray | None, str | None]:
     """(steps x n action codes, None) or (None, the first problem)."""
     if len(paths) != n:
@@ -68,16 +83,17 @@ def _parse_paths(paths: list, n: int, where: str) -> tuple[np.ndarray | None, st
     for a, p in enumerate(paths):
         if not isinstance(p, str):
             raise InputError(f"actualPaths[{a}] must be a string", where=where)
-        tokens = p.split(",") if p else []
-        bad = [x for x in tokens if x not in CODE_OF]
-        if bad:
-            return None, f"robot {a}: unknown action {bad[0]!r} in actualPaths (MAPF_T allows F, R, C, W)"
-        rows.append([CODE_OF[x] for x in tokens])
-    lengths = {len(r) for r in rows}
+        codes = _codes(p)
+        if codes is None:
+            tokens = p.split(",")
+            bad = next((x for x in tokens if x not in CODE_OF), p)
+            return None, f"robot {a}: unknown action {bad!r} in actualPaths (MAPF_T allows F, R, C, W)"
+        rows.append(codes)
+    lengths = {r.size for r in rows}
     if len(lengths) > 1:
         return None, f"actualPaths differ in length ({min(lengths)} to {max(lengths)} actions)"
     steps = lengths.pop() if lengths else 0
-    return np.array(rows, dtype=np.int8).reshape(n, steps).T.copy(), None
+    return (np.stack(rows, axis=1) if rows else np.zeros((steps, 0), dtype=np.int8)), None
 
 
 def _parse_schedule(entries: list, n: int, where: str) -> list[list[tuple[int, int]]]:

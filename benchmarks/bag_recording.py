@@ -15,7 +15,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from mrsched.bag import record_run
+from mrsched.live.rosview.bag import record_run
 from mrsched.machine import machine_line
 from mrsched.sim import SimConfig, Simulation
 

@@ -7,9 +7,9 @@ import sys
 import time
 
 from bagtools import trace
-from mrsched.bag import attach_bag
 from mrsched.live.app import LiveRun
 from mrsched.live.rosview import ROS_TYPES, attach_ros_view
+from mrsched.live.rosview.bag import attach_bag
 from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.client import RosbridgeClient
 from mrsched.rosbridge.hub import Hub

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from bagtools import trace
-from mrsched.bag import BagRecorder, check_bag_path, record_run
 from mrsched.errors import InputError
+from mrsched.live.rosview.bag import BagRecorder, check_bag_path, record_run
 from mrsched.sim import SimConfig, Simulation
 
 VARYING = ("wall_s", "planner_time_s")
@@ -92,7 +92,9 @@ def test_bad_bag_paths_are_refused_before_the_run(tmp_path, monkeypatch, name, w
     (tmp_path / "adir.mcap").mkdir()
     with pytest.raises(InputError, match=words) as e:
         check_bag_path(Path(name))
-    assert "--bag" in str(e.value) and "\n" not in str(e.value)
+    assert str(e.value).startswith("bag") and "\n" not in str(e.value)  # the library names its field
+    with pytest.raises(InputError, match="^--bag"):
+        check_bag_path(Path(name), field="--bag")  # the CLI maps it to its flag
 
 
 def test_a_failed_run_leaves_no_file(tmp_path):

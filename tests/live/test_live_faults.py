@@ -28,7 +28,9 @@ def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(live_run):
         assert busy.queue, "a robot should have queued tasks by now"
         queued = list(busy.queue)
         c.call("/mrsched/fault/break_robot", {"token": TOKEN, "robot": busy.id, "who": "op"})
-        c.call("/mrsched/fault/close_drop", {"token": TOKEN, "drop": 2})
+        assert c.call("/mrsched/fault/close_drop", {"token": TOKEN, "drop": 2})["changed"] is True
+        again = c.call("/mrsched/fault/close_drop", {"token": TOKEN, "drop": 2})  # already closed: no change
+        assert again["changed"] is False and "changed nothing" in again["note"]
         c.call("/mrsched/fault/block_cells", {"token": TOKEN, "cells": [[12, 8], [12, 9]]})
         for bad, field in (({"drop": 7}, "drop"), ({"cells": [[0, 0]]}, "wall"), ({"cells": [[99, 1]]}, "off")):
             svc = "/mrsched/fault/close_drop" if "drop" in bad else "/mrsched/fault/block_cells"
@@ -63,6 +65,7 @@ def test_operator_faults_over_rosbridge_are_logged_saved_and_replayed(live_run):
     commands = json.loads((out / "commands.json").read_text())
     whats = [c["what"] for c in commands]
     assert whats[:2] == ["resume", "pause"] and "break_robot" in whats and "unblock_cells" in whats
+    assert whats.count("close_drop") == 1  # the second close changed nothing and is not logged
     brk = next(c for c in commands if c["what"] == "break_robot")
     assert {r["task"] for r in brk["reallocated"]} >= set(queued)  # what the system did with its tasks
     rows = (out / "tasks.csv").read_text().splitlines()

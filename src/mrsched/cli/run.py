@@ -179,11 +179,11 @@ def register(app: typer.Typer) -> None:
         else:
             check_out_dir(out)
         if bag is not None:
-            from mrsched.bag import check_bag_path
+            from mrsched.live.rosview.bag import check_bag_path
 
             if trace:
                 raise InputError("cannot be combined with --trace (record one or the other)", where="--bag")
-            check_bag_path(bag)
+            check_bag_path(bag, field="--bag")
         popts = cli_planner_options(planner, time_limit_s=time_limit, w=w)  # one builder: docs/planning.md
         sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
         cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
@@ -197,7 +197,7 @@ def register(app: typer.Typer) -> None:
                       disable=not console.is_terminal and fmt == "json") as bar:
             job = bar.add_task("run", total=cfg.tasks)
             if bag is not None:
-                from mrsched.bag import record_run
+                from mrsched.live.rosview.bag import record_run
 
                 result = record_run(sim, bag, lambda done, total: bar.update(job, completed=done))
                 console.print(f"recorded {bag} (MCAP: ROS 2 messages under /mrsched/ros, one per topic per second)")

@@ -87,11 +87,11 @@ def register(app: typer.Typer) -> None:
         _check_host(host)
         origins = _check_origins(allow_origin)
         if bag is not None:
-            from mrsched.bag import check_bag_path
+            from mrsched.live.rosview.bag import check_bag_path
 
             if scenario is None:
                 raise InputError("records a live run: give --scenario too", where="--bag")
-            check_bag_path(bag)
+            check_bag_path(bag, field="--bag")
         cfg = load_config(study_config) if study_config else StudyConfig()
         if pace is not None:
             cfg = cfg.replace(pace=pace)
@@ -130,7 +130,7 @@ def register(app: typer.Typer) -> None:
 
                 console_bag = install_bag_control(live, built.guard, run_out)  # /mrsched/bag/start, /stop
                 if bag is not None:
-                    from mrsched.bag import attach_bag
+                    from mrsched.live.rosview.bag import attach_bag
 
                     recorder = attach_bag(live, bag)
             except BaseException:

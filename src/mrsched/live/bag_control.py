@@ -2,7 +2,7 @@
 
 ``/mrsched/bag/start`` ``{token, name?}`` starts a bag ``<run-out>/<name>.mcap`` (default: the run's scenario,
 scheduler, seed and the time); it records from the next simulated second on, one message per topic per second,
-as ``mrsched run --bag`` does (:mod:`mrsched.bag`). ``/mrsched/bag/stop`` ``{token}`` finishes the file and
+as ``mrsched run --bag`` does (:mod:`mrsched.live.rosview.bag`). ``/mrsched/bag/stop`` ``{token}`` finishes the file and
 answers its path, seconds and messages; ``/mrsched/bag/status`` ``{}`` tells whether a bag is being recorded.
 Bags go only into the server's ``--run-out`` directory: a client names a file, never a path.
 
@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mrsched.bag import BagRecorder, check_bag_path
+from mrsched.live.rosview.bag import BagRecorder, check_bag_path
 from mrsched.rosbridge.auth import TokenGuard
 from mrsched.rosbridge.hub import CallContext, Hub, JsonDict, ServiceError
 from mrsched.sim.observe import Observer
@@ -66,7 +66,7 @@ class LiveBag(Observer):
                 raise ServiceError(f"{path.name} exists already in {self.directory}")
             try:
                 self.directory.mkdir(parents=True, exist_ok=True)
-                check_bag_path(path, flag="name")
+                check_bag_path(path, field="name")
             except Exception as e:
                 raise ServiceError(str(e)) from None
             self._want = path

@@ -11,8 +11,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from mrsched.live.markers import header, stamp
-from mrsched.live.rosview import occupancy_msg
+from mrsched.live.rosview.mapping import occupancy_msg
+from mrsched.live.rosview.markers import header, stamp
 from mrsched.sim.view import SimView
 from mrsched.world.grid import Grid
 from mrsched.world.scenario import Scenario

@@ -19,6 +19,9 @@ if TYPE_CHECKING:
     from mrsched.live.app import LiveRun
 
 Handler = Callable[[JsonDict, CallContext], JsonDict]
+#: The fault services under ``fault/``: (kind, on); the kind names the request field with the target.
+FAULT_SERVICES = {"break_robot": ("robot", True), "repair_robot": ("robot", False), "close_drop": ("drop", True),
+                  "open_drop": ("drop", False), "block_cells": ("cells", True), "unblock_cells": ("cells", False)}
 
 
 def who(args: JsonDict, ctx: CallContext) -> str:
@@ -70,12 +73,7 @@ class SupervisorServices:
             "resume": self.resume,
             "set_speed": self.set_speed,
             "save": self.save,
-            "fault/break_robot": self.break_robot,
-            "fault/repair_robot": self.repair_robot,
-            "fault/block_cells": self.block_cells,
-            "fault/unblock_cells": self.unblock_cells,
-            "fault/close_drop": self.close_drop,
-            "fault/open_drop": self.open_drop,
+            **{f"fault/{name}": self.fault_handler(kind, on) for name, (kind, on) in FAULT_SERVICES.items()},
             "fault/move_task": self.move_task,
         }
 
@@ -151,36 +149,18 @@ class SupervisorServices:
         return {"ok": True, "path": str(path)}
 
     # -- faults (issue 10) --------------------------------------------------------------------------
-    def _fault(self, kind: str, target: Any, on: bool, args: JsonDict, ctx: CallContext) -> JsonDict:
-        """One fault command; ``changed: false`` (and a note) when it changed nothing, e.g. closing a closed drop."""
-        entry = self._call(self.run.operator_fault, kind, target, on, who=who(args, ctx))
-        if entry["changed"]:
-            return self._ok(changed=True)
-        return self._ok(changed=False, note=f"nothing to {entry['what'].replace('_', ' ')}: already so")
+    def fault_handler(self, kind: str, on: bool) -> Handler:
+        """The service of one fault command: its target is the ``robot``, the ``drop`` or the ``cells`` field.
+        It answers ``changed: false`` (and a note) when it changed nothing, e.g. closing a closed drop point."""
 
-    def break_robot(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        robot = int_arg(args, "robot")
-        return self._fault("robot", robot, True, args, ctx)
+        def handle(args: JsonDict, ctx: CallContext) -> JsonDict:
+            target = cells_arg(args) if kind == "cells" else int_arg(args, kind)
+            entry = self._call(self.run.operator_fault, kind, target, on, who=who(args, ctx))
+            if entry["changed"]:
+                return self._ok(changed=True)
+            return self._ok(changed=False, note=f"{entry['what']} changed nothing: it was so already")
 
-    def repair_robot(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        robot = int_arg(args, "robot")
-        return self._fault("robot", robot, False, args, ctx)
-
-    def block_cells(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        cells = cells_arg(args)
-        return self._fault("cells", cells, True, args, ctx)
-
-    def unblock_cells(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        cells = cells_arg(args)
-        return self._fault("cells", cells, False, args, ctx)
-
-    def close_drop(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        drop = int_arg(args, "drop")
-        return self._fault("drop", drop, True, args, ctx)
-
-    def open_drop(self, args: JsonDict, ctx: CallContext) -> JsonDict:
-        drop = int_arg(args, "drop")
-        return self._fault("drop", drop, False, args, ctx)
+        return handle
 
     def move_task(self, args: JsonDict, ctx: CallContext) -> JsonDict:
         task, robot = int_arg(args, "task"), int_arg(args, "robot")

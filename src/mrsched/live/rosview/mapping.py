@@ -29,7 +29,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from mrsched.live.markers import header, markers_msg, stamp, static_markers_msg
+from mrsched.live.rosview.markers import header, markers_msg, stamp, static_markers_msg
 from mrsched.sim.metrics import summarize_records
 from mrsched.sim.observe import Observer
 from mrsched.sim.view import SimView

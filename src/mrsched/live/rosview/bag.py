@@ -1,6 +1,6 @@
 """Runs that ROS tools open: an MCAP bag of ROS 2 CDR messages, one per topic per simulated second.
 
-The topics and messages are the ROS view of :mod:`mrsched.live.rosview` under ``/mrsched/ros``: poses
+The topics and messages are the ROS view of :mod:`mrsched.live.rosview.mapping` under ``/mrsched/ros``: poses
 (``geometry_msgs/PoseArray``), plans, markers (``visualization_msgs/MarkerArray``), drop-point state and
 metrics, every simulated second ``t = 0, 1, …, T`` (the state at the end of that second), and the occupancy
 grid and static markers once at ``t = 0``. Log times are simulated time (nanoseconds from the run's start).
@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from mrsched.errors import InputError
-from mrsched.live.rosview import PER_SECOND, PREFIX, ROS_TYPES, static_messages, view_messages
+from mrsched.live.rosview.mapping import PER_SECOND, PREFIX, ROS_TYPES, static_messages, view_messages
 from mrsched.rosbridge.msgdefs import MessageDefinitions, packaged
 from mrsched.sim.observe import Observer
 
@@ -31,18 +31,19 @@ log = logging.getLogger(__name__)
 NS = 1_000_000_000
 
 
-def check_bag_path(path: Path, flag: str = "--bag") -> Path:
-    """Refuse, before any run, a bag path that could not be written (one line naming ``flag``)."""
+def check_bag_path(path: Path, field: str = "bag") -> Path:
+    """Refuse, before any run, a bag path that could not be written (one line naming ``field``; the CLI passes
+    its flag)."""
     path = Path(path)
     if path.suffix != ".mcap":
-        raise InputError(f"must end in .mcap, got {str(path)!r}", where=flag)
+        raise InputError(f"must end in .mcap, got {str(path)!r}", where=field)
     if path.is_dir():
-        raise InputError("is a directory", where=f"{flag} {path}")
+        raise InputError("is a directory", where=f"{field} {path}")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        raise InputError(f"directory {parent} does not exist", where=f"{flag} {path}")
+        raise InputError(f"directory {parent} does not exist", where=f"{field} {path}")
     if not os.access(parent, os.W_OK):
-        raise InputError(f"cannot write in {parent}", where=f"{flag} {path}")
+        raise InputError(f"cannot write in {parent}", where=f"{field} {path}")
     return path
 
 
@@ -55,7 +56,7 @@ class BagRecorder(Observer):
         from mcap_ros2.writer import Writer
 
         self.sim = sim
-        self.path = check_bag_path(Path(path))
+        self.path = check_bag_path(Path(path), field="path")
         self.prefix = "/" + prefix.strip("/")
         self.defs = definitions or packaged()
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent)

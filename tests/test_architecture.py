@@ -36,8 +36,9 @@ ALLOWED: dict[str, set[str]] = {
     "rosbridge": _BASE,  # the protocol: it could be lifted out whole
     "study": _BASE | {"bandits", "rosbridge", "world"},  # never the simulator or the console
     "live.rosview": _BASE | {"rosbridge", "sim", "world"},  # the ROS view: message mapping and bag writer
+    "lorr": _BASE | {"tasks"},  # the LoRR competition's problems and its own step loop
     "live": _BASE | {"live.rosview", "planning", "rosbridge", "scheduling", "sim", "tasks", "world"},
-    "cli": _BASE | {"__init__", "bench", "checks", "fields", "live", "live.rosview", "machine", "planning",
+    "cli": _BASE | {"__init__", "bench", "checks", "fields", "live", "live.rosview", "lorr", "machine", "planning",
                     "rosbridge", "scheduling", "sim", "study", "tasks", "world"},
 }
 
@@ -154,8 +155,10 @@ def test_live_reads_the_engine_only_through_simulation() -> None:
 
 
 #: The simulation is stepped in exactly one loop: Simulation.advance (observers watch, RealtimeRunner paces).
+#: lorr/ is left out: it steps its own LoRR run (lorr/run.py), not a Simulation.
 def test_one_loop_steps_a_simulation() -> None:
-    calls = [f"{p.relative_to(SRC)}:{n.lineno}" for p in sources() for n in ast.walk(ast.parse(p.read_text()))
+    calls = [f"{p.relative_to(SRC)}:{n.lineno}" for p in sources() if not p.is_relative_to(SRC / "lorr")
+             for n in ast.walk(ast.parse(p.read_text()))
              if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "step"
              and not n.args]
     assert len(calls) == 1 and calls[0].startswith("sim/engine.py:"), calls

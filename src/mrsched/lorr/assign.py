@@ -29,6 +29,7 @@ _INF = np.int64(1) << 40
 
 class _Base:
     name = "base"
+    chunk = 512  # greedy: robots whose cost rows are held at once (10,000 x 15,000 costs never sit in memory)
 
     def __init__(self, grid: Grid, cache: DistanceCache) -> None:
         self.grid = grid
@@ -81,14 +82,19 @@ class Greedy(_Base):
     name = "greedy"
 
     def match(self, pool: TaskPool, robots: np.ndarray, tasks: np.ndarray, nodes: np.ndarray, t: int):
-        cost = self.costs(pool, robots, tasks, nodes)
         out = []
-        for row, r in enumerate(robots.tolist()):
-            col = int(np.argmin(cost[row]))
-            if cost[row, col] >= _INF:
-                continue
-            out.append((r, int(tasks[col])))
-            cost[:, col] = _INF
+        taken = np.zeros(tasks.size, dtype=bool)
+        for lo in range(0, robots.size, self.chunk):
+            part = robots[lo:lo + self.chunk]
+            cost = self.costs(pool, part, tasks, nodes)
+            for row, r in enumerate(part.tolist()):
+                line = cost[row]
+                line[taken] = _INF
+                col = int(np.argmin(line))
+                if line[col] >= _INF:
+                    continue
+                out.append((r, int(tasks[col])))
+                taken[col] = True
         return out
 
 

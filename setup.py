@@ -19,7 +19,7 @@ from setuptools import setup
 from setuptools.command.build_ext import build_ext
 
 NATIVE = "mrsched.planning._native"
-SOURCES = ["src/mrsched/planning/native/lowlevel.cpp"]
+SOURCES = ["src/mrsched/planning/native/lowlevel.cpp", "src/mrsched/planning/native/pibt.cpp"]
 HERE = Path(__file__).resolve().parent
 
 

@@ -303,3 +303,104 @@ def test_a_stale_build_is_not_used(tmp_path):
     assert len(lines) == 1 and "stale build" in lines[0] and "pure-Python engine" in lines[0], stale.stderr
     forced = _probe(tmp_path, **{engine.ENV: "1"})  # forced pure Python: no warning, the stale build is not looked at
     assert (forced.returncode, forced.stdout, forced.stderr) == (0, "python\n", "")
+
+
+# --- PIBT, LaCAM and the validator (src/mrsched/planning/native/pibt.cpp) ---------------------------------------
+def _mapf_key(res):
+    return (res.status, res.paths, res.sum_of_costs, res.makespan, res.lower_bound, res.high_level_expanded,
+            res.high_level_generated, res.low_level_expanded, res.reason)
+
+
+@st.composite
+def pibt_instances(draw):
+    """A small grid with walls (possibly in pieces) and up to half its free cells as agents, starts and goals."""
+    h, w = draw(st.integers(2, 8)), draw(st.integers(2, 8))
+    rows = ["".join(draw(st.sampled_from("...@")) for _ in range(w)) for _ in range(h)]
+    g = Grid.from_lines(rows)
+    free = [c for c in range(g.size) if g.free[c]]
+    if len(free) < 2:
+        g = Grid.from_lines(["." * w] * h)
+        free = list(range(g.size))
+    k = draw(st.integers(1, max(1, min(len(free) // 2, 10))))
+    starts = draw(st.permutations(free))[:k]
+    goals = draw(st.permutations(free))[:k]
+    return g, starts, goals
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(pibt_instances())
+def test_pibt_and_lacam_are_identical_on_small_instances(inst):
+    """Plans, costs, bounds, counters, statuses and reasons: solved, unsolved within the budget, infeasible."""
+    from mrsched.planning.lacam import lacam_solve
+    from mrsched.planning.pibt import pibt_solve
+
+    g, starts, goals = inst
+    py, nat = both(lambda b: (_mapf_key(lacam_solve(g, starts, goals, max_nodes=2_000, backend=b)),
+                              _mapf_key(pibt_solve(g, starts, goals, max_steps=40, backend=b))))
+    assert py == nat
+
+
+def test_lacam_is_identical_on_a_crowded_warehouse():
+    """A generated warehouse (shelf rows, aisles) with 300 agents: LaCAM's plan and counters on both engines."""
+    import random
+
+    from mrsched.planning.conflicts import validate
+    from mrsched.planning.lacam import lacam_solve
+    from mrsched.planning.pibt import pibt_solve
+
+    rows = []
+    for r in range(25):
+        rows.append("".join("@" if r % 4 in (1, 2) and 2 <= c < 58 and c % 12 not in (0, 1) else "."
+                            for c in range(60)))
+    g = Grid.from_lines(rows)
+    free = [c for c in range(g.size) if g.free[c]]
+    rng = random.Random(7)
+    starts, goals = rng.sample(free, 300), rng.sample(free, 300)
+    py, nat = both(lambda b: (lacam_solve(g, starts, goals, backend=b), pibt_solve(g, starts, goals, backend=b)))
+    assert py[0].status.value == "solved" and not validate(g, starts, goals, py[0].paths)
+    assert [_mapf_key(r) for r in py] == [_mapf_key(r) for r in nat]
+
+
+def test_native_distance_tables_and_draws_match_the_reference():
+    """The native PIBT grid's (lazy) BFS tables equal Grid.dist, unreachable cells included; its tie-break draws
+    are Python's random.Random's."""
+    import random
+
+    mod = engine.module()
+    if mod is None:
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+    rng = random.Random(2)
+    lines = ["".join("@" if rng.random() < 0.3 else "." for _ in range(17)) for _ in range(11)]
+    lines[5] = "@" * 17  # two halves: every goal has unreachable cells
+    g = Grid.from_lines(lines)
+    pg = engine.get("native").native.pibt_grid(g)
+    for goal in (c for c in range(g.size) if g.free[c]):
+        assert pg.dist(goal) == [int(x) for x in g.dist(goal)]
+    for seed in (0, 1, 5, 2**32 + 3):
+        r = random.Random(seed)
+        assert mod.py_random(seed, 1500) == [r.random() for _ in range(1500)]
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(pibt_instances(), st.integers(0, 2**31), st.booleans())
+def test_validator_findings_are_identical(inst, seed, check_goals):
+    """Random (mostly invalid) plans: the same messages in the same order from both engines' validators."""
+    import random
+
+    from mrsched.planning.conflicts import validate
+
+    g, starts, goals = inst
+    rng = random.Random(seed)
+    paths = []
+    for s in starts:
+        p = [s if rng.random() < 0.9 else rng.randrange(-1, g.size + 1)]
+        for _ in range(rng.randint(0, 6)):
+            here = p[-1]
+            nb = g.neighbors[here] if 0 <= here < g.size else ()
+            p.append(rng.choice((*nb, here)) if rng.random() < 0.9 or not nb else rng.randrange(g.size))
+        paths.append(p if rng.random() < 0.97 else [])
+    obstacles = rng.sample(range(g.size), rng.randint(0, 2))
+    py, nat = both(lambda b: validate(g, starts, goals if check_goals else None, paths, obstacles, backend=b))
+    assert py == nat

@@ -134,12 +134,15 @@ def validate(
     goals: Sequence[Cell] | Mapping[int, Cell] | None,
     paths: Sequence[Sequence[Cell]] | Mapping[int, Sequence[Cell]],
     obstacles: Iterable[Cell] = (),
+    backend: str | engine.Backend | None = None,
 ) -> list[str]:
     """Every reason ``paths`` is not a valid joint plan (empty list = valid); the oracle for tests and CLI.
 
     Checks: non-empty paths, the right start and goal, free cells, moves to a 4-neighbour or waits, no
     obstacle cell, no vertex conflict and no swap conflict (agents stay at their last cell afterwards).
-    ``goals=None`` skips the goal check (lifelong fallbacks may stop short).
+    ``goals=None`` skips the goal check (lifelong fallbacks may stop short). On the native backend the checks
+    run compiled and the same messages come back in the same order (tests/planning/test_engines.py); the code
+    below is the reference.
     """
     if isinstance(paths, Mapping):
         ids = sorted(paths)
@@ -155,6 +158,11 @@ def validate(
     if len(slist) != len(plist) or (glist is not None and len(glist) != len(plist)):
         return [f"{len(plist)} paths for {len(slist)} starts"]
     obs = frozenset(obstacles)
+    nat = engine.get(backend).native
+    if nat is not None:
+        found = nat.validate(grid, slist, glist, plist, obs)
+        if found is not None:  # (None: cells the native side cannot take, e.g. not ints; the reference runs)
+            return [_word(grid, ids, slist, glist, plist, f) for f in found]
     for k, p in enumerate(plist):
         a = ids[k]
         if not p:
@@ -199,6 +207,29 @@ def validate(
                     )
                 moved[(u, v)] = k
     return errors
+
+
+def _word(grid: Grid, ids: list[int], slist: list[Cell], glist: list[Cell] | None, plist: list[list[Cell]],
+          finding: tuple[int, int, int, int, int, int]) -> str:
+    """A native validator finding (``code, k, t, x, y, z``) worded as :func:`validate`'s reference does."""
+    code, k, t, x, y, z = finding
+    a, xy = ids[k], grid.xy
+    if code == 0:
+        return f"agent {a}: empty path"
+    if code == 1:
+        return f"agent {a}: starts at {xy(plist[k][0])}, expected {xy(slist[k])}"
+    if code == 2:
+        assert glist is not None
+        return f"agent {a}: ends at {xy(plist[k][-1])}, expected goal {xy(glist[k])}"
+    if code == 3:
+        return f"agent {a}: t={t} cell {x} is not a free cell"
+    if code == 4:
+        return f"agent {a}: t={t} enters obstacle {xy(x)}"
+    if code == 5:
+        return f"agent {a}: t={t} jumps from {xy(x)} to {xy(y)}"
+    if code == 6:
+        return f"vertex conflict: agents {ids[x]} and {a} at {xy(y)} at t={t}"
+    return f"swap conflict: agents {ids[x]} and {a} swap {xy(y)}<->{xy(z)} at t={t}"
 
 
 def trim(path: list[Cell]) -> list[Cell]:

@@ -23,6 +23,7 @@ import hashlib
 import logging
 import os
 from array import array
+from collections import OrderedDict
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -30,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from mrsched.planning.space import AgentSpace, Domain
     from mrsched.types import Deadline
+    from mrsched.world.grid import Grid
 
 log = logging.getLogger(__name__)
 
@@ -37,6 +39,10 @@ ENV = "MRSCHED_PURE_PYTHON"
 ENGINES = ("native", "python")
 #: the folder of the native sources; every ``*.cpp`` and ``*.h`` in it is hashed
 SOURCES = Path(__file__).parent / "native"
+#: distance tables a native PIBT grid keeps cached beyond those its searches hold (least recently used out)
+MAX_TABLES = 4096
+#: grids whose native PIBT twin is kept (the latest ones)
+MAX_GRIDS = 4
 
 
 def source_hash(folder: Path = SOURCES) -> str | None:
@@ -77,6 +83,7 @@ class NativeBackend(Backend):
     def __init__(self, module: ModuleType) -> None:
         self.module = module
         self.native = self
+        self._grids: OrderedDict[int, tuple[Grid, Any]] = OrderedDict()
 
     # --- the domain's twin (moves in CSR form, cached distance tables), built once per domain ---------------
     def twin(self, dom: Domain) -> Any:
@@ -114,7 +121,7 @@ class NativeBackend(Backend):
         """The native A* (``w=None``) or focal A*: ``(status code, path, cost, lb, expanded, bytes)``."""
         c = space.cons
         args = (self.twin(space.dom), space.start, space.goal, *c.lists(), space.goal_min_t, space.t_static)
-        dl = -1.0 if deadline is None or deadline.seconds is None else deadline.remaining()
+        dl = _seconds(deadline)
         ncat = self._cat(cat)
         if w is None:
             return self.module.astar(*args, ncat, max_expansions, dl)
@@ -131,6 +138,39 @@ class NativeBackend(Backend):
         return self.module.first_arrival(self.twin(space.dom), space.start, target, *space.cons.lists(),
                                          space.t_static, h, avoid, no_entry_from)
 
+    # --- PIBT and LaCAM (pibt.cpp) over a grid's native twin ---------------------------------------------------
+    def pibt_grid(self, grid: Grid) -> Any:
+        """The grid's native PIBT twin: its neighbours and its per-goal distance tables (2 bytes a free cell on
+        grids of fewer than 65,535 free cells), shared by every one-shot search on the grid; kept for a few grids."""
+        hit = self._grids.get(id(grid))
+        if hit is not None and hit[0] is grid:
+            self._grids.move_to_end(id(grid))
+            return hit[1]
+        twin = self.module.PIBTGrid(grid.neighbors, [bool(f) for f in grid.free], MAX_TABLES)
+        self._grids[id(grid)] = (grid, twin)
+        while len(self._grids) > MAX_GRIDS:
+            self._grids.popitem(last=False)
+        return twin
+
+    def pibt_solve(self, grid: Grid, starts: list[int], goals: list[int], max_steps: int,
+                   deadline: Deadline | None) -> tuple:
+        """``(status, paths | None, lower bound, steps, 0, PIBT calls, reason)``; lower bound -1: refused."""
+        return self.module.pibt_solve(self.pibt_grid(grid), starts, goals, max_steps, _seconds(deadline))
+
+    def lacam_solve(self, grid: Grid, starts: list[int], goals: list[int], max_nodes: int,
+                    deadline: Deadline | None) -> tuple:
+        """``(status, paths | None, lower bound, expanded, generated, PIBT calls, reason)``; lower bound -1: refused."""
+        return self.module.lacam_solve(self.pibt_grid(grid), starts, goals, max_nodes, _seconds(deadline))
+
+    def validate(self, grid: Grid, starts: list[int], goals: list[int] | None, paths: list[list[int]],
+                 obstacles: frozenset[int]) -> list[tuple[int, int, int, int, int, int]] | None:
+        """conflicts.validate's findings as codes, or ``None`` if the native side cannot take the input."""
+        try:
+            return self.module.validate(self.pibt_grid(grid), starts, goals or [], goals is not None, paths,
+                                        list(obstacles))
+        except TypeError:
+            return None
+
     # --- functions of paths only ---------------------------------------------------------------------------
     def pair_conflicts(self, a: int, pa: Any, b: int, pb: Any, first: bool) -> list:
         return self.module.pair_conflicts(a, pa, b, pb, first)
@@ -145,6 +185,11 @@ class NativeBackend(Backend):
         return self.module.min_vertex_cover([(a, b, w) for (a, b), w in edges.items()], exact_max)
 
 
+def _seconds(deadline: Deadline | None) -> float:
+    """A deadline as the native calls take it: the seconds left, or -1 for none."""
+    return -1.0 if deadline is None or deadline.seconds is None else deadline.remaining()
+
+
 PYTHON = PythonBackend()
 
 _loaded: tuple[NativeBackend | None, str] | None = None
@@ -155,11 +200,13 @@ _warned = False
 def check_constants(mod: Any) -> None:
     """Raise if a constant the extension exports differs from the Python one (a bug: both are in the repository)."""
     from mrsched.planning import conflicts, lowlevel, space
+    from mrsched.world.grid import UNREACHABLE
 
     want: dict[str, Any] = {"INF": space.INF, "VERTEX": conflicts.VERTEX, "EDGE": conflicts.EDGE,
                             "TARGET": conflicts.TARGET}
     for code, status in enumerate(lowlevel.STATUS):
         want[f"STATUS_{status.name}"] = code
+    want["UNREACHABLE"] = int(UNREACHABLE)
     for key, value in want.items():
         got = getattr(mod, key, None)
         if got != value:

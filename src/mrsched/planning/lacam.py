@@ -5,6 +5,9 @@ generated lazily by PIBT (:mod:`mrsched.planning.pibt`) under a growing set of l
 goes to cell v next"), added one agent at a time in the node's priority order, so every successor
 configuration is eventually tried: the search is complete (it reports infeasible only after exhausting every
 reachable configuration) and suboptimal. The node budget and the deadline bound it deterministically.
+
+This is the reference; the native backend runs a port of it (src/mrsched/planning/native/pibt.cpp) with
+identical plans and counters.
 """
 
 from __future__ import annotations
@@ -12,8 +15,9 @@ from __future__ import annotations
 import time
 from collections import deque
 
+from mrsched.planning import engine
 from mrsched.planning.cbs import MAPFResult
-from mrsched.planning.pibt import PIBTCore, _finish, _tiebreak, goal_distances
+from mrsched.planning.pibt import PIBTCore, _finish, _tiebreak, goal_distances, native_result
 from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import Grid
 
@@ -48,9 +52,14 @@ class _Node:
 
 
 def lacam_solve(grid: Grid, starts: list[Cell], goals: list[Cell], *, deadline: Deadline | None = None,
-                max_nodes: int = 1_000_000) -> MAPFResult:
-    """Solve a one-shot MAPF instance with LaCAM; paths are validated by the caller (:func:`solve`)."""
+                max_nodes: int = 1_000_000, backend: str | engine.Backend | None = None) -> MAPFResult:
+    """Solve a one-shot MAPF instance with LaCAM; paths are validated by the caller (:func:`solve`).
+
+    ``backend``: the planning engine (``None``: the process default)."""
     t0 = time.perf_counter()
+    nat = engine.get(backend).native
+    if nat is not None:
+        return native_result(grid, starts, goals, nat.lacam_solve(grid, starts, goals, max_nodes, deadline), t0)
     n = len(starts)
     dist, refused = goal_distances(grid, starts, goals, t0)
     if refused is not None:

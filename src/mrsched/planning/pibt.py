@@ -9,6 +9,11 @@ allowed, as in the simulator's move model. Priorities rise with the time since a
 Memory: one distance table per goal cell (int32, computed lazily with a C breadth-first search and shared by
 every planner on the same grid), and a handful of flat per-cell lists allocated once per grid; a step touches
 only the cells of the agents and their neighbours.
+
+Engines: :func:`pibt_solve` (and :func:`mrsched.planning.lacam.lacam_solve`) run on the default planning backend
+or the one given (``backend=``); the native one (src/mrsched/planning/native/pibt.cpp) is a port of
+:class:`PIBTCore` and the solvers that returns identical plans and counters (the same seeded tie-breaks), with its
+own per-goal tables (2 bytes a free cell, shared per grid). The code here is the reference.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from mrsched.planning import engine
 from mrsched.planning.cbs import MAPFResult
 from mrsched.planning.conflicts import validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
@@ -325,21 +331,39 @@ def goal_distances(grid: Grid, starts: list[Cell], goals: list[Cell],
     return dist, None
 
 
+def native_result(grid: Grid, starts: list[Cell], goals: list[Cell], out: tuple, t0: float) -> MAPFResult:
+    """The :class:`MAPFResult` of a native PIBT or LaCAM run, as the reference builds it."""
+    status, paths, lb, high, generated, low, reason = out
+    if lb < 0:  # refused before searching (an unreachable goal, a shared cell)
+        return MAPFResult(Status.INFEASIBLE, None, reason=reason, runtime_s=time.perf_counter() - t0)
+    if paths is None:
+        return MAPFResult(Status(status), None, lower_bound=float(lb), runtime_s=time.perf_counter() - t0,
+                          high_level_expanded=high, high_level_generated=generated, low_level_expanded=low,
+                          reason=reason)
+    res = _finish(grid, starts, goals, paths, float(lb), t0, high, low)
+    res.high_level_generated = generated
+    return res
+
+
 def pibt_solve(grid: Grid, starts: list[Cell], goals: list[Cell], *, max_steps: int | None = None,
-               deadline: Deadline | None = None) -> MAPFResult:
+               deadline: Deadline | None = None, backend: str | engine.Backend | None = None) -> MAPFResult:
     """One-shot MAPF by repeated PIBT steps until every agent stands on its goal (incomplete, fast).
 
     Priorities: steps since the agent last stood on its goal; an agent on its goal drops to its tie-break
-    fraction and may be pushed off it (the original one-shot rule).
+    fraction and may be pushed off it (the original one-shot rule). ``backend``: the planning engine (``None``:
+    the process default).
     """
     t0 = time.perf_counter()
     n = len(starts)
+    max_steps = max_steps if max_steps is not None else 20 * (grid.width + grid.height) + 2 * n
+    nat = engine.get(backend).native
+    if nat is not None:
+        return native_result(grid, starts, goals, nat.pibt_solve(grid, starts, goals, max_steps, deadline), t0)
     dist, refused = goal_distances(grid, starts, goals, t0)
     if refused is not None:
         return refused
     lb = float(sum(dist[a][starts[a]] for a in range(n)))
     core = PIBTCore(grid)
-    max_steps = max_steps if max_steps is not None else 20 * (grid.width + grid.height) + 2 * n
     cur = list(starts)
     paths = [[c] for c in starts]
     elapsed = [0.0] * n

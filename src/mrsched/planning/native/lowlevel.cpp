@@ -811,6 +811,8 @@ static i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges,
     return total;
 }
 
+void register_pibt(py::module_& m);  // pibt.cpp: PIBT, LaCAM and their distance tables
+
 PYBIND11_MODULE(_native, m) {
     m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
     m.attr("INF") = INF;
@@ -864,6 +866,7 @@ PYBIND11_MODULE(_native, m) {
     m.def("dist_avoiding_bytes", &dist_avoiding_bytes, py::arg("dom"), py::arg("target"), py::arg("avoid"));
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
+    register_pibt(m);
     m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),
           py::arg("edge"), py::arg("block_from"), py::arg("cost"));
 }

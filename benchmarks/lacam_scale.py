@@ -89,7 +89,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     validate_cpu_s: float | str = ""
     if res.paths is not None:
         t1, c1 = time.perf_counter(), time.process_time()
-        errors = validate(grid, starts, goals, res.paths)
+        errors = validate(grid, starts, goals, res.paths, backend=job["engine"])
         validate_s, validate_cpu_s = round(time.perf_counter() - t1, 2), round(time.process_time() - c1, 2)
         if errors:
             raise AssertionError(f"{job['planner']} on {job['engine']}: invalid plan: {errors[0]}")

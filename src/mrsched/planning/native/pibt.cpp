@@ -16,8 +16,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <new>
 #include <cstdint>
 #include <deque>
 #include <list>
@@ -121,12 +125,56 @@ static inline double tiebreak(i64 agent) {
 // A table is a breadth-first search from its goal over the free cells, run lazily: it is grown a layer at a time
 // only until the cell asked for has its distance (PIBT asks about the cells around an agent, which nears its goal,
 // so about half a map's cells are ever reached on random instances), and it keeps only its last layer to go on.
+// Tables of one grid all have one size, so they live in fixed-size blocks carved from large slabs (advised for
+// transparent huge pages where the system has them: thousands of tables read at random cost far fewer TLB misses)
+// and go back to the slab's free list when their last holder drops them.
+class TablePool {
+  public:
+    explicit TablePool(size_t bytes) : block_((std::max<size_t>(bytes, 1) + 63) & ~static_cast<size_t>(63)) {}
+    ~TablePool() {
+        for (void* s : slabs_) std::free(s);
+    }
+    TablePool(const TablePool&) = delete;
+    TablePool& operator=(const TablePool&) = delete;
+    void* get() {
+        if (free_.empty()) grow();
+        void* p = free_.back();
+        free_.pop_back();
+        return p;
+    }
+    void put(void* p) { free_.push_back(p); }
+
+  private:
+    static constexpr size_t HUGE_PAGE = 2u << 20, SLAB = 32u << 20;
+    size_t block_;
+    std::vector<void*> slabs_, free_;
+    void grow() {
+        size_t per = std::max<size_t>(1, SLAB / block_);
+        size_t bytes = (per * block_ + HUGE_PAGE - 1) / HUGE_PAGE * HUGE_PAGE;
+        void* s = std::aligned_alloc(HUGE_PAGE, bytes);
+        if (s == nullptr) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+        madvise(s, bytes, MADV_HUGEPAGE);  // a hint: without huge pages the tables work the same
+#endif
+        slabs_.push_back(s);
+        char* base = static_cast<char*>(s);
+        for (size_t i = per; i-- > 0;) free_.push_back(base + i * block_);
+    }
+};
+
 struct Table {
-    std::vector<uint16_t> d16;  // narrow grids; 0xFFFF: not reached (yet)
-    std::vector<int32_t> d32;   // wide grids; UNREACHABLE: not reached (yet)
+    uint16_t* d16 = nullptr;    // narrow grids; 0xFFFF: not reached (yet)
+    int32_t* d32 = nullptr;     // wide grids; UNREACHABLE: not reached (yet)
     std::vector<int> frontier;  // free-cell indices at distance `radius`
     int32_t radius = 0;
     bool complete = false;      // the search is over: a cell not reached is unreachable
+    std::shared_ptr<TablePool> pool;
+    Table() = default;
+    Table(const Table&) = delete;
+    Table& operator=(const Table&) = delete;
+    ~Table() {
+        if (pool) pool->put(d16 != nullptr ? static_cast<void*>(d16) : static_cast<void*>(d32));
+    }
 };
 using TablePtr = std::shared_ptr<Table>;
 
@@ -161,6 +209,7 @@ class PIBTGrid {
             foff.push_back(static_cast<int>(fnb.size()));
         }
         wide = nfree >= 0xFFFF;
+        pool_ = std::make_shared<TablePool>(static_cast<size_t>(std::max(nfree, 1)) * (wide ? 4 : 2));
     }
 
     // The table to `goal` (cached, least recently used dropped beyond the cap; holders keep theirs alive).
@@ -171,10 +220,15 @@ class PIBTGrid {
             return it->second.first;
         }
         auto t = std::make_shared<Table>();
-        if (wide)
-            t->d32.assign(nfree, UNREACHABLE);
-        else
-            t->d16.assign(nfree, 0xFFFF);
+        void* block = pool_->get();
+        t->pool = pool_;
+        if (wide) {
+            t->d32 = static_cast<int32_t*>(block);
+            std::fill(t->d32, t->d32 + nfree, UNREACHABLE);
+        } else {
+            t->d16 = static_cast<uint16_t*>(block);
+            std::fill(t->d16, t->d16 + nfree, static_cast<uint16_t>(0xFFFF));
+        }
         int g = (0 <= goal && goal < n) ? fidx[goal] : -1;
         if (g >= 0) {
             set(*t, g, 0);
@@ -213,6 +267,7 @@ class PIBTGrid {
 
   private:
     size_t cap_;
+    std::shared_ptr<TablePool> pool_;
     std::list<int> lru_;
     std::unordered_map<int, std::pair<TablePtr, std::list<int>::iterator>> cache_;
     std::vector<int> next_;
@@ -467,11 +522,18 @@ static int tables_for(PIBTGrid& g, const std::vector<int>& starts, const std::ve
     return -1;
 }
 
-static py::list paths_of(const std::vector<const std::vector<int>*>& configs, size_t n) {
+// The agents' paths as Python lists; one int object per cell, shared by every path (a 10,000-agent plan of 500
+// steps is then 40 MB of list slots, not 180 MB of ints as well).
+static py::list paths_of(const std::vector<const std::vector<int>*>& configs, size_t n, int cells) {
+    std::vector<py::object> cell(cells);
     py::list out(n);
     for (size_t a = 0; a < n; ++a) {
         py::list p(configs.size());
-        for (size_t t = 0; t < configs.size(); ++t) p[t] = py::int_((*configs[t])[a]);
+        for (size_t t = 0; t < configs.size(); ++t) {
+            int c = (*configs[t])[a];
+            if (!cell[c]) cell[c] = py::int_(c);
+            p[t] = cell[c];
+        }
         out[a] = std::move(p);
     }
     return out;
@@ -518,7 +580,7 @@ static Outcome pibt_solve(PIBTGrid& g, const std::vector<int>& starts, const std
     }
     std::vector<const std::vector<int>*> configs;
     for (const auto& c : history) configs.push_back(&c);
-    return outcome("solved", paths_of(configs, n), lb, steps, 0, core.expanded, "");
+    return outcome("solved", paths_of(configs, n, g.n), lb, steps, 0, core.expanded, "");
 }
 
 struct Constraint {  // lacam._Constraint: agent `who` goes to `where` next, on top of `parent`
@@ -603,7 +665,7 @@ static Outcome lacam_solve(PIBTGrid& g, const std::vector<int>& starts, const st
             std::vector<const std::vector<int>*> configs;
             for (int x = id; x >= 0; x = nodes[x].parent) configs.push_back(&nodes[x].config);
             std::reverse(configs.begin(), configs.end());
-            return outcome("solved", paths_of(configs, n), lb, expanded, generated, core.expanded, "");
+            return outcome("solved", paths_of(configs, n, g.n), lb, expanded, generated, core.expanded, "");
         }
         if (nodes[id].tree.empty()) {
             open.pop_back();

@@ -156,3 +156,10 @@ def test_bad_operator_commands_are_one_line(call, words):
     with pytest.raises(InputError) as e:
         call(sim)
     assert words in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("cfg, field", [(SimConfig(tasks=0), "tasks"), (SimConfig(seed=-1), "seed")])
+def test_a_bad_config_names_its_field_not_a_flag(cfg, field):
+    with pytest.raises(InputError) as e:
+        Simulation(cfg)
+    assert e.value.where == field and str(e.value).startswith(f"{field}: ") and "--" not in str(e.value)

@@ -58,6 +58,8 @@ FAULT_ROWS = (
     ("tasks_lost", "tasks lost"),
 )
 DEFAULT_RUNS_DIR = Path("runs")
+#: SimConfig's fields as `mrsched run` spells them.
+RUN_FLAGS = {"tasks": "--tasks", "seed": "--seed"}
 
 
 def check_out_dir(out: Path) -> None:
@@ -188,7 +190,12 @@ def register(app: typer.Typer) -> None:
         sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
         cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
                         seed=seed, planner_options=popts, scheduler_options=dict(sched_opts), allocator=allocator)
-        sim = Simulation(cfg)  # validates everything before anything is written
+        try:
+            sim = Simulation(cfg)  # validates everything before anything is written
+        except InputError as e:  # the library names SimConfig's fields; here they are flags
+            if e.where not in RUN_FLAGS:
+                raise
+            raise InputError(str(e).removeprefix(f"{e.where}: "), where=RUN_FLAGS[e.where]) from None
         if out is None:
             out = fresh_run_dir(DEFAULT_RUNS_DIR, planner, sched_name, seed)
         console = Console(stderr=True)

@@ -56,6 +56,7 @@ from mrsched.sim.config import SimConfig
 from mrsched.sim.engine import Simulation
 from mrsched.sim.errors import SimulationError
 from mrsched.sim.metrics import RunResult, summarize_records, write_run
+from mrsched.sim.observe import Observer
 from mrsched.sim.realtime import RealtimeRunner
 from mrsched.sim.record import run_record, write_run_record
 from mrsched.sim.view import SimView
@@ -64,6 +65,17 @@ from mrsched.tasks.override import OverrideAllocator
 __all__ = ["STATE_TOPICS", "LiveRun", "check_speed", "host_live_run"]
 
 log = logging.getLogger(__name__)
+
+
+class _Changes(Observer):
+    """Publishes at the next tick whenever something happens to the run: an operator command (from any path)
+    or a fault that starts or ends."""
+
+    def __init__(self, dirty: threading.Event) -> None:
+        self.dirty = dirty
+
+    def on_event(self, sim: Simulation, event: dict[str, Any]) -> None:
+        self.dirty.set()
 
 
 @dataclass
@@ -117,6 +129,7 @@ class LiveRun:
         self.sim = Simulation(cfg, wrap_scheduler=OverrideScheduler, wrap_allocator=OverrideAllocator)
         self.override: OverrideScheduler = self.sim.scheduler  # type: ignore[assignment]
         self.allocation: OverrideAllocator = self.sim.allocator  # type: ignore[assignment]
+        self.sim.add_observer(_Changes(self._dirty))
         self.runner = RealtimeRunner(self.sim, check_speed(speed), paused=bool(paused),
                                      max_debt_s=1.0 / self.rate_hz)
         first = self.sim.view()

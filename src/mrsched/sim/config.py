@@ -27,11 +27,11 @@ class SimConfig:
     max_time_s: int | None = None  # safety bound; default: generous multiple of the last arrival
 
     def check(self) -> None:
-        """Raise ``InputError`` for values no run could use."""
+        """Raise ``InputError`` for values no run could use (naming the field; the CLI maps it to its flag)."""
         if not isinstance(self.tasks, int) or self.tasks < 1:
-            raise InputError(f"must be a positive integer, got {self.tasks!r}", where="--tasks")
+            raise InputError(f"must be a positive integer, got {self.tasks!r}", where="tasks")
         if not isinstance(self.seed, int) or self.seed < 0:
-            raise InputError(f"must be a non-negative integer, got {self.seed!r}", where="--seed")
+            raise InputError(f"must be a non-negative integer, got {self.seed!r}", where="seed")
 
     @property
     def scenario_name(self) -> str:

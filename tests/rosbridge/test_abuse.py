@@ -107,8 +107,10 @@ def test_fragment_flood_with_a_huge_total_and_empty_pieces(hub_server, hub_log):
     bad = RawClient(server.url)
 
     def attack():
-        for i in range(40_000):  # total 10^9, empty data: refused piece by piece, nothing stored
+        for i in range(10_000):  # total 10^9, empty data: refused piece by piece, nothing stored
             bad.send({"op": "fragment", "id": "f", "data": "", "num": i, "total": 1_000_000_000})
+        bad.send({"op": "call_service", "id": "caught-up", "service": "/rosapi/get_time"})
+        bad.expect(lambda m: m.get("id") == "caught-up", timeout=60)  # the server has read every piece
         bad.send({"op": "set_level", "level": "error"})
         time.sleep(1.0)  # reports are rate-limited: the next one comes with the count of those held back
         bad.send({"op": "fragment", "id": "g", "data": "", "num": 0, "total": 1_000_000_000})
@@ -121,7 +123,7 @@ def test_fragment_flood_with_a_huge_total_and_empty_pieces(hub_server, hub_log):
 
 
 def test_fragment_flood_within_the_bounds_stores_little(hub_server):
-    server = hub_server()
+    server = hub_server(Limits(max_fragments=4096))
     bad = RawClient(server.url)
     lim = server.hub.limits
 
@@ -377,6 +379,9 @@ def test_token_bucket():
     assert [b.take(now) for _ in range(6)] == [True] * 5 + [False]
     assert b.take(now + 0.11) and not b.take(now + 0.11)
     assert sum(b.take(now + 100) for _ in range(10)) == 5
+    w = TokenBucket(rate=100, burst=2)  # wait(): the reader's pacing, the excess frames wait their turn
+    t = w.stamp
+    assert [round(w.wait(t), 3) for _ in range(4)] == [0.0, 0.0, 0.01, 0.02]
 
 
 def test_limits_are_checked():

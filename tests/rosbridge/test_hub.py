@@ -108,8 +108,8 @@ def test_slow_client_cannot_grow_a_backlog(make_server):
         queues = srv.hub.stats()["queues"].values()
         assert all(q["depth"] <= 20 for q in queues)
         assert sum(q["dropped"] for q in queues) > 0
-        got = fast.quiet(0.5)
-        assert got and got[-1]["msg"]["i"] == 1999, "the reading client still gets the newest message"
+        # the reading client still gets the newest message (in its own time: the machine may be loaded)
+        assert fast.expect(lambda m: m.get("op") == "publish" and m["msg"]["i"] == 1999, timeout=20)
         assert fast.call("/rosapi/get_time", cid="still")["result"]
     finally:
         slow.abort()

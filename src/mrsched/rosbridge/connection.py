@@ -104,6 +104,7 @@ class Connection:
         self.fragments = FragmentSets(limits)
         self.status_level = status.DEFAULT  # what it hears of its own ops (set_level)
         self.level_set = False  # whether it sent set_level (until then it hears only unsolicited errors)
+        self.frame_bucket = TokenBucket(limits.frame_rate, limits.frame_burst)  # paces reading its socket
         self.publish_bucket = TokenBucket(limits.publish_rate, limits.publish_burst)
         self.call_bucket = TokenBucket(limits.call_rate, limits.call_burst)
         self._reports = TokenBucket(limits.reports_per_s, 2 * limits.reports_per_s)
@@ -140,6 +141,8 @@ class Connection:
         if len(self.queue) >= self.max_queue:  # drop the oldest message of a non-latched topic
             self._drop_first(lambda k: k is not None and k[0] == "pub")
         size, frames = payload_size(payload)
+        if key is None:  # a reply: the work it took paces reading this client's next requests
+            self.frame_bucket.charge(max(frames, size // 2048) - 1)
         self.queue.append((payload, key))
         self._keys[key] += 1
         self.queued_bytes += size

@@ -28,6 +28,10 @@ class Limits:
     max_fragments: int = 16_384  # pieces of one incoming fragmented message (its ``total``)
     fragment_timeout_s: float = 30.0  # an incomplete fragmented message older than this is dropped
     fragment_overhead: int = 64  # bytes each stored piece counts for besides its data (empty pieces cost too)
+    # incoming frames per second per client (a reply it gets counts max(its frames, its KiB / 2) more): past it,
+    # its socket is not read for a while
+    frame_rate: float = 2000.0
+    frame_burst: float = 2000.0
     publish_rate: float = 1000.0  # publish ops per second per client (a token bucket; excess dropped)
     publish_burst: float = 1000.0
     call_rate: float = 200.0  # call_service and send_action_goal ops per second per client
@@ -53,6 +57,17 @@ class TokenBucket:
         self.rate, self.burst = rate, burst
         self.level = burst
         self.stamp = time.monotonic()
+
+    def charge(self, n: float) -> None:
+        """Count ``n`` events more (the level may go below zero: :meth:`wait` then waits them off)."""
+        self.level -= n
+
+    def wait(self, now: float | None = None) -> float:
+        """Take one event, waiting for it: the seconds to wait first (0 when one is at hand)."""
+        now = time.monotonic() if now is None else now
+        self.level = min(self.burst, self.level + (now - self.stamp) * self.rate) - 1.0
+        self.stamp = now
+        return 0.0 if self.level >= 0 else -self.level / self.rate
 
     def take(self, now: float | None = None) -> bool:
         now = time.monotonic() if now is None else now

@@ -78,12 +78,20 @@ def install_rosapi(hub: Hub, guard: TokenGuard | None = None, *, open_params: bo
         d = hub.definitions.get(type_)
         return d.ros2_name if d is not None else type_
 
+    full_texts: dict[str, str] = {}  # type -> its definition with every dependency (definitions never change)
+
+    def full_text(type_: str) -> str:
+        text = full_texts.get(type_)
+        if text is None:
+            text = full_texts[type_] = hub.definitions.full_text(type_)
+        return text
+
     def topics_and_raw_types(args: JsonDict, ctx: CallContext) -> JsonDict:
         pairs = dict(hub.typed_topic_names())
         pairs.setdefault(*ROSOUT)
         names = sorted(pairs)
         return {"topics": names, "types": [ros2_type(pairs[n]) for n in names],
-                "typedefs_full_text": [hub.definitions.full_text(pairs[n]) for n in names]}
+                "typedefs_full_text": [full_text(pairs[n]) for n in names]}
 
     def message_details(args: JsonDict, ctx: CallContext) -> JsonDict:
         type_ = args.get("type")

@@ -44,7 +44,8 @@ async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
 
     The handshake is refused (HTTP 403, logged) for a page whose ``Origin`` is not allowed and over the
     connection cap. Reader and writer each give the event loop back after every frame they handle once they
-    have held it for ``Limits.slice_s``, so one client's flood cannot stall the others.
+    have held it for ``Limits.slice_s``, and a client sending more than ``Limits.frame_rate`` frames a second
+    is not read for a while (TCP pushes back on it), so one client's flood cannot stall the others.
     """
     try:
         conn = hub.connect(websocket.headers.get("origin"), websocket.headers.get("host"))
@@ -91,7 +92,11 @@ async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
                 await hub.receive(conn, data)
             if conn.closed:
                 break
-            if loop.time() - held > slice_s:  # frames already buffered are read without a pause: make one
+            pause = conn.frame_bucket.wait()  # over its frame rate: the socket is not read for that long
+            if pause > 0:
+                await asyncio.sleep(pause)
+                held = loop.time()
+            elif loop.time() - held > slice_s:  # frames already buffered are read without a pause: make one
                 await asyncio.sleep(0)
                 held = loop.time()
     except (WebSocketDisconnect, RuntimeError):

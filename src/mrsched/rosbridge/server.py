@@ -32,6 +32,7 @@ from mrsched.rosbridge.hub import Hub, Refused
 log = logging.getLogger(__name__)
 
 StartupHook = Callable[[], Any | Awaitable[Any]]
+PACE_STEP_S = 0.02  # a client over its frame rate is paused once it is this far behind, for as long as it is
 
 
 def web_dir() -> Path:
@@ -93,7 +94,7 @@ async def serve_connection(hub: Hub, websocket: WebSocket) -> None:
             if conn.closed:
                 break
             pause = conn.frame_bucket.wait()  # over its frame rate: the socket is not read for that long
-            if pause > 0:
+            if pause > PACE_STEP_S:  # (in steps, not a timer per frame)
                 await asyncio.sleep(pause)
                 held = loop.time()
             elif loop.time() - held > slice_s:  # frames already buffered are read without a pause: make one

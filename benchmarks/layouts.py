@@ -35,21 +35,25 @@ from mrsched.world.scenario_toml import scenario_to_toml_text
 SCHEDULERS = ("fcfs", "rm", "rm:period=observed", "mi", "cmu", "darts")
 REFERENCE = "darts"
 NAMED = {"paper": (0, 1, 2, 3, 4), "p5-middle": (0, 1, 4, 2, 3), "p5-nearest": (4, 0, 1, 2, 3)}
+#: Layouts whose groups also park in dock order (the top dock's group in the first north pockets, ...), so that a
+#: group near D1 also starts near it; the others keep the paper's pockets (Ψ5 on the south wall).
+HOMES = {"p5-nearest-homes": (4, 0, 1, 2, 3)}
 
 
 def layouts(n_random: int = 3, seed: int = 23) -> dict[str, tuple[int, ...]]:
     """Layout name → dock order from the top (pickup indices): the named three, then ``n_random`` new orders."""
-    out = dict(NAMED)
+    out = {**NAMED, **HOMES}
     rng = np.random.default_rng(seed)
-    while len(out) < len(NAMED) + n_random:
+    while len(out) < len(NAMED) + len(HOMES) + n_random:
         order = tuple(int(i) for i in rng.permutation(len(PAPER_GROUP_SIZES)))
         if order not in out.values():
             out["random-" + "".join(str(i + 1) for i in order)] = order
     return out
 
 
-def permuted_paper(order: tuple[int, ...], name: str) -> Scenario:
-    """The paper scenario with its pickup docks stacked down the west wall in ``order`` (top first)."""
+def permuted_paper(order: tuple[int, ...], name: str, homes: bool = False) -> Scenario:
+    """The paper scenario with its pickup docks stacked down the west wall in ``order`` (top first); with
+    ``homes`` the parking pockets, north wall first, are handed out to the groups in the same order."""
     sc = paper_scenario()
     g = sc.grid
     if sorted(order) != list(range(len(sc.pickups))):
@@ -67,6 +71,12 @@ def permuted_paper(order: tuple[int, ...], name: str) -> Scenario:
     sc.grid = grid
     sc.pickups = [PickupPoint(pk.name, [grid.cell(rr, 1) for rr in docks[i]], [grid.cell(rr, 0) for rr in docks[i]])
                   for i, pk in enumerate(sc.pickups)]
+    if homes:
+        pockets = [c for gr in sc.groups for c in gr.parking]  # paper order: north wall first, then south
+        k = 0
+        for i in order:
+            sc.groups[i].parking = pockets[k:k + len(sc.groups[i].parking)]
+            k += len(sc.groups[i].parking)
     sc.name = f"paper-{name}"
     sc.description = "paper, pickup docks from the top: " + ", ".join(f"P{i + 1}" for i in order)
     sc.validate(sc.name)
@@ -110,7 +120,7 @@ def table(out: Path, order_of: dict[str, tuple[int, ...]], margin_pct: float) ->
             continue
         summary = pd.read_csv(f)
         rows += layout_rows(summary, name, margin_pct)
-        sc = permuted_paper(order, name)
+        sc = permuted_paper(order, name, name in HOMES)
         info[name] = {"order": ", ".join(f"P{i + 1}" for i in order), "slot": order.index(4) + 1,
                       "p5_d1": distance_to_d1(sc, 4), "p1_d1": distance_to_d1(sc, 0)}
     df = pd.DataFrame(rows)
@@ -173,6 +183,7 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--margin", type=float, default=5.0, help="TOST margin, %% of the other scheduler's mean DAPI.")
     ap.add_argument("--out", type=Path, default=Path("docs/results/layouts"))
     ap.add_argument("--only", help="Run only these layouts (comma-separated names).")
+    ap.add_argument("--schedulers", default=",".join(SCHEDULERS), help="Schedulers (default: all six).")
     ap.add_argument("--table-only", action="store_true", help="Rebuild layouts.md from the runs already written.")
     args = ap.parse_args(argv)
     order_of = layouts()
@@ -183,9 +194,9 @@ def run(argv: list[str] | None = None) -> int:
         d = args.out / name
         d.mkdir(parents=True, exist_ok=True)
         toml = d / "scenario.toml"
-        toml.write_text(scenario_to_toml_text(permuted_paper(order, name)))
+        toml.write_text(scenario_to_toml_text(permuted_paper(order, name, name in HOMES)))
         t0 = time.perf_counter()
-        rc = main(["bench", "--scenario", str(toml), "--planners", "astar", "--schedulers", ",".join(SCHEDULERS),
+        rc = main(["bench", "--scenario", str(toml), "--planners", "astar", "--schedulers", args.schedulers,
                    "--seeds", args.seeds, "--tasks", args.tasks, "--workers", args.workers, "--out", str(d)])
         if rc:
             return rc

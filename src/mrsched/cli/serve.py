@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import logging
 import os
+import sys
 from pathlib import Path
 
 import typer
@@ -149,6 +150,17 @@ def register(app: typer.Typer) -> None:
                        f"http://{shown}:{real_port}/supervisor.html")
         typer.echo(f"mrsched serve: operator token {built.token}", err=False)
         server = uvicorn.Server(uvicorn_config(built.app, built.hub, log_level=log_level))
+        stopped_by: list[int] = []
+
+        def handle_exit(sig: int, frame: object) -> None:
+            # uvicorn's own handler re-raises the signal once the server is down, which for SIGTERM ends the
+            # process before the bag and the database are closed: stop the server, and exit below instead
+            if stopped_by:
+                server.force_exit = True
+            stopped_by.append(sig)
+            server.should_exit = True
+
+        server.handle_exit = handle_exit  # type: ignore[method-assign]
         try:
             server.run(sockets=[sock])
         finally:
@@ -159,3 +171,10 @@ def register(app: typer.Typer) -> None:
             if console_bag is not None and (done := console_bag.close()) is not None:
                 typer.echo(f"mrsched serve: recorded {done['path']}")
             built.store.close()
+        if stopped_by:
+            import signal
+
+            sig = stopped_by[0]
+            kept = f"the study database {db}" + (f" and the live run in {run_out}" if live and run_out else "")
+            typer.echo(f"mrsched serve: stopped by {signal.Signals(sig).name}; kept {kept}", err=True)
+            sys.exit(128 + sig)  # 130, 143 (SystemExit: cli.main passes it on, unlike a typer.Exit's code)

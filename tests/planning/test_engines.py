@@ -404,3 +404,42 @@ def test_validator_findings_are_identical(inst, seed, check_goals):
     obstacles = rng.sample(range(g.size), rng.randint(0, 2))
     py, nat = both(lambda b: validate(g, starts, goals if check_goals else None, paths, obstacles, backend=b))
     assert py == nat
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(pibt_instances(), st.integers(0, 3), st.integers(0, 2**20))
+def test_lifelong_pibt_steps_are_identical(inst, still, seed):
+    """The lifelong PIBTPlanner on each engine (the default engine decides its core) for 40 steps: robots standing
+    still as obstacles, goals renewed on arrival, patience 2 so that detour tables around the stationary robots are
+    made: the same paths, statuses and expansion counts every step."""
+    import random
+
+    from mrsched.planning import PlanRequest
+    from mrsched.planning.pibt import PIBTPlanner
+
+    g, starts, goals = inst
+    free = [c for c in range(g.size) if g.free[c]]
+
+    def run(backend):
+        engine.use(backend)  # the planner's core follows the default engine, fixed at its first plan
+        rng = random.Random(seed)
+        planner = PIBTPlanner(patience=2, seed=seed % 5)
+        k = min(still, len(starts) - 1)
+        obstacles = frozenset(starts[:k])
+        pos = dict(enumerate(starts[k:], start=k))
+        goal = {r: goals[r] for r in pos}
+        out = []
+        for t in range(40):
+            for r in pos:  # a robot on its goal (or with a goal under a stationary robot) gets a new one
+                while goal[r] == pos[r] or goal[r] in obstacles:
+                    goal[r] = rng.choice(free)
+            req = PlanRequest(grid=g, t=t, starts=dict(pos), goals=dict(goal), changed=set(pos), current={},
+                              obstacles=obstacles)
+            res = planner.plan(req)
+            out.append((res.status, res.fallback, res.expanded, sorted(res.paths.items())))
+            pos.update({r: p[-1] for r, p in res.paths.items()})
+        return out, planner.detours
+
+    py, nat = both(run)
+    assert py == nat

@@ -152,6 +152,11 @@ class NativeBackend(Backend):
             self._grids.popitem(last=False)
         return twin
 
+    def pibt_stepper(self, grid: Grid, seed: int) -> Any:
+        """A native twin of ``PIBTCore(grid, seed)`` for the lifelong planner: ``step(cur, dist, order, goals,
+        blocked)`` with Python's int32 tables read in place, and its ``expanded`` count."""
+        return self.module.PIBTStepper(self.pibt_grid(grid), seed)
+
     def pibt_solve(self, grid: Grid, starts: list[int], goals: list[int], max_steps: int,
                    deadline: Deadline | None) -> tuple:
         """``(status, paths | None, lower bound, steps, 0, PIBT calls, reason)``; lower bound -1: refused."""

@@ -265,12 +265,15 @@ class PIBTPlanner(LifelongPlanner):
         self._tables: DistanceTables | None = None
         self._since: dict[int, int] = {}
         self._goal: dict[int, Cell] = {}
+        self._stepper = None  # the native twin of the core (engine.NativeBackend.pibt_stepper), per grid
 
     def plan(self, req: PlanRequest) -> PlanResult:
         g = req.grid
         if self._grid is not g:
             self._grid, self._core, self._tables = g, PIBTCore(g, self.seed), distance_tables(g)
             self._detour.clear()
+            nat = engine.default().native  # the engine is fixed per grid: the draws of one core only
+            self._stepper = nat.pibt_stepper(g, self.seed) if nat is not None and 0 <= self.seed < 2**63 else None
         core, tables = self._core, self._tables
         assert core is not None and tables is not None
         robots = sorted(req.starts)
@@ -301,22 +304,30 @@ class PIBTPlanner(LifelongPlanner):
                     best[r], stall[r] = table[here], 0
             dist.append(table)
         order = sorted(range(len(robots)), key=lambda i: -(since[robots[i]] + _tiebreak(robots[i])))
-        blocked = core.blocked
-        for c in req.obstacles:
-            blocked[c] = 1
-        e0 = core.expanded
-        try:
-            nxt = core.step(cur, dist, order, goals=[req.goals[r] for r in robots])
-        finally:
+        goals = [req.goals[r] for r in robots]
+        stepper = self._stepper
+        if stepper is not None:  # the same step compiled (tests/planning/test_engines.py)
+            e0 = stepper.expanded
+            nxt = stepper.step(cur, dist, order, goals, list(req.obstacles))
+            expanded = stepper.expanded - e0
+        else:
+            blocked = core.blocked
             for c in req.obstacles:
-                blocked[c] = 0
+                blocked[c] = 1
+            e0 = core.expanded
+            try:
+                nxt = core.step(cur, dist, order, goals=goals)
+            finally:
+                for c in req.obstacles:
+                    blocked[c] = 0
+            expanded = core.expanded - e0
         assert nxt is not None
         paths = {r: [cur[i], nxt[i]] for i, r in enumerate(robots)}
         errors = validate(g, req.starts, None, paths, req.obstacles)
         if errors:  # cannot happen by construction; stay safe: everyone waits where it is
             paths = {r: [req.starts[r]] for r in robots}
-            return PlanResult(paths=paths, status=Status.TIMEOUT, fallback=True, expanded=core.expanded - e0)
-        return PlanResult(paths=paths, status=Status.SOLVED, expanded=core.expanded - e0)
+            return PlanResult(paths=paths, status=Status.TIMEOUT, fallback=True, expanded=expanded)
+        return PlanResult(paths=paths, status=Status.SOLVED, expanded=expanded)
 
 
 def goal_distances(grid: Grid, starts: list[Cell], goals: list[Cell],

@@ -168,6 +168,7 @@ struct Table {
     std::vector<int> frontier;  // free-cell indices at distance `radius`
     int32_t radius = 0;
     bool complete = false;      // the search is over: a cell not reached is unreachable
+    const int32_t* ext = nullptr;  // a table kept by Python (int32 per cell, e.g. Grid.dist), read in place
     std::shared_ptr<TablePool> pool;
     Table() = default;
     Table(const Table&) = delete;
@@ -247,6 +248,7 @@ class PIBTGrid {
 
     // The distance from cell `c` to the table's goal (UNREACHABLE if there is no way), growing the search if needed.
     inline int32_t at(Table& t, int c) {
+        if (t.ext != nullptr) return t.ext[c];
         int i = fidx[c];
         if (i < 0) return UNREACHABLE;
         int32_t v = get(t, i);
@@ -351,6 +353,11 @@ class Core {
             if (nxt[a] >= 0) occ_next_[nxt[a]] = -1;
         }
         return ok;
+    }
+
+    void set_blocked(const std::vector<int>& cells, char value) {
+        for (int c : cells)
+            if (0 <= c && c < g_.n) blocked_[c] = value;
     }
 
   private:
@@ -477,6 +484,54 @@ class Core {
         }
         return -1;
     }
+};
+
+// ---- the lifelong PIBTPlanner's step (pibt.PIBTPlanner.plan): its own core and draws, Python's tables ---------
+class Stepper {
+  public:
+    Stepper(PIBTGrid& g, uint64_t seed) : g_(g), core_(g, seed) {}
+
+    // PIBTCore.step(cur, dist, order, goals=goals) with `blocked` cells blocked for this step; `dist`: one int32
+    // buffer per agent indexed by cell (memoryviews of the grid's tables or of detour tables).
+    std::vector<int> step(const std::vector<int>& cur, const py::list& dist, const std::vector<int>& order,
+                          const std::vector<int>& goals, const std::vector<int>& blocked) {
+        size_t n = cur.size();
+        if (dist.size() != n || goals.size() != n || order.size() != n)
+            throw py::value_error("Stepper.step: one table, goal and rank per agent");
+        for (size_t a = 0; a < n; ++a)
+            if (cur[a] < 0 || cur[a] >= g_.n || goals[a] < 0 || goals[a] >= g_.n || order[a] < 0 ||
+                order[a] >= static_cast<int>(n))
+                throw py::value_error("Stepper.step: a cell outside the grid or a rank out of range");
+        std::vector<py::buffer_info> views;
+        views.reserve(n);
+        while (ext_.size() < n) ext_.emplace_back();
+        std::vector<Table*> tabs(n);
+        for (size_t a = 0; a < n; ++a) {
+            views.push_back(py::reinterpret_borrow<py::buffer>(dist[a]).request());
+            const py::buffer_info& v = views.back();
+            if (v.itemsize != 4 || v.ndim != 1 || v.shape[0] < g_.n || v.strides[0] != 4)
+                throw py::value_error("Stepper.step: a distance table is not a contiguous int32 table of the grid");
+            ext_[a].ext = static_cast<const int32_t*>(v.ptr);
+            tabs[a] = &ext_[a];
+        }
+        core_.set_blocked(blocked, 1);
+        std::vector<int> nxt;
+        try {
+            core_.step(cur, tabs, order, {}, &goals, nxt);
+        } catch (...) {
+            core_.set_blocked(blocked, 0);
+            throw;
+        }
+        core_.set_blocked(blocked, 0);
+        for (size_t a = 0; a < n; ++a) ext_[a].ext = nullptr;
+        return nxt;
+    }
+    i64 expanded() const { return core_.expanded; }
+
+  private:
+    PIBTGrid& g_;
+    Core core_;
+    std::deque<Table> ext_;
 };
 
 // ---- the one-shot solvers --------------------------------------------------------------------------------------
@@ -799,6 +854,11 @@ void register_pibt(py::module_& m) {
         .def("dist", &PIBTGrid::dist_py, py::arg("goal"))
         .def("cached_tables", &PIBTGrid::cached_tables)
         .def("table_bytes", &PIBTGrid::table_bytes);
+    py::class_<Stepper>(m, "PIBTStepper")
+        .def(py::init<PIBTGrid&, uint64_t>(), py::arg("grid"), py::arg("seed"), py::keep_alive<1, 2>())
+        .def("step", &Stepper::step, py::arg("cur"), py::arg("dist"), py::arg("order"), py::arg("goals"),
+             py::arg("blocked"))
+        .def_property_readonly("expanded", &Stepper::expanded);
     m.def("pibt_solve", &pibt_solve, py::arg("grid"), py::arg("starts"), py::arg("goals"), py::arg("max_steps"),
           py::arg("deadline_s"));
     m.def("lacam_solve", &lacam_solve, py::arg("grid"), py::arg("starts"), py::arg("goals"), py::arg("max_nodes"),

@@ -22,6 +22,7 @@ from mrsched.planning.lifelong import LifelongPlanner
 from mrsched.scheduling import make_scheduler
 from mrsched.scheduling.base import Scheduler, SchedulerContext
 from mrsched.sim import grid_executor as _grid_executor  # noqa: F401 - registers the default executor
+from mrsched.sim import kinematic as _kinematic  # noqa: F401 - registers the kinematic executor
 from mrsched.sim.allocate import Allocation, Distances
 from mrsched.sim.audit import tasks_lost, unfinished
 from mrsched.sim.config import SimConfig, extra_streams, run_streams

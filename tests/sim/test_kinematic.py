@@ -1,0 +1,174 @@
+"""The kinematic executor: closed-form motion times, plan order through the dependency graph, whole runs."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mrsched.errors import InputError
+from mrsched.sim import SimConfig, Simulation, tasks_csv
+from mrsched.sim.executor import ExecutorContext
+from mrsched.sim.kinematic import KinematicExecutor
+from mrsched.sim.kinematic_profile import KinematicParams
+from mrsched.sim.state import Fleet
+from mrsched.sim.view import RobotState, Tally
+from mrsched.world.execution import ExecutionModel
+from mrsched.world.grid import Grid
+
+P = KinematicParams()
+OPEN5 = ["....."] * 5
+
+
+class _NoFaults:
+    active = False
+
+    def hold(self, want: list[int], t: int) -> None:  # pragma: no cover - never called while inactive
+        raise AssertionError("no faults here")
+
+
+def _executor(lines: list[str], starts: list[int], params: KinematicParams = P) -> KinematicExecutor:
+    grid = Grid.from_lines(lines)
+    n = len(starts)
+    occ = [-1] * grid.size
+    for r, c in enumerate(starts):
+        occ[c] = r
+    fleet = Fleet(group=[0] * n, parking=list(starts), load_cell=list(starts), group_robots=[list(range(n))],
+                  pos=list(starts), goal=list(starts), path=[[c] for c in starts], pidx=[0] * n,
+                  state=[RobotState.IDLE] * n, timer=[0] * n, queue=[deque() for _ in range(n)], cur_task=[-1] * n,
+                  slot=[-1] * n, blocked=[0] * n, occ=occ, backlog=[0] * n, broken=[False] * n,
+                  slow_every=[1] * n, next_move_t=[0] * n)
+    ctx = ExecutorContext(grid=grid, fleet=fleet, execution=ExecutionModel(), rng=np.random.default_rng(0),
+                          count=Tally(), gate=_NoFaults())
+    ex = KinematicExecutor(ctx, params)
+    ex.record_arrivals = True
+    return ex
+
+
+def _follow(ex: KinematicExecutor, paths: dict[int, list[int]], coordinated: bool, steps: int = 60) -> None:
+    fl = ex.ctx.fleet
+    for r, p in paths.items():
+        fl.path[r], fl.pidx[r] = list(p), 0
+    ex.planned(paths, 0, coordinated)
+    for t in range(steps):
+        ex.execute(t)
+
+
+def _cell(row: int, col: int, width: int = 5) -> int:
+    return row * width + col
+
+
+def _drive_by_hand(d: float, p: KinematicParams) -> float:
+    """Accelerate to v (v/a s, v²/2a m), cruise, brake (v/a s, v²/2a m); a triangle when d < v²/a."""
+    v, a = p.v_max, p.a_max
+    if d >= v * v / a:
+        return (d - v * v / a) / v + 2 * v / a
+    return 2 * math.sqrt(d / a)
+
+
+def test_straight_line_takes_distance_over_v_plus_the_acceleration_terms_per_cell():
+    ex = _executor(OPEN5, [_cell(2, 0)])
+    _follow(ex, {0: [_cell(2, c) for c in range(5)]}, coordinated=False)
+    per_cell = P.cell_m / P.v_max + P.v_max / P.a_max  # stop-and-go: every cell from rest to rest
+    times = [tau for tau, _, _ in ex.arrivals]
+    assert times == pytest.approx([k * per_cell for k in range(1, 5)], abs=1e-9)
+    assert ex.ctx.fleet.pos[0] == _cell(2, 4)
+    assert ex.poses()[0] == pytest.approx((4 * P.cell_m, 2 * P.cell_m, 0.0))
+
+
+def test_a_corner_adds_a_quarter_turn_and_facing_backwards_a_half_turn():
+    ex = _executor(OPEN5, [_cell(0, 0)])
+    path = [_cell(0, 0), _cell(0, 1), _cell(0, 2), _cell(1, 2), _cell(2, 2)]
+    _follow(ex, {0: path}, coordinated=False)
+    per_cell = _drive_by_hand(P.cell_m, P)
+    quarter = (math.pi / 2) / P.turn_rate
+    assert ex.arrivals[-1][0] == pytest.approx(4 * per_cell + quarter, abs=1e-9)
+    assert ex.poses()[0][2] == pytest.approx(math.pi / 2)  # facing down the rows
+    back = _executor(OPEN5, [_cell(0, 4)])  # starts facing east, drives west: one half turn first
+    _follow(back, {0: [_cell(0, 4), _cell(0, 3)]}, coordinated=False)
+    assert back.arrivals[0][0] == pytest.approx(math.pi / P.turn_rate + per_cell, abs=1e-9)
+
+
+def test_short_cells_give_a_triangular_profile():
+    slow = KinematicParams(a_max=0.1)  # v²/a = 0.484 m > one cell: never reaches top speed
+    ex = _executor(OPEN5, [_cell(2, 0)], slow)
+    _follow(ex, {0: [_cell(2, 0), _cell(2, 1)]}, coordinated=False)
+    assert ex.arrivals[0][0] == pytest.approx(2 * math.sqrt(slow.cell_m / slow.a_max), abs=1e-9)
+
+
+def test_the_kernel_sees_the_arrival_in_the_step_it_happens():
+    ex = _executor(OPEN5, [_cell(2, 0)])
+    fl = ex.ctx.fleet
+    fl.path[0] = [_cell(2, 0), _cell(2, 1)]
+    ex.planned([0], 0, False)
+    ex.execute(0)
+    assert fl.pos[0] == _cell(2, 0) and fl.occ[_cell(2, 1)] == 0  # driving: holds both cells
+    ex.execute(1)  # arrives at 1.58 s; the cell it left is released at the end of this step
+    assert fl.pos[0] == _cell(2, 1) and fl.pidx[0] == 1 and fl.occ[_cell(2, 0)] == -1
+
+
+def test_a_robot_whose_plan_is_withdrawn_mid_cell_brakes_and_backs_into_its_cell():
+    ex = _executor(OPEN5, [_cell(2, 0)])
+    fl = ex.ctx.fleet
+    fl.path[0] = [_cell(2, 0), _cell(2, 1)]
+    ex.planned([0], 0, False)
+    ex.execute(0)  # at t = 1 s it cruises at v, 0.5·v·(v/a) + v·(1 - v/a) m out
+    fl.stand(0)
+    for t in range(1, 5):
+        ex.execute(t)
+    v, a = P.v_max, P.a_max
+    s = 0.5 * v * (v / a) + v * (1 - v / a)
+    assert ex.free_at[0] == pytest.approx(1 + v / a + _drive_by_hand(s + v * v / (2 * a), P), abs=1e-9)
+    assert fl.pos[0] == _cell(2, 0) and fl.occ[_cell(2, 1)] == -1
+    assert ex.poses()[0] == pytest.approx((0.0, 2 * P.cell_m, 0.0))
+
+
+def test_two_robots_crossing_keep_the_joint_plans_order():
+    # Robot 0 goes first through the centre in the plan, but it starts facing the wrong way (a half turn), so
+    # robot 1 would get there first; the dependency graph makes robot 1 wait until robot 0 is through.
+    ex = _executor(OPEN5, [_cell(2, 0), _cell(0, 2)])
+    ex.th[0], ex.th[1] = math.pi, math.pi / 2  # robot 1 already faces its way
+    centre = _cell(2, 2)
+    p0 = [_cell(2, c) for c in range(5)]
+    p1 = [_cell(0, 2), _cell(1, 2), _cell(1, 2), centre, _cell(3, 2), _cell(4, 2)]
+    _follow(ex, {0: p0, 1: p1}, coordinated=True)
+    at = {(r, c): tau for tau, r, c in ex.arrivals}
+    assert at[(0, _cell(2, 3))] < at[(1, centre)]  # robot 1 entered only after robot 0 had left it
+    assert ex.ctx.count.adg_waits > 0
+    assert ex.min_distance >= 2 * P.radius_m
+    assert ex.ctx.fleet.pos == [_cell(2, 4), _cell(4, 2)]
+    # Without the graph (uncoordinated plans) robot 1 goes first: the order above was the graph's doing.
+    free = _executor(OPEN5, [_cell(2, 0), _cell(0, 2)])
+    free.th[0], free.th[1] = math.pi, math.pi / 2
+    _follow(free, {0: p0, 1: p1}, coordinated=False)
+    at = {(r, c): tau for tau, r, c in free.arrivals}
+    assert at[(1, centre)] < at[(0, centre)]
+    assert free.min_distance >= 2 * P.radius_m
+
+
+def test_bad_parameters_and_names_are_refused():
+    with pytest.raises(InputError, match="two radii"):
+        KinematicParams(cell_m=0.2).check()
+    with pytest.raises(InputError, match="positive"):
+        KinematicParams(v_max=0.0).check()
+    with pytest.raises(InputError, match="kinematic"):
+        Simulation(SimConfig(tasks=2, executor="kinematics"))
+
+
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 10_000), tasks=st.integers(1, 12), planner=st.sampled_from(["astar", "cbs"]))
+def test_random_runs_finish_keep_their_distance_and_rerun_identically(seed, tasks, planner):
+    cfg = SimConfig(tasks=tasks, seed=seed, planner=planner, executor="kinematic")
+    sim = Simulation(cfg)
+    res = sim.run()
+    assert res.summary["tasks_done"] == tasks
+    ex = sim.executor
+    assert isinstance(ex, KinematicExecutor)
+    assert ex.min_distance >= 2 * ex.params.radius_m
+    again = Simulation(cfg)
+    assert tasks_csv(again.run().records) == tasks_csv(res.records)
+    assert again.executor.poses() == ex.poses()

@@ -25,21 +25,22 @@ ALLOWED: dict[str, set[str]] = {
     "types": set(),
     "machine": set(),
     "fields": {"errors"},
+    "registry": {"errors"},  # the component registry; it loads the built-in components by module name only
     "world": _BASE | {"fields"},
-    "tasks": _BASE | {"world"},
-    "planning": _BASE | {"world"},
+    "tasks": _BASE | {"world", "registry"},
+    "planning": _BASE | {"world", "registry"},
     "bandits": _BASE,
-    "scheduling": _BASE | {"bandits"},
+    "scheduling": _BASE | {"bandits", "registry"},
     "checks": _BASE | {"planning", "scheduling", "world"},
     "sim": _BASE | {"__init__", "planning", "scheduling", "tasks", "world"},
-    "bench": _BASE | {"machine", "planning", "scheduling", "sim", "tasks", "world"},
+    "bench": _BASE | {"machine", "planning", "registry", "scheduling", "sim", "tasks", "world"},
     "rosbridge": _BASE,  # the protocol: it could be lifted out whole
     "study": _BASE | {"bandits", "rosbridge", "world"},  # never the simulator or the console
     "live.rosview": _BASE | {"rosbridge", "sim", "world"},  # the ROS view: message mapping and bag writer
     "lorr": _BASE | {"tasks"},  # the LoRR competition's problems and its own step loop
     "live": _BASE | {"live.rosview", "planning", "rosbridge", "scheduling", "sim", "tasks", "world"},
     "cli": _BASE | {"__init__", "bench", "checks", "fields", "live", "live.rosview", "lorr", "machine", "planning",
-                    "rosbridge", "scheduling", "sim", "study", "tasks", "world"},
+                    "registry", "rosbridge", "scheduling", "sim", "study", "tasks", "world"},
 }
 
 

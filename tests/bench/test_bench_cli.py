@@ -67,7 +67,8 @@ def test_bench_writes_every_output(tmp_path, capsys):
     back = load_outputs(out)  # a results dir reads back for redrawing
     assert len(back.summary) == 4 and len(back.tasks) == 80 and set(back.estimates.scheduler) == {"darts"}
     printed = capsys.readouterr().out
-    assert "Table IV" in printed and "4657.79" in printed
+    # 20 tasks, not the paper's 200: its sums are not comparable, so neither its values nor its planners are shown
+    assert "Table IV" in printed and "4657.79" not in printed and "(paper)" not in printed and "| cbs" not in printed
 
 
 def test_discounted_darts_is_its_own_row(tmp_path):

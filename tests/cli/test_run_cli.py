@@ -142,7 +142,7 @@ def test_malformed_movingai_map_file(tmp_path):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--planner", "dijkstra"], "unknown planner 'dijkstra'"),
+    (["--planner", "dijkstra"], "--planner: unknown lifelong planner 'dijkstra'"),
     (["--scheduler", "lifo"], "lifo"),
     (["--tasks", "0"], "--tasks"),
     (["--scenario", "nowhere"], "unknown scenario"),

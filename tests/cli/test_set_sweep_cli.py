@@ -35,7 +35,7 @@ def test_set_changes_the_run_like_an_edited_file_and_is_recorded(tmp_path):
     assert rec["overrides"] == {"task.arrival_rate_per_s": 0.01}
     assert {k: rec[k] for k in ("scenario", "planner", "scheduler", "tasks", "seed")} == {
         "scenario": "paper", "planner": "astar", "scheduler": "fcfs", "tasks": 30, "seed": 0}
-    assert rec["options"] == {"planner": {"time_limit_s": 10.0}, "scheduler": {}}
+    assert rec["options"] == {"planner": {"time_limit_s": 10.0, "max_expansions": 200_000}, "scheduler": {}}
     assert json.loads((tmp_path / "c" / "run.json").read_text())["overrides"] == {}
 
 

@@ -243,5 +243,5 @@ def test_options_that_do_not_apply_are_refused():
         cbs(Domain(g), [0], [3], ees=True)
     with pytest.raises(TypeError, match="w"):
         cbs(Domain(g), [0], [3], w=1.5)
-    with pytest.raises(ValueError, match="w must be >= 1"):
+    with pytest.raises(ValueError, match="w must be a number >= 1"):
         ecbs(Domain(g), [0], [3], w=0.9)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from mrsched import registry
 from mrsched.checks import check_planner
 from mrsched.checks.planner import CASES, PlannerContractError
 from mrsched.errors import InputError
@@ -86,18 +87,21 @@ def test_each_broken_rule_is_caught(planner, msg):
     assert msg in str(e.value)
 
 
-def test_the_doc_example_runs_registers_and_passes(monkeypatch):
+def test_the_doc_example_runs_registers_and_passes():
     text = DOC.read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert len(blocks) == 1
     code = blocks[0]
     assert len(code.strip().splitlines()) < 50
-    monkeypatch.setattr("mrsched.planning.PLANNERS", dict(PLANNERS))  # registration stays inside this test
     ns: dict = {}
-    exec(compile(code, str(DOC), "exec"), ns)
-    assert check_planner("prioritized") == [c.name for c in CASES]
-    assert type(make_planner("prioritized")).__name__ == "PrioritizedPlanner"
-    with pytest.raises(InputError, match="--w: does not apply to planner 'prioritized'"):
-        make_planner("prioritized", w=1.5)
-    with pytest.raises(InputError, match="already registered"):
-        register_planner("prioritized", ns["PrioritizedPlanner"])
+    try:
+        exec(compile(code, str(DOC), "exec"), ns)
+        assert check_planner("ordered") == [c.name for c in CASES]
+        assert type(make_planner("ordered")).__name__ == "OrderedPlanner"
+        assert make_planner("ordered:time_limit_s=5").time_limit_s == 5.0
+        with pytest.raises(InputError, match="planner.w: lifelong planner 'ordered' takes no option 'w'"):
+            make_planner("ordered", w=1.5)
+        with pytest.raises(InputError, match="already registered"):
+            register_planner("ordered", ns["OrderedPlanner"])
+    finally:
+        registry.unregister("planner", "ordered")  # registration stays inside this test

@@ -60,10 +60,11 @@ def test_plan_readable_summary():
     (["--map", "/nonexistent.map", "--scen", str(SCEN)], "cannot read map"),
     (["--map", str(MAP), "--scen", "/nonexistent.scen"], "cannot read scenario"),
     (["--map", str(MAP), "--scen", str(SCEN), "--agents", "100000"], "asked for 100000 agents"),
-    (["--map", str(MAP), "--scen", str(SCEN), "--planner", "bogus"], "unknown planner"),
+    (["--map", str(MAP), "--scen", str(SCEN), "--planner", "bogus"], "--planner: unknown one-shot solver 'bogus'"),
     (["--map", str(MAP), "--scen", str(SCEN), "--w", "0.5", "--planner", "ecbs"], "--w"),
-    (["--map", str(MAP), "--scen", str(SCEN), "--w", "1.5", "--planner", "cbs"], "--w: applies to ecbs only"),
-    (["--map", str(MAP), "--scen", str(SCEN), "--planner", "astar"], "'astar' is now 'prioritized'"),
+    (["--map", str(MAP), "--scen", str(SCEN), "--w", "1.5", "--planner", "cbs"],
+     "--w: one-shot solver 'cbs' takes no option 'w'"),
+    (["--map", str(MAP), "--scen", str(SCEN), "--planner", "astar"], "one-shot prioritized planning is 'prioritized'"),
     (["--map", str(SCEN), "--scen", str(SCEN)], "malformed header"),
 ])
 def test_plan_bad_input_is_one_line_exit_2(args, msg):

@@ -43,11 +43,12 @@ def test_plan_switches_on_its_default_techniques_for_cbs_unless_told_not_to(movi
 
 
 @pytest.mark.parametrize("spec,message", [
-    ("cbs:ees=1", "'ees' does not apply to planner 'cbs'"),
-    ("ecbs:wdg=1", "'wdg' does not apply to planner 'ecbs'"),
-    ("prioritized:wdg=1", "'wdg' does not apply to planner 'prioritized' (it takes no techniques)"),
-    ("cbs:wdg=2", "wdg must be 0 or 1, got 2"),
-    ("cbs:wdg", "use name:key=value"),
+    ("cbs:ees=1", "--planner cbs:ees: one-shot solver 'cbs' takes no option 'ees'; it takes cbs:<key>=<value>"),
+    ("ecbs:wdg=1", "--planner ecbs:wdg: one-shot solver 'ecbs' takes no option 'wdg'"),
+    ("prioritized:wdg=1", "--planner prioritized:wdg: one-shot solver 'prioritized' takes no option 'wdg'; "
+                          "it takes --time-limit"),
+    ("cbs:wdg=2", "--planner cbs:wdg: must be 0 or 1, got '2'"),
+    ("cbs:wdg", "--planner: bad option 'wdg' in 'cbs:wdg'; write cbs:key=value"),
 ])
 def test_bad_technique_switches_are_one_line_and_exit_2(spec, message, movingai):
     mp, sc = movingai / "random-32-32-20.map", movingai / "random-32-32-20-random-1.scen"

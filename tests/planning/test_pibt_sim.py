@@ -55,7 +55,7 @@ from mrsched.errors import InputError  # noqa: E402
                                  HealthCheck.filter_too_much])
 @given(st.sampled_from(["random-32-32-20", "room-32-32-4", "warehouse-10-20-10-2-1", "maze-32-32-2"]),
        st.integers(8, 40), st.integers(1, 4), st.integers(1, 3), st.integers(0, 1000),
-       st.sampled_from(["pibt", "wecbs:w=6:h=3"]))
+       st.sampled_from(["pibt", "wecbs:window=6:h=3"]))
 def test_generated_instances_run_to_the_end(movingai, name, robots, k, m, seed, planner):
     """On hypothesis-chosen generated scenarios every planned step is validated (by the planner) and the
     simulator's invariants hold; every task completes."""

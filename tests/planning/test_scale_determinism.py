@@ -13,7 +13,7 @@ from mrsched.world.generate import GenerateRequest, generate_scenario
 from mrsched.world.scenario import scenario_from_dict
 
 
-@pytest.mark.parametrize("planner", ["pibt", "wecbs:w=10:h=5"])
+@pytest.mark.parametrize("planner", ["pibt", "wecbs:window=10:h=5"])
 def test_200_robots_same_seed_same_tasks(movingai, planner, planning_engine):
     if planning_engine == "python" and planner.startswith("wecbs"):
         pytest.skip("the pure-Python ECBS at 200 robots is slow; the native engine gives the same plans")

@@ -26,7 +26,7 @@ def test_windows_are_conflict_free_and_robots_progress(inst, window, h):
         return
     g, starts, goals, _seed = inst
     h = min(h, window)
-    planner = WindowedECBSPlanner(w=window, h=h)
+    planner = WindowedECBSPlanner(window=window, h=h)
     pos = dict(enumerate(starts))
     goal = dict(enumerate(goals))
     current: dict[int, list[int]] = {}
@@ -52,11 +52,12 @@ def test_windows_are_conflict_free_and_robots_progress(inst, window, h):
 
 
 def test_options_in_name_key_value_form():
-    assert parse_planner_spec("wecbs:w=12:h=4") == ("wecbs", {"w": 12, "h": 4})
-    assert parse_planner_spec("wecbs:w=12,h=4,bound=1.2") == ("wecbs", {"w": 12, "h": 4, "bound": 1.2})
-    p = make_planner("wecbs:w=12:h=4")
-    assert isinstance(p, WindowedECBSPlanner) and (p.w, p.h, p.replan_every) == (12, 4, 4)
-    for bad in ("wecbs:w=4:h=8", "wecbs:w=0", "wecbs:w=2.5", "wecbs:zz=1", "wecbs:w"):
+    assert parse_planner_spec("wecbs:window=12:h=4") == ("wecbs", {"window": 12, "h": 4})
+    assert parse_planner_spec("wecbs:window=12,h=4,w=1.2") == ("wecbs", {"window": 12, "h": 4, "w": 1.2})
+    p = make_planner("wecbs:window=12:h=4")
+    assert isinstance(p, WindowedECBSPlanner) and (p.window, p.h, p.replan_every, p.w) == (12, 4, 4, 1.5)
+    for bad in ("wecbs:window=4:h=8", "wecbs:window=0", "wecbs:window=2.5", "wecbs:zz=1", "wecbs:window",
+                "wecbs:w=0.5", "wecbs:bound=2"):
         with pytest.raises(InputError):
             make_planner(bad)
 
@@ -69,9 +70,9 @@ def _run(movingai, planner: str, robots: int, tasks: int, seed: int = 0):
 
 
 def test_wecbs_run_completes_without_collisions_and_repeats(movingai):
-    a = _run(movingai, "wecbs:w=8:h=4", 40, 60)
+    a = _run(movingai, "wecbs:window=8:h=4", 40, 60)
     s = a.summary
     assert s["tasks_done"] == 60 and s["collisions"] == 0 and s["blocked_moves"] == 0
     assert s["fallbacks"] <= s["planner_calls"] * 0.05
-    b = _run(movingai, "wecbs:w=8:h=4", 40, 60)
+    b = _run(movingai, "wecbs:window=8:h=4", 40, 60)
     assert [(r.robot, r.transfer_end_s) for r in a.records] == [(r.robot, r.transfer_end_s) for r in b.records]

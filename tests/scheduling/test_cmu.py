@@ -28,7 +28,7 @@ def feed(s, allocations, t0=0.0):
 def test_registered_with_its_options():
     assert "cmu" in SCHEDULERS
     assert isinstance(make_scheduler("cmu"), CMuScheduler)
-    with pytest.raises(InputError, match="does not take"):
+    with pytest.raises(InputError, match="takes no option"):
         make_scheduler("cmu", epsilon="0.1")
     with pytest.raises(InputError, match="scope"):
         make_scheduler("cmu", scope="everywhere")

@@ -56,7 +56,7 @@ def test_bad_darts_options_raise_input_error(options):
 
 
 def test_unknown_option_is_an_input_error():
-    with pytest.raises(InputError, match="accepted"):
+    with pytest.raises(InputError, match="takes no option"):
         make_scheduler("fcfs", epsilon=0.1)
     with pytest.raises(InputError, match="gamma"):
         make_scheduler("darts", gamma=0.9)

@@ -56,7 +56,7 @@ def test_scope_drop_refuses_agents_and_shared_and_bad_values():
         make_scheduler("darts", scope="everywhere")
     with pytest.raises(InputError, match="scope=drop"):
         make_scheduler("darts", scope="drop", agents="2")
-    with pytest.raises(InputError, match="does not take"):
+    with pytest.raises(InputError, match="takes no option"):
         make_scheduler("rm", scope="drop")
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrsched import scheduling
+from mrsched import registry, scheduling
+from mrsched.errors import InputError
 from mrsched.scheduling.base import SchedulerContext, WaitingRobot
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "writing-a-scheduler.md"
@@ -22,12 +23,8 @@ def example_code() -> str:
 
 @pytest.fixture
 def clean_registry():
-    before = (dict(scheduling.SCHEDULERS), dict(scheduling._OPTIONS))
     yield
-    scheduling.SCHEDULERS.clear()
-    scheduling.SCHEDULERS.update(before[0])
-    scheduling._OPTIONS.clear()
-    scheduling._OPTIONS.update(before[1])
+    registry.unregister("scheduler", "busiest")
 
 
 def test_the_documented_scheduler_is_written_registered_and_checked_in_under_50_lines(clean_registry):
@@ -43,7 +40,7 @@ def test_the_documented_scheduler_is_written_registered_and_checked_in_under_50_
     s.reset(ctx, np.random.default_rng(0))
     q = [WaitingRobot(0, 0, 1.0, 10), WaitingRobot(2, 1, 3.0, 12), WaitingRobot(3, 1, 4.0, 13)]
     assert s.choose(0, q, 5.0).robot == 2
-    with pytest.raises(scheduling.InputError, match="already registered"):
+    with pytest.raises(InputError, match="already registered"):
         ns["register_scheduler"]("busiest", ns["BusiestGroupFirst"])
 
 
@@ -51,5 +48,7 @@ def test_the_registered_example_runs_in_the_simulator(clean_registry):
     from mrsched.sim import SimConfig, run
 
     exec(compile(example_code(), str(DOC), "exec"), {})
+    with pytest.raises(InputError, match=r"scheduler.min_count: must be a whole number >= 1, got '0'"):
+        scheduling.make_scheduler("busiest:min_count=0")
     res = run(SimConfig(scheduler="busiest", scheduler_options={"min_count": 2}, tasks=15, seed=1))
     assert res.summary["tasks_done"] == 15 and res.summary["scheduler"] == "busiest"

@@ -80,5 +80,6 @@ def test_bench_grid_takes_the_allocator_for_every_run():
 
     grid = make_grid(planners="astar", schedulers="fcfs", seeds="0", tasks=5, allocator="demand")
     assert {r.allocator for r in grid.runs()} == {"demand"}
-    with pytest.raises(InputError, match="--allocator"):
+    with pytest.raises(InputError, match="unknown allocator 'greedy'") as e:  # the CLI names it --allocator
         make_grid(planners="astar", schedulers="fcfs", seeds="0", tasks=5, allocator="greedy")
+    assert e.value.field == "allocator"

@@ -20,7 +20,7 @@ def _queue_scenario(movingai, hold: str = "queue"):
     return text, scenario_from_dict(tomllib.loads(text))
 
 
-@pytest.mark.parametrize("planner", ["pibt", "wecbs:w=8:h=4"])
+@pytest.mark.parametrize("planner", ["pibt", "wecbs:window=8:h=4"])
 def test_queues_form_and_every_task_completes(movingai, planner):
     _text, sc = _queue_scenario(movingai)
     assert sc.hold == "queue" and all(d.queue for d in sc.drops)

@@ -28,6 +28,8 @@ SUMMARY_COLUMNS = (
 )
 
 DEFAULT_PLANNERS = ("astar", "cbs", "ecbs")
+#: Tasks per run in the paper (paper_facts.json ``tasks``): its Tables II–IV are sums over them.
+PAPER_TASKS = 200
 
 #: Bounds that stop a typo (``--seeds 0-99999999``) from building a grid no machine could run.
 MAX_SEEDS = 100_000
@@ -111,8 +113,9 @@ class ExperimentGrid:
 
     @property
     def with_paper(self) -> bool:
-        """Whether the paper's figures apply: its scenario, unchanged by ``--set`` or ``--sweep``."""
-        return self.scenario == "paper" and not self.overrides and not self.sweep
+        """Whether the paper's figures apply: its scenario, unchanged by ``--set`` or ``--sweep``, and its task
+        count (its sums are over 200 tasks; a 50-task run's sums are not comparable)."""
+        return self.scenario == "paper" and not self.overrides and not self.sweep and self.tasks == PAPER_TASKS
 
     def labelled(self, frame):
         """``frame`` (summary or task rows) with each sweep point folded into the planner label, e.g.
@@ -227,8 +230,10 @@ def make_grid(
     ``sets`` are ``--set KEY=VALUE`` scenario overrides for every run; ``sweeps`` are ``--sweep KEY=V1,V2``
     axes (mrsched.world.overrides). Every sweep point's scenario is built and validated here.
     """
+    from mrsched import registry
     from mrsched.planning import PLANNERS, make_planner
     from mrsched.planning.options import grid_planner_options
+    from mrsched.registry import OptionError
     from mrsched.scheduling import make_scheduler
     from mrsched.tasks.allocation import check_allocator
     from mrsched.world.builtin import load_scenario
@@ -255,15 +260,16 @@ def make_grid(
     if not plist:
         raise InputError("no planners given", where="--planners")
     plist = [planner_label(p) for p in plist]  # "cbs:replan=all": the label summary.csv and the tables use
-    unknown = [p for p in plist if p.partition(":")[0] not in PLANNERS]
-    if unknown:
-        raise InputError(f"unknown planner(s) {', '.join(unknown)}; registered: {', '.join(sorted(PLANNERS))}",
-                         where="--planners")
+    for p in plist:
+        if p.partition(":")[0] not in PLANNERS:
+            registry.entry("planner", p.partition(":")[0])  # OptionError (field planner) naming the nearest name
     # --w goes to the planners that take it (ECBS); one that no planner of the grid takes is refused
     popts = grid_planner_options(plist, time_limit_s=time_limit_s, w=w)
     for p in plist:  # every planner is built once here, so a bad option is refused before any run
         try:
             make_planner(p, **popts[p])
+        except OptionError:
+            raise  # names its field (planner, planner.<option>); the CLI names the flag
         except InputError as e:
             if e.where and e.where != "--planner":
                 raise
@@ -277,6 +283,8 @@ def make_grid(
         try:
             spec = parse_scheduler(text)
             make_scheduler(spec.name, true_p=sc.p, **spec.options_dict)  # options checked here
+        except OptionError:
+            raise  # names its field (scheduler, scheduler.<option>); the CLI names the flag
         except InputError as e:
             raise InputError(str(e), where="--schedulers") from None
         specs.append(spec)

@@ -11,6 +11,8 @@ import sys
 
 import typer
 
+from mrsched import __version__
+from mrsched.cli.voice import render
 from mrsched.errors import InputError
 from mrsched.sim.errors import SimulationError
 
@@ -22,7 +24,22 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"mrsched {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", is_eager=True, callback=_print_version,
+                                 help="Print mrsched's version and exit."),
+) -> None:
+    """Human-on-the-loop, demand-aware multi-robot task scheduling."""
 
 
 def _flags_without_metavar() -> None:
@@ -57,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         app(args=argv, standalone_mode=False)
     except InputError as e:
-        print(f"mrsched: error: {e}", file=sys.stderr)
+        print(f"mrsched: error: {render(e)}", file=sys.stderr)  # a field named as the flag that sets it
         return 2
     except SimulationError as e:
         # Not bad input: the run itself stopped (an invariant broke, or the time limit passed with tasks left).

@@ -10,7 +10,28 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from mrsched.cli import voice
+from mrsched.errors import InputError
+
 DEFAULT_OUT = Path("runs/bench")
+#: The fields ``mrsched bench`` sets through its flags.
+BENCH_FLAGS = {"planner": "--planners", "scheduler": "--schedulers", "planner.w": "--w",
+               "planner.time_limit_s": "--time-limit"}
+
+
+def check_distinct_seeds(text: str) -> None:
+    """``InputError`` for a seed given twice (``0,0,1``, ``0-3,2``): each seed is one run, never silently merged."""
+    from mrsched.bench.grid import parse_seeds
+
+    seen: dict[int, str] = {}
+    for part in (p.strip() for p in str(text).split(",")):
+        if not part:
+            continue
+        for s in parse_seeds(part):
+            if s in seen:
+                raise InputError(f"seed {s} is given twice ({seen[s]!r} and {part!r}); each seed is one run",
+                                 where=f"--seeds {text}")
+            seen[s] = part
 
 
 def register(app: typer.Typer) -> None:
@@ -22,8 +43,8 @@ def register(app: typer.Typer) -> None:
             "fcfs,rm,mi,darts,cmu",
             help="Comma-separated schedulers; options as name:key=value, e.g. darts:discount=0.95.",
         ),
-        seeds: str = typer.Option("0-9", help="Seeds: a range 0-9, a list 0,3,5, or both."),
-        tasks: int = typer.Option(200, help="Tasks per run."),
+        seeds: str = typer.Option("0-9", help="Seeds: a range 0-9, a list 0,3,5, or both (each seed once)."),
+        tasks: int = typer.Option(200, help="Tasks per run (>= 1; the paper's columns need 200)."),
         out: Path = typer.Option(DEFAULT_OUT, help="Output directory (created; files in it are replaced)."),
         executor: str = typer.Option("local", help="local (worker processes) or ray."),
         workers: int = typer.Option(None, help="Parallel runs (default: the cores available)."),
@@ -31,7 +52,7 @@ def register(app: typer.Typer) -> None:
         time_limit: float = typer.Option(
             10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
         w: float | None = typer.Option(
-            None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5); goes to the planners that take it."),
+            None, "--w", help="Suboptimality bound (>= 1; default 1.5); goes to the planners that take it."),
         sets: list[str] | None = typer.Option(
             None, "--set", metavar="KEY=VALUE",
             help="Override a scenario field in every run, e.g. task.arrival_rate_per_s=0.02 (repeatable)."),
@@ -57,8 +78,11 @@ def register(app: typer.Typer) -> None:
         from mrsched.world.overrides import format_value
 
         margin, pairs = _equivalence_args(equivalence_margin, pair)
-        grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
-                         time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps, allocator=allocator)
+        voice.check_not_directory(scenario, "--scenario")
+        check_distinct_seeds(seeds)
+        with voice.flags(BENCH_FLAGS):
+            grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
+                             time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps, allocator=allocator)
         labels = {s.label for s in grid.schedulers}
         for a, b in pairs:
             for name in (a, b):

@@ -1,4 +1,5 @@
-"""``mrsched plan``: solve one MovingAI instance with prioritized planning, CBS, ECBS, PIBT or LaCAM."""
+"""``mrsched plan``: solve one MovingAI instance with a registered one-shot solver (prioritized planning, CBS, ECBS,
+plain CBS, PIBT or LaCAM)."""
 
 from __future__ import annotations
 
@@ -9,9 +10,18 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from mrsched.cli import voice
 from mrsched.errors import InputError
 
-PLANNER_CHOICES = ("prioritized", "cbs", "ecbs", "pibt", "lacam")
+#: The solver options ``mrsched plan`` sets through flags of its own.
+SOLVER_FLAGS = {"solver.w": "--w", "solver.time_limit_s": "--time-limit", "solver.max_nodes": "--max-nodes"}
+
+
+def _solver_names() -> str:
+    from mrsched import registry
+
+    names = registry.names("solver")
+    return ", ".join(names[:-1]) + " or " + names[-1]
 
 
 def register(app: typer.Typer) -> None:
@@ -20,42 +30,42 @@ def register(app: typer.Typer) -> None:
         map_file: Path = typer.Option(..., "--map", help="MovingAI .map file."),
         scen_file: Path = typer.Option(..., "--scen", help="MovingAI .scen file (the first N rows are used)."),
         agents: int | None = typer.Option(None, "--agents", help="Number of agents N (default: every row)."),
-        planner: str = typer.Option("cbs", "--planner", help="prioritized, cbs, ecbs, pibt or lacam; cbs and ecbs "
-                                    "take technique switches as name:key=value, e.g. cbs:wdg=1 or ecbs:ees=1:bypass=1 "
-                                    "(docs/planning-eecbs.md)."),
+        planner: str = typer.Option("cbs", "--planner", help=f"{_solver_names()}; options as name:key=value, e.g. "
+                                    "cbs:wdg=1 or ecbs:ees=1:bypass=1 (docs/planning.md lists them)."),
         w: float | None = typer.Option(None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5; ecbs only)."),
-        time_limit: float = typer.Option(60.0, "--time-limit", help="Deadline in seconds."),
-        max_nodes: int = typer.Option(1_000_000, "--max-nodes", help="High-level node budget."),
+        time_limit: float = typer.Option(60.0, "--time-limit", help="Deadline in seconds (> 0)."),
+        max_nodes: int | None = typer.Option(
+            None, "--max-nodes", help="High-level node budget (>= 1; default 1000000; solvers that have one)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
         out: Path | None = typer.Option(None, "--out", help="Write the paths as 't:(x,y),...' lines."),
     ) -> None:
         """Solve a MAPF instance; statistics use stable names (see docs/planning.md)."""
-        from mrsched.planning import parse_planner_spec
-        from mrsched.planning.options import PLAN_DEFAULTS, check_value, technique_options
-        from mrsched.planning.solve import solve
+        from mrsched import registry
+        from mrsched.planning.options import PLAN_DEFAULTS, TECHNIQUES, technique_options
         from mrsched.world.movingai import format_paths, read_map, read_scen
 
-        planner, spec = parse_planner_spec(planner)
-        techniques = ({**PLAN_DEFAULTS.get(planner, {}), **technique_options(planner, spec)}
-                      if planner in PLANNER_CHOICES else {})
-        if planner not in PLANNER_CHOICES:
-            valid = ", ".join(PLANNER_CHOICES)
-            hint = " ('astar' is now 'prioritized': prioritized planning)" if planner == "astar" else ""
-            raise InputError(f"unknown planner {planner!r}{hint}; valid: {valid}", where="--planner")
+        with voice.flags(SOLVER_FLAGS):
+            name, spec = registry.parse_spec(planner, "solver")
+            planner = registry.entry("solver", name).name
+            tech = {k: v for k, v in spec.items() if k in TECHNIQUES.get(planner, ())}
+            techniques = {**PLAN_DEFAULTS.get(planner, {}), **technique_options(planner, tech)}
+            declared = {f.name for f, _ in registry.fields(registry.entry("solver", planner).options)}
+            if max_nodes is not None and "max_nodes" not in declared:
+                have = [n for n in registry.names("solver")
+                        if any(f.name == "max_nodes" for f, _ in registry.fields(registry.entry("solver", n).options))]
+                raise InputError(f"{planner} has no node budget (solvers with one: {', '.join(have)})",
+                                 where="--max-nodes")
+            given = {"w": w, "time_limit_s": time_limit, "max_nodes": max_nodes}
+            opts = registry.options("solver", planner, {**spec, **{k: v for k, v in techniques.items()
+                                                                   if k not in spec}}, given)
         if agents is not None and agents < 1:
             raise InputError(f"must be at least 1, got {agents}", where="--agents")
-        if w is not None and planner != "ecbs":
-            raise InputError(f"applies to ecbs only, not {planner}", where="--w")
-        check_value("w", w if w is not None else 1.5)
-        check_value("time_limit_s", time_limit)
-        check_value("max_nodes", max_nodes)
-        w_used = (1.5 if w is None else w) if planner == "ecbs" else None
+        w_used = getattr(opts, "w", None)
         grid = read_map(map_file)
         entries = read_scen(scen_file, grid, agents)
         starts = [e.start for e in entries]
         goals = [e.goal for e in entries]
-        res = solve(grid, starts, goals, planner, w=w_used, time_limit_s=time_limit, max_nodes=max_nodes,
-                    options=techniques)
+        res = registry.entry("solver", planner).factory(opts)(grid, starts, goals)
         paths_xy = None if res.paths is None else [[list(grid.xy(c)) for c in p] for p in res.paths]
         doc = {
             "status": res.status.value,

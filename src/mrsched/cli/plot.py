@@ -23,14 +23,18 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(None, help="Where to write trajectories.png (default: RUN_DIR/trajectories.png)."),
     ) -> None:
         """Draw each robot's path over a time window on the warehouse map."""
+        if not run_dir.is_dir():  # answered before the plotting libraries load (seconds on a busy machine)
+            what = "no such directory" if not run_dir.exists() else "not a directory"
+            raise InputError(f"{what}; give a run directory written by `mrsched run --trace --out DIR`",
+                             where=str(run_dir))
+        if not (run_dir / "trace.parquet").is_file():
+            raise InputError("no trace.parquet here; write one with `mrsched run --trace --out DIR`",
+                             where=str(run_dir))
         from mrsched.bench.trajectories import animate_trajectories, parse_robots, plot_trajectories, window
         from mrsched.sim.record import read_run_record
         from mrsched.sim.trace import read_trace
         from mrsched.world.builtin import load_scenario
 
-        if not (run_dir / "trace.parquet").is_file():
-            raise InputError("no trace.parquet here; write one with `mrsched run --trace --out DIR`",
-                             where=str(run_dir))
         rec = read_run_record(run_dir)
         sc = load_scenario(rec["scenario"], rec.get("overrides") or {})
         trace = read_trace(run_dir)

@@ -20,13 +20,20 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from mrsched.cli import voice
 from mrsched.errors import InputError
+
+#: The planner options ``mrsched run`` (and ``bench``) set through flags of their own.
+PLANNER_FLAGS = {"planner.w": "--w", "planner.time_limit_s": "--time-limit"}
+#: A planner that hits its budget in more than this share of its calls is called starved in the summary.
+STARVED_SHARE = 0.03
 
 SUMMARY_ROWS = (
     ("tasks", "tasks"), ("completion_s", "Σ completion (s)"), ("waiting_s", "Σ waiting (s)"),
     ("dapi", "Σ DAPI (s)"), ("mean_completion_s", "mean completion (s)"), ("mean_waiting_s", "mean waiting (s)"),
     ("makespan_s", "makespan (s)"), ("throughput_per_h", "throughput (tasks/h)"), ("collisions", "collisions"),
-    ("blocked_moves", "blocked moves"), ("fallbacks", "planner fallbacks"), ("wall_s", "wall time (s)"),
+    ("blocked_moves", "blocked moves"), ("fallbacks", "planner fallbacks"),
+    ("planner_budget_hits", "planner budget hits"), ("wall_s", "wall time (s)"),
 )
 
 #: One line per metric under the table (docs/design.md §2; README "What the numbers mean").
@@ -41,6 +48,7 @@ LEGEND = {
     "collisions": "robots in one cell or swapping cells; always 0",
     "blocked_moves": "moves refused because the next cell was taken (robots in each other's way)",
     "fallbacks": "planner calls that ran out of budget and fell back to prioritized planning",
+    "planner_budget_hits": "planner calls in which a search ran out of its budget or deadline (of all calls)",
     "wall_s": "real time the run took on this machine (everything else is simulated time)",
     # Shown only when the scenario's [execution] or [faults] make something go wrong (docs/faults.md):
     "delayed_moves": "moves that failed by chance ([execution] delay_prob): the robot stayed",
@@ -100,6 +108,30 @@ def fresh_run_dir(root: Path, planner: str, scheduler: str, seed: int) -> Path:
     return out
 
 
+def _names(kind: str) -> str:
+    """The registered names of ``kind`` for a flag's help (the registry is read when the help is built)."""
+    from mrsched import registry
+
+    names = registry.names(kind)
+    return ", ".join(names[:-1]) + " or " + names[-1] if len(names) > 1 else names[0]
+
+
+def _budget_hits(planner: object, summary: dict) -> str | None:
+    """Put the planner's budget count in the summary; the warning line when it hit its budget too often."""
+    calls, hits = getattr(planner, "calls", None), getattr(planner, "budget_hits", None)
+    if not isinstance(calls, int) or not isinstance(hits, int):
+        return None
+    summary["planner_calls"], summary["planner_budget_hits"] = calls, hits
+    if calls and hits > STARVED_SHARE * calls:
+        name = getattr(planner, "name", "the planner")
+        opts = getattr(planner, "options", None)
+        default = getattr(type(opts)(), "max_expansions", None) if opts is not None else None
+        raise_it = f"e.g. {name}:max_expansions={default} (the default), " if default is not None else ""
+        return (f"{name} hit its search budget or deadline in {hits} of {calls} calls ({100 * hits / calls:.1f} %): "
+                f"these are the results of a starved planner; raise its budget ({raise_it}or --time-limit)")
+    return None
+
+
 def _next_step(planner: str, scheduler: str) -> str:
     if scheduler != "darts":
         return "--scheduler darts (the demand-aware scheduler) on the same seed"
@@ -122,6 +154,7 @@ def _replay(run_dir: Path, out: Path | None, fmt: str) -> None:
                   disable=not console.is_terminal and fmt == "json") as bar:
         job = bar.add_task("run", total=int(rec["tasks"]))
         result = replay(run_dir, lambda done, total: bar.update(job, completed=done))
+        bar.update(job, completed=int(rec["tasks"]))  # the last task's callback may come before its transfer ends
     _save(out, result, {**rec, "replay_of": str(run_dir.resolve())})
     if (run_dir / "commands.json").exists():
         shutil.copy(run_dir / "commands.json", out / "commands.json")
@@ -134,9 +167,10 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_cmd(
         scenario: str = typer.Option("paper", help="Built-in scenario (paper, paper-shift) or a .toml file."),
-        planner: str = typer.Option("astar", help="astar, cbs, ecbs, pibt or wecbs (options as wecbs:w=10:h=5)."),
+        planner: str = typer.Option("astar", help=f"{_names('planner')}; options as wecbs:window=10:h=5 "
+                                    "(docs/planning.md lists them)."),
         scheduler: str = typer.Option(
-            "fcfs", help="fcfs, rm, mi, darts, darts-full or oracle; options as darts:discount=0.95."),
+            "fcfs", help=f"{_names('scheduler')}; options as darts:discount=0.95 (docs/schedulers.md)."),
         tasks: int = typer.Option(200, help="Number of tasks to generate."),
         seed: int = typer.Option(0, help="Seed: fixes the task stream and every random choice."),
         out: Path | None = typer.Option(
@@ -149,21 +183,26 @@ def register(app: typer.Typer) -> None:
             None, "--replay", metavar="DIR",
             help="Rerun the run saved in DIR from its records (run.json, commands.json); writes --out."),
         w: float | None = typer.Option(
-            None, "--w", help="ECBS suboptimality bound (>= 1; default 1.5); refused for planners without w."),
+            None, "--w", help="Suboptimality bound of ecbs and wecbs (>= 1; default 1.5); refused for the others."),
         time_limit: float = typer.Option(
-            10.0, "--time-limit", help="Wall-clock safety limit per planner call (s)."),
-        allocator: str = typer.Option("auction", help="Task allocator: auction or demand (docs/design.md §4)."),
-        trace: bool = typer.Option(False, "--trace", help="Also write trace.parquet: every robot's cell each second."),
+            10.0, "--time-limit", help="Wall-clock safety limit per planner call (s, > 0)."),
+        allocator: str = typer.Option("auction", help=f"Task allocator: {_names('allocator')} (docs/design.md §4)."),
+        trace: bool = typer.Option(False, "--trace", help="Also write trace.parquet: every robot's cell each second "
+                                   "(not with --bag)."),
         bag: Path | None = typer.Option(
-            None, "--bag", help="Also record the run as an MCAP bag (ROS 2 messages, one per topic per second)."),
+            None, "--bag", help="Also record the run as an MCAP bag (ROS 2 messages, one per topic per second; "
+                                "not with --trace)."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
 
+        from mrsched import registry
+        from mrsched.planning import planner_options
         from mrsched.planning.options import cli_planner_options
-        from mrsched.scheduling import parse_scheduler_spec
+        from mrsched.scheduling import parse_scheduler_spec, scheduler_options
         from mrsched.sim import SimConfig, Simulation
         from mrsched.sim.record import run_record
+        from mrsched.tasks.allocation import check_allocator
         from mrsched.world.builtin import load_scenario
         from mrsched.world.overrides import parse_sets
 
@@ -175,6 +214,7 @@ def register(app: typer.Typer) -> None:
         if not (math.isfinite(time_limit) and time_limit > 0):
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
         overrides = parse_sets(sets)
+        voice.check_not_directory(scenario, "--scenario")
         sc = load_scenario(scenario, overrides)  # the scenario and every --set checked before anything runs
         if out is None:
             check_out_dir(DEFAULT_RUNS_DIR)
@@ -186,16 +226,21 @@ def register(app: typer.Typer) -> None:
             if trace:
                 raise InputError("cannot be combined with --trace (record one or the other)", where="--bag")
             check_bag_path(bag, field="--bag")
-        popts = cli_planner_options(planner, time_limit_s=time_limit, w=w)  # one builder: docs/planning.md
-        sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
-        cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name, tasks=tasks,
-                        seed=seed, planner_options=popts, scheduler_options=dict(sched_opts), allocator=allocator)
-        try:
-            sim = Simulation(cfg)  # validates everything before anything is written
-        except InputError as e:  # the library names SimConfig's fields; here they are flags
-            if e.where not in RUN_FLAGS:
-                raise
-            raise InputError(str(e).removeprefix(f"{e.where}: "), where=RUN_FLAGS[e.where]) from None
+        with voice.flags(PLANNER_FLAGS):  # names and options checked against the registry's declarations
+            popts = cli_planner_options(planner, time_limit_s=time_limit, w=w)
+            planner_record = registry.record(planner_options(planner, **popts))  # every option, for run.json
+            sched_name, sched_opts = parse_scheduler_spec(scheduler)  # "darts" or "darts:discount=0.95"
+            sched_record = registry.record(scheduler_options(scheduler))
+            allocator = check_allocator(allocator)
+            cfg = SimConfig(scenario=sc if overrides else scenario, planner=planner, scheduler=sched_name,
+                            tasks=tasks, seed=seed, planner_options=popts, scheduler_options=dict(sched_opts),
+                            allocator=allocator)
+            try:
+                sim = Simulation(cfg)  # validates everything before anything is written
+            except InputError as e:  # the library names SimConfig's fields; here they are flags
+                if e.where not in RUN_FLAGS:
+                    raise
+                raise InputError(str(e).removeprefix(f"{e.where}: "), where=RUN_FLAGS[e.where]) from None
         if out is None:
             out = fresh_run_dir(DEFAULT_RUNS_DIR, planner, sched_name, seed)
         console = Console(stderr=True)
@@ -214,15 +259,18 @@ def register(app: typer.Typer) -> None:
                 result, trace_frame = run_traced(sim, lambda done, total: bar.update(job, completed=done))
             else:
                 result = sim.run(lambda done, total: bar.update(job, completed=done))
+        starved = _budget_hits(sim.planner, result.summary)
         _save(out, result, run_record(
-            scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name, planner_options=popts,
-            scheduler_options=dict(sched_opts), tasks=tasks, seed=seed, allocator=allocator,
+            scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name,
+            planner_options=planner_record, scheduler_options=sched_record, tasks=tasks, seed=seed, allocator=allocator,
             command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None))
         if trace:
             from mrsched.sim.trace import write_trace
 
             write_trace(out, trace_frame)
         s = result.summary
+        if starved:
+            console.print(f"[yellow]warning:[/yellow] {starved}", highlight=False)
         if fmt == "json":
             typer.echo(json.dumps(s, ensure_ascii=False))
             console.print(f"wrote {out}/ (tasks.csv, summary.json, run.json)")
@@ -232,7 +280,9 @@ def register(app: typer.Typer) -> None:
         table.add_column("value", justify="right")
         rows = SUMMARY_ROWS + (FAULT_ROWS if any(s.get(k) for k, _ in FAULT_ROWS) else ())
         for key, label in rows:
-            if key in s:
+            if key == "planner_budget_hits" and key in s:
+                table.add_row(label, f"{s[key]} of {s['planner_calls']} calls")
+            elif key in s:
                 table.add_row(label, f"{s[key]:,.2f}" if isinstance(s[key], float) else str(s[key]))
         con = Console()
         con.print(table)

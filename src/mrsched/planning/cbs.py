@@ -14,17 +14,43 @@ The parts shared with ECBS (nodes, splitting, limits) are in :mod:`mrsched.plann
 from __future__ import annotations
 
 from bisect import bisect_right
+from dataclasses import dataclass
 from heapq import heappop, heappush
 from typing import Any
 
 from mrsched.planning.conflicts import EDGE, TARGET, Conflict
-from mrsched.planning.highlevel import HighLevel, MAPFResult, Node
+from mrsched.planning.highlevel import HighLevel, MAPFResult, Node, SearchOptions
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, astar
 from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
+from mrsched.registry import option
 from mrsched.types import Cell, Deadline, Status
 
 #: A node's ``h`` when WDG finds a pair of its agents with no joint plan (see :data:`mrsched.planning.wdg.DEAD`).
 DEAD = INF
+
+
+@dataclass(frozen=True)
+class CBSOptions(SearchOptions):
+    """CBS's options: the limits, the ICBS improvements (on) and the CBSH2-RTC techniques (off unless asked for).
+
+    ``plan_default``: the techniques ``mrsched plan`` switches on when not told otherwise (docs/planning-eecbs.md).
+    """
+
+    prioritize: bool = option(True, "conflict prioritisation: cardinal > semi-cardinal > non-cardinal (ICBS)",
+                              technique=True, plain=False)
+    bypass: bool = option(True, "bypassing: adopt a child's path that keeps the cost and has fewer conflicts (ICBS)",
+                          technique=True, plain=False)
+    heuristic: bool = option(True, "the CG heuristic: a matching of the cardinal conflict graph", technique=True,
+                             plain=False)
+    wdg: bool = option(False, "the WDG heuristic: pairs' extra cost from two-agent searches", technique=True)
+    wdg_nodes: int = option(100, "high-level node budget of each WDG pair search", ge=1)
+    corridor: bool = option(False, "corridor reasoning (Li et al. 2020)", technique=True, plan_default=True)
+    rectangle: bool = option(False, "rectangle reasoning (Li et al. 2019)", technique=True, plan_default=True)
+    disjoint: bool = option(False, "disjoint splitting (Li et al. 2019)", technique=True, plan_default=True)
+    target_first: bool = option(False, "target conflicts split first (CBSH2-RTC)", technique=True,
+                                plan_default=True)
+    target_claim: bool = option(False, "target reasoning with claims (CBSH2-RTC)", technique=True,
+                                plan_default=True)
 
 
 class CBS(HighLevel):
@@ -34,61 +60,36 @@ class CBS(HighLevel):
     ``target_first`` (target conflicts split first), ``target_claim`` (target reasoning with claims) and
     ``disjoint`` (disjoint splitting) are off unless asked for)."""
 
-    def __init__(
-        self,
-        dom: Domain,
-        starts: list[Cell],
-        goals: list[Cell],
-        *,
-        deadline: Deadline | None = None,
-        max_nodes: int = 200_000,
-        max_expansions: int = 20_000_000,
-        prioritize: bool = True,
-        bypass: bool = True,
-        heuristic: bool = True,
-        target_reasoning: bool = True,
-        wdg: bool = False,
-        wdg_nodes: int = 100,
-        corridor: bool = False,
-        rectangle: bool = False,
-        disjoint: bool = False,
-        target_first: bool = False,
-        target_claim: bool = False,
-        max_memory_mb: float = 1536.0,
-    ) -> None:
-        super().__init__(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
-                         target_reasoning=target_reasoning, max_memory_mb=max_memory_mb)
-        self.prioritize = prioritize
-        self.bypass = bypass
-        self.heuristic = heuristic
-        self.corridor = corridor
-        self.rectangle = rectangle
-        self.disjoint = disjoint
-        self.target_first = target_first
-        self.target_claim = target_claim
+    Options = CBSOptions
+
+    def __init__(self, dom: Domain, starts: list[Cell], goals: list[Cell], options: CBSOptions | None = None, *,
+                 deadline: Deadline | None = None, **changes: Any) -> None:
+        super().__init__(dom, starts, goals, options, deadline=deadline, **changes)
+        opts = self.options
+        assert isinstance(opts, CBSOptions)
+        self.prioritize = opts.prioritize
+        self.bypass = opts.bypass
+        self.heuristic = opts.heuristic
+        self.corridor = opts.corridor
+        self.rectangle = opts.rectangle
+        self.disjoint = opts.disjoint
+        self.target_first = opts.target_first
+        self.target_claim = opts.target_claim
         self._by_dist: dict[int, tuple[list[int], list[Cell]]] = {}  # disjoint splitting: cells by distance
-        self.memo_infeasible = bool(wdg or corridor or rectangle or disjoint)
+        self.memo_infeasible = bool(opts.wdg or opts.corridor or opts.rectangle or opts.disjoint)
         self.wdg = None
-        if wdg:
+        if opts.wdg:
             from mrsched.planning.wdg import PairWeights
 
-            self.wdg = PairWeights(self, wdg_nodes)
+            self.wdg = PairWeights(self, opts.wdg_nodes)
 
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
         return astar(space, cat, budget, self.deadline)
 
     # --- conflict classes -----------------------------------------------------------------------
     def _cardinal_side(self, node: Node, agent: int, c: Conflict) -> bool:
-        """Whether every optimal path of ``agent`` under its constraints meets conflict ``c`` (its MDD has the
-        conflict's cell, or both cells of the move, as singleton levels)."""
-        kind, a, _b, t, u, v = c
-        if kind == TARGET and agent == a:
-            return True  # the finished agent must arrive later than t: its cost grows
-        single = self._mdd(node, agent)
-        if kind == EDGE:
-            x, y = (u, v) if agent == a else (v, u)
-            return t < len(single) and single[t - 1] == x and single[t] == y
-        return t < len(single) and single[t] == u
+        """Whether every optimal path of ``agent`` under its constraints meets conflict ``c``."""
+        return self._mdd_cardinal(node, agent, c)
 
     def _classify(self, node: Node) -> None:
         """Conflict classes (2 cardinal, 1 semi-cardinal, 0 non-cardinal) and the CG (or WDG) heuristic."""

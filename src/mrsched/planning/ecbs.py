@@ -17,43 +17,43 @@ always costs at most ``w`` times the optimum. The CG/WDG heuristics are CBS's: p
 
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 from heapq import heappop, heappush
+from typing import Any
 
 from mrsched.planning.conflicts import TARGET, Conflict
-from mrsched.planning.highlevel import HighLevel, MAPFResult, Node
+from mrsched.planning.highlevel import HighLevel, MAPFResult, Node, SearchOptions
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, focal_astar
 from mrsched.planning.space import AgentSpace, Domain
+from mrsched.registry import option
 from mrsched.types import Cell, Deadline, Status
+
+
+@dataclass(frozen=True)
+class ECBSOptions(SearchOptions):
+    """ECBS's options: the bound ``w``, the limits and the EECBS techniques (off by default)."""
+
+    w: float = option(1.5, "suboptimality bound: the plan costs at most w times the optimum", ge=1)
+    prioritize: bool = option(False, "cardinal conflicts first, judged on provably optimal paths (EECBS)",
+                              technique=True)
+    bypass: bool = option(False, "bypassing within the bound (EECBS)", technique=True)
+    ees: bool = option(False, "explicit estimation search in place of FOCAL (EECBS)", technique=True)
 
 
 class ECBS(HighLevel):
     """ECBS(w): the sum of costs of the plan found is at most ``w`` times the optimum."""
 
-    def __init__(
-        self,
-        dom: Domain,
-        starts: list[Cell],
-        goals: list[Cell],
-        *,
-        w: float = 1.5,
-        deadline: Deadline | None = None,
-        max_nodes: int = 200_000,
-        max_expansions: int = 20_000_000,
-        target_reasoning: bool = True,
-        prioritize: bool = False,
-        bypass: bool = False,
-        ees: bool = False,
-        max_memory_mb: float = 1536.0,
-    ) -> None:
-        if not (isinstance(w, int | float) and math.isfinite(w) and w >= 1.0):
-            raise ValueError(f"suboptimality bound w must be >= 1, got {w}")
-        super().__init__(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
-                         target_reasoning=target_reasoning, max_memory_mb=max_memory_mb)
-        self.w = float(w)
-        self.prioritize = prioritize
-        self.bypass = bypass
-        self.ees = ees
+    Options = ECBSOptions
+
+    def __init__(self, dom: Domain, starts: list[Cell], goals: list[Cell], options: ECBSOptions | None = None, *,
+                 deadline: Deadline | None = None, **changes: Any) -> None:
+        super().__init__(dom, starts, goals, options, deadline=deadline, **changes)
+        opts = self.options
+        assert isinstance(opts, ECBSOptions)
+        self.w = float(opts.w)
+        self.prioritize = opts.prioritize
+        self.bypass = opts.bypass
+        self.ees = opts.ees
 
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
         return focal_astar(space, self.w, cat, budget, self.deadline)
@@ -63,9 +63,7 @@ class ECBS(HighLevel):
         """Whether re-planning ``agent`` around ``c`` must raise its cost: only known for an optimal path."""
         if len(node.paths[agent]) - 1 != node.lbs[agent]:
             return False
-        from mrsched.planning.cbs import CBS
-
-        return CBS._cardinal_side(self, node, agent, c)  # type: ignore[arg-type]
+        return self._mdd_cardinal(node, agent, c)
 
     def _choose(self, node: Node) -> tuple[Conflict, int]:
         """The conflict to split on and its class (2 cardinal, 1 semi-cardinal, 0 non-cardinal or not judged)."""

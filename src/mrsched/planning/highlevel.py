@@ -21,10 +21,23 @@ from array import array
 from dataclasses import dataclass, field
 from typing import Any
 
-from mrsched.planning.conflicts import EDGE, VERTEX, Conflict, agent_conflicts, all_conflicts, pair_conflicts
+from mrsched.planning.conflicts import EDGE, TARGET, VERTEX, Conflict, agent_conflicts, all_conflicts, pair_conflicts
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, conflict_table
 from mrsched.planning.space import EMPTY, INF, AgentSpace, Constraints, Domain
+from mrsched.registry import Options, configure, option
 from mrsched.types import Cell, Deadline, Status
+
+
+@dataclass(frozen=True)
+class SearchOptions(Options):
+    """The limits and switches every conflict-based search takes (CBS's and ECBS's own extend them)."""
+
+    max_nodes: int = option(200_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
+    max_expansions: int = option(20_000_000, "low-level expansions before the search stops (expansion_budget)",
+                                 ge=1)
+    target_reasoning: bool = option(True, "target reasoning (Li et al. 2021): a target conflict branches on the "
+                                    "finished agent's arrival", technique=True, plain=False)
+    max_memory_mb: float = option(1536.0, "resident memory above which the search stops (memory)", gt=0)
 
 
 @dataclass
@@ -77,27 +90,23 @@ class HighLevel:
     #: Run :meth:`Domain.precheck` first (``False`` also marks a sub-search, as ``subsearch`` does).
     precheck = True
 
-    def __init__(
-        self,
-        dom: Domain,
-        starts: list[Cell],
-        goals: list[Cell],
-        *,
-        deadline: Deadline | None = None,
-        max_nodes: int = 200_000,
-        max_expansions: int = 20_000_000,
-        target_reasoning: bool = True,
-        max_memory_mb: float = 1536.0,
-    ) -> None:
+    #: The options class of this search (a subclass's extends :class:`SearchOptions`).
+    Options: type[SearchOptions] = SearchOptions
+
+    def __init__(self, dom: Domain, starts: list[Cell], goals: list[Cell], options: SearchOptions | None = None, *,
+                 deadline: Deadline | None = None, **changes: Any) -> None:
+        """``options`` (default: the class's ``Options()``), with ``changes`` by name, e.g. ``CBS(dom, s, g,
+        corridor=True)``; ``deadline`` is the wall-clock limit (none by default)."""
+        self.options = opts = configure(self.Options, options, changes)
         self.dom = dom
-        self.max_memory_mb = max_memory_mb
+        self.max_memory_mb = opts.max_memory_mb
         self.starts = list(starts)
         self.goals = list(goals)
         self.k = len(starts)
         self.deadline = deadline or Deadline()
-        self.max_nodes = max_nodes
-        self.max_expansions = max_expansions
-        self.target_reasoning = target_reasoning
+        self.max_nodes = opts.max_nodes
+        self.max_expansions = opts.max_expansions
+        self.target_reasoning = opts.target_reasoning
         self.ll_expanded = 0
         self.generated = 0
         self.expanded = 0
@@ -199,6 +208,18 @@ class HighLevel:
                 memo.clear()
             memo[key] = (space.cons, res)  # holding the set keeps its id unique
         return res
+
+    def _mdd_cardinal(self, node: Node, agent: int, c: Conflict) -> bool:
+        """Whether every optimal path of ``agent`` under its constraints meets conflict ``c`` (its MDD has the
+        conflict's cell, or both cells of the move, as singleton levels)."""
+        kind, a, _b, t, u, v = c
+        if kind == TARGET and agent == a:
+            return True  # the finished agent must arrive later than t: its cost grows
+        single = self._mdd(node, agent)
+        if kind == EDGE:
+            x, y = (u, v) if agent == a else (v, u)
+            return t < len(single) and single[t - 1] == x and single[t] == y
+        return t < len(single) and single[t] == u
 
     def _mdd(self, node: Node, i: int) -> array:
         """Agent ``i``'s MDD at its path's cost, as singleton levels (empty if none), computed once per node."""

@@ -22,6 +22,8 @@ import random
 import sys
 import time
 from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,6 +31,8 @@ from mrsched.planning import engine
 from mrsched.planning.cbs import MAPFResult
 from mrsched.planning.conflicts import validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
+from mrsched.planning.planners import TIME_LIMIT_DOC
+from mrsched.registry import Options, configure, option
 from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import UNREACHABLE, Grid
 
@@ -235,6 +239,16 @@ class PIBTCore:
         return -1
 
 
+@dataclass(frozen=True)
+class PIBTOptions(Options):
+    """Options of lifelong ``pibt``."""
+
+    time_limit_s: float = option(10.0, TIME_LIMIT_DOC, gt=0)
+    patience: int = option(5, "steps without coming closer to its goal before a robot plans around stationary "
+                           "robots", ge=1)
+    seed: int = option(0, "seed of the fixed per-robot tie-breaking fractions", ge=0)
+
+
 class PIBTPlanner(LifelongPlanner):
     """Lifelong PIBT: the simulator calls it every step and it returns one step for every moving robot.
 
@@ -250,12 +264,11 @@ class PIBTPlanner(LifelongPlanner):
     coordinated = True
     replan_every = 1
 
-    def __init__(self, time_limit_s: float = 10.0, patience: int = 5, seed: int = 0) -> None:
-        if patience < 1:
-            raise ValueError(f"patience must be >= 1, got {patience}")
-        self.time_limit_s = time_limit_s
-        self.patience = patience
-        self.seed = seed
+    def __init__(self, options: PIBTOptions | None = None, **changes: Any) -> None:
+        self.options = opts = configure(PIBTOptions, options, changes)
+        self.time_limit_s = opts.time_limit_s
+        self.patience = opts.patience
+        self.seed = opts.seed
         self._best: dict[int, int] = {}
         self._stall: dict[int, int] = {}
         self._detour: dict[int, memoryview] = {}

@@ -10,18 +10,50 @@ from __future__ import annotations
 
 import logging
 from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any
 
 from mrsched.planning.cbs import MAPFResult, conflict_search
 from mrsched.planning.conflicts import pair_conflicts, validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.lowlevel import SearchResult, astar
 from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
+from mrsched.registry import Options, configure, option
 from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import Grid
 
 log = logging.getLogger(__name__)
 
 REPLAN = ("auto", "all", "changed")  # ConflictBasedPlanner(replan=...): when a call plans incrementally
+TIME_LIMIT_DOC = "wall-clock safety limit per call, seconds (the budgets, not the clock, end a search)"
+
+
+@dataclass(frozen=True)
+class AStarOptions(Options):
+    """Options of ``astar``."""
+
+    time_limit_s: float = option(10.0, TIME_LIMIT_DOC, gt=0)
+    max_expansions: int = option(200_000, "low-level expansions per robot and call; a robot that runs out waits",
+                                 ge=1)
+
+
+@dataclass(frozen=True)
+class CBSPlannerOptions(Options):
+    """Options of lifelong ``cbs``."""
+
+    time_limit_s: float = option(10.0, TIME_LIMIT_DOC, gt=0)
+    max_nodes: int = option(50_000, "high-level nodes per call before the prioritized fallback", ge=1)
+    max_expansions: int = option(500_000, "low-level expansions per call before the prioritized fallback", ge=1)
+    search_share: float = option(0.75, "share of the call's deadline the joint search may use", gt=0, le=1)
+    replan: str = option("auto", "when a call plans incrementally: auto (runs with delays or faults), all "
+                         "(never), changed (always)", choices=REPLAN)
+
+
+@dataclass(frozen=True)
+class ECBSPlannerOptions(CBSPlannerOptions):
+    """Options of lifelong ``ecbs``."""
+
+    w: float = option(1.5, "suboptimality bound: each call's plan costs at most w times the optimum", ge=1)
 
 
 class _DomainCache:
@@ -53,10 +85,13 @@ class AStarPlanner(LifelongPlanner):
     name = "astar"
     coordinated = False
 
-    def __init__(self, time_limit_s: float = 10.0, max_expansions: int = 200_000) -> None:
-        self.time_limit_s = time_limit_s
-        self.max_expansions = max_expansions
+    def __init__(self, options: AStarOptions | None = None, **changes: Any) -> None:
+        self.options = opts = configure(AStarOptions, options, changes)
+        self.time_limit_s = opts.time_limit_s
+        self.max_expansions = opts.max_expansions
         self._domains = _DomainCache()
+        self.calls = 0
+        self.budget_hits = 0  # calls in which some robot's search ran out of its budget or the deadline
 
     def plan(self, req: PlanRequest) -> PlanResult:
         dom = self._domains.get(req.grid, frozenset(req.obstacles))
@@ -64,16 +99,20 @@ class AStarPlanner(LifelongPlanner):
         paths: dict[int, list[int]] = {}
         status = Status.SOLVED
         expanded = 0
+        self.calls += 1
+        hit = False
         for r in sorted(req.changed):
             res = astar(AgentSpace(dom, req.starts[r], req.goals[r]), None, self.max_expansions, deadline)
             expanded += res.expanded
             if res.path is None:
                 log.debug("astar: robot %d cannot reach its goal now (%s); it waits", r, res.status.value)
                 paths[r] = [req.starts[r]]
+                hit = hit or res.status.limited
                 if status is Status.SOLVED:
                     status = res.status
             else:
                 paths[r] = res.path
+        self.budget_hits += hit
         return PlanResult(paths=paths, status=status, fallback=False, expanded=expanded)
 
 
@@ -168,34 +207,27 @@ class ConflictBasedPlanner(LifelongPlanner):
 
     name = "cbs"
     coordinated = True
+    Options: type[CBSPlannerOptions] = CBSPlannerOptions
 
-    def __init__(
-        self,
-        time_limit_s: float = 10.0,
-        w: float | None = None,
-        max_nodes: int = 50_000,
-        max_expansions: int = 500_000,
-        search_share: float = 0.75,
-        replan: str = "auto",
-    ) -> None:
-        if w is not None and not w >= 1.0:
-            raise ValueError(f"w must be >= 1, got {w}")
-        if replan not in REPLAN:
-            raise ValueError(f"replan must be one of {', '.join(REPLAN)}, got {replan!r}")
-        self.replan = replan
-        self.time_limit_s = time_limit_s
-        self.w = w
-        self.max_nodes = max_nodes
-        self.max_expansions = max_expansions
-        self.search_share = search_share
+    def __init__(self, options: CBSPlannerOptions | None = None, **changes: Any) -> None:
+        self.options = opts = configure(self.Options, options, changes)
+        self.replan = opts.replan
+        self.time_limit_s = opts.time_limit_s
+        self.w: float | None = getattr(opts, "w", None)  # None: CBS (optimal per call)
+        self.max_nodes = opts.max_nodes
+        self.max_expansions = opts.max_expansions
+        self.search_share = opts.search_share
         self._domains = _DomainCache()
         self.last_result: MAPFResult | None = None
         self._failed: tuple | None = None  # the last situation a joint search failed on (within its budget)
+        self.calls = 0
+        self.budget_hits = 0  # calls that fell back because a budget or the deadline ended the search
 
     def incremental(self, uncertain: bool) -> bool:
         return self.replan == "changed" or (self.replan == "auto" and uncertain)
 
     def plan(self, req: PlanRequest) -> PlanResult:
+        self.calls += 1
         deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
         if deadline.seconds is not None and deadline.seconds > self.time_limit_s:
             deadline = Deadline(self.time_limit_s)
@@ -238,6 +270,7 @@ class ConflictBasedPlanner(LifelongPlanner):
             log.error("fallback plan invalid (%s); all robots wait", errors[0])
             paths = {r: [req.starts[r]] for r in robots}
         status = res.status if res.status is not Status.SOLVED else Status.TIMEOUT
+        self.budget_hits += status.limited
         if waiting:
             log.info("%s fallback: robots %s wait in place", self.name, waiting)
         return PlanResult(paths=paths, status=status, fallback=True, expanded=expanded,
@@ -307,19 +340,11 @@ class CBSPlanner(ConflictBasedPlanner):
     """Lifelong optimal CBS (per call) with the prioritized fallback; it takes no ``w``."""
 
     name = "cbs"
-
-    def __init__(self, time_limit_s: float = 10.0, max_nodes: int = 50_000, max_expansions: int = 500_000,
-                 search_share: float = 0.75, replan: str = "auto") -> None:
-        super().__init__(time_limit_s=time_limit_s, w=None, max_nodes=max_nodes, max_expansions=max_expansions,
-                         search_share=search_share, replan=replan)
+    Options = CBSPlannerOptions
 
 
 class ECBSPlanner(ConflictBasedPlanner):
     """Lifelong ECBS(w) (per call, cost <= w * optimal) with the prioritized fallback."""
 
     name = "ecbs"
-
-    def __init__(self, time_limit_s: float = 10.0, w: float = 1.5, max_nodes: int = 50_000,
-                 max_expansions: int = 500_000, search_share: float = 0.75, replan: str = "auto") -> None:
-        super().__init__(time_limit_s=time_limit_s, w=w, max_nodes=max_nodes, max_expansions=max_expansions,
-                         search_share=search_share, replan=replan)
+    Options = ECBSPlannerOptions

@@ -1,22 +1,75 @@
-"""One entry point for one-shot MAPF instances (used by the CLI and the benchmark)."""
+"""One-shot MAPF solvers, registered under kind ``solver`` (``mrsched plan``, the benchmarks), and :func:`solve`.
+
+Each solver declares its options once (a frozen dataclass: the search's own options plus its time limit); the
+command line, the errors and the docs' option table (docs/planning.md) read them from the registry.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
-from mrsched.planning.cbs import MAPFResult, cbs, ecbs
+from mrsched import registry
+from mrsched.planning.cbs import CBS, CBSOptions, MAPFResult
 from mrsched.planning.conflicts import validate
+from mrsched.planning.ecbs import ECBS, ECBSOptions
 from mrsched.planning.lacam import lacam_solve
 from mrsched.planning.pibt import pibt_solve
 from mrsched.planning.planners import prioritized_fallback
 from mrsched.planning.space import Domain
+from mrsched.registry import Options, option
 from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import Grid
 
-#: One-shot planners. ``prioritized`` is prioritized planning (it was called ``astar`` here, which in lifelong
-#: use means independent A*; the old name is refused with a pointer to the new one).
-ONE_SHOT = ("prioritized", "cbs", "ecbs", "cbs-plain", "pibt", "lacam")
-PLAIN = {"prioritize": False, "bypass": False, "heuristic": False, "target_reasoning": False}
+LIMIT_DOC = "deadline in seconds (none: no limit)"
+
+
+@dataclass(frozen=True)
+class TimeLimit(Options):
+    """Options of a one-shot solver that takes only a deadline."""
+
+    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
+
+
+@dataclass(frozen=True)
+class CBSSolverOptions(CBSOptions):
+    """One-shot ``cbs``: CBS's options with the one-shot budgets and a deadline."""
+
+    max_nodes: int = option(1_000_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
+    max_expansions: int = option(200_000_000, "low-level expansions before the search stops (expansion_budget)",
+                                 ge=1)
+    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
+
+
+@dataclass(frozen=True)
+class ECBSSolverOptions(ECBSOptions):
+    """One-shot ``ecbs``: ECBS's options with the one-shot budgets and a deadline."""
+
+    max_nodes: int = option(1_000_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
+    max_expansions: int = option(200_000_000, "low-level expansions before the search stops (expansion_budget)",
+                                 ge=1)
+    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
+
+
+@dataclass(frozen=True)
+class PlainOptions(Options):
+    """One-shot ``cbs-plain``: only the budgets and a deadline (its switches are fixed off)."""
+
+    max_nodes: int = option(1_000_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
+    max_expansions: int = option(200_000_000, "low-level expansions before the search stops (expansion_budget)",
+                                 ge=1)
+    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
+
+
+@dataclass(frozen=True)
+class LaCAMOptions(Options):
+    """One-shot ``lacam``."""
+
+    max_nodes: int = option(1_000_000, "high-level configurations generated before it stops (node_budget)", ge=1)
+    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
 
 
 def prioritized(dom: Domain, starts: list[Cell], goals: list[Cell], deadline: Deadline | None = None) -> MAPFResult:
@@ -51,6 +104,76 @@ def prioritized(dom: Domain, starts: list[Cell], goals: list[Cell], deadline: De
     )
 
 
+def _search_options(cls: type, opts: Any) -> Any:
+    """The search's own options out of a solver's (its fields minus the deadline)."""
+    return cls(**{f.name: getattr(opts, f.name) for f in dataclasses.fields(cls)})
+
+
+class Solver:
+    """A one-shot solver built from its options: ``solver(grid, starts, goals)`` → a validated ``MAPFResult``."""
+
+    def __init__(self, run: Callable[..., MAPFResult], options: Any) -> None:
+        self.run = run
+        self.options = options
+
+    def __call__(self, grid: Grid, starts: list[Cell], goals: list[Cell]) -> MAPFResult:
+        res = self.run(grid, starts, goals, self.options, Deadline(self.options.time_limit_s))
+        if res.paths is not None:
+            errors = validate(grid, starts, goals, res.paths)
+            res.stats["valid"] = not errors
+            if errors:
+                res.stats["errors"] = errors[:10]
+        return res
+
+    @classmethod
+    def of(cls, run: Callable[..., MAPFResult]) -> Callable[[Any], Solver]:
+        """The registry factory of a solver function ``run(grid, starts, goals, options, deadline)``."""
+        return lambda options: cls(run, options)
+
+
+def _prioritized(grid: Grid, starts: list[Cell], goals: list[Cell], opts: TimeLimit, d: Deadline) -> MAPFResult:
+    return prioritized(Domain(grid), starts, goals, d)
+
+
+def _cbs(grid: Grid, starts: list[Cell], goals: list[Cell], opts: CBSSolverOptions, d: Deadline) -> MAPFResult:
+    return CBS(Domain(grid), starts, goals, _search_options(CBSOptions, opts), deadline=d).solve()
+
+
+def _cbs_plain(grid: Grid, starts: list[Cell], goals: list[Cell], opts: PlainOptions, d: Deadline) -> MAPFResult:
+    from mrsched.planning.options import PLAIN
+
+    return CBS(Domain(grid), starts, goals, deadline=d, max_nodes=opts.max_nodes, max_expansions=opts.max_expansions,
+               **PLAIN).solve()
+
+
+def _ecbs(grid: Grid, starts: list[Cell], goals: list[Cell], opts: ECBSSolverOptions, d: Deadline) -> MAPFResult:
+    return ECBS(Domain(grid), starts, goals, _search_options(ECBSOptions, opts), deadline=d).solve()
+
+
+def _pibt(grid: Grid, starts: list[Cell], goals: list[Cell], opts: TimeLimit, d: Deadline) -> MAPFResult:
+    return pibt_solve(grid, starts, goals, deadline=d)
+
+
+def _lacam(grid: Grid, starts: list[Cell], goals: list[Cell], opts: LaCAMOptions, d: Deadline) -> MAPFResult:
+    return lacam_solve(grid, starts, goals, deadline=d, max_nodes=opts.max_nodes)
+
+
+registry.register("solver", "prioritized", Solver.of(_prioritized), TimeLimit,
+                  doc="prioritized space-time A* (Silver 2005); incomplete")
+registry.register("solver", "cbs", Solver.of(_cbs), CBSSolverOptions, doc="optimal CBS with ICBS and CBSH2-RTC options")
+registry.register("solver", "ecbs", Solver.of(_ecbs), ECBSSolverOptions, doc="ECBS(w) with the EECBS options")
+registry.register("solver", "cbs-plain", Solver.of(_cbs_plain), PlainOptions,
+                  doc="CBS as published (Sharon et al. 2015), the benchmark's baseline")
+registry.register("solver", "pibt", Solver.of(_pibt), TimeLimit, doc="PIBT steps until every agent is home")
+registry.register("solver", "lacam", Solver.of(_lacam), LaCAMOptions, doc="LaCAM over PIBT configurations")
+registry.refuse("solver", "astar", "one-shot prioritized planning is 'prioritized' (astar is mrsched run's "
+                "lifelong independent A*)")
+registry.refuse("solver", "wecbs", "windowed ECBS is lifelong only (mrsched run --planner wecbs); one-shot: ecbs")
+
+#: The one-shot solvers' names (the registry's, in registration order).
+ONE_SHOT = tuple(registry.names("solver"))
+
+
 def solve(
     grid: Grid,
     starts: list[Cell],
@@ -59,46 +182,25 @@ def solve(
     *,
     w: float | None = None,
     time_limit_s: float | None = 60.0,
-    max_nodes: int = 1_000_000,
-    max_expansions: int = 200_000_000,
-    options: dict[str, bool] | None = None,
+    max_nodes: int | None = None,
+    max_expansions: int | None = None,
+    options: dict[str, Any] | None = None,
 ) -> MAPFResult:
-    """Solve one instance with ``prioritized``, ``cbs``, ``ecbs``, ``cbs-plain``, ``pibt`` or ``lacam``; validated.
+    """Solve one instance with a registered one-shot solver (``prioritized``, ``cbs``, ``ecbs``, ``cbs-plain``,
+    ``pibt``, ``lacam``); the paths are validated.
 
-    ``cbs-plain`` is CBS without its improvements (Sharon et al. 2015 as published; CAT tie-breaking kept),
-    the baseline the benchmark compares against. ``w`` is ECBS's bound (1.5 when not given) and is refused for
-    the other planners (``ValueError``), as is an unknown planner. ``options`` switch the high-level techniques
-    of ``cbs`` and ``ecbs`` (:data:`mrsched.planning.options.TECHNIQUES`, docs/planning-eecbs.md); they are
-    refused for the other planners.
+    ``w`` is ECBS's bound (1.5 when not given) and is refused by the others (``OptionError``, a ``ValueError``), as is
+    an unknown solver. ``max_nodes``/``max_expansions`` go to the solvers that have such a budget. ``options``
+    switch the high-level techniques of ``cbs`` and ``ecbs`` (:data:`mrsched.planning.options.TECHNIQUES`,
+    docs/planning-eecbs.md); they are refused for the other solvers.
     """
-    if planner not in ONE_SHOT:
-        hint = " ('astar' is now 'prioritized')" if planner == "astar" else ""
-        raise ValueError(f"unknown one-shot planner {planner!r}{hint}; valid: {', '.join(ONE_SHOT)}")
-    if w is not None and planner != "ecbs":
-        raise ValueError(f"w applies to ecbs only, not {planner}")
+    e = registry.entry("solver", planner)
+    declared = {f.name for f, _ in registry.fields(e.options)} if e.options is not None else set()
     opts = dict(options or {})
-    if opts and planner not in ("cbs", "ecbs"):
-        raise ValueError(f"technique options apply to cbs and ecbs only, not {planner}")
-    dom = Domain(grid)
-    deadline = Deadline(time_limit_s)
-    if planner == "pibt":
-        res = pibt_solve(grid, starts, goals, deadline=deadline)
-    elif planner == "lacam":
-        res = lacam_solve(grid, starts, goals, deadline=deadline, max_nodes=max_nodes)
-    elif planner == "prioritized":
-        res = prioritized(dom, starts, goals, deadline)
-    elif planner == "cbs":
-        res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
-                  **opts)
-    elif planner == "cbs-plain":
-        res = cbs(dom, starts, goals, deadline=deadline, max_nodes=max_nodes, max_expansions=max_expansions,
-                  **PLAIN)
-    else:
-        res = ecbs(dom, starts, goals, w=1.5 if w is None else w, deadline=deadline, max_nodes=max_nodes,
-                   max_expansions=max_expansions, **opts)
-    if res.paths is not None:
-        errors = validate(grid, starts, goals, res.paths)
-        res.stats["valid"] = not errors
-        if errors:
-            res.stats["errors"] = errors[:10]
-    return res
+    if opts and e.name not in ("cbs", "ecbs"):
+        raise registry.OptionError(f"technique options apply to cbs and ecbs only, not {e.name}", kind="solver",
+                                   component=e.name, key=next(iter(opts)))
+    budgets = {k: v for k, v in (("max_nodes", max_nodes), ("max_expansions", max_expansions)) if k in declared}
+    built = registry.options("solver", e.name, opts, {"w": w, **budgets})
+    built = dataclasses.replace(built, time_limit_s=time_limit_s)
+    return e.factory(built)(grid, starts, goals)

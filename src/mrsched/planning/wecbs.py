@@ -1,24 +1,29 @@
 """Windowed ECBS in the manner of Rolling-Horizon Collision Resolution (Li et al., AAAI 2021), docs/design.md §3.
 
-Every ``h`` steps all moving robots are planned together with ECBS(``bound``) in which only conflicts within
-the first ``w`` steps count: paths run to the goals, but the search stops splitting as soon as the first ``w``
-steps are conflict-free, which is far cheaper than a full joint plan. Robots then follow the first ``w`` steps
-(the simulator calls again after ``h <= w`` steps). A robot that gets a new goal between two windows is planned
-alone against the others' reserved windows (prioritized), so the joint plan stays conflict-free. The ECBS
-search is bounded by its node and expansion budgets, which makes a run deterministic; when they run out the
-window is planned by prioritized planning with a reservation table (a fallback, counted).
+Every ``h`` steps all moving robots are planned together with ECBS(``w``) in which only conflicts within
+the first ``window`` steps count: paths run to the goals, but the search stops splitting as soon as the first
+``window`` steps are conflict-free, which is far cheaper than a full joint plan. Robots then follow the first
+``window`` steps (the simulator calls again after ``h <= window`` steps); ``w`` is the suboptimality bound, as
+for ``ecbs`` (RHCR calls the window ``w``; here ``w`` is the bound everywhere). A robot that gets a new goal
+between two windows is planned alone against the others' reserved windows (prioritized), so the joint plan
+stays conflict-free. The ECBS search is bounded by its node and expansion budgets, which makes a run
+deterministic; when they run out the window is planned by prioritized planning with a reservation table (a
+fallback, counted).
 """
 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
+from typing import Any
 
 from mrsched.planning.conflicts import validate
 from mrsched.planning.ecbs import ECBS
 from mrsched.planning.highlevel import Node
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
-from mrsched.planning.planners import prioritized_fallback
+from mrsched.planning.planners import TIME_LIMIT_DOC, prioritized_fallback
 from mrsched.planning.space import AgentSpace, Constraints, Domain
+from mrsched.registry import BadOption, Options, configure, option
 from mrsched.types import Cell, Deadline, Status
 
 log = logging.getLogger(__name__)
@@ -75,32 +80,44 @@ def _stationary(obstacles: frozenset[Cell]) -> dict[int, list[Cell]]:
     return {-1 - k: [c] for k, c in enumerate(sorted(obstacles))}
 
 
+@dataclass(frozen=True)
+class WindowedECBSOptions(Options):
+    """Options of ``wecbs``."""
+
+    window: int = option(10, "steps of each joint plan in which conflicts count (RHCR's w)", ge=1)
+    h: int = option(5, "re-plan period in steps (h <= window)", ge=1)
+    w: float = option(1.5, "suboptimality bound of each window's ECBS search", ge=1)
+    time_limit_s: float = option(10.0, TIME_LIMIT_DOC, gt=0)
+    max_nodes: int = option(200, "high-level nodes per window before the prioritized fallback", ge=1)
+    max_expansions: int = option(200_000, "low-level expansions per window before the prioritized fallback", ge=1)
+
+    def check(self) -> None:
+        if self.h > self.window:
+            raise BadOption("h", f"the re-plan period h={self.h} must not exceed the window ({self.window})")
+
+
 class WindowedECBSPlanner(LifelongPlanner):
-    """``wecbs``: windowed ECBS; options ``w`` (window, steps), ``h`` (re-plan period, ``h <= w``), ``bound``."""
+    """``wecbs``: windowed ECBS; options ``window`` (steps), ``h`` (re-plan period, ``h <= window``), ``w``
+    (the bound)."""
 
     name = "wecbs"
     coordinated = True
-    bound_option = "bound"  # ``--w`` is the ECBS bound here too; ``w`` is the window (RHCR's name)
 
-    def __init__(self, w: int = 10, h: int = 5, bound: float = 1.5, time_limit_s: float = 10.0,
-                 max_nodes: int = 200, max_expansions: int = 200_000) -> None:
-        for key, val in (("w", w), ("h", h), ("max_nodes", max_nodes), ("max_expansions", max_expansions)):
-            if isinstance(val, bool) or not isinstance(val, int) or val < 1:
-                raise ValueError(f"{key} must be a whole number >= 1, got {val!r}")
-        if h > w:
-            raise ValueError(f"h (re-plan period {h}) must not exceed w (window {w})")
-        if not bound >= 1.0:
-            raise ValueError(f"bound must be >= 1, got {bound}")
-        self.w, self.h, self.bound = w, h, float(bound)
-        self.replan_every = h
-        self.time_limit_s = time_limit_s
-        self.max_nodes = max_nodes
-        self.max_expansions = max_expansions
+    def __init__(self, options: WindowedECBSOptions | None = None, **changes: Any) -> None:
+        self.options = opts = configure(WindowedECBSOptions, options, changes)
+        self.window, self.h, self.w = opts.window, opts.h, opts.w
+        self.replan_every = opts.h
+        self.time_limit_s = opts.time_limit_s
+        self.max_nodes = opts.max_nodes
+        self.max_expansions = opts.max_expansions
         self._static: Domain | None = None
         self.windows = 0  # full windowed searches
         self.insertions = 0  # robots planned alone between windows
+        self.calls = 0
+        self.budget_hits = 0  # windows planned by the fallback because a budget or the deadline ended the search
 
     def plan(self, req: PlanRequest) -> PlanResult:
+        self.calls += 1
         deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
         if self._static is None or self._static.grid is not req.grid:
             self._static = _WindowDomain(req.grid)
@@ -114,21 +131,22 @@ class WindowedECBSPlanner(LifelongPlanner):
         self.windows += 1
         robots = sorted(req.starts)
         search = WindowedECBS(dom, [req.starts[r] for r in robots], [req.goals[r] for r in robots],
-                              window=self.w, blocked=frozenset(req.obstacles), w=self.bound,
+                              window=self.window, blocked=frozenset(req.obstacles), w=self.w,
                               deadline=Deadline(deadline.remaining() * 0.75),
                               max_nodes=self.max_nodes, max_expansions=self.max_expansions)
         res = search.solve()
         if res.status is Status.SOLVED and res.paths is not None:
-            paths = {r: p[: self.w + 1] for r, p in zip(robots, res.paths, strict=True)}
+            paths = {r: p[: self.window + 1] for r, p in zip(robots, res.paths, strict=True)}
             errors = validate(req.grid, req.starts, None, paths, req.obstacles)
             if not errors:
                 return PlanResult(paths=paths, status=Status.SOLVED, expanded=res.low_level_expanded)
             log.error("wecbs returned an invalid window (%s); using the fallback", errors[0])
         paths, waiting = prioritized_fallback(dom, req.starts, req.goals, _stationary(req.obstacles), deadline)
-        paths = {r: p[: self.w + 1] for r, p in paths.items() if r >= 0}
+        paths = {r: p[: self.window + 1] for r, p in paths.items() if r >= 0}
         if validate(req.grid, req.starts, None, paths, req.obstacles):
             paths = {r: [req.starts[r]] for r in robots}
         status = res.status if res.status is not Status.SOLVED else Status.TIMEOUT
+        self.budget_hits += status.limited
         return PlanResult(paths=paths, status=status, fallback=True, expanded=res.low_level_expanded)
 
     def _insert(self, req: PlanRequest, dom, keep: dict[int, list[Cell]],  # type: ignore[no-untyped-def]
@@ -136,7 +154,7 @@ class WindowedECBSPlanner(LifelongPlanner):
         self.insertions += len(req.starts) - len(keep)
         paths, waiting = prioritized_fallback(dom, req.starts, req.goals, {**_stationary(req.obstacles), **keep},
                                               deadline)
-        paths = {r: p if r in keep else p[: self.w + 1] for r, p in paths.items() if r >= 0}
+        paths = {r: p if r in keep else p[: self.window + 1] for r, p in paths.items() if r >= 0}
         status = Status.SOLVED if not waiting else Status("incomplete")
         return PlanResult(paths=paths, status=status, fallback=False)
 

@@ -1,112 +1,151 @@
-"""Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle, cμ (docs/design.md §5)."""
+"""Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle, cμ (docs/design.md §5).
+
+Each scheduler is registered under kind ``scheduler`` of :mod:`mrsched.registry` with its options declared once
+(a frozen dataclass); adding one is one line, e.g. ``register_scheduler("cmu", CMuScheduler, CMuOptions)``.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import inspect
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
-from mrsched.errors import InputError
+from mrsched import registry
+from mrsched.registry import Options, option
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
+from mrsched.scheduling.cmu import SCOPES as CMU_SCOPES
 from mrsched.scheduling.cmu import CMuScheduler
-from mrsched.scheduling.darts import DartsFullScheduler, DartsScheduler, OracleScheduler, darts_order
+from mrsched.scheduling.darts import (
+    DartsFullOptions,
+    DartsFullScheduler,
+    DartsOptions,
+    DartsScheduler,
+    OracleOptions,
+    OracleScheduler,
+    darts_order,
+)
 from mrsched.scheduling.fcfs import FCFSScheduler
 from mrsched.scheduling.min_interference import MinInterferenceScheduler, min_interference_key
 from mrsched.scheduling.override import OverrideScheduler
-from mrsched.scheduling.rate_monotonic import RateMonotonicScheduler
-
-#: Canonical name → scheduler class; ``oracle`` is built with ``true_p``.
-SCHEDULERS: dict[str, Callable[..., Scheduler]] = {
-    "fcfs": FCFSScheduler,
-    "rm": RateMonotonicScheduler,
-    "mi": MinInterferenceScheduler,
-    "darts": DartsScheduler,
-    "darts-full": DartsFullScheduler,
-    "oracle": OracleScheduler,
-    "cmu": CMuScheduler,
-}
-
-#: Other accepted spellings.
-ALIASES: dict[str, str] = {
-    "rate-monotonic": "rm",
-    "min-interference": "mi",
-    "first-come-first-served": "fcfs",
-    "darts-full-info": "darts-full",
-}
-
-# Options each scheduler accepts through make_scheduler (the CLI passes them as strings).
-_OPTIONS: dict[str, tuple[str, ...]] = {
-    "fcfs": (),
-    "rm": ("period",),
-    "mi": (),
-    "darts": ("agents", "epsilon", "prior", "discount", "shared", "history", "scope", "lookahead"),
-    "darts-full": ("prior", "discount", "history", "scope", "lookahead"),
-    "oracle": ("history", "lookahead"),
-    "cmu": ("known", "scope", "prior"),
-}
+from mrsched.scheduling.rate_monotonic import RateMonotonicOptions, RateMonotonicScheduler
 
 
-def register_scheduler(name: str, factory: Callable[..., Scheduler], options: Sequence[str] = ()) -> None:
-    """Make ``factory`` (a Scheduler class or a function returning one) buildable as ``make_scheduler(name)``.
+def _with_options(cls: type[Scheduler]) -> Callable[..., Scheduler]:
+    """The registry factory of a scheduler class ``cls(options)`` (the context's ``true_p`` is not its business)."""
 
-    ``options`` are the keyword options it accepts. A name already registered (or an alias) is refused.
+    def build(*options: Any, true_p: Sequence[float] | None = None) -> Scheduler:
+        return cls(*options)
+
+    build.__doc__ = cls.__doc__
+    return build
+
+
+def _oracle(options: OracleOptions, true_p: Sequence[float] | None = None) -> Scheduler:
+    return OracleScheduler(true_p, options)  # type: ignore[arg-type]
+
+
+def register_scheduler(name: str, factory: Callable[..., Scheduler], options: type | None = None, *,
+                       aliases: tuple[str, ...] = ()) -> None:
+    """Make ``factory`` (a Scheduler class, or a function returning one) buildable as ``make_scheduler(name)``.
+
+    ``options`` is its frozen options dataclass (``factory(options)`` builds it; ``None``: it takes none); a
+    factory that wants the true pickup probabilities takes a keyword ``true_p``. A name already registered (or an
+    alias) is refused.
     """
-    key = str(name).strip().lower().replace("_", "-")
-    if not key or ":" in key:
-        raise InputError(f"a scheduler name must be non-empty and without ':', got {name!r}")
-    if key in SCHEDULERS or key in ALIASES:
-        raise InputError(f"scheduler {key!r} is already registered")
-    SCHEDULERS[key] = factory
-    _OPTIONS[key] = tuple(options)
+    try:
+        wants_true_p = "true_p" in inspect.signature(factory).parameters
+    except (TypeError, ValueError):
+        wants_true_p = False
+    registry.register("scheduler", name, factory if wants_true_p else _with_options(factory), options,
+                      aliases=aliases, doc=((factory.__doc__ or "").strip().splitlines() or [""])[0])
+
+
+register_scheduler("fcfs", FCFSScheduler, aliases=("first-come-first-served",))
+register_scheduler("rm", RateMonotonicScheduler, RateMonotonicOptions, aliases=("rate-monotonic",))
+register_scheduler("mi", MinInterferenceScheduler, aliases=("min-interference",))
+register_scheduler("darts", DartsScheduler, DartsOptions)
+register_scheduler("darts-full", DartsFullScheduler, DartsFullOptions, aliases=("darts-full-info",))
+register_scheduler("oracle", _oracle, OracleOptions)
+
+
+@dataclass(frozen=True)
+class CMuOptions(Options):
+    """Options of ``cmu`` (the cμ rule, :mod:`mrsched.scheduling.cmu`)."""
+
+    known: bool = option(False, "use the true p_i (as the oracle gets them) instead of learned counts")
+    scope: str = option("global", "c from every allocation (global) or from the deciding drop point's (drop)",
+                        choices=CMU_SCOPES)
+    prior: float = option(1.0, "Laplace prior a of the allocation counts", gt=0)
+
+
+def _cmu(options: CMuOptions, true_p: Sequence[float] | None = None) -> Scheduler:
+    return CMuScheduler(true_p, known=options.known, scope=options.scope, prior=options.prior)
+
+
+register_scheduler("cmu", _cmu, CMuOptions)
+
+
+class _Schedulers(Mapping[str, Any]):
+    """The registered schedulers, name → factory (a live, read-only view of the registry)."""
+
+    def __getitem__(self, name: str) -> Any:
+        return registry.factories("scheduler")[name]
+
+    def __iter__(self):  # type: ignore[no-untyped-def]
+        return iter(registry.names("scheduler"))
+
+    def __len__(self) -> int:
+        return len(registry.names("scheduler"))
+
+
+#: Name → scheduler factory (read-only; add one with :func:`register_scheduler`).
+SCHEDULERS: Mapping[str, Any] = _Schedulers()
+
+
+def __getattr__(name: str) -> Any:
+    if name == "ALIASES":  # other accepted spellings, alias → name
+        return registry.aliases("scheduler")
+    raise AttributeError(name)
 
 
 def canonical_name(name: str) -> str:
-    """The registry key for ``name`` (case, ``_`` and aliases forgiven); InputError listing valid names."""
-    key = str(name).strip().lower().replace("_", "-")
-    key = ALIASES.get(key, key)
-    if key not in SCHEDULERS:
-        valid = ", ".join(sorted(SCHEDULERS)) + " (aliases: " + ", ".join(sorted(ALIASES)) + ")"
-        raise InputError(f"unknown scheduler {name!r}; valid names: {valid}")
-    return key
+    """The registry name for ``name`` (case, ``_`` and aliases forgiven); ``OptionError`` naming the nearest."""
+    return registry.entry("scheduler", name).name
 
 
 def parse_scheduler_spec(text: str) -> tuple[str, tuple[tuple[str, str], ...]]:
-    """``"darts"`` or ``"darts:discount=0.95:epsilon=0.05"`` → (registry name, ((key, value), ...)) as CLI strings."""
-    head, *opts = [p.strip() for p in text.split(":")]
-    options: list[tuple[str, str]] = []
-    for opt in opts:
-        key, eq, value = opt.partition("=")
-        if not eq or not key.strip() or not value.strip():
-            raise InputError(f"bad scheduler option {opt!r} in {text!r}; use name:key=value")
-        options.append((key.strip(), value.strip()))
-    return canonical_name(head), tuple(options)
+    """``"darts"`` or ``"darts:discount=0.95:epsilon=0.05"`` → (registry name, ((key, value), ...)) as written."""
+    head, options = registry.parse_spec(text, "scheduler")
+    return canonical_name(head), tuple(options.items())
+
+
+def scheduler_options(spec: str, **given: Any) -> Any:
+    """The checked options object of the scheduler ``spec`` (its inline options and ``given``)."""
+    name, inline = registry.parse_spec(spec, "scheduler")
+    return registry.options("scheduler", name, inline, given)
 
 
 def make_scheduler(name: str, *, true_p: Sequence[float] | None = None, **options: Any) -> Scheduler:
-    """Build the scheduler called ``name`` with ``options``; ``true_p`` is used by ``oracle`` only."""
-    key = canonical_name(name)
-    unknown = sorted(set(options) - set(_OPTIONS[key]))
-    if unknown:
-        accepted = ", ".join(_OPTIONS[key]) or "none"
-        raise InputError(
-            f"scheduler {key!r} does not take option(s) {', '.join(unknown)}; accepted: {accepted}"
-        )
-    if key == "oracle":
-        return OracleScheduler(true_p, **options)  # type: ignore[arg-type]
-    if key == "cmu":
-        return CMuScheduler(true_p, **options)
-    return SCHEDULERS[key](**options)
+    """Build the scheduler ``name`` (or ``"name:key=value"``) with ``options``; ``true_p`` is used by ``oracle``."""
+    return registry.make("scheduler", name, context={"true_p": true_p}, **options)
 
 
 __all__ = [
     "ALIASES",
     "SCHEDULERS",
+    "CMuOptions",
     "CMuScheduler",
+    "DartsFullOptions",
     "DartsFullScheduler",
+    "DartsOptions",
     "DartsScheduler",
     "FCFSScheduler",
     "MinInterferenceScheduler",
+    "OracleOptions",
     "OracleScheduler",
     "OverrideScheduler",
+    "RateMonotonicOptions",
     "RateMonotonicScheduler",
     "Scheduler",
     "SchedulerContext",
@@ -117,4 +156,5 @@ __all__ = [
     "make_scheduler",
     "min_interference_key",
     "register_scheduler",
+    "scheduler_options",
 ]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,11 +21,51 @@ from mrsched.bandits.base import DemandEstimator
 from mrsched.bandits.cooperative import CooperativeThompson
 from mrsched.bandits.full_info import FullInformation, KnownDemand
 from mrsched.errors import InputError
+from mrsched.registry import BadOption, Options, configure, option
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
 from mrsched.types import Task
 
 #: darts:scope values: one posterior for the warehouse (today) or one per fixed-base robot.
 SCOPES = ("global", "drop")
+
+_PRIOR = "Beta(alpha, beta) prior of every group's pickup probability, as alpha,beta"
+_DISCOUNT = "forgetting factor of the posterior per observation (none: no forgetting)"
+_HISTORY = "record the estimates after every allocation (the run's history)"
+_SCOPE = "global: one posterior fed by every allocation; drop: one per fixed-base robot, fed by its own tasks"
+_LOOKAHEAD = "seconds ahead a drop point may idle for a higher-priority robot on its way (0: bay only)"
+
+
+@dataclass(frozen=True)
+class DartsFullOptions(Options):
+    """Options of ``darts-full`` (the full-information ablation)."""
+
+    prior: tuple[float, float] = option((1.0, 1.0), _PRIOR, gt=0)
+    discount: float | None = option(None, _DISCOUNT, gt=0, le=1)
+    history: bool = option(True, _HISTORY)
+    scope: str = option("global", _SCOPE, choices=SCOPES)
+    lookahead: float = option(0.0, _LOOKAHEAD, ge=0)
+
+
+@dataclass(frozen=True)
+class DartsOptions(DartsFullOptions):
+    """Options of ``darts``: the cooperative Thompson bandit's, and Algorithm 1's."""
+
+    agents: int | None = option(None, "bandit agents (none: one per fixed-base robot)", ge=1)
+    epsilon: float = option(0.1, "chance an agent shares its draw with the others (cooperation)", ge=0, le=1)
+    shared: bool = option(True, "agents share one κ (false: drop point j follows agent j's own)")
+
+    def check(self) -> None:
+        if self.scope == "drop" and (self.agents is not None or not self.shared):
+            raise BadOption("scope", "scope=drop gives each fixed-base robot one agent of its own; it does not "
+                            "combine with agents or shared")
+
+
+@dataclass(frozen=True)
+class OracleOptions(Options):
+    """Options of ``oracle``."""
+
+    history: bool = option(False, _HISTORY)
+    lookahead: float = option(0.0, _LOOKAHEAD, ge=0)
 
 
 def darts_order(waiting: Sequence[WaitingRobot], kappa: Sequence[int]) -> list[WaitingRobot]:
@@ -65,36 +106,6 @@ def _order(est: Sequence[float]) -> list[int]:
     return sorted(range(len(est)), key=lambda g: (-float(est[g]), g))
 
 
-def _opt_float(value: Any, name: str) -> float | None:
-    if value is None or (isinstance(value, str) and value.strip().lower() in ("", "none", "off")):
-        return None
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-
-
-def _prior(value: Any) -> tuple[float, float]:
-    if isinstance(value, str):
-        value = value.replace("(", "").replace(")", "").split(",")
-    try:
-        a, b = (float(x) for x in value)
-    except (TypeError, ValueError):
-        raise InputError(f"prior must be two numbers 'alpha,beta', got {value!r}") from None
-    return a, b
-
-
-def _bool(value: Any, name: str) -> bool:
-    if isinstance(value, str):
-        v = value.strip().lower()
-        if v in ("1", "true", "yes", "on"):
-            return True
-        if v in ("0", "false", "no", "off"):
-            return False
-        raise InputError(f"{name} must be true or false, got {value!r}")
-    return bool(value)
-
-
 class DartsScheduler(Scheduler):
     """Algorithm 1 with κ from the cooperative multi-agent Thompson bandit (paper §III; docs/design.md §5–6).
 
@@ -110,40 +121,17 @@ class DartsScheduler(Scheduler):
 
     name = "darts"
 
-    def __init__(
-        self,
-        *,
-        estimator: DemandEstimator | None = None,
-        agents: int | None = None,
-        epsilon: float = 0.1,
-        prior: tuple[float, float] | Sequence[float] | str = (1.0, 1.0),
-        discount: float | None = None,
-        shared: bool = True,
-        history: bool = True,
-        scope: str = "global",
-        lookahead: float = 0.0,
-    ) -> None:
-        n_agents = _opt_float(agents, "agents")
-        if n_agents is not None and (n_agents != int(n_agents) or n_agents < 1):
-            raise InputError(f"agents must be a positive integer, got {agents!r}")
-        self.agents = None if n_agents is None else int(n_agents)
-        self.epsilon = _opt_float(epsilon, "epsilon")
-        if self.epsilon is None:
-            raise InputError("epsilon must be a number in [0, 1]")
-        self.prior = _prior(prior)
-        self.discount = _opt_float(discount, "discount")
-        self.shared = _bool(shared, "shared")
-        self.record_history = _bool(history, "history")
-        self.scope = str(scope).strip().lower()
-        if self.scope not in SCOPES:
-            raise InputError(f"scope must be one of {', '.join(SCOPES)}, got {scope!r}")
-        if self.scope == "drop" and (self.agents is not None or not self.shared):
-            raise InputError("scope=drop gives each fixed-base robot one agent of its own; "
-                             "it does not combine with agents or shared")
-        look = _opt_float(lookahead, "lookahead")
-        if look is None or not look >= 0:
-            raise InputError(f"lookahead must be a number of seconds >= 0, got {lookahead!r}")
-        self.lookahead = float(look)
+    def __init__(self, options: DartsOptions | None = None, *, estimator: DemandEstimator | None = None,
+                 **changes: Any) -> None:
+        self.options = opts = configure(DartsOptions, options, changes)
+        self.agents = opts.agents
+        self.epsilon = opts.epsilon
+        self.prior = opts.prior
+        self.discount = opts.discount
+        self.shared = opts.shared
+        self.record_history = opts.history
+        self.scope = opts.scope
+        self.lookahead = float(opts.lookahead)
         self._fixed_estimator = estimator
         # built now so that bad numbers fail where the user gave them; rebuilt per run in reset()
         self.estimator: DemandEstimator = estimator or self._make_bandit(self.agents or 1)
@@ -242,18 +230,12 @@ class DartsFullScheduler(DartsScheduler):
 
     name = "darts-full"
 
-    def __init__(
-        self,
-        *,
-        prior: tuple[float, float] | Sequence[float] | str = (1.0, 1.0),
-        discount: float | None = None,
-        history: bool = True,
-        scope: str = "global",
-        lookahead: float = 0.0,
-    ) -> None:
-        p, d = _prior(prior), _opt_float(discount, "discount")
-        super().__init__(estimator=FullInformation(prior=p, discount=d), prior=p, history=history, scope=scope,
-                         lookahead=lookahead)
+    def __init__(self, options: DartsFullOptions | None = None, **changes: Any) -> None:
+        o = configure(DartsFullOptions, options, changes)
+        super().__init__(DartsOptions(prior=o.prior, discount=o.discount, history=o.history, scope=o.scope,
+                                      lookahead=o.lookahead),
+                         estimator=FullInformation(prior=o.prior, discount=o.discount))
+        self.options = o
 
 
 class OracleScheduler(DartsScheduler):
@@ -261,10 +243,12 @@ class OracleScheduler(DartsScheduler):
 
     name = "oracle"
 
-    def __init__(self, true_p: Sequence[float], *, history: bool = False, lookahead: float = 0.0) -> None:
+    def __init__(self, true_p: Sequence[float], options: OracleOptions | None = None, **changes: Any) -> None:
         if true_p is None:
             raise InputError("the oracle scheduler needs the true pickup probabilities (true_p)")
-        super().__init__(estimator=KnownDemand(true_p), history=history, lookahead=lookahead)
+        o = configure(OracleOptions, options, changes)
+        super().__init__(DartsOptions(history=o.history, lookahead=o.lookahead), estimator=KnownDemand(true_p))
+        self.options = o
 
     def on_demand_shift(self, true_p: Sequence[float]) -> None:
         """The generator's demand changed (a non-stationary scenario): the oracle knows at once."""

@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from mrsched.errors import InputError
+from mrsched.registry import Options, configure, option
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
 from mrsched.types import Task
 
@@ -31,15 +32,22 @@ from mrsched.types import Task
 PERIODS = ("cycle", "observed")
 
 
+@dataclass(frozen=True)
+class RateMonotonicOptions(Options):
+    """Options of ``rm``."""
+
+    period: str = option("cycle", "a robot's period: cycle (nominal home→pickup→drop→home) or observed (the "
+                         "gap between its group's releases)", choices=PERIODS)
+
+
 class RateMonotonicScheduler(Scheduler):
     """Serves the waiting robot with the shortest period (nominal cycle, or observed release gap); ties FCFS, id."""
 
     name = "rm"
 
-    def __init__(self, *, period: str = "cycle") -> None:
-        self.period = str(period).strip().lower()
-        if self.period not in PERIODS:
-            raise InputError(f"period must be one of {', '.join(PERIODS)}, got {period!r}")
+    def __init__(self, options: RateMonotonicOptions | None = None, **changes: Any) -> None:
+        self.options = configure(RateMonotonicOptions, options, changes)
+        self.period = self.options.period
         self._first: list[list[float]] = []
         self._last: list[list[float]] = []
         self._count: list[list[int]] = []

@@ -4,9 +4,11 @@ and its demand-aware variant, which also counts the waiting expected at the task
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
+from mrsched import registry
 from mrsched.errors import InputError
 from mrsched.types import Task
 
@@ -154,17 +156,38 @@ class DemandAwareAuction(SequentialAuction):
         return robot, bid
 
 
-ALLOCATORS: dict[str, type[Allocator]] = {"auction": SequentialAuction, "demand": DemandAwareAuction}
+registry.register("allocator", "auction", SequentialAuction,
+                  doc="sequential single-item auction: lowest estimated completion time wins")
+registry.register("allocator", "demand", DemandAwareAuction,
+                  doc="the auction plus the demand-weighted waiting the task adds at its drop point")
+
+
+class _Allocators(Mapping[str, Any]):
+    """The registered allocators, name → class (a live, read-only view of the registry); the simulator wires
+    them to its state (``sim/feeds.make_allocator``)."""
+
+    def __getitem__(self, name: str) -> Any:
+        return registry.factories("allocator")[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(registry.names("allocator"))
+
+    def __len__(self) -> int:
+        return len(registry.names("allocator"))
+
+
+ALLOCATORS: Mapping[str, Any] = _Allocators()
+
+
+def register_allocator(name: str, cls: type[Allocator]) -> None:
+    """Register an allocator class; it is built as ``cls(travel_s, load_time_s, service_time_s)``."""
+    registry.register("allocator", name, cls)
 
 
 def check_allocator(name: str) -> str:
-    """The registry key for ``name``; InputError listing the valid ones."""
-    key = str(name).strip().lower()
-    if key not in ALLOCATORS:
-        raise InputError(f"unknown allocator {name!r}; valid names: {', '.join(sorted(ALLOCATORS))}",
-                         where="--allocator")
-    return key
+    """The registry name for ``name``; ``OptionError`` (field ``allocator``) naming the nearest otherwise."""
+    return registry.entry("allocator", name).name
 
 
 __all__ = ["ALLOCATORS", "Allocator", "Bidder", "DemandAwareAuction", "DropLoad", "SequentialAuction",
-           "check_allocator", "expected_wait", "replay_waits"]
+           "check_allocator", "expected_wait", "register_allocator", "replay_waits"]

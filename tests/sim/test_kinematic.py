@@ -172,3 +172,56 @@ def test_random_runs_finish_keep_their_distance_and_rerun_identically(seed, task
     again = Simulation(cfg)
     assert tasks_csv(again.run().records) == tasks_csv(res.records)
     assert again.executor.poses() == ex.poses()
+
+
+def test_the_scenario_selects_the_model_and_keeps_it_through_its_dict():
+    from faultkit import paper_with
+
+    from mrsched.world.scenario import scenario_from_dict, scenario_to_dict
+
+    sc = paper_with({"model": "kinematic"})
+    assert isinstance(Simulation(SimConfig(scenario=sc, tasks=2)).executor, KinematicExecutor)
+    assert scenario_from_dict(scenario_to_dict(sc), source="again").execution.model == "kinematic"
+    assert Simulation(SimConfig(scenario=sc, tasks=2, executor="grid")).executor.name == "grid"  # config wins
+    assert "model" not in scenario_to_dict(paper_with({"delay_prob": 0.1})).get("execution", {})
+    with pytest.raises(InputError, match="execution.model"):
+        Simulation(SimConfig(scenario=paper_with({"model": "hover"}), tasks=2))
+    with pytest.raises(InputError, match="execution.model"):
+        paper_with({"model": 3})
+
+
+def test_delays_and_a_breakdown_under_the_kinematic_model():
+    from faultkit import paper_with
+
+    sc = paper_with({"model": "kinematic", "delay_prob": 0.1},
+                    {"events": [{"t_s": 200, "kind": "robot", "target": "M3", "duration_s": 300}]})
+    for planner in ("astar", "cbs"):
+        sim = Simulation(SimConfig(scenario=sc, tasks=25, seed=4, planner=planner))
+        res = sim.run()
+        assert res.summary["tasks_done"] == 25 and res.summary["delayed_moves"] > 0
+        assert sim.executor.min_distance >= 2 * P.radius_m
+
+
+def test_cli_kinematic_run_replays_byte_identical(tmp_path):
+    import subprocess
+    import sys
+
+    def mrsched(*args):
+        return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True,
+                              cwd=tmp_path, timeout=300)
+
+    first, again = tmp_path / "first", tmp_path / "again"
+    p = mrsched("run", "--planner", "cbs", "--tasks", "15", "--seed", "2", "--set", 'execution.model="kinematic"',
+                "--set", "execution.delay_prob=0.1", "--out", str(first))
+    assert p.returncode == 0, p.stderr
+    assert "kinematic" in (first / "run.json").read_text()
+    p = mrsched("run", "--replay", str(first), "--out", str(again))
+    assert p.returncode == 0, p.stderr
+    assert (again / "tasks.csv").read_bytes() == (first / "tasks.csv").read_bytes()
+    grid = mrsched("run", "--planner", "cbs", "--tasks", "15", "--seed", "2", "--set", "execution.delay_prob=0.1",
+                   "--out", str(tmp_path / "grid"))
+    assert grid.returncode == 0, grid.stderr
+    assert (tmp_path / "grid" / "tasks.csv").read_bytes() != (first / "tasks.csv").read_bytes()
+    bad = mrsched("run", "--tasks", "2", "--set", 'execution.model="hover"', "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "model" in bad.stderr
+    assert not (tmp_path / "bad").exists()

@@ -23,7 +23,8 @@ class SimConfig:
     planner_options: dict[str, Any] = field(default_factory=dict)
     scheduler_options: dict[str, Any] = field(default_factory=dict)
     allocator: str = "auction"  # docs/design.md §4: "auction" or "demand"
-    executor: str = "grid"  # how robots follow their plans (sim/executor.py)
+    executor: str | None = None  # how robots follow their plans (sim/executor.py); None: the scenario's
+    # [execution] model, "grid" unless it names another
     max_time_s: int | None = None  # safety bound; default: generous multiple of the last arrival
 
     def check(self) -> None:

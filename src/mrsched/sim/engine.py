@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
+from mrsched.errors import InputError
 from mrsched.planning import make_planner
 from mrsched.planning.lifelong import LifelongPlanner
 from mrsched.scheduling import make_scheduler
@@ -28,7 +29,7 @@ from mrsched.sim.audit import tasks_lost, unfinished
 from mrsched.sim.config import SimConfig, extra_streams, run_streams
 from mrsched.sim.disruption import Disruptions
 from mrsched.sim.errors import SimulationError
-from mrsched.sim.executor import Executor, ExecutorContext, make_executor
+from mrsched.sim.executor import EXECUTORS, Executor, ExecutorContext, make_executor
 from mrsched.sim.feeds import drop_loads, expected_arrivals, make_allocator
 from mrsched.sim.metrics import RunInfo, RunResult, summarize
 from mrsched.sim.observe import Observer, Progress
@@ -122,7 +123,13 @@ class Simulation:
         self.service = Service(sc, fl, drops, book, sched, self.moves, rng_exec)
         self.faults = Disruptions(sc, fl, drops, book, alloc, self.moves, sched, triggers, self.count, rng_faults,
                                   self._emit)
-        self.executor: Executor = make_executor(cfg.executor, ExecutorContext(
+        model = cfg.executor
+        if model is None:  # the scenario's [execution] model
+            model = sc.execution.model
+            if model not in EXECUTORS:
+                raise InputError(f"unknown model {model!r}; known: {', '.join(sorted(EXECUTORS))}",
+                                 where=f"{cfg.scenario_name}: execution.model")
+        self.executor: Executor = make_executor(model, ExecutorContext(
             grid=g, fleet=fl, execution=sc.execution, rng=rng_exec, count=self.count, gate=self.faults))
         # Under delays or faults a coordinated planner may plan incrementally: keep the plans still valid, plan
         # the others (planning/planners.py, replan="auto"); fault-free runs plan as they always did.

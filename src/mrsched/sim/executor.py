@@ -7,7 +7,8 @@ fallen so far behind its plan that everyone should re-plan (:meth:`Executor.behi
 robots (``fleet.pos``, ``fleet.occ``, ``fleet.pidx``), reports robots blocked too long in ``fleet.stuck`` and
 checks its own invariants (raising :class:`~mrsched.sim.errors.SimulationError`).
 
-Executors are chosen by name (``SimConfig.executor``, default ``"grid"``: :mod:`mrsched.sim.grid_executor`).
+Executors are chosen by name (``SimConfig.executor``, or the scenario's ``[execution] model``; default ``"grid"``:
+:mod:`mrsched.sim.grid_executor`; ``"kinematic"``: :mod:`mrsched.sim.kinematic`).
 A new one lives in its own module and registers itself with :func:`register_executor`; the kernel needs no
 change. A continuous-pose executor keeps its poses itself and reports the cell each robot occupies in
 ``fleet.pos`` (the planners and the read model speak cells).

@@ -12,6 +12,7 @@ transfer_time = "uniform(50, 60)" # fixed | fixed(s) | uniform(lo, hi) | lognorm
 load_time = "fixed"               # "fixed" = the scenario's task.load_time_s
 planning_latency_s_per_kexp = 0.5 # re-planned robots hold expansions/1000 × this many seconds
 replan_delay_s = 10               # coordinated plans: re-plan once a robot is this far behind (0: never)
+model = "grid"                    # how robots drive: "grid" (a cell a second) | "kinematic" (docs/kinematics.md)
 
 [faults]
 robot_mtbf_s = 3600               # exponential time between breakdowns, per mobile robot
@@ -41,7 +42,8 @@ import numpy as np
 from mrsched.errors import InputError
 from mrsched.fields import unknown_field
 
-EXECUTION_FIELDS = ("delay_prob", "transfer_time", "load_time", "planning_latency_s_per_kexp", "replan_delay_s")
+EXECUTION_FIELDS = ("delay_prob", "transfer_time", "load_time", "planning_latency_s_per_kexp", "replan_delay_s",
+                    "model")
 FAULT_FIELDS = ("robot_mtbf_s", "robot_mttr_s", "drop_mtbf_s", "drop_mttr_s", "carried_load", "events")
 EVENT_FIELDS = ("t_s", "kind", "target", "duration_s", "every")
 FAULT_KINDS = ("robot", "drop", "cells", "slow")
@@ -94,6 +96,7 @@ class ExecutionModel:
     load_time: Duration = field(default_factory=Duration)
     planning_latency_s_per_kexp: float = 0.0
     replan_delay_s: int = 0
+    model: str = "grid"  # the executor robots follow their plans with (sim/executor.py)
 
     @property
     def perfect(self) -> bool:
@@ -188,6 +191,7 @@ def execution_from_dict(raw: Any, source: str) -> ExecutionModel:
         planning_latency_s_per_kexp=_number(raw.get("planning_latency_s_per_kexp", 0.0),
                                             f"{where}.planning_latency_s_per_kexp"),
         replan_delay_s=_whole(raw.get("replan_delay_s", 0), f"{where}.replan_delay_s"),
+        model=_model(raw.get("model", "grid"), f"{where}.model"),
     )
 
 
@@ -266,6 +270,12 @@ def _cells(raw: Any, where: str, width: int, height: int, free: Any) -> tuple[in
     return tuple(out)
 
 
+def _model(raw: Any, where: str) -> str:
+    if not isinstance(raw, str) or not raw.strip():
+        raise InputError(f"expected an executor name such as \"grid\" or \"kinematic\", got {raw!r}", where=where)
+    return raw.strip()
+
+
 def execution_to_dict(ex: ExecutionModel) -> dict[str, Any]:
     """The ``[execution]`` table of ``ex`` (only fields that differ from the perfect world)."""
     d = ExecutionModel()
@@ -280,6 +290,8 @@ def execution_to_dict(ex: ExecutionModel) -> dict[str, Any]:
         out["planning_latency_s_per_kexp"] = ex.planning_latency_s_per_kexp
     if ex.replan_delay_s:
         out["replan_delay_s"] = ex.replan_delay_s
+    if ex.model != d.model:
+        out["model"] = ex.model
     return out
 
 

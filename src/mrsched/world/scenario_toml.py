@@ -43,6 +43,7 @@ COMMENTS: dict[str, str] = {
     "execution.load_time": "the same; \"fixed\" = task.load_time_s",
     "execution.planning_latency_s_per_kexp": "re-planned robots hold expansions/1000 × this many seconds",
     "execution.replan_delay_s": "coordinated plans: re-plan once a robot is this far behind (0: never)",
+    "execution.model": "how robots drive: \"grid\" (a cell a second) | \"kinematic\" (docs/kinematics.md)",
     "faults": "breakdowns (off when absent)",
     "faults.robot_mtbf_s": "exponential time between breakdowns, per mobile robot",
     "faults.robot_mttr_s": "exponential time to repair a mobile robot",

@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         if hasattr(e, "format_message") and hasattr(e, "exit_code"):
             ctx = getattr(e, "ctx", None)
             where = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
-            print(f"mrsched: error: {e.format_message()}{where}", file=sys.stderr)
+            if e.format_message():  # empty: no arguments, the help was printed
+                print(f"mrsched: error: {e.format_message()}{where}", file=sys.stderr)
             return 2
         raise
     return 0

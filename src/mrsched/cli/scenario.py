@@ -8,6 +8,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from mrsched.cli import voice
 from mrsched.errors import InputError
 
 
@@ -45,6 +46,7 @@ def register(app: typer.Typer) -> None:
         from mrsched.world.builtin import load_scenario
         from mrsched.world.overrides import parse_sets
 
+        voice.check_not_directory(name, "scenario")
         sc = load_scenario(name, parse_sets(sets))
         con = Console()
         con.print(f"[bold]{sc.name}[/bold] — {sc.description}")
@@ -70,6 +72,7 @@ def register(app: typer.Typer) -> None:
         """Validate a scenario file; prints 'ok' or one line naming the problem (exit 2)."""
         from mrsched.world.scenario import load_scenario_file
 
+        voice.check_not_directory(file, "scenario")
         sc = load_scenario_file(file)
         typer.echo(f"ok: {file}: {sc.name}, {sc.grid.width}x{sc.grid.height} map, {sc.n_robots} robots, "
                    f"{len(sc.pickups)} pickup points, {len(sc.drops)} drop points")
@@ -82,6 +85,7 @@ def register(app: typer.Typer) -> None:
         from mrsched.world.overrides import parse_sets
         from mrsched.world.scenario_toml import scenario_to_toml_text
 
+        voice.check_not_directory(name, "scenario")
         sc = load_scenario(name, parse_sets(sets))
         try:
             out.write_text(scenario_to_toml_text(sc))
@@ -92,20 +96,20 @@ def register(app: typer.Typer) -> None:
     @sub.command("generate")
     def generate(
         map_file: Path = typer.Option(..., "--map", help="MovingAI .map file."),
-        robots: int = typer.Option(..., "--robots", help="Number of mobile robots N."),
-        pickups: int = typer.Option(..., "--pickups", help="Number of pickup points K (one group each)."),
-        drops: int = typer.Option(..., "--drops", help="Number of drop points M."),
-        bay: int = typer.Option(3, "--bay", help="Waiting-bay cells per drop point."),
+        robots: int = typer.Option(..., "--robots", help="Number of mobile robots N (>= 1)."),
+        pickups: int = typer.Option(..., "--pickups", help="Number of pickup points K (one group each; >= 1)."),
+        drops: int = typer.Option(..., "--drops", help="Number of drop points M (>= 1)."),
+        bay: int = typer.Option(3, "--bay", help="Waiting-bay cells per drop point (>= 1)."),
         loading_cells: int | None = typer.Option(None, "--loading-cells",
                                                  help="Loading cells per pickup point (default: one per robot)."),
         demand: str = typer.Option("dirichlet", "--demand", help="uniform, dirichlet or 'p1,p2,...'."),
         drop_table: str | None = typer.Option(None, "--drop-table", help="Rows 'q11,q12;q21,q22' (default: drawn)."),
-        utilisation: float = typer.Option(0.8, "--utilisation", help="Load of the busiest drop point."),
-        service_time: int = typer.Option(55, "--service-time", help="Transfer time at a drop point (s)."),
-        load_time: int = typer.Option(5, "--load-time", help="Loading time at a pickup point (s)."),
+        utilisation: float = typer.Option(0.8, "--utilisation", help="Load of the busiest drop point, in (0, 1.5]."),
+        service_time: int = typer.Option(55, "--service-time", help="Transfer time at a drop point (s, >= 1)."),
+        load_time: int = typer.Option(5, "--load-time", help="Loading time at a pickup point (s, >= 0)."),
         hold: str = typer.Option("at_pickup", "--hold",
                                  help="Where a robot waits for a full bay: at_pickup or queue (queue cells)."),
-        queue_cells: int = typer.Option(0, "--queue-cells", help="Queue cells per drop point (with --hold queue)."),
+        queue_cells: int = typer.Option(0, "--queue-cells", help="Queue cells per drop point (with --hold queue; >= 0)."),
         seed: int = typer.Option(0, "--seed", help="Seed: the same seed writes the same file."),
         out: Path = typer.Option(..., "--out", help="Output .toml file."),
     ) -> None:

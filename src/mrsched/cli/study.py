@@ -16,6 +16,8 @@ study_app.add_typer(admin_app, name="admin")
 
 
 def _existing_db(db: Path) -> Path:
+    if db.is_dir():
+        raise InputError("is a directory, not a study database", where=str(db))
     if not db.is_file():
         raise InputError("no such study database", where=str(db))
     return db

@@ -109,7 +109,8 @@ def register(app: typer.Typer) -> None:
         load_time: int = typer.Option(5, "--load-time", help="Loading time at a pickup point (s, >= 0)."),
         hold: str = typer.Option("at_pickup", "--hold",
                                  help="Where a robot waits for a full bay: at_pickup or queue (queue cells)."),
-        queue_cells: int = typer.Option(0, "--queue-cells", help="Queue cells per drop point (with --hold queue; >= 0)."),
+        queue_cells: int = typer.Option(0, "--queue-cells",
+                                        help="Queue cells per drop point (with --hold queue; >= 0)."),
         seed: int = typer.Option(0, "--seed", help="Seed: the same seed writes the same file."),
         out: Path = typer.Option(..., "--out", help="Output .toml file."),
     ) -> None:

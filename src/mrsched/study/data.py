@@ -18,7 +18,7 @@ import pandas as pd
 
 from mrsched.errors import InputError
 from mrsched.study import questionnaires as qn
-from mrsched.study.storage import SCHEMA_VERSION
+from mrsched.study.storage import SCHEMA_VERSION, _json_or_none, check_database
 
 MEASURES = {"reward": "total reward", "own_time": "own time (s)", "both_time": "time until both arrived (s)",
             "distance": "total distance (cells)"}
@@ -49,10 +49,15 @@ def _connect(db: str | Path) -> sqlite3.Connection:
         row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
     except sqlite3.DatabaseError:
         raise InputError("not a study database", where=str(db)) from None
-    if row is None or json.loads(row[0]) != SCHEMA_VERSION:
+    if row is None or _json_or_none(row[0]) != SCHEMA_VERSION:
         conn.close()
         raise InputError(f"a study database of an older layout (this mrsched reads schema {SCHEMA_VERSION})",
                          where=str(db))
+    try:
+        check_database(conn, str(db))  # damaged files and wrong-typed values: one line, before any read
+    except InputError:
+        conn.close()
+        raise
     return conn
 
 
@@ -77,7 +82,9 @@ def load(db: str | Path) -> StudyData:
         raise InputError("not a study database", where=str(db)) from None
     finally:
         conn.close()
-    config = json.loads(row[0]) if row else {}
+    config = _json_or_none(row[0]) if row else {}
+    if not isinstance(config, dict):
+        raise InputError("meta 'config' is not a JSON object", where=str(db))
     trials = trial_times(trials, sessions)
     trials["position"] = trials["session_id"].map(sessions.set_index("id")["position"]).astype("Int64")
     trials.attrs["trials_per_case"] = int(config.get("trials", 15))

@@ -117,6 +117,91 @@ class Trial:
         return self.case_no == 0
 
 
+_NOT_JSON = object()
+
+
+def _json_or_none(text: Any) -> Any:
+    try:
+        return json.loads(text) if isinstance(text, str | bytes) else None
+    except (ValueError, RecursionError):
+        return None
+
+
+def _expected_columns() -> dict[str, dict[str, tuple[str, bool]]]:
+    """Each table's columns as SCHEMA declares them: name -> (declared type, NOT NULL)."""
+    mem = sqlite3.connect(":memory:")
+    try:
+        mem.executescript(SCHEMA)
+        names = [r[0] for r in mem.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+        return {t: {r[1]: (r[2].upper(), bool(r[3]) or bool(r[5])) for r in mem.execute(f"PRAGMA table_info({t})")}
+                for t in names}
+    finally:
+        mem.close()
+
+
+_STORAGE = {"INTEGER": ("integer",), "REAL": ("real", "integer"), "TEXT": ("text",)}
+#: JSON columns: (table, column) -> what the decoded value must be.
+_JSON_COLUMNS = {("sessions", "permutation"): list, ("sessions", "rewards"): list,
+                 ("participants", "demographics"): dict, ("meta", "value"): object}
+
+
+def check_database(conn: sqlite3.Connection, where: str) -> None:
+    """Refuse (one InputError) a study database that is damaged, has other tables or columns than SCHEMA, a value
+    of the wrong type or out of range, or a JSON column that does not decode to what the readers expect.
+
+    Run when a database is opened, so that every later read of it meets only the values this module wrote.
+    """
+    try:
+        status = conn.execute("PRAGMA quick_check").fetchone()[0]
+        if status != "ok":
+            raise InputError(f"damaged study database ({str(status).splitlines()[0][:80]})", where=where)
+        found = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        expected = _expected_columns()
+        if found != set(expected):
+            odd = sorted(found ^ set(expected))
+            raise InputError(f"not a study database: tables differ from the layout ({', '.join(odd)[:80]})",
+                             where=where)
+        for table, cols in expected.items():
+            have = {r[1] for r in conn.execute(f"PRAGMA table_info({table})")}
+            if have != set(cols):
+                odd = sorted(have ^ set(cols))
+                raise InputError(f"table {table}: columns differ from the layout ({', '.join(odd)[:80]})",
+                                 where=where)
+            for col, (decl, not_null) in cols.items():
+                allowed = _STORAGE[decl] + (() if not_null else ("null",))
+                marks = ", ".join("?" * len(allowed))
+                row = conn.execute(f"SELECT rowid, typeof({col}) FROM {table} WHERE typeof({col}) NOT IN ({marks})"
+                                   " LIMIT 1", allowed).fetchone()
+                if row is not None:
+                    raise InputError(f"table {table}, row {row[0]}: {col} is {row[1]}, expected {decl.lower()}",
+                                     where=where)
+        row = conn.execute("SELECT rowid FROM sessions WHERE case_no NOT IN (0, 1, 2, 3) OR trials < 0"
+                           " OR status NOT IN ('pending', 'running', 'complete') LIMIT 1").fetchone()
+        if row is not None:
+            raise InputError(f"table sessions, row {row[0]}: case, trials or status out of range", where=where)
+        for (pid, order) in conn.execute("SELECT id, case_order FROM participants"):
+            if not all(x in ("0", "1", "2", "3") for x in order.split(",")):
+                raise InputError(f"table participants, row {pid}: case_order {order[:20]!r} is not a list of cases",
+                                 where=where)
+        for (table, col), kind in _JSON_COLUMNS.items():
+            for rowid, text in conn.execute(f"SELECT rowid, {col} FROM {table} WHERE {col} IS NOT NULL"):
+                try:
+                    value = json.loads(text)
+                except (ValueError, RecursionError):
+                    value = _NOT_JSON
+                if value is _NOT_JSON or not isinstance(value, kind):
+                    raise InputError(f"table {table}, row {rowid}: {col} is not the JSON {kind.__name__} it should "
+                                     "be", where=where)
+                if (table, col) == ("sessions", "permutation") and not all(
+                        isinstance(v, int) and not isinstance(v, bool) for v in value):
+                    raise InputError(f"table sessions, row {rowid}: permutation is not a list of integers",
+                                     where=where)
+                if (table, col) == ("sessions", "rewards") and not all(isinstance(v, dict) for v in value):
+                    raise InputError(f"table sessions, row {rowid}: rewards is not a list of objects", where=where)
+    except sqlite3.DatabaseError:
+        raise InputError("not a study database (the file is damaged)", where=where) from None
+
+
 class StudyStore:
     """One SQLite file; every method is a short transaction (thread-safe through one lock)."""
 
@@ -124,6 +209,9 @@ class StudyStore:
         self.path = str(path)
         try:
             self.conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+        except sqlite3.DatabaseError:
+            raise InputError("cannot open the study database", where=self.path) from None
+        try:
             self.conn.row_factory = sqlite3.Row
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=FULL")
@@ -131,15 +219,22 @@ class StudyStore:
             tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             if "trials" in tables:
                 row = self.conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
-                if row is None or json.loads(row[0]) != SCHEMA_VERSION:
-                    raise InputError(f"a study database of an older layout (schema {row[0] if row else 1}, "
+                if row is None or _json_or_none(row[0]) != SCHEMA_VERSION:
+                    shown = str(row[0])[:20] if row else 1
+                    raise InputError(f"a study database of an older layout (schema {shown}, "
                                      f"this mrsched writes {SCHEMA_VERSION}); start a new database",
                                      where=self.path)
+            if tables:
+                check_database(self.conn, self.path)
             self.conn.executescript(SCHEMA)
             self.conn.execute("INSERT OR IGNORE INTO meta(key, value) VALUES ('schema_version', ?)",
                               (json.dumps(SCHEMA_VERSION),))
         except sqlite3.DatabaseError:
+            self.conn.close()
             raise InputError("not a study database", where=self.path) from None
+        except InputError:
+            self.conn.close()
+            raise
         self.lock = threading.Lock()
 
     def close(self) -> None:

@@ -16,6 +16,29 @@ from mrsched.world.grid import Grid
 
 BLOCKED = "@OTW"
 PASSABLE = ".GS"
+HEADER_FIELDS = ("type", "height", "width")
+MAX_BYTES = 256 * 1024 * 1024  # the largest MovingAI file read (the biggest public maps are a few MB)
+
+
+def _short(s: str) -> str:
+    """A piece of a file as it reads in an error message: quoted, escaped, cut short (one line)."""
+    r = repr(s)
+    return r if len(r) <= 40 else r[:37] + "..."
+
+
+def _read_text(p: Path, what: str) -> str:
+    """The file's text; InputError if it cannot be read, is too large or is not UTF-8."""
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(MAX_BYTES + 1)
+    except OSError as e:
+        raise InputError(f"cannot read {what}: {e.strerror}", where=str(p)) from None
+    if len(raw) > MAX_BYTES:
+        raise InputError(f"{what} file is larger than {MAX_BYTES // 2**20} MiB", where=str(p))
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise InputError(f"{what} file is not UTF-8 text (byte {e.start})", where=str(p)) from None
 
 
 def parse_map(text: str, source: str = "<map>") -> Grid:
@@ -32,10 +55,19 @@ def parse_map(text: str, source: str = "<map>") -> Grid:
             break
         parts = line.split()
         if len(parts) != 2:
-            raise InputError(f"malformed header line {line!r}", where=f"{source}:{i}")
+            raise InputError(f"malformed header line {_short(line)}", where=f"{source}:{i}")
+        if parts[0] not in HEADER_FIELDS:
+            raise InputError(f"malformed header line {_short(line)}: unknown field (a map has "
+                             f"{', '.join(HEADER_FIELDS)})", where=f"{source}:{i}")
+        if parts[0] in header:
+            raise InputError(f"header field {parts[0]!r} given twice", where=f"{source}:{i}")
         header[parts[0]] = parts[1]
     else:
         raise InputError("missing 'map' line", where=source)
+    if "type" not in header:
+        raise InputError("missing header field 'type'", where=source)
+    if header["type"] != "octile":
+        raise InputError(f"type must be 'octile', got {_short(header['type'])}", where=source)
     try:
         height, width = int(header["height"]), int(header["width"])
     except KeyError as e:
@@ -47,23 +79,23 @@ def parse_map(text: str, source: str = "<map>") -> Grid:
     rows = [ln.rstrip("\r\n") for ln in lines[i : i + height]]
     if len(rows) != height:
         raise InputError(f"expected {height} rows, found {len(rows)}", where=source)
+    extra = next((n for n, ln in enumerate(lines[i + height:], start=i + height + 1) if ln.strip()), None)
+    if extra is not None:
+        raise InputError(f"more rows than the header's height {height}", where=f"{source}:{extra}")
     for r, row in enumerate(rows):
         if len(row) != width:
             raise InputError(f"row {r} has {len(row)} cells, expected {width}", where=f"{source}:{i + r + 1}")
         bad = set(row) - set(BLOCKED) - set(PASSABLE)
         if bad:
-            raise InputError(f"row {r} has unknown cell characters {sorted(bad)}", where=f"{source}:{i + r + 1}")
+            raise InputError(f"row {r} has unknown cell characters {_short(''.join(sorted(bad)))}",
+                             where=f"{source}:{i + r + 1}")
     return Grid.from_lines(rows, blocked=BLOCKED)
 
 
 def read_map(path: str | Path) -> Grid:
     """Read a MovingAI ``.map`` file."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise InputError(f"cannot read map: {e.strerror}", where=str(p)) from None
-    return parse_map(text, source=str(p))
+    return parse_map(_read_text(p, "map"), source=str(p))
 
 
 @dataclass(frozen=True)
@@ -80,23 +112,28 @@ def read_scen(path: str | Path, grid: Grid, agents: int | None = None) -> list[S
     p = Path(path)
     if agents is not None and agents < 1:
         raise InputError(f"the number of agents must be at least 1, got {agents}", where=str(p))
-    try:
-        lines = p.read_text().splitlines()
-    except OSError as e:
-        raise InputError(f"cannot read scenario: {e.strerror}", where=str(p)) from None
+    lines = _read_text(p, "scenario").splitlines()
     out: list[ScenarioEntry] = []
     for n, line in enumerate(lines, start=1):
-        if not line.strip() or line.startswith("version"):
+        if not line.strip():
+            continue
+        if line.startswith("version"):
+            if n != 1 or line.split()[1:] not in (["1"], ["1.0"]):
+                raise InputError(f"expected 'version 1' as the first line, got {_short(line)}", where=f"{p}:{n}")
             continue
         parts = line.split("\t") if "\t" in line else line.split()
-        if len(parts) < 9:
+        if len(parts) != 9:
             raise InputError(f"expected 9 fields, found {len(parts)}", where=f"{p}:{n}")
         try:
+            int(parts[0])
             mw, mh = int(parts[2]), int(parts[3])
             sx, sy, gx, gy = (int(v) for v in parts[4:8])
             length = float(parts[8])
         except ValueError:
             raise InputError("non-numeric field", where=f"{p}:{n}") from None
+        if not (length >= 0 and length != float("inf")):
+            raise InputError(f"optimal length must be a non-negative number, got {_short(parts[8])}",
+                             where=f"{p}:{n}")
         if (mw, mh) != (grid.width, grid.height):
             raise InputError(f"scenario is for a {mw}x{mh} map, map is {grid.width}x{grid.height}", where=f"{p}:{n}")
         for x, y, what in ((sx, sy, "start"), (gx, gy, "goal")):
@@ -105,6 +142,8 @@ def read_scen(path: str | Path, grid: Grid, agents: int | None = None) -> list[S
         out.append(ScenarioEntry(grid.cell(sy, sx), grid.cell(gy, gx), length))
         if agents is not None and len(out) >= agents:
             break
+    if not out:
+        raise InputError("no agents in the scenario file", where=str(p))
     if agents is not None and len(out) < agents:
         raise InputError(f"asked for {agents} agents, file has {len(out)}", where=str(p))
     return out

@@ -359,6 +359,9 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
     return sc
 
 
+MAX_TOML_BYTES = 64 * 1024 * 1024  # the largest scenario file read (an inline 1000×1000 map is about 1 MB)
+
+
 def read_scenario_toml(path: str | Path) -> dict[str, Any]:
     """The parsed TOML of a scenario file, not yet checked (InputError if unreadable or not TOML)."""
     p = Path(path)
@@ -366,10 +369,19 @@ def read_scenario_toml(path: str | Path) -> dict[str, Any]:
         raw = p.read_bytes()
     except OSError as e:
         raise InputError(f"cannot read scenario: {e.strerror}", where=str(p)) from None
+    if len(raw) > MAX_TOML_BYTES:
+        raise InputError(f"scenario file is larger than {MAX_TOML_BYTES // 2**20} MiB", where=str(p))
     try:
-        return tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise InputError(f"not valid TOML: {e}", where=str(p)) from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise InputError(f"scenario file is not UTF-8 text (byte {e.start})", where=str(p)) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"not valid TOML: {str(e).splitlines()[0] if str(e) else 'parse error'}",
+                         where=str(p)) from None
+    except RecursionError:
+        raise InputError("not valid TOML: nested too deep", where=str(p)) from None
 
 
 def load_scenario_file(path: str | Path) -> Scenario:

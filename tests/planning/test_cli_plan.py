@@ -72,3 +72,18 @@ def test_plan_bad_input_is_one_line_exit_2(args, msg):
     assert p.returncode == 2
     assert msg in p.stderr and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1
+
+
+def test_plan_exits_non_zero_when_it_found_no_plan(tmp_path):
+    """Exit 3: proved infeasible (two agents swap through a one-cell corridor); 4: a limit ran out first."""
+    corridor = tmp_path / "c.map"
+    corridor.write_text("type octile\nheight 1\nwidth 3\nmap\n...\n")
+    swap = tmp_path / "c.scen"
+    swap.write_text("version 1\n0\tc.map\t3\t1\t0\t0\t2\t0\t2\n0\tc.map\t3\t1\t2\t0\t0\t0\t2\n")
+    p = mrsched("plan", "--map", str(corridor), "--scen", str(swap), "--planner", "cbs", "--json")
+    assert p.returncode == 3, p.stderr
+    assert json.loads(p.stdout)["status"] == "infeasible"
+    p = mrsched("plan", "--map", str(MAP), "--scen", str(SCEN), "--agents", "60", "--planner", "cbs",
+                "--max-nodes", "1", "--json")
+    assert p.returncode == 4, p.stderr
+    assert json.loads(p.stdout)["status"] in ("node_budget", "timeout")

@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script and of ``python -m mrsched``."""
     _register_all()
     try:
-        app(args=argv, standalone_mode=False)
+        code = app(args=argv, standalone_mode=False)  # a command's ``typer.Exit(n)`` comes back as n
     except InputError as e:
         print(f"mrsched: error: {render(e)}", file=sys.stderr)  # a field named as the flag that sets it
         return 2
@@ -82,9 +82,15 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except typer.Exit as e:
         return e.exit_code
-    except typer.Abort:
+    except typer.Abort as e:
+        if isinstance(e.__cause__, KeyboardInterrupt):  # Ctrl-C outside a command's own handling (mrsched.interrupts)
+            print("mrsched: interrupted by SIGINT: nothing written", file=sys.stderr)
+            return 130
         print("mrsched: aborted", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("mrsched: interrupted by SIGINT: nothing written", file=sys.stderr)
+        return 130
     except Exception as e:
         # Usage errors (a bad option value, an unknown option or command) from the click that typer uses —
         # typer may bundle its own copy, so recognise them by shape rather than by class.
@@ -95,4 +101,4 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"mrsched: error: {e.format_message()}{where}", file=sys.stderr)
             return 2
         raise
-    return 0
+    return code if isinstance(code, int) else 0

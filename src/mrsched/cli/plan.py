@@ -24,6 +24,18 @@ def _solver_names() -> str:
     return ", ".join(names[:-1]) + " or " + names[-1]
 
 
+#: ``mrsched plan``'s exit codes (docs/planning.md): 0 a plan, 2 bad input, 3 proved that no plan exists,
+#: 4 no plan within the limits (time, node or expansion budget, memory) or an incomplete planner gave up.
+EXIT_SOLVED, EXIT_INFEASIBLE, EXIT_NO_PLAN = 0, 3, 4
+
+
+def plan_exit_code(status: str) -> int:
+    """The exit code for a planner status (the statistics are printed either way)."""
+    if status == "solved":
+        return EXIT_SOLVED
+    return EXIT_INFEASIBLE if status == "infeasible" else EXIT_NO_PLAN
+
+
 def register(app: typer.Typer) -> None:
     @app.command("plan")
     def plan_cmd(
@@ -39,7 +51,10 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
         out: Path | None = typer.Option(None, "--out", help="Write the paths as 't:(x,y),...' lines."),
     ) -> None:
-        """Solve a MAPF instance; statistics use stable names (see docs/planning.md)."""
+        """Solve a MAPF instance; statistics use stable names (see docs/planning.md).
+
+        Exit code 0: solved; 2: bad input; 3: proved infeasible; 4: no plan within the limits.
+        """
         from mrsched import registry
         from mrsched.planning.options import PLAN_DEFAULTS, TECHNIQUES, technique_options
         from mrsched.world.movingai import format_paths, read_map, read_scen
@@ -61,6 +76,10 @@ def register(app: typer.Typer) -> None:
         if agents is not None and agents < 1:
             raise InputError(f"must be at least 1, got {agents}", where="--agents")
         w_used = getattr(opts, "w", None)
+        if out is not None:
+            from mrsched.outputs import check_out_file
+
+            check_out_file(out, "--out")  # before the search, not after it
         grid = read_map(map_file)
         entries = read_scen(scen_file, grid, agents)
         starts = [e.start for e in entries]
@@ -95,8 +114,11 @@ def register(app: typer.Typer) -> None:
                 out.write_text(format_paths(grid, res.paths))
             except OSError as e:
                 raise InputError(f"cannot write: {e.strerror}", where=str(out)) from None
+        code = plan_exit_code(res.status.value)
         if as_json:
             typer.echo(json.dumps(doc))
+            if code:
+                raise typer.Exit(code)
             return
         label = f"ecbs({w_used})" if planner == "ecbs" else planner
         table = Table(title=f"{label} · {map_file.name} · {len(entries)} agents")
@@ -109,3 +131,5 @@ def register(app: typer.Typer) -> None:
         Console().print(table)
         if out is not None:
             Console().print(f"wrote {out}")
+        if code:
+            raise typer.Exit(code)

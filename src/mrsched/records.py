@@ -125,6 +125,11 @@ def _int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+def _plain(v: Any) -> bool:
+    """A scalar an option may hold: a string, number, boolean or null."""
+    return isinstance(v, str | int | float | bool) or v is None
+
+
 def _number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
@@ -165,7 +170,8 @@ def _check_kind(kind: str, v: Any, where: str, limits: dict[str, int]) -> None:
         else:
             for part in ("planner", "scheduler"):
                 opts = v.get(part, {})
-                if not isinstance(opts, dict) or not all(isinstance(x, str | int | float | bool) or x is None
+                if not isinstance(opts, dict) or not all(_plain(x) or (isinstance(x, list) and len(x) <= 1000
+                                                                       and all(_plain(y) for y in x))
                                                          for x in opts.values()):
                     raise InputError(f"must be an object of plain values, got {_show(opts)}",
                                      where=f"{where}.{part}")

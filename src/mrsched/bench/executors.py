@@ -11,6 +11,7 @@ from typing import Any
 
 from mrsched.bench.grid import RunSpec, run_one
 from mrsched.errors import InputError
+from mrsched.interrupts import ignore_in_worker
 
 log = logging.getLogger(__name__)
 
@@ -42,25 +43,61 @@ def check_executor(executor: str, workers: int | None, address: str | None) -> i
     return workers
 
 
+def failure(e: BaseException) -> dict[str, Any]:
+    """A run that raised (it stalled, broke an invariant, or its worker died): ``{"failed": reason}``, one line."""
+    text = str(e).strip().splitlines()
+    return {"failed": f"{type(e).__name__}: {text[0] if text else ''}".rstrip(": ")}
+
+
+def run_or_fail(spec: RunSpec) -> dict[str, Any]:
+    """:func:`run_one`, or its :func:`failure`: one run that fails does not stop the grid."""
+    try:
+        return run_one(spec)
+    except Exception as e:  # noqa: BLE001 - any failure of one run is recorded with its reason
+        return failure(e)
+
+
 def run_local(specs: list[RunSpec], workers: int, on_done: Done | None = None) -> list[dict[str, Any]]:
-    """Run ``specs`` in ``workers`` local processes (in this process when 1); results in ``specs`` order."""
+    """Run ``specs`` in ``workers`` local processes (in this process when 1); results in ``specs`` order.
+
+    A run that raises gives ``{"failed": reason}`` and the others go on. On SIGINT/SIGTERM (KeyboardInterrupt or
+    mrsched.interrupts.Interrupted in this process) the workers are stopped and the exception goes on up; the
+    runs already handed to ``on_done`` are the ones kept."""
     results: dict[int, dict[str, Any]] = {}
     if workers == 1 or len(specs) <= 1:
         for i, spec in enumerate(specs):
-            results[i] = run_one(spec)
+            results[i] = run_or_fail(spec)
             if on_done:
                 on_done(spec, results[i])
         return [results[i] for i in range(len(specs))]
-    with ProcessPoolExecutor(max_workers=min(workers, len(specs))) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(specs)), initializer=ignore_in_worker)
+    try:
         pending = {pool.submit(run_one, spec): i for i, spec in enumerate(specs)}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
                 i = pending.pop(fut)
-                results[i] = fut.result()
+                try:
+                    results[i] = fut.result()
+                except Exception as e:  # noqa: BLE001 - the run's own error, or its worker died
+                    results[i] = failure(e)
                 if on_done:
                     on_done(specs[i], results[i])
+    except BaseException:
+        _stop_workers(pool)
+        raise
+    pool.shutdown(wait=True)
     return [results[i] for i in range(len(specs))]
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and end the worker processes now (they ignore SIGINT: ignore_in_worker)."""
+    procs = list(getattr(pool, "_processes", {}).values())  # no public handle on the workers
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
 
 
 def run_ray(
@@ -80,7 +117,7 @@ def run_ray(
                      logging_level=logging.WARNING)
         started = True
     try:
-        remote = ray.remote(num_cpus=1)(run_one)
+        remote = ray.remote(num_cpus=1)(run_or_fail)
         refs = {remote.remote(spec): i for i, spec in enumerate(specs)}
         results: dict[int, dict[str, Any]] = {}
         waiting = list(refs)

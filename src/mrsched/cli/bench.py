@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shlex
+import sys
 import time
 from pathlib import Path
 
@@ -44,8 +45,8 @@ def register(app: typer.Typer) -> None:
             help="Comma-separated schedulers; options as name:key=value, e.g. darts:discount=0.95.",
         ),
         seeds: str = typer.Option("0-9", help="Seeds: a range 0-9, a list 0,3,5, or both (each seed once)."),
-        tasks: int = typer.Option(200, help="Tasks per run (>= 1; the paper's columns need 200)."),
-        out: Path = typer.Option(DEFAULT_OUT, help="Output directory (created; files in it are replaced)."),
+        tasks: int = typer.Option(200, help="Tasks per run (1 to 100,000; the paper's columns need 200)."),
+        out: Path = typer.Option(DEFAULT_OUT, help="Output directory (created; must be new or empty, see --force)."),
         executor: str = typer.Option("local", help="local (worker processes) or ray."),
         workers: int = typer.Option(None, help="Parallel runs (default: the cores available)."),
         address: str = typer.Option(None, help="Ray cluster to join (ray executor); a local one otherwise."),
@@ -67,30 +68,63 @@ def register(app: typer.Typer) -> None:
         pair: list[str] | None = typer.Option(
             None, "--pair", metavar="A,B",
             help="Also compare scheduler A − B (labels as in --schedulers), e.g. --pair cmu,cmu:known=1 (repeatable)."),
+        resume: Path | None = typer.Option(
+            None, "--resume", metavar="DIR",
+            help="Finish the bench in DIR (interrupted or killed): run only the runs it does not hold yet."),
+        force: bool = typer.Option(
+            False, "--force", help="Let --out be an earlier run's or bench's directory: its files are removed first."),
     ) -> None:
-        """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots."""
-        from mrsched.bench import make_grid, run_grid, write_outputs
-        from mrsched.bench.executors import check_executor
+        """Run every planner × scheduler × seed on identical task streams; write summary, tables and plots.
+
+        Each run is kept in OUT/runs/ as it finishes: Ctrl-C (exit 130), SIGTERM (143) or kill -9 lose only the runs
+        under way, and --resume OUT finishes the grid. A run that fails or stalls is recorded with its reason, the
+        others go on, and the bench exits 1 at the end, listing them.
+        """
+        from mrsched.bench import make_grid, write_outputs
+        from mrsched.bench.executors import check_executor, execute
         from mrsched.bench.grid import FEW_SEEDS, seeds_text
+        from mrsched.bench.report import collect
+        from mrsched.bench.store import TABLE_ARGS, RunStore, read_bench_json, write_bench_json
         from mrsched.bench.tables import markdown
-        from mrsched.cli.run import check_out_dir
+        from mrsched.cli.run import check_tasks
         from mrsched.errors import InputError
+        from mrsched.interrupts import NAMES, Interrupted, interrupted_from, signals_raise
+        from mrsched.outputs import check_out_dir, clear_dir, probe_dir
         from mrsched.world.overrides import format_value
 
-        margin, pairs = _equivalence_args(equivalence_margin, pair)
-        voice.check_not_directory(scenario, "--scenario")
-        check_distinct_seeds(seeds)
+        if resume is not None:
+            args = read_bench_json(resume)
+            out = resume
+            probe_dir(out, f"--resume {out}")
+        else:
+            check_tasks(tasks)
+            args = {"scenario": scenario, "planners": planners, "schedulers": schedulers, "seeds": seeds,
+                    "tasks": tasks, "time_limit_s": time_limit, "w": w, "sets": sets, "sweeps": sweeps,
+                    "allocator": allocator, "equivalence_margin": equivalence_margin, "pair": pair}
+        margin, pairs = _equivalence_args(args.get("equivalence_margin"), args.get("pair"))
+        voice.check_not_directory(args["scenario"], "--scenario")
+        check_distinct_seeds(args["seeds"])
         with voice.flags(BENCH_FLAGS):
-            grid = make_grid(scenario=scenario, planners=planners, schedulers=schedulers, seeds=seeds, tasks=tasks,
-                             time_limit_s=time_limit, w=w, sets=sets, sweeps=sweeps, allocator=allocator)
+            grid = make_grid(**{k: v for k, v in args.items() if k not in TABLE_ARGS})
+        scenario, planners, schedulers, seeds, tasks = (args["scenario"], args["planners"], args["schedulers"],
+                                                        args["seeds"], args["tasks"])
+        sets, sweeps = args["sets"], args["sweeps"]
         labels = {s.label for s in grid.schedulers}
         for a, b in pairs:
             for name in (a, b):
                 if name not in labels:
                     raise InputError(f"--pair names {name!r}, which is not in --schedulers ({', '.join(labels)})")
         n_workers = check_executor(executor, workers, address)
-        check_out_dir(out)
         specs = grid.runs()
+        if resume is None:
+            check_out_dir(out, "--out", force)
+            if force:
+                clear_dir(out)
+            out.mkdir(parents=True, exist_ok=True)
+            write_bench_json(out, args, len(specs))
+        store = RunStore(out, specs)
+        kept = store.loaded()
+        todo = [s for i, s in enumerate(specs) if i not in kept]
         console = Console(stderr=True)
         console.print(f"{len(specs)} runs: planners {','.join(grid.planners)} × schedulers "
                       f"{','.join(s.label for s in grid.schedulers)} × "
@@ -101,16 +135,34 @@ def register(app: typer.Typer) -> None:
             console.print(f"[yellow]warning:[/yellow] {seeds_text(len(grid.seeds), len(grid.seeds))}: the 95 % "
                           "intervals and paired tests need more to compare schedulers (e.g. --seeds 0-9)",
                           highlight=False)
+        if resume is not None:
+            console.print(f"resuming {out}: {len(kept)} of {len(specs)} runs kept, {len(todo)} to run")
         t0 = time.perf_counter()
-        with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
-                      TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.description}"),
-                      console=console) as bar:
-            job = bar.add_task("", total=len(specs))
+        finished = [len(kept)]
+        try:
+            with signals_raise(), Progress(
+                    TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
+                    TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.description}"),
+                    console=console) as bar:
+                job = bar.add_task("", total=len(specs), completed=len(kept))
 
-            def done(spec, _result) -> None:
-                bar.update(job, advance=1, description=f"{spec.planner} {spec.scheduler.label} seed {spec.seed}")
+                def done(spec, result) -> None:
+                    store.save(spec, result)  # kept the moment it ends
+                    finished[0] += 1
+                    bar.update(job, advance=1, description=f"{spec.planner} {spec.scheduler.label} seed {spec.seed}")
 
-            res = run_grid(grid, executor, n_workers, address, done)
+                if todo:
+                    execute(todo, executor, n_workers, address, done)
+        except (KeyboardInterrupt, Interrupted) as e:
+            stop = interrupted_from(e)
+            print(f"mrsched: interrupted by {NAMES.get(stop.signum, stop.signum)}: kept {finished[0]} of "
+                  f"{len(specs)} runs in {out}/runs/ (no tables yet); finish with: mrsched bench --resume {out}",
+                  file=sys.stderr)
+            raise typer.Exit(stop.code) from None
+        results = store.loaded()  # every table is made from the stored runs, resumed or not
+        failed = {i: r["failed"] for i, r in results.items() if "failed" in r}
+        ok = [results[i] for i in sorted(results) if i not in failed]
+        res = collect(ok, time.perf_counter() - t0)
         meta = {"command": "mrsched bench " + _args_text(scenario, planners, schedulers, seeds, tasks, executor,
                                                           n_workers, sets, sweeps),
                 "executor": f"{executor}, {n_workers} workers", "allocator": grid.allocator}
@@ -122,11 +174,32 @@ def register(app: typer.Typer) -> None:
             f" --pair {shlex.quote(a + ',' + b)}" for a, b in pairs)
         if margin is not None:
             meta["equivalence margin"] = f"± {margin:g} % of the other scheduler's mean (TOST)"
-        write_outputs(res, grid, out, meta, margin_pct=margin, pairs=pairs)
-        typer.echo(markdown(grid.labelled(res.summary), None, with_paper=grid.with_paper, margin_pct=margin,
-                            pairs=pairs))
-        console.print(f"{len(specs)} runs in {time.perf_counter() - t0:.1f} s; wrote summary.csv, tasks.parquet, "
-                      f"tables.md/.csv/.tex and plots to {out}")
+        if ok:
+            write_outputs(res, grid, out, meta, margin_pct=margin, pairs=pairs)
+            typer.echo(markdown(grid.labelled(res.summary), None, with_paper=grid.with_paper, margin_pct=margin,
+                                pairs=pairs))
+            console.print(f"{len(ok)} runs in {time.perf_counter() - t0:.1f} s; wrote summary.csv, tasks.parquet, "
+                          f"tables.md/.csv/.tex and plots to {out}")
+        if failed:
+            _write_failures(out / "failures.csv", specs, failed)
+            for i, reason in sorted(failed.items()):
+                s = specs[i]
+                print(f"mrsched: run {i} failed ({s.planner} {s.scheduler.label} seed {s.seed}): {reason}",
+                      file=sys.stderr)
+            print(f"mrsched: {len(failed)} of {len(specs)} runs failed (listed in {out}/failures.csv); the tables "
+                  "leave them out", file=sys.stderr)
+            raise typer.Exit(1)
+
+
+def _write_failures(path: Path, specs, failed: dict[int, str]) -> None:
+    import csv
+
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["run", "planner", "scheduler", "seed", *(k for k, _ in specs[0].sweep), "reason"])
+        for i, reason in sorted(failed.items()):
+            s = specs[i]
+            w.writerow([i, s.planner, s.scheduler.label, s.seed, *(v for _, v in s.sweep), reason])
 
 
 def _equivalence_args(margin: float | None,

@@ -43,6 +43,9 @@ def register(app: typer.Typer) -> None:
         png = out if out is not None else run_dir / "trajectories.png"
         if png.suffix.lower() != ".png":
             raise InputError(f"must end in .png, got {png.name!r}", where="--out")
+        from mrsched.outputs import check_out_file
+
+        check_out_file(png, "--out")  # before the drawing, not after it
         written = [plot_trajectories(trace, sc, png, ids, lo, hi)]
         if gif:
             written.append(animate_trajectories(trace, sc, png.with_suffix(".gif"), ids, lo, hi))

@@ -7,7 +7,6 @@ ran, ``--set`` overrides included, so that the run can be repeated).
 from __future__ import annotations
 
 import json
-import os
 import shlex
 import shutil
 import sys
@@ -70,19 +69,27 @@ DEFAULT_RUNS_DIR = Path("runs")
 RUN_FLAGS = {"tasks": "--tasks", "seed": "--seed"}
 
 
-def check_out_dir(out: Path) -> None:
-    """Fail before the run if ``--out`` cannot become a directory we can write into."""
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a directory", where=f"--out {out}")
-    parent = out if out.exists() else out.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
-        raise InputError(f"cannot write under {parent}", where=f"--out {out}")
+def check_out_dir(out: Path, force: bool = False) -> None:
+    """Fail before the run if ``--out`` cannot become a directory of fresh results (mrsched.outputs)."""
+    from mrsched.outputs import check_out_dir as check
+
+    check(out, "--out", force)
 
 
-def _save(out: Path, result, record: dict) -> None:
-    """Write the run into a fresh temp dir and move it in place, so a failure leaves nothing half-written."""
+def check_tasks(tasks: int) -> None:
+    """``--tasks``: 1 to ``MAX_TASKS`` (memory grows with the number of tasks), checked before any work."""
+    from mrsched.records import MAX_TASKS
+
+    if isinstance(tasks, int) and not isinstance(tasks, bool) and tasks > MAX_TASKS:
+        raise InputError(f"must be at most {MAX_TASKS:,} (memory grows with the tasks; split a longer run into "
+                         f"seeds), got {tasks:,}", where="--tasks")
+
+
+def _save(out: Path, result, record: dict, force: bool = False) -> None:
+    """Write the run into a fresh temp dir and move it in place, so a failure leaves nothing half-written.
+
+    With ``force`` an earlier run's files in ``out`` are removed first (check_out_dir accepted them)."""
+    from mrsched.outputs import clear_dir
     from mrsched.sim import write_run
     from mrsched.sim.record import write_run_record
 
@@ -93,6 +100,8 @@ def _save(out: Path, result, record: dict) -> None:
     tmp = Path(tempfile.mkdtemp(prefix=".mrsched-", dir=out.parent))
     write_run(tmp, result)
     write_run_record(tmp, record)
+    if force:
+        clear_dir(out)
     out.mkdir(exist_ok=True)
     for f in tmp.iterdir():
         shutil.move(str(f), out / f.name)
@@ -138,16 +147,33 @@ def _next_step(planner: str, scheduler: str) -> str:
     return "--planner cbs (coordinated paths)" if planner == "astar" else "another --seed"
 
 
-def _replay(run_dir: Path, out: Path | None, fmt: str) -> None:
+def run_until_stopped(sim, progress):
+    """``sim.run(progress)``, except that a SIGINT/SIGTERM stops it between two steps: (result, signal or None).
+
+    A second signal stops at once (mrsched.interrupts.Interrupted): nothing is kept then."""
+    from mrsched.interrupts import stop_between_steps
+
+    wall = time.perf_counter()
+    last = -1
+    with stop_between_steps() as flag:
+        while not flag.stopped and sim.step():
+            if sim.done != last:
+                last = sim.done
+                progress(sim.done, len(sim.tasks))
+    progress(sim.done, len(sim.tasks))
+    return sim.result(wall_s=time.perf_counter() - wall), flag.signum
+
+
+def _replay(run_dir: Path, out: Path | None, fmt: str, force: bool = False) -> None:
     """``mrsched run --replay DIR``: rerun a saved run (no pacing) and save it like a new run."""
-    from mrsched.sim.record import read_run_record
+    from mrsched.records import check_replay
     from mrsched.sim.replay import replay
 
     if not (run_dir / "run.json").exists():
         raise InputError("no run.json here (not a saved run)", where=f"--replay {run_dir}")
-    rec = read_run_record(run_dir)
+    rec, _ = check_replay(run_dir)  # run.json and commands.json checked as strictly as a scenario
     out = out if out is not None else run_dir / "replay"
-    check_out_dir(out)
+    check_out_dir(out, force)
     console = Console(stderr=True)
     with Progress(TextColumn("[bold]replaying"), BarColumn(), MofNCompleteColumn(), TextColumn("tasks"),
                   TimeElapsedColumn(), console=console, transient=fmt == "json",
@@ -155,7 +181,7 @@ def _replay(run_dir: Path, out: Path | None, fmt: str) -> None:
         job = bar.add_task("run", total=int(rec["tasks"]))
         result = replay(run_dir, lambda done, total: bar.update(job, completed=done))
         bar.update(job, completed=int(rec["tasks"]))  # the last task's callback may come before its transfer ends
-    _save(out, result, {**rec, "replay_of": str(run_dir.resolve())})
+    _save(out, result, {**rec, "replay_of": str(run_dir.resolve())}, force)
     if (run_dir / "commands.json").exists():
         shutil.copy(run_dir / "commands.json", out / "commands.json")
     if fmt == "json":
@@ -171,7 +197,7 @@ def register(app: typer.Typer) -> None:
                                     "(docs/planning.md lists them)."),
         scheduler: str = typer.Option(
             "fcfs", help=f"{_names('scheduler')}; options as darts:discount=0.95 (docs/schedulers.md)."),
-        tasks: int = typer.Option(200, help="Number of tasks to generate."),
+        tasks: int = typer.Option(200, help="Number of tasks to generate (1 to 100,000)."),
         seed: int = typer.Option(0, help="Seed: fixes the task stream and every random choice."),
         out: Path | None = typer.Option(
             None, help="Directory for tasks.csv, summary.json and run.json (default: a new one under runs/)."),
@@ -192,6 +218,8 @@ def register(app: typer.Typer) -> None:
         bag: Path | None = typer.Option(
             None, "--bag", help="Also record the run as an MCAP bag (ROS 2 messages, one per topic per second; "
                                 "not with --trace)."),
+        force: bool = typer.Option(
+            False, "--force", help="Let --out be an earlier run's directory: its files are removed first."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
@@ -209,23 +237,28 @@ def register(app: typer.Typer) -> None:
         if fmt not in ("table", "json"):
             raise InputError(f"must be table or json, got {fmt!r}", where="--format")
         if replay is not None:
-            _replay(replay, out, fmt)
+            _replay(replay, out, fmt, force)
             return
+        check_tasks(tasks)
         if not (math.isfinite(time_limit) and time_limit > 0):
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
         overrides = parse_sets(sets)
         voice.check_not_directory(scenario, "--scenario")
         sc = load_scenario(scenario, overrides)  # the scenario and every --set checked before anything runs
-        if out is None:
-            check_out_dir(DEFAULT_RUNS_DIR)
+        if out is None:  # a fresh directory under runs/ (fresh_run_dir): runs/ itself must take it
+            from mrsched.outputs import probe_dir
+
+            probe_dir(DEFAULT_RUNS_DIR, f"--out (default {DEFAULT_RUNS_DIR}/)")
         else:
-            check_out_dir(out)
+            check_out_dir(out, force)
         if bag is not None:
             from mrsched.live.rosview.bag import check_bag_path
+            from mrsched.outputs import check_out_file
 
             if trace:
                 raise InputError("cannot be combined with --trace (record one or the other)", where="--bag")
             check_bag_path(bag, field="--bag")
+            check_out_file(bag, "--bag")
         with voice.flags(PLANNER_FLAGS):  # names and options checked against the registry's declarations
             popts = cli_planner_options(planner, time_limit_s=time_limit, w=w)
             planner_record = registry.record(planner_options(planner, **popts))  # every option, for run.json
@@ -243,27 +276,50 @@ def register(app: typer.Typer) -> None:
                 raise InputError(str(e).removeprefix(f"{e.where}: "), where=RUN_FLAGS[e.where]) from None
         if out is None:
             out = fresh_run_dir(DEFAULT_RUNS_DIR, planner, sched_name, seed)
+        from mrsched.interrupts import NAMES, Interrupted, interrupted_from, signals_raise
+
         console = Console(stderr=True)
-        with Progress(TextColumn("[bold]simulating"), BarColumn(), MofNCompleteColumn(), TextColumn("tasks"),
-                      TimeElapsedColumn(), console=console, transient=fmt == "json",
-                      disable=not console.is_terminal and fmt == "json") as bar:
-            job = bar.add_task("run", total=cfg.tasks)
-            if bag is not None:
-                from mrsched.live.rosview.bag import record_run
+        stopped = None
+        try:
+            with Progress(TextColumn("[bold]simulating"), BarColumn(), MofNCompleteColumn(), TextColumn("tasks"),
+                          TimeElapsedColumn(), console=console, transient=fmt == "json",
+                          disable=not console.is_terminal and fmt == "json") as bar:
+                job = bar.add_task("run", total=cfg.tasks)
+                if bag is not None:
+                    from mrsched.live.rosview.bag import record_run
 
-                result = record_run(sim, bag, lambda done, total: bar.update(job, completed=done))
-                console.print(f"recorded {bag} (MCAP: ROS 2 messages under /mrsched/ros, one per topic per second)")
-            elif trace:
-                from mrsched.sim.trace import run_traced
+                    with signals_raise():
+                        result = record_run(sim, bag, lambda done, total: bar.update(job, completed=done))
+                    console.print(f"recorded {bag} (MCAP: ROS 2 messages under /mrsched/ros, one per topic per "
+                                  "second)")
+                elif trace:
+                    from mrsched.sim.trace import run_traced
 
-                result, trace_frame = run_traced(sim, lambda done, total: bar.update(job, completed=done))
-            else:
-                result = sim.run(lambda done, total: bar.update(job, completed=done))
+                    with signals_raise():
+                        result, trace_frame = run_traced(sim, lambda done, total: bar.update(job, completed=done))
+                else:
+                    result, stopped = run_until_stopped(sim, lambda done, total: bar.update(job, completed=done))
+        except (KeyboardInterrupt, Interrupted) as e:
+            stop = interrupted_from(e)
+            what = f"{bag} not finished (its .part file is left as recorded)" if bag is not None else "nothing"
+            print(f"mrsched: interrupted by {NAMES.get(stop.signum, stop.signum)} at simulated second {sim.t}: "
+                  f"nothing written to {out}/, {what}", file=sys.stderr)
+            raise typer.Exit(stop.code) from None
+        extra = {}
+        if stopped is not None:  # what the run has, marked as stopped where it stopped
+            result.summary.update(complete=False, stopped_at_s=sim.t)
+            extra = {"complete": False, "stopped_at_s": sim.t}
         starved = _budget_hits(sim.planner, result.summary)
         _save(out, result, run_record(
             scenario=scenario, overrides=overrides, planner=planner, scheduler=sched_name,
             planner_options=planner_record, scheduler_options=sched_record, tasks=tasks, seed=seed, allocator=allocator,
-            command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None))
+            command="mrsched " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["run"] else None, **extra),
+            force)
+        if stopped is not None:
+            print(f"mrsched: interrupted by {NAMES[stopped]} at simulated second {sim.t}: kept the run so far in "
+                  f"{out}/ ({sim.done} of {cfg.tasks} tasks done; marked incomplete: run.json and summary.json "
+                  f"have complete=false, stopped_at_s={sim.t})", file=sys.stderr)
+            raise typer.Exit(Interrupted(stopped).code)
         if trace:
             from mrsched.sim.trace import write_trace
 

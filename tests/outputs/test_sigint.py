@@ -65,7 +65,7 @@ def test_interrupted_bench_keeps_its_runs_and_resumes_to_the_same_tables(tmp_pat
     assert 2 <= len(kept) < 4 and not (tmp_path / "cut" / "summary.csv").exists()
     resumed = mrsched("bench", "--resume", "cut", "--workers", "1", cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
-    assert f"{len(kept)} of 4 runs kept" in resumed.stderr
+    assert f"{len(kept)} of 4 runs kept" in " ".join(resumed.stderr.split())
     a, b = frames(tmp_path / "whole"), frames(tmp_path / "cut")
     for key in a:
         pd.testing.assert_frame_equal(a[key], b[key])

@@ -136,7 +136,8 @@ def register(app: typer.Typer) -> None:
                           "intervals and paired tests need more to compare schedulers (e.g. --seeds 0-9)",
                           highlight=False)
         if resume is not None:
-            console.print(f"resuming {out}: {len(kept)} of {len(specs)} runs kept, {len(todo)} to run")
+            console.print(f"resuming {out}: {len(kept)} of {len(specs)} runs kept, {len(todo)} to run",
+                          soft_wrap=True, highlight=False)
         t0 = time.perf_counter()
         finished = [len(kept)]
         try:

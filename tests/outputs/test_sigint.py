@@ -86,6 +86,12 @@ def test_interrupted_run_writes_what_it_has_marked_incomplete(tmp_path):
     assert rec["complete"] is False and summary["complete"] is False
     assert rec["stopped_at_s"] == summary["stopped_at_s"] >= 0
     assert (tmp_path / "r" / "tasks.csv").is_file()
+    # its replay stops where the run stopped: the same tasks.csv, byte for byte
+    replayed = mrsched("run", "--replay", "r", "--out", "rr", cwd=tmp_path)
+    assert replayed.returncode == 0, replayed.stderr
+    assert (tmp_path / "rr" / "tasks.csv").read_bytes() == (tmp_path / "r" / "tasks.csv").read_bytes()
+    again = json.loads((tmp_path / "rr" / "summary.json").read_text())
+    assert again["complete"] is False and again["stopped_at_s"] == summary["stopped_at_s"]
 
 
 def test_serve_stops_on_sigint_with_exit_130(tmp_path):

@@ -152,14 +152,15 @@ def run_until_stopped(sim, progress):
 
     A second signal stops at once (mrsched.interrupts.Interrupted): nothing is kept then."""
     from mrsched.interrupts import stop_between_steps
+    from mrsched.sim.observe import Progress
 
     wall = time.perf_counter()
-    last = -1
-    with stop_between_steps() as flag:
-        while not flag.stopped and sim.step():
-            if sim.done != last:
-                last = sim.done
-                progress(sim.done, len(sim.tasks))
+    watch = sim.add_observer(Progress(progress))
+    try:
+        with stop_between_steps() as flag:
+            sim.advance(stop=lambda: flag.stopped)  # the kernel's one loop, stopped between two steps
+    finally:
+        sim.remove_observer(watch)
     progress(sim.done, len(sim.tasks))
     return sim.result(wall_s=time.perf_counter() - wall), flag.signum
 
@@ -181,6 +182,8 @@ def _replay(run_dir: Path, out: Path | None, fmt: str, force: bool = False) -> N
         job = bar.add_task("run", total=int(rec["tasks"]))
         result = replay(run_dir, lambda done, total: bar.update(job, completed=done))
         bar.update(job, completed=int(rec["tasks"]))  # the last task's callback may come before its transfer ends
+    if rec.get("stopped_at_s") is not None:  # a stopped run replays to where it stopped, marked as it was
+        result.summary.update(complete=False, stopped_at_s=rec["stopped_at_s"])
     _save(out, result, {**rec, "replay_of": str(run_dir.resolve())}, force)
     if (run_dir / "commands.json").exists():
         shutil.copy(run_dir / "commands.json", out / "commands.json")

@@ -100,14 +100,29 @@ def replay(run_dir: Path, progress: Callable[[int, int], None] | None = None) ->
     hand = supervised or any(c["what"] in ("assign", "hold_arrivals") for c in commands)
     sim = Simulation(cfg, wrap_scheduler=OverrideScheduler if supervised else None,
                      wrap_allocator=OverrideAllocator if hand else None)  # hand assignments, as in the console
-    return run_with_commands(sim, commands, progress)
+    return run_with_commands(sim, commands, progress, until_s=rec.get("stopped_at_s"))
 
 
 def run_with_commands(sim: Simulation, commands: list[dict[str, Any]],
-                      progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Run ``sim`` to the end, applying each command before the step numbered by its ``t``."""
+                      progress: Callable[[int, int], None] | None = None,
+                      until_s: float | None = None) -> RunResult:
+    """Run ``sim`` to the end, applying each command before the step numbered by its ``t``; a run that was
+    stopped (run.json's ``stopped_at_s``) is replayed to the second it stopped at, not beyond."""
     cmds = sim.add_observer(Commands(commands))
     try:
-        return sim.run(progress)
+        if until_s is None:
+            return sim.run(progress)
+        import time
+
+        from mrsched.sim.observe import Progress
+
+        wall = time.perf_counter()
+        watch = None if progress is None else sim.add_observer(Progress(progress))
+        try:
+            sim.advance(stop=lambda: sim.t >= until_s)
+        finally:
+            if watch is not None:
+                sim.remove_observer(watch)
+        return sim.result(wall_s=time.perf_counter() - wall)
     finally:
         sim.remove_observer(cmds)

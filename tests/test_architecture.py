@@ -26,6 +26,9 @@ ALLOWED: dict[str, set[str]] = {
     "machine": set(),
     "fields": {"errors"},
     "registry": {"errors"},  # the component registry; it loads the built-in components by module name only
+    "interrupts": set(),  # SIGINT/SIGTERM handling of the long commands
+    "outputs": {"errors"},  # output paths checked before any work
+    "records": _BASE | {"world"},  # strict readers of run.json and commands.json
     "world": _BASE | {"fields"},
     "tasks": _BASE | {"world", "registry"},
     "planning": _BASE | {"world", "registry"},
@@ -33,14 +36,16 @@ ALLOWED: dict[str, set[str]] = {
     "scheduling": _BASE | {"bandits", "registry"},
     "checks": _BASE | {"planning", "scheduling", "world"},
     "sim": _BASE | {"__init__", "planning", "scheduling", "tasks", "world"},
-    "bench": _BASE | {"machine", "planning", "registry", "scheduling", "sim", "tasks", "world"},
+    "bench": _BASE | {"interrupts", "machine", "planning", "records", "registry", "scheduling", "sim", "tasks",
+                      "world"},
     "rosbridge": _BASE,  # the protocol: it could be lifted out whole
     "study": _BASE | {"bandits", "rosbridge", "world"},  # never the simulator or the console
     "live.rosview": _BASE | {"rosbridge", "sim", "world"},  # the ROS view: message mapping and bag writer
     "lorr": _BASE | {"tasks"},  # the LoRR competition's problems and its own step loop
     "live": _BASE | {"live.rosview", "planning", "rosbridge", "scheduling", "sim", "tasks", "world"},
-    "cli": _BASE | {"__init__", "bench", "checks", "fields", "live", "live.rosview", "lorr", "machine", "planning",
-                    "registry", "rosbridge", "scheduling", "sim", "study", "tasks", "world"},
+    "cli": _BASE | {"__init__", "bench", "checks", "fields", "interrupts", "live", "live.rosview", "lorr", "machine",
+                    "outputs", "planning", "records", "registry", "rosbridge", "scheduling", "sim", "study", "tasks",
+                    "world"},
 }
 
 

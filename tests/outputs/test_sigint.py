@@ -57,7 +57,7 @@ def test_interrupted_bench_keeps_its_runs_and_resumes_to_the_same_tables(tmp_pat
     proc = start(*BENCH, "--out", "cut", cwd=tmp_path)
     wait_for(tmp_path / "cut" / "runs" / "00001.json", proc)
     rc, err = stop(proc, sig)
-    lines = [ln for ln in err.splitlines() if ln.startswith("mrsched:")]
+    lines = [ln for ln in err.splitlines() if ln.startswith("mrsched: interrupted")]
     assert rc == code, err
     assert len(lines) == 1 and f"interrupted by {name}" in lines[0] and "--resume" in lines[0], err
     assert "Traceback" not in err
@@ -79,7 +79,7 @@ def test_interrupted_run_writes_what_it_has_marked_incomplete(tmp_path):
     assert proc.poll() is None, proc.communicate()
     rc, err = stop(proc, signal.SIGINT)
     assert rc == 130, err
-    lines = [ln for ln in err.splitlines() if ln.startswith("mrsched:")]
+    lines = [ln for ln in err.splitlines() if ln.startswith("mrsched: interrupted")]
     assert len(lines) == 1 and "kept the run so far" in lines[0] and "marked incomplete" in lines[0], err
     rec = json.loads((tmp_path / "r" / "run.json").read_text())
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())

@@ -62,14 +62,21 @@ def run(argv: list[str] | None = None) -> int:
     if points:
         plot_deltas(points, args.out / "delta_dapi_vs_rho.png")
         pd.concat(points.values(), ignore_index=True).to_csv(args.out / "points.csv", index=False)
-        m = machine_info()
+        m = ", ".join(f"{k}: {v}" for k, v in machine_info().items())
+        old = args.out / "points.md"
+        if not timings and old.is_file():  # --plot-only: the runs (and their machine) are the recorded ones
+            m = next((ln[len("- **machine**: "):] for ln in old.read_text().splitlines()
+                      if ln.startswith("- **machine**: ")), m)
         head = ["# Paired Δ DAPI (DARTS − baseline) per sweep point", "",
                 f"astar, {args.tasks} tasks per run; the seeds of each point are the n of its wins column (each "
                 "sweep's tables.md gives its command). ρ: the busiest drop point's transfer "
                 "time / makespan, mean over the runs of that point. Δ: mean paired difference over seeds with its 95 % "
-                "CI; p: paired t-test; wins: seeds where DARTS is lower; MDE: smallest difference the seeds detect "
-                "(80 % power, 5 % level).", "",
-                "- **machine**: " + ", ".join(f"{k}: {v}" for k, v in m.items()), ""]
+                "CI; p: paired t-test; p (Holm): p adjusted by Holm–Bonferroni over all tests of that sweep "
+                "(each table names its family); wins: seeds where DARTS is lower; MDE: smallest difference the "
+                "seeds detect (80 % power, 5 % level).", "",
+                "- **machine**: " + m, *(["- **re-tabled by**: python benchmarks/sensitivity.py --plot-only (the "
+                                          "recorded runs' summary.csv and tasks.parquet, no new runs)"]
+                                         if not timings else []), ""]
         (args.out / "points.md").write_text("\n".join(head) + "\n" + markdown(points) + "\n")
     if timings:
         print("\n| sweep | key | wall (s) |\n|---|---|---:|")

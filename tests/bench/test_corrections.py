@@ -122,3 +122,73 @@ def test_bad_equivalence_options_are_one_line_and_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--equivalence-margin" in err and "--pair" in err and "Traceback" not in err
     assert not any((tmp_path / n).exists() for n in "abc")
+
+
+def test_holm_is_monotone_in_raw_p_and_never_below_it():
+    rng = np.random.default_rng(7)
+    p = list(rng.uniform(0.0, 0.2, 25)) + [1e-8, 0.05, 0.05, 0.9]
+    q = holm(p)
+    assert all(qi >= pi - 1e-15 and qi <= 1.0 for pi, qi in zip(p, q, strict=True))
+    order = np.argsort(p, kind="stable")
+    assert all(q[a] <= q[b] + 1e-15 for a, b in zip(order, order[1:], strict=False))
+    assert q[p.index(1e-8)] == pytest.approx(len(p) * 1e-8)  # the smallest p pays the whole family's size
+
+
+def _sweep_frames():
+    key = "task.arrival_rate_per_s"
+    rows, tasks = [], []
+    rng = np.random.default_rng(3)
+    for value in (0.02, 0.03):
+        for seed in range(6):
+            for sched, base in (("darts", 100.0), ("fcfs", 108.0), ("mi", 101.0)):
+                rows.append({"planner": "astar", "scheduler": sched, "seed": seed, key: value,
+                             "dapi": base + rng.normal(0.0, 4.0), "makespan_s": 1000.0})
+                tasks.append({"planner": "astar", "scheduler": sched, "seed": seed, key: value, "drop": "D1",
+                              "transfer_start_s": 0.0, "transfer_end_s": 55.0})
+    return pd.DataFrame(rows), pd.DataFrame(tasks), key
+
+
+def test_sensitivity_points_carry_holm_over_their_sweep_and_name_the_family():
+    from mrsched.bench.sensitivity import markdown, sweep_deltas
+
+    summary, tasks, key = _sweep_frames()
+    pts = sweep_deltas(summary, tasks, key)
+    assert len(pts) == 4 and pts["p_holm"].tolist() == pytest.approx(holm(pts["p_ttest"].tolist()))
+    assert (pts["p_holm"] >= pts["p_ttest"]).all()
+    md = markdown({"λ": pts})
+    assert "| p | p (Holm) |" in md and "over the 4 paired t-tests of this sweep (2 values × 2 baselines" in md
+    first = pts.iloc[0]
+    assert f"| {first.p_ttest:.2g} | {first.p_holm:.2g} |" in md
+    old = markdown({"λ": pts.drop(columns="p_holm")})  # a points.csv from before the Holm column
+    assert old == md
+
+
+def test_phase_table_carries_holm_over_every_phase_and_scheduler_test():
+    rng = np.random.default_rng(5)
+    rows = []
+    for planner in ("astar", "cbs"):
+        for seed in range(8):
+            for sched, shift in (("darts", 0.0), ("fcfs", 30.0), ("mi", 5.0)):
+                for ph in ("before", "after"):
+                    rows.append({"planner": planner, "scheduler": sched, "seed": seed, "phase": ph,
+                                 "waiting_s": 0.0, "dapi": 500.0 + shift + rng.normal(0.0, 20.0)})
+    phases = pd.DataFrame(rows)
+    tests = tables.phase_tests(phases)
+    assert len(tests) == 2 * 2 * 2  # planners × phases × schedulers other than darts
+    assert tests["p_holm"].tolist() == pytest.approx(holm(tests["p_ttest"].tolist()))
+    md = "\n".join(tables._phase_lines(phases, after_tasks=100))
+    assert "| p | p (Holm) | after | Δ after | p | p (Holm) |" in md
+    assert "over the 8 paired t-tests of this table (2 planners × 2 phases × 2 schedulers vs darts, DAPI)" in md
+    t = tests[(tests.planner == "cbs") & (tests.phase == "after") & (tests.scheduler == "fcfs")].iloc[0]
+    assert f"| {tables._fmt_p(t.p_ttest)} | {tables._fmt_p(t.p_holm)} |" in md
+
+
+def test_recorded_sweep_and_shift_tables_show_holm():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "docs" / "results"
+    points = (root / "sensitivity" / "points.md").read_text()
+    assert points.count("p (Holm)") >= 4  # the header, and each sweep's family line and column
+    assert "p_holm" in pd.read_csv(root / "sensitivity" / "points.csv").columns
+    shift = (root / "shift" / "tables.md").read_text()
+    assert "| p | p (Holm) | after | Δ after | p | p (Holm) |" in shift

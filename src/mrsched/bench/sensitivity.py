@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from mrsched.bench.stats import paired, t_interval  # noqa: E402
+from mrsched.bench.stats import holm, paired, t_interval  # noqa: E402
 
 RUN_KEYS = ("planner", "scheduler", "seed")
 
@@ -35,7 +35,11 @@ def utilisation(tasks: pd.DataFrame, summary: pd.DataFrame, key: str | None) -> 
 
 def sweep_deltas(summary: pd.DataFrame, tasks: pd.DataFrame, key: str, reference: str = "darts",
                  metric: str = "dapi") -> pd.DataFrame:
-    """One row per (sweep value, baseline): mean ρ, the paired Δ (reference − baseline) with its 95 % CI."""
+    """One row per (sweep value, baseline): mean ρ, the paired Δ (reference − baseline) with its 95 % CI.
+
+    ``p_holm``: the paired t-test's p adjusted by Holm over the family of this sweep — every (value, baseline)
+    test of the one metric, so a point is significant at 5 % over the whole sweep if ``p_holm`` < 0.05.
+    """
     rho = utilisation(tasks, summary, key)
     s = summary.merge(rho, on=[*RUN_KEYS, key])
     rows = []
@@ -55,7 +59,16 @@ def sweep_deltas(summary: pd.DataFrame, tasks: pd.DataFrame, key: str, reference
                 "delta_pct": 100.0 * r.diff.mean / other_mean if other_mean else float("nan"),
                 "p_ttest": r.p_t, "wins": r.wins, "n": r.diff.n, "mde_80": r.mde,
             })
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    if not out.empty:
+        out.insert(out.columns.get_loc("p_ttest") + 1, "p_holm", holm(out["p_ttest"].tolist()))
+    return out
+
+
+def family_text(df: pd.DataFrame) -> str:
+    """The Holm family of one sweep's table, in words."""
+    return (f"the {len(df)} paired t-tests of this sweep ({df['value'].nunique()} values × "
+            f"{df['baseline'].nunique()} baselines, one metric)")
 
 
 def plot_deltas(points: Mapping[str, pd.DataFrame], out: Path, reference: str = "darts") -> Path:
@@ -95,16 +108,21 @@ def _show(value, key: str = "") -> str:
 
 
 def markdown(points: Mapping[str, pd.DataFrame]) -> str:
-    """The points as Markdown tables, one per sweep."""
+    """The points as Markdown tables, one per sweep; p (Holm) is adjusted over that sweep's tests (named)."""
     lines = []
     for label, df in points.items():
+        if "p_holm" not in df:  # points.csv written before the Holm column
+            df = df.assign(p_holm=holm(df["p_ttest"].tolist()))
         lines += [f"## {label}", "",
-                  "| value | ρ (busiest) | baseline | DARTS | baseline | Δ [95 % CI] | Δ % | p | wins | MDE |",
-                  "|---|---:|---|---:|---:|---|---:|---:|---:|---:|"]
+                  f"p (Holm): the paired t-test's p adjusted by Holm–Bonferroni over {family_text(df)}; a point "
+                  "holds at 5 % over the sweep if it is below 0.05.", "",
+                  "| value | ρ (busiest) | baseline | DARTS | baseline | Δ [95 % CI] | Δ % | p | p (Holm) | wins "
+                  "| MDE |",
+                  "|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|"]
         for r in df.itertuples():
             lines.append(f"| {_show(r.value, r.sweep)} | {r.rho:.3f} | {r.baseline} | {r.reference_mean:.1f} | "
                          f"{r.baseline_mean:.1f} | {r.delta:.1f} [{r.ci_low:.1f}, {r.ci_high:.1f}] | "
                          f"{r.delta_pct:.1f} % | "
-                         f"{r.p_ttest:.2g} | {r.wins}/{r.n} | {r.mde_80:.1f} |")
+                         f"{r.p_ttest:.2g} | {r.p_holm:.2g} | {r.wins}/{r.n} | {r.mde_80:.1f} |")
         lines.append("")
     return "\n".join(lines)

@@ -162,27 +162,60 @@ def phase_frame(tasks: pd.DataFrame, after_tasks: int) -> pd.DataFrame:
             .reset_index())
 
 
+def phase_tests(phases: pd.DataFrame, reference: str = "darts") -> pd.DataFrame:
+    """One row per (planner, phase, scheduler ≠ reference): the paired Δ DAPI (scheduler − reference) and its
+    t-test p, with ``p_holm`` adjusted by Holm over the family of every row (all planner × phase × scheduler tests
+    of the phase table)."""
+    wide = phases.pivot_table(index=["planner", "phase", "seed"], columns="scheduler", values="dapi")
+    have = set(wide.index.droplevel("seed"))
+    rows = []
+    for p in dict.fromkeys(phases["planner"]):
+        for ph in ("before", "after"):
+            if (p, ph) not in have:
+                continue
+            sub = wide.loc[(p, ph)]
+            if reference not in sub:
+                continue
+            for s in _row_order(list(dict.fromkeys(phases["scheduler"]))):
+                if s == reference or s not in sub:
+                    continue
+                both = sub[[s, reference]].dropna()
+                r = paired(both[s].to_numpy(), both[reference].to_numpy())
+                rows.append({"planner": p, "phase": ph, "scheduler": s, "delta": r.diff.mean, "ci_low": r.diff.low,
+                             "ci_high": r.diff.high, "p_ttest": r.p_t, "n": r.diff.n})
+    out = pd.DataFrame(rows, columns=["planner", "phase", "scheduler", "delta", "ci_low", "ci_high", "p_ttest", "n"])
+    out["p_holm"] = holm(out["p_ttest"].tolist()) if len(out) else []
+    return out
+
+
 def _phase_lines(phases: pd.DataFrame, after_tasks: int, reference: str = "darts") -> list[str]:
+    tests = phase_tests(phases, reference)
+    by = {(t.planner, t.phase, t.scheduler): t for t in tests.itertuples()}
+    n_pl = tests["planner"].nunique()
+    family = (f"the {len(tests)} paired t-tests of this table ({n_pl} planner{'s' if n_pl != 1 else ''} × "
+              f"{tests['phase'].nunique()} phases × {tests['scheduler'].nunique()} schedulers vs {reference}, DAPI)")
     lines = [f"## DAPI before and after the demand shift (tasks 0–{after_tasks - 1} and from task {after_tasks} on)",
              "", "Sum of waiting × true p over the tasks of each phase, mean ± 95 % CI over seeds; Δ: paired "
-             f"difference to {reference} (negative = lower than {reference}), p: paired t-test.", "",
-             "| planner | scheduler | before | Δ before | p | after | Δ after | p |",
-             "|---|---|---:|---:|---:|---:|---:|---:|"]
+             f"difference to {reference} (negative = lower than {reference}), p: paired t-test; p (Holm): that p "
+             f"adjusted by Holm–Bonferroni over {family} — a difference holds at 5 % over the family if it is "
+             "below 0.05.", "",
+             "| planner | scheduler | before | Δ before | p | p (Holm) | after | Δ after | p | p (Holm) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     wide = phases.pivot_table(index=["planner", "phase", "seed"], columns="scheduler", values="dapi")
     for p in dict.fromkeys(phases["planner"]):
         for s in _row_order(list(dict.fromkeys(phases["scheduler"]))):
             row = [p, _row_name(s)]
             for ph in ("before", "after"):
                 if (p, ph) not in wide.index.droplevel("seed"):
-                    row += ["—", "—", "—"]  # a run too short to reach the shift has no "after"
+                    row += ["—", "—", "—", "—"]  # a run too short to reach the shift has no "after"
                     continue
-                sub = wide.loc[(p, ph)]
-                row.append(_cell_text(t_interval(sub[s].to_numpy())))
-                if reference in sub and s != reference:
-                    r = paired(sub[s].to_numpy(), sub[reference].to_numpy())
-                    row += [f"{_fmt(r.diff.mean)} [{_fmt(r.diff.low)}, {_fmt(r.diff.high)}]", _fmt_p(r.p_t)]
+                row.append(_cell_text(t_interval(wide.loc[(p, ph)][s].to_numpy())))
+                t = by.get((p, ph, s))
+                if t is not None:
+                    row += [f"{_fmt(t.delta)} [{_fmt(t.ci_low)}, {_fmt(t.ci_high)}]", _fmt_p(t.p_ttest),
+                            _fmt_p(t.p_holm)]
                 else:
-                    row += ["—", "—"]
+                    row += ["—", "—", "—"]
             lines.append("| " + " | ".join(row) + " |")
     lines.append("")
     return lines

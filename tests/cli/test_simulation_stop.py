@@ -9,10 +9,11 @@ from mrsched.sim.errors import SimulationError
 
 
 def test_a_stopped_simulation_is_one_line_and_exit_1(tmp_path, monkeypatch, capsys) -> None:
-    def stop(self, progress=None):
+    def stop(self, *args, **kwargs):
         raise SimulationError("1 tasks not done after 10 s: task 0 waiting for a bay cell at D1")
 
     monkeypatch.setattr(Simulation, "run", stop)
+    monkeypatch.setattr(Simulation, "advance", stop)  # mrsched run steps through advance (stopped by Ctrl-C)
     code = main(["run", "--tasks", "1", "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1

@@ -171,7 +171,8 @@ def test_one_loop_steps_a_simulation() -> None:
 
 
 # Packages where no code reads or writes another object's private member (``obj._name`` with obj not self/cls).
-NO_PRIVATE_ACCESS = ("sim", "live", "tasks", "scheduling", "bandits", "bench", "study", "rosbridge", "checks")
+NO_PRIVATE_ACCESS = ("sim", "live", "tasks", "scheduling", "bandits", "bench", "study", "rosbridge", "checks",
+                     "lorr")
 
 
 @pytest.mark.parametrize("package", NO_PRIVATE_ACCESS)
@@ -189,9 +190,8 @@ def test_no_mixins_speak_for_their_host() -> None:
     text = {p: p.read_text() for p in sources()}
     for needle in ("self: Simulation", "self: Hub"):
         assert not [p.name for p, t in text.items() if needle in t], needle
-    # planning/pibt.py (reading the grid's adjacency) is the one left, outside the simulator
     slf = sorted(str(p.relative_to(SRC)) for p, t in text.items() if "noqa: SLF001" in t)
-    assert set(slf) <= {"planning/pibt.py"}, slf
+    assert not slf, f"private members read from outside their class: {slf}"
 
 
 def test_hol_is_gone() -> None:

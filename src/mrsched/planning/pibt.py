@@ -45,7 +45,7 @@ class DistanceTables:
 
     def __init__(self, grid: Grid) -> None:
         self.grid = grid
-        self._csr = grid._graph()  # noqa: SLF001 - the grid's adjacency, for the tables around obstacles
+        self._csr = grid.graph()  # the grid's adjacency, for the tables around obstacles
         self._tables: dict[Cell, memoryview] = {}
 
     def __call__(self, goal: Cell) -> memoryview:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mrsched.types import Cell
@@ -91,7 +93,7 @@ class Grid:
             if self.free[goal]:
                 from scipy.sparse.csgraph import shortest_path
 
-                d = shortest_path(self._graph(), directed=True, unweighted=True, indices=goal)
+                d = shortest_path(self.graph(), directed=True, unweighted=True, indices=goal)
                 table = np.where(np.isinf(d), UNREACHABLE, d).astype(np.int32)
             else:
                 table = np.full(self.size, UNREACHABLE, dtype=np.int32)
@@ -99,8 +101,9 @@ class Grid:
             self._dist[goal] = table
         return table
 
-    def _graph(self):  # type: ignore[no-untyped-def]
-        """The 4-neighbour adjacency as a sparse matrix, built once (for the BFS of :meth:`dist`)."""
+    def graph(self) -> Any:
+        """The 4-neighbour adjacency as a scipy sparse matrix, built once (the BFS of :meth:`dist` and the
+        planners' tables around obstacles use it)."""
         if self._csr is None:
             from scipy.sparse import csr_matrix
 

@@ -1,4 +1,4 @@
-"""Tables II–IV from summary rows: all 12 paper cells, our means and CIs, the paired comparison rows."""
+"""Tables II–IV from summary rows: the cells that were run, the paper's figures beside them, means, CIs, comparisons."""
 
 from __future__ import annotations
 
@@ -28,13 +28,14 @@ def test_paper_figures_match_paper_facts(paper_facts):
         assert table == paper_facts[key]
 
 
-def test_markdown_has_all_twelve_paper_cells_even_for_planners_not_run():
-    md = tables.markdown(_summary())
+def test_markdown_shows_the_paper_beside_run_cells_and_no_column_for_planners_not_run():
+    md = tables.markdown(_summary())  # astar only
     for key in ("table_II_completion", "table_III_waiting", "table_IV_dapi"):
         for sched, row in PAPER_TABLES[key].items():
-            for planner, value in row.items():
-                assert f"{value:.2f}" in md, (key, sched, planner)
-    assert md.count("not run") == 3 * 4 * 2  # cbs and ecbs columns of every table
+            assert f"{row['astar']:.2f}" in md, (key, sched)
+    heads = [line for line in md.splitlines() if line.startswith("| scheduler ↓ planner →")]
+    assert heads and all("astar (paper)" in h and "cbs" not in h and "ecbs" not in h for h in heads), heads
+    assert "not run" not in md
 
 
 def test_cells_are_mean_and_t_interval_over_seeds():

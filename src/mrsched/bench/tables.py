@@ -50,21 +50,20 @@ def _row_order(schedulers: list[str]) -> list[str]:
 
 
 def build_cells(summary: pd.DataFrame, *, with_paper: bool = True) -> list[Cell]:
-    """Every cell of Tables II–IV: each run scheduler × planner, plus the paper's cells even where not run."""
+    """Every cell of Tables II–IV that was run (scheduler × planner), with the paper's figure beside it.
+
+    Planners and schedulers that were not run get no row or column: a table shows what this bench measured."""
     schedulers = _row_order(list(dict.fromkeys(summary["scheduler"])))
     planners = list(dict.fromkeys(summary["planner"]))
-    if with_paper:
-        schedulers = _row_order(list(dict.fromkeys([*schedulers, *PAPER_ROWS])))
-        planners = list(dict.fromkeys([*planners, *PAPER_PLANNERS]))
     cells = []
     for num, col, _title, key in TABLES:
         for s in schedulers:
             for p in planners:
                 vals = summary.loc[(summary["scheduler"] == s) & (summary["planner"] == p), col]
                 iv = t_interval(vals.to_numpy()) if len(vals) else None
-                pv = paper_value(key, s, p) if with_paper else None
-                if iv is None and pv is None:
+                if iv is None:
                     continue
+                pv = paper_value(key, s, p) if with_paper else None
                 cells.append(Cell(num, col, s, p, iv, pv))
     return cells
 

@@ -16,7 +16,7 @@ from mrsched.cli.voice import render
 from mrsched.errors import InputError
 from mrsched.sim.errors import SimulationError
 
-COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study", "plot", "lorr")
+COMMAND_MODULES = ("run", "scenario", "plan", "bench", "serve", "study", "plot", "lorr", "bag")
 
 app = typer.Typer(
     name="mrsched",

@@ -9,7 +9,15 @@ The file is written with ``mcap`` and ``mcap-ros2-support``; Foxglove and ``ros2
 :class:`BagRecorder` is an observer of the simulation (:mod:`mrsched.sim.observe`): it records after every
 step, so it records ``mrsched run`` (:func:`record_run`) and a live run (:func:`attach_bag`) alike.
 The bag is written to a temporary file beside
-the target and moved in place by :meth:`BagRecorder.close`: a failed run leaves nothing half-written.
+the target (``X.mcap.<random>.part``) and moved in place by :meth:`BagRecorder.close`: a failed run leaves
+nothing half-written at ``X.mcap``.
+
+Crash-safe: the messages go out in chunks, and the chunk is closed and handed to the OS (flushed, not fsync'd)
+at least every :data:`FLUSH_EVERY_S` simulated seconds, each time followed by a provisional end of file (a
+``DataEnd`` and a ``Footer`` with no summary) that the next chunk overwrites. After ``kill -9`` the ``.part``
+file is therefore a valid MCAP without a summary: ``mcap.reader.make_reader(f).iter_messages()`` reads every
+message up to the last flush (with no summary the seeking reader reads the file linearly), and ``mrsched bag
+recover`` (:mod:`mrsched.live.rosview.recover`) turns it into a complete, indexed file.
 """
 
 from __future__ import annotations
@@ -29,6 +37,55 @@ from mrsched.sim.observe import Observer
 
 log = logging.getLogger(__name__)
 NS = 1_000_000_000
+#: The longest stretch of simulated time whose messages a crash can lose: the chunk is closed this often.
+FLUSH_EVERY_S = 10
+
+
+def _provisional_end() -> bytes:
+    """A ``DataEnd``, a ``Footer`` without summary and the closing magic: what makes a file that stops here a
+    complete MCAP (no summary, so readers read it linearly)."""
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import DataEnd, Footer
+    from mcap.writer import MCAP0_MAGIC
+
+    b = RecordBuilder()
+    DataEnd(data_section_crc=0).write(b)
+    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(b)
+    return b.end() + MCAP0_MAGIC
+
+
+class _CrashSafeStream:
+    """The stream the mcap writer writes to: it holds the bytes until :meth:`flush`, then writes them with the
+    provisional end of file in one call and steps back over that end, which the next flush overwrites."""
+
+    def __init__(self, file: Any) -> None:
+        self._file = file  # unbuffered (FileIO): one write call per flush
+        self._held: list[bytes] = []
+        self._pos = 0  # where the bytes written so far end (the provisional end starts here)
+        self._held_len = 0
+        self._end = _provisional_end()
+
+    def write(self, data: bytes) -> int:
+        self._held.append(bytes(data))
+        self._held_len += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self._pos + self._held_len
+
+    def flush(self, *, final: bool = False) -> None:
+        data = b"".join(self._held) + (b"" if final else self._end)
+        view = memoryview(data)
+        while view:
+            view = view[self._file.write(view):]
+        self._pos += self._held_len
+        self._held, self._held_len = [], 0
+        self._file.seek(self._pos)
+        if final:
+            self._file.truncate(self._pos)
+
+    def close(self) -> None:
+        self._file.close()
 
 
 def check_bag_path(path: Path, field: str = "bag") -> Path:
@@ -47,24 +104,37 @@ def check_bag_path(path: Path, field: str = "bag") -> Path:
     return path
 
 
+def _chunked_writer(*args: Any, **kwargs: Any) -> Any:
+    """mcap-ros2-support's writer with a ``flush()`` that closes the chunk in progress and flushes the stream
+    (its mcap writer's flush; mcap-ros2-support does not expose it)."""
+    from mcap_ros2.writer import Writer
+
+    class ChunkedWriter(Writer):
+        def flush(self) -> None:
+            self._writer.flush()
+
+    return ChunkedWriter(*args, **kwargs)
+
+
 class BagRecorder(Observer):
     """Records ``sim`` into ``path``: the static topics and the state now at once, then after every step it
     observes (attach it with ``sim.add_observer``)."""
 
     def __init__(self, sim: Any, path: Path | str, *, prefix: str = PREFIX,
                  definitions: MessageDefinitions | None = None) -> None:
-        from mcap_ros2.writer import Writer
-
         self.sim = sim
         self.path = check_bag_path(Path(path), field="path")
         self.prefix = "/" + prefix.strip("/")
         self.defs = definitions or packaged()
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent)
+        fd, tmp = tempfile.mkstemp(prefix=f"{self.path.name}.", suffix=".part", dir=self.path.parent)
         self._tmp = Path(tmp)
-        self._file = os.fdopen(fd, "wb")
-        self._writer = Writer(self._file)
+        self._file = _CrashSafeStream(os.fdopen(fd, "wb", buffering=0))
+        # chunks close when flushed (below) or when they pass 1 MiB, whichever comes first
+        self._writer = _chunked_writer(self._file, chunk_size=1024 * 1024)
+        self._file.flush()  # from here on the file is a valid (empty) MCAP
         self._schemas = {name: self._writer.register_msgdef(type_, self.defs.full_text(type_))
                          for name, type_ in ROS_TYPES.items()}
+        self._flushed_t: int | None = None  # the simulated second of the last flush
         self._lock = threading.Lock()
         self._pending: tuple[int, dict[str, Any]] | None = None  # the latest state of the second not yet written
         self.messages = 0
@@ -105,6 +175,9 @@ class BagRecorder(Observer):
             self._write(name, msgs[name], t)
         self.seconds += 1
         self._pending = None
+        if self._flushed_t is None or t - self._flushed_t >= FLUSH_EVERY_S:
+            self._writer.flush()  # close the chunk, hand it to the OS with the provisional end
+            self._flushed_t = t
 
     def close(self) -> Path:
         """Write the last second, finish the file and move it to ``path``."""
@@ -114,6 +187,7 @@ class BagRecorder(Observer):
             if self._pending is not None:
                 self._flush()
             self._writer.finish()
+            self._file.flush(final=True)
             self._file.close()
             umask = os.umask(0)
             os.umask(umask)

@@ -79,7 +79,8 @@ def recover_bag(path: Path | str, out: Path | str) -> Recovered:
                 while True:
                     try:
                         record = next(records)
-                    except StopIteration:
+                    except StopIteration:  # a clean end: the footer and the closing magic were read
+                        intact = f.tell()
                         break
                     except (McapError, EOFError, ValueError, OSError, RuntimeError, struct.error,
                             zstandard.ZstdError):  # lz4 raises RuntimeError on bad data

@@ -118,3 +118,33 @@ def test_recover_refuses_a_file_that_is_not_an_mcap(tmp_path):
         assert not (tmp_path / f"out-{name}").exists()
     out = mrsched("bag", "recover", str(tmp_path / "missing.mcap"))
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_sigint_keeps_the_part_file_readable_and_recoverable(tmp_path):
+    from mcap.reader import make_reader
+
+    bag = tmp_path / "x.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "mrsched", "run", "--tasks", "400", "--seed", "3",
+                             "--out", str(tmp_path / "o"), "--bag", str(bag)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            parts = list(tmp_path.glob("x.mcap.*.part"))
+            if parts and flushed_seconds(parts[0]) > FLUSH_EVERY_S:
+                break
+            time.sleep(0.3)
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)  # only this process
+        _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert ".part file is left as recorded" in err
+    (part,) = tmp_path.glob("x.mcap.*.part")
+    assert not bag.exists()
+    msgs = read_all(part)
+    with part.open("rb") as f:
+        assert sum(1 for _ in make_reader(f).iter_messages()) == len(msgs) > 0
+    out = mrsched("bag", "recover", str(part))
+    assert out.returncode == 0, out.stderr
+    assert f"recovered {len(msgs)} messages" in out.stdout and read_all(bag) == msgs

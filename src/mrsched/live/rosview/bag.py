@@ -197,6 +197,24 @@ class BagRecorder(Observer):
         log.info("bag %s: %d messages, %d seconds", self.path, self.messages, self.seconds)
         return self.path
 
+    @property
+    def part(self) -> Path:
+        """The file being recorded (``X.mcap.<random>.part``) until :meth:`close` moves it to ``path``."""
+        return self._tmp
+
+    def keep_part(self) -> Path:
+        """Stop recording but keep what was recorded (an interrupted run): flush the seconds written so far
+        with the provisional end and leave the ``.part`` file, which ``mrsched bag recover`` completes. The
+        second still pending is dropped (the interrupt may have come while it was being written)."""
+        with self._lock:
+            if not self.closed:
+                self.closed = True
+                self._pending = None
+                self._writer.flush()
+                self._file.close()
+                log.info("bag %s not finished: %d messages kept in %s", self.path, self.messages, self._tmp)
+        return self._tmp
+
     def abort(self) -> None:
         """Drop the unfinished file (a run that failed)."""
         with self._lock:
@@ -207,12 +225,18 @@ class BagRecorder(Observer):
 
 
 def record_run(sim: Any, path: Path | str, progress: Callable[[int, int], None] | None = None) -> Any:
-    """Run ``sim`` to the end as ``Simulation.run`` does, recording it into the bag ``path``; its RunResult."""
+    """Run ``sim`` to the end as ``Simulation.run`` does, recording it into the bag ``path``; its RunResult.
+
+    A run that fails leaves no bag; an interrupted one (KeyboardInterrupt or another BaseException) leaves its
+    ``.part`` file, readable up to the interrupt (:meth:`BagRecorder.keep_part`)."""
     rec = sim.add_observer(BagRecorder(sim, path))
     try:
         result = sim.run(progress)
-    except BaseException:
+    except Exception:  # the run failed: nothing half-written
         rec.abort()
+        raise
+    except BaseException:  # interrupted (Ctrl-C, SIGTERM): the .part file keeps what was recorded
+        rec.keep_part()
         raise
     finally:
         sim.remove_observer(rec)

@@ -9,8 +9,8 @@ import subprocess
 import sys
 
 import pytest
+from lorr_problems import write_problem
 
-from conftest import write_problem
 from mrsched.errors import InputError
 from mrsched.lorr.check import check_output, read_output
 from mrsched.lorr.problem import read_problem
@@ -19,7 +19,7 @@ from mrsched.lorr.run import LorrRun
 
 @pytest.fixture(scope="module")
 def ours(small_problem=None):
-    from conftest import SMALL
+    from lorr_problems import SMALL
 
     p = read_problem(SMALL)
     return p, LorrRun(p, assign="greedy").run(80)
@@ -103,7 +103,7 @@ def test_unreadable_output_is_bad_input(tmp_path) -> None:
 
 
 def test_cli_exit_codes(tmp_path, ours) -> None:
-    from conftest import SMALL
+    from lorr_problems import SMALL
 
     p, out = ours
     good, bad = tmp_path / "good.json", tmp_path / "bad.json"

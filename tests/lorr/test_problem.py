@@ -7,8 +7,8 @@ import subprocess
 import sys
 
 import pytest
+from lorr_problems import write_problem
 
-from conftest import write_problem
 from mrsched.errors import InputError
 from mrsched.lorr.problem import read_problem
 

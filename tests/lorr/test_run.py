@@ -9,8 +9,8 @@ import sys
 
 import numpy as np
 import pytest
+from lorr_problems import SMALL, write_problem
 
-from conftest import SMALL, write_problem
 from mrsched.lorr.check import check_output
 from mrsched.lorr.problem import read_problem
 from mrsched.lorr.run import LorrRun

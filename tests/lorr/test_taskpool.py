@@ -4,8 +4,8 @@ refused as the start kit refuses them."""
 from __future__ import annotations
 
 import numpy as np
+from lorr_problems import write_problem
 
-from conftest import write_problem
 from mrsched.lorr.problem import read_problem
 from mrsched.lorr.taskpool import TaskPool
 

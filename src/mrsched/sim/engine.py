@@ -305,6 +305,9 @@ class Simulation:
         summary = summarize(self.records, self.counters(), info, wall_s)
         summary["overrides"] = len(overrides)
         summary["tasks_lost"] = self.tasks_lost()
+        hits = getattr(self.planner, "budget_hits", None)  # searches that ran out of budget (a starved planner)
+        if isinstance(hits, int):
+            summary["planner_budget_hits"] = hits
         return RunResult(records=list(self.records), summary=summary, estimates=list(self.book.estimates),
                          overrides=overrides, faults=self.fault_log(), operator=list(self.operator.log))
 

@@ -1,21 +1,19 @@
 """Drop-point schedulers by name: FCFS, rate-monotonic, min-interference, DARTS, oracle, cμ (docs/design.md §5).
 
 Each scheduler is registered under kind ``scheduler`` of :mod:`mrsched.registry` with its options declared once
-(a frozen dataclass); adding one is one line, e.g. ``register_scheduler("cmu", CMuScheduler, CMuOptions)``.
+(a frozen dataclass); adding one is one line, e.g. ``register_scheduler("busiest", BusiestGroupFirst, BusiestOptions)``
+(docs/writing-a-scheduler.md).
 """
 
 from __future__ import annotations
 
 import inspect
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 from mrsched import registry
-from mrsched.registry import Options, option
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
-from mrsched.scheduling.cmu import SCOPES as CMU_SCOPES
-from mrsched.scheduling.cmu import CMuScheduler
+from mrsched.scheduling.cmu import CMuOptions, CMuScheduler
 from mrsched.scheduling.darts import (
     DartsFullOptions,
     DartsFullScheduler,
@@ -69,18 +67,8 @@ register_scheduler("darts-full", DartsFullScheduler, DartsFullOptions, aliases=(
 register_scheduler("oracle", _oracle, OracleOptions)
 
 
-@dataclass(frozen=True)
-class CMuOptions(Options):
-    """Options of ``cmu`` (the cμ rule, :mod:`mrsched.scheduling.cmu`)."""
-
-    known: bool = option(False, "use the true p_i (as the oracle gets them) instead of learned counts")
-    scope: str = option("global", "c from every allocation (global) or from the deciding drop point's (drop)",
-                        choices=CMU_SCOPES)
-    prior: float = option(1.0, "Laplace prior a of the allocation counts", gt=0)
-
-
 def _cmu(options: CMuOptions, true_p: Sequence[float] | None = None) -> Scheduler:
-    return CMuScheduler(true_p, known=options.known, scope=options.scope, prior=options.prior)
+    return CMuScheduler(true_p, options)
 
 
 register_scheduler("cmu", _cmu, CMuOptions)

@@ -22,13 +22,14 @@ transfer time for every task type, so μ drops out; ``scope=drop`` has no known 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from mrsched.errors import InputError
+from mrsched.registry import BadOption, Options, configure, option
 from mrsched.scheduling.base import Scheduler, SchedulerContext, WaitingRobot, fcfs_key
 from mrsched.types import Task
 
@@ -36,15 +37,18 @@ from mrsched.types import Task
 SCOPES = ("global", "drop")
 
 
-def _flag(value: Any, name: str) -> bool:
-    if isinstance(value, str):
-        v = value.strip().lower()
-        if v in ("1", "true", "yes", "on"):
-            return True
-        if v in ("0", "false", "no", "off"):
-            return False
-        raise InputError(f"{name} must be 0 or 1, got {value!r}")
-    return bool(value)
+@dataclass(frozen=True)
+class CMuOptions(Options):
+    """Options of ``cmu`` (the cμ rule), declared once: the registry, the CLI and docs/options.md read them."""
+
+    known: bool = option(False, "use the true p_i (as the oracle gets them) instead of learned counts")
+    scope: str = option("global", "c from every allocation (global) or from the deciding drop point's (drop)",
+                        choices=SCOPES)
+    prior: float = option(1.0, "Laplace prior a of the allocation counts", gt=0)
+
+    def check(self) -> None:
+        if self.known and self.scope == "drop":
+            raise BadOption("known", "known=1 uses the true p_i (global); scope=drop has no known values")
 
 
 class CMuScheduler(Scheduler):
@@ -52,23 +56,12 @@ class CMuScheduler(Scheduler):
 
     name = "cmu"
 
-    def __init__(self, true_p: Sequence[float] | None = None, *, known: bool | str = False,
-                 scope: str = "global", prior: float | str = 1.0) -> None:
-        self.known = _flag(known, "known")
-        self.scope = str(scope).strip().lower()
-        if self.scope not in SCOPES:
-            raise InputError(f"scope must be one of {', '.join(SCOPES)}, got {scope!r}")
-        try:
-            self.prior = float(prior)
-        except (TypeError, ValueError):
-            raise InputError(f"prior must be a number > 0, got {prior!r}") from None
-        if not (math.isfinite(self.prior) and self.prior > 0):
-            raise InputError(f"prior must be a number > 0, got {prior!r}")
-        if self.known:
-            if self.scope == "drop":
-                raise InputError("cmu:known=1 uses the true p_i (global); scope=drop has no known values")
-            if true_p is None:
-                raise InputError("cmu:known=1 needs the true pickup probabilities (true_p)")
+    def __init__(self, true_p: Sequence[float] | None = None, options: CMuOptions | None = None,
+                 **changes: Any) -> None:
+        o = self.options = configure(CMuOptions, options, changes)
+        self.known, self.scope, self.prior = o.known, o.scope, float(o.prior)
+        if self.known and true_p is None:
+            raise InputError("cmu:known=1 needs the true pickup probabilities (true_p)")
         self.true_p = None if true_p is None else [float(x) for x in true_p]
         self._counts: list[list[int]] = []  # [drop][group] allocations; row n_drops = every drop point
         self._xfer_sum: list[float] = []

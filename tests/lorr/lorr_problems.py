@@ -1,4 +1,4 @@
-"""LoRR test problems: the one shipped in tests/data/lorr and small ones written per test (no ../shared).
+"""LoRR test problems: the one shipped in tests/data/lorr and small ones written per test (nothing outside the repository).
 
 A module of its own (not conftest): ``from conftest import`` finds whichever conftest was imported first."""
 

@@ -35,33 +35,24 @@ class TimeLimit(Options):
 
 
 @dataclass(frozen=True)
-class CBSSolverOptions(CBSOptions):
+class PlainOptions(Options):
+    """One-shot ``cbs-plain``: only the budgets and a deadline (its switches are fixed off); the one-shot budgets of
+    ``cbs`` and ``ecbs`` too, which replace the lifelong ones."""
+
+    max_nodes: int = option(1_000_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
+    max_expansions: int = option(200_000_000, "low-level expansions before the search stops (expansion_budget)",
+                                 ge=1)
+    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
+
+
+@dataclass(frozen=True)
+class CBSSolverOptions(PlainOptions, CBSOptions):
     """One-shot ``cbs``: CBS's options with the one-shot budgets and a deadline."""
 
-    max_nodes: int = option(1_000_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
-    max_expansions: int = option(200_000_000, "low-level expansions before the search stops (expansion_budget)",
-                                 ge=1)
-    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
-
 
 @dataclass(frozen=True)
-class ECBSSolverOptions(ECBSOptions):
+class ECBSSolverOptions(PlainOptions, ECBSOptions):
     """One-shot ``ecbs``: ECBS's options with the one-shot budgets and a deadline."""
-
-    max_nodes: int = option(1_000_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
-    max_expansions: int = option(200_000_000, "low-level expansions before the search stops (expansion_budget)",
-                                 ge=1)
-    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
-
-
-@dataclass(frozen=True)
-class PlainOptions(Options):
-    """One-shot ``cbs-plain``: only the budgets and a deadline (its switches are fixed off)."""
-
-    max_nodes: int = option(1_000_000, "high-level nodes generated before the search stops (node_budget)", ge=1)
-    max_expansions: int = option(200_000_000, "low-level expansions before the search stops (expansion_budget)",
-                                 ge=1)
-    time_limit_s: float | None = option(60.0, LIMIT_DOC, gt=0)
 
 
 @dataclass(frozen=True)

@@ -72,6 +72,21 @@ def test_file_is_compact_and_given_demand_is_used(movingai, tmp_path):
     assert sc.arrival_rate_per_s == pytest.approx(0.5 / (0.8 * 55), rel=1e-5)
 
 
+def test_load_by_fleet_scales_the_rate_with_the_robots_and_closed_is_written(movingai):
+    """--load-by fleet: rate = utilisation × robots / mean nominal cycle, so twice the robots on the same
+    stations (nearly) twice the rate; by the busiest drop point the rate ignores the fleet."""
+    def rate(robots: int, load_by: str, arrival: str = "poisson") -> tuple[float, str]:
+        req = GenerateRequest(map_file=movingai / "warehouse-10-20-10-2-1.map", robots=robots, pickups=2, drops=2,
+                              demand="0.25,0.75", drop_table="0.5,0.5;0.1,0.9", load_by=load_by, arrival=arrival)
+        sc = scenario_from_dict(tomllib.loads(generate_scenario(req)))
+        return sc.arrival_rate_per_s, sc.arrival
+
+    assert rate(50, "drop")[0] == rate(100, "drop")[0]
+    r50, r100 = rate(50, "fleet")[0], rate(100, "fleet")[0]
+    assert 1.6 < r100 / r50 < 2.4
+    assert rate(50, "fleet", "closed")[1] == "closed" and rate(50, "fleet")[1] == "poisson"
+
+
 @pytest.mark.parametrize("args,where", [
     (["--map", "empty-8-8.map", "--robots", "60", "--pickups", "2", "--drops", "2"], "--robots"),
     (["--map", "empty-16-16.map", "--robots", "2", "--pickups", "3", "--drops", "1"], "--robots"),
@@ -81,6 +96,10 @@ def test_file_is_compact_and_given_demand_is_used(movingai, tmp_path):
     (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--hold", "queue"],
      "--queue-cells"),
     (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--hold", "aisle"], "--hold"),
+    (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--load-by", "robot"],
+     "--load-by"),
+    (["--map", "empty-16-16.map", "--robots", "10", "--pickups", "2", "--drops", "1", "--arrival", "open"],
+     "--arrival"),
 ])
 def test_impossible_requests_are_refused_in_one_line(movingai, tmp_path, capsys, args, where):
     out = tmp_path / "x.toml"

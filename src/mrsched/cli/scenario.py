@@ -104,7 +104,13 @@ def register(app: typer.Typer) -> None:
                                                  help="Loading cells per pickup point (default: one per robot)."),
         demand: str = typer.Option("dirichlet", "--demand", help="uniform, dirichlet or 'p1,p2,...'."),
         drop_table: str | None = typer.Option(None, "--drop-table", help="Rows 'q11,q12;q21,q22' (default: drawn)."),
-        utilisation: float = typer.Option(0.8, "--utilisation", help="Load of the busiest drop point, in (0, 1.5]."),
+        utilisation: float = typer.Option(0.8, "--utilisation",
+                                          help="Load of the busiest drop point (or of the fleet), in (0, 1.5]."),
+        load_by: str = typer.Option("drop", "--load-by",
+                                    help="What --utilisation loads: drop (the busiest drop point) or fleet (the "
+                                         "mobile robots, from the mean nominal cycle)."),
+        arrival: str = typer.Option("poisson", "--arrival",
+                                    help="poisson (at the rate) or closed (a new task each time one is done)."),
         service_time: int = typer.Option(55, "--service-time", help="Transfer time at a drop point (s, >= 1)."),
         load_time: int = typer.Option(5, "--load-time", help="Loading time at a pickup point (s, >= 0)."),
         hold: str = typer.Option("at_pickup", "--hold",
@@ -121,7 +127,7 @@ def register(app: typer.Typer) -> None:
         req = GenerateRequest(map_file=map_file, robots=robots, pickups=pickups, drops=drops, bay=bay,
                               loading_cells=loading_cells, demand=demand, drop_table=drop_table,
                               utilisation=utilisation, service_time_s=service_time, load_time_s=load_time,
-                              seed=seed, hold=hold, queue_cells=queue_cells)
+                              seed=seed, hold=hold, queue_cells=queue_cells, load_by=load_by, arrival=arrival)
         text = generate_scenario(req, out)
         import tomllib
 

@@ -7,6 +7,8 @@ allocated tasks and where it will stand then, estimated from grid distances.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from mrsched.scheduling.base import Scheduler
 from mrsched.sim.state import DropPoints, Fleet, TaskBook
 from mrsched.sim.view import RobotState, Tally
@@ -42,20 +44,37 @@ class Allocation:
         self.scheduler = scheduler
         self.count = count
         self.allocator: Allocator | None = None  # set by the kernel once the allocator is built
+        self.closed = sc.arrival == "closed"
 
     def release(self, t: int) -> None:
-        """Offer the held tasks again, then release the tasks created by ``t``."""
+        """Offer the held tasks again, then release the tasks created by ``t`` (closed: ``refill``)."""
         book = self.book
         held, book.held = book.held, []
         for task in held:  # tasks held back earlier go first, in release order
             self.allocate(task, t)
-        shift = self.sc.shift
+        if self.closed:
+            self.refill(t)
+            return
         while book.next_task < len(book.tasks) and book.tasks[book.next_task].created_s <= t:
-            task = book.tasks[book.next_task]
-            book.next_task += 1
-            if shift is not None and task.id == shift.after_tasks:
-                self.scheduler.on_demand_shift(shift.p)  # only the oracle uses it
-            self.allocate(task, t)
+            self._release_next(t)
+
+    def refill(self, t: int) -> None:
+        """The closed workload: release the next tasks of the stream, stamped ``t``, until as many are in flight
+        (released, not done) as the fleet has robots. The drop phase calls it as each task is done."""
+        book, n = self.book, self.fleet.n
+        while book.next_task < len(book.tasks) and book.next_task - book.done < n:
+            k = book.next_task
+            book.tasks[k] = replace(book.tasks[k], created_s=float(t))
+            book.records[k].created_s = float(t)
+            self._release_next(t)
+
+    def _release_next(self, t: int) -> None:
+        book, shift = self.book, self.sc.shift
+        task = book.tasks[book.next_task]
+        book.next_task += 1
+        if shift is not None and task.id == shift.after_tasks:
+            self.scheduler.on_demand_shift(shift.p)  # only the oracle uses it
+        self.allocate(task, t)
 
     def allocate(self, task: Task, t: int) -> None:
         """Give a released task to the robot the allocator names; robot -1 holds it (tasks/override.py)."""

@@ -120,7 +120,8 @@ class Simulation:
         # draws come from streams of their own, so the task stream and the scheduler's draws never change.
         rng_exec, rng_faults = extra_streams(cfg.seed)
         self.moves = Transitions(sc, fl, drops, book, self.stations, rng_exec)
-        self.service = Service(sc, fl, drops, book, sched, self.moves, rng_exec)
+        self.service = Service(sc, fl, drops, book, sched, self.moves, rng_exec,
+                               alloc.refill if alloc.closed else None)
         self.faults = Disruptions(sc, fl, drops, book, alloc, self.moves, sched, triggers, self.count, rng_faults,
                                   self._emit)
         model = cfg.executor

@@ -111,7 +111,8 @@ class Operator:
         tk = book.tasks[k]
         t = float(self.clock())
         if k >= book.next_task:
-            raise InputError(f"task {k} is not released yet (at t={tk.created_s:g} s; now t={int(t)} s)")
+            when = "as others finish" if self.sc.arrival == "closed" else f"at t={tk.created_s:g} s"
+            raise InputError(f"task {k} is not released yet ({when}; now t={int(t)} s)")
         group = fl.group[r]
         if group != tk.pickup:
             names = [g.name for g in self.sc.groups]

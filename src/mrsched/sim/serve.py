@@ -6,6 +6,8 @@ new. The scheduler's answer is checked: it must name a robot that is waiting the
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from mrsched.scheduling.base import Scheduler, WaitingRobot
@@ -20,9 +22,11 @@ class Service:
     """The drop phase of a step (``serve(t)``), with the scheduler it asks."""
 
     def __init__(self, sc: Scenario, fleet: Fleet, drops: DropPoints, book: TaskBook, scheduler: Scheduler,
-                 moves: Transitions, rng_exec: np.random.Generator) -> None:
+                 moves: Transitions, rng_exec: np.random.Generator,
+                 refill: Callable[[int], None] | None = None) -> None:
         self.sc, self.fleet, self.drops, self.book = sc, fleet, drops, book
         self.scheduler = scheduler
+        self.refill = refill  # the closed workload's release (sim/allocate.py), called as each task is done
         self.moves = moves
         self.rng_exec = rng_exec
 
@@ -42,6 +46,8 @@ class Service:
                 fl.backlog[r] -= 1
                 self.moves.free_bay_cell(r, j)
                 drops.serving[j] = -1
+                if self.refill is not None:  # the next task goes out now: the robot just freed may win it
+                    self.refill(t)
                 self.moves.start_next(r, t)
                 self.moves.grant_bays(j, t)
             if drops.serving[j] < 0 and drops.waiting[j]:

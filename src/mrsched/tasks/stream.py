@@ -14,10 +14,13 @@ from mrsched.world.scenario import Scenario
 def generate_tasks(sc: Scenario, n: int, rng: np.random.Generator) -> list[Task]:
     """``n`` tasks: exponential inter-arrival times (rate ``sc.arrival_rate_per_s``), P_i ~ p, D_j ~ Table I row i.
 
-    The stream depends only on the scenario, ``n`` and ``rng`` — never on the planner or scheduler.
+    The stream depends only on the scenario, ``n`` and ``rng`` — never on the planner or scheduler. With
+    ``arrival = "closed"`` the contents are the same draws (the gaps are drawn and dropped) and every
+    ``created_s`` is 0: the kernel releases such tasks as others finish and stamps the release time then.
     """
-    gaps = rng.exponential(1.0 / sc.arrival_rate_per_s, size=n)
-    times = np.cumsum(gaps)
+    closed = sc.arrival == "closed"
+    gaps = rng.exponential(1.0 if closed else 1.0 / sc.arrival_rate_per_s, size=n)
+    times = np.zeros(n) if closed else np.cumsum(gaps)
     u_pick = rng.random(n)
     u_drop = rng.random(n)
     tasks = []

@@ -79,6 +79,7 @@ class Scenario:
     execution: _ex.ExecutionModel = field(default_factory=_ex.ExecutionModel)  # [execution]: off by default
     faults: _ex.FaultSpec = field(default_factory=_ex.FaultSpec)  # [faults]: none by default
     hold: str = "at_pickup"  # [stations] hold: where a loaded robot waits for a full bay ("at_pickup" | "queue")
+    arrival: str = "poisson"  # [task] arrival: "poisson" (at arrival_rate_per_s) | "closed" (one per finished task)
 
     @property
     def n_robots(self) -> int:
@@ -91,6 +92,11 @@ class Scenario:
     def validate(self, source: str = "scenario") -> None:
         """Raise ``InputError`` naming the first inconsistency (probabilities, cells, reachability)."""
         validate_scenario(self, source)
+
+
+#: How tasks are released: ``poisson`` at their generated times (``arrival_rate_per_s``); ``closed``: the fleet
+#: size's worth at the start and one more each time one is done, so tasks in flight stay equal to the fleet.
+ARRIVALS = ("poisson", "closed")
 
 
 # --- validation ---------------------------------------------------------------------------------------
@@ -130,7 +136,9 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
         if sc.shift.after_tasks < 0:
             raise InputError(f"after_tasks must be >= 0, got {sc.shift.after_tasks}",
                              where=f"{source}: task.shift.after_tasks")
-    if not (math.isfinite(sc.arrival_rate_per_s) and sc.arrival_rate_per_s > 0):
+    if sc.arrival not in ARRIVALS:
+        raise InputError(f"must be \"poisson\" or \"closed\", got {sc.arrival!r}", where=f"{source}: task.arrival")
+    if sc.arrival == "poisson" and not (math.isfinite(sc.arrival_rate_per_s) and sc.arrival_rate_per_s > 0):
         raise InputError(f"must be > 0, got {sc.arrival_rate_per_s}", where=f"{source}: task.arrival_rate_per_s")
     if sc.service_time_s < 1:
         raise InputError(f"must be >= 1, got {sc.service_time_s}", where=f"{source}: task.service_time_s")
@@ -191,7 +199,7 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
 #: Extend these when a table gains a field.
 TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups", "execution", "faults", "stations"]
 MAP_FIELDS = ["file", "rows"]
-TASK_FIELDS = ["arrival_rate_per_s", "service_time_s", "load_time_s", "p", "drop_table", "shift"]
+TASK_FIELDS = ["arrival", "arrival_rate_per_s", "service_time_s", "load_time_s", "p", "drop_table", "shift"]
 SHIFT_FIELDS = ["after_tasks", "p"]
 PICKUP_FIELDS = ["name", "cells", "shelf"]
 DROP_FIELDS = ["name", "base", "bay", "queue"]
@@ -332,7 +340,11 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
             raise InputError(f"must be a whole number of tasks, got {after!r}", where=tw + ".shift.after_tasks")
         shift = DemandShift(after,
                             _floats(_need(sh, "p", tw + ".shift"), tw + ".shift.p"))
-    rate = _need(task, "arrival_rate_per_s", tw)
+    arrival = task.get("arrival", "poisson")
+    if arrival not in ARRIVALS:
+        raise InputError(f"must be \"poisson\" or \"closed\", got {arrival!r}", where=tw + ".arrival")
+    # a closed workload releases tasks as others finish: its rate is not needed (and unused if given)
+    rate = _need(task, "arrival_rate_per_s", tw) if arrival == "poisson" else task.get("arrival_rate_per_s", 0.0)
     if isinstance(rate, bool) or not isinstance(rate, (int, float)):
         raise InputError(f"must be a number, got {rate!r}", where=tw + ".arrival_rate_per_s")
     service = _whole_seconds(task.get("service_time_s", 55), tw + ".service_time_s")
@@ -351,6 +363,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
         shift=shift,
         description=_text(data.get("description", ""), f"{source}: description"),
         hold=_text(stations.get("hold", "at_pickup"), f"{source}: stations.hold"),
+        arrival=arrival,
     )
     sc.validate(source)
     sc.execution = _ex.execution_from_dict(data.get("execution"), source)
@@ -400,7 +413,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     base = {c for d in sc.drops for c in d.base}
     rows = ["".join("." if g.free[r * g.width + q] or (r * g.width + q) in base else "@" for q in range(g.width))
             for r in range(g.height)]
-    task: dict[str, Any] = {
+    task: dict[str, Any] = {"arrival": sc.arrival} if sc.arrival != "poisson" else {}
+    task |= {
         "arrival_rate_per_s": sc.arrival_rate_per_s,
         "service_time_s": sc.service_time_s,
         "load_time_s": sc.load_time_s,

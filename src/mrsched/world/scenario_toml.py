@@ -18,6 +18,7 @@ COMMENTS: dict[str, str] = {
     "map.rows": "inline map; or file = \"x.map\" for a MovingAI map next to this file",
     "map.file": "a MovingAI .map, relative to this file",
     "task": "the task stream (docs/design.md §2)",
+    "task.arrival": "\"poisson\" (at arrival_rate_per_s) | \"closed\" (a new task each time one is done)",
     "task.arrival_rate_per_s": "Poisson arrivals, tasks per second",
     "task.service_time_s": "the fixed-base robot's transfer, whole seconds (non-preemptive)",
     "task.load_time_s": "loading at the pickup point, whole seconds",

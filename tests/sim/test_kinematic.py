@@ -225,3 +225,86 @@ def test_cli_kinematic_run_replays_byte_identical(tmp_path):
     bad = mrsched("run", "--tasks", "2", "--set", 'execution.model="hover"', "--out", str(tmp_path / "bad"))
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "model" in bad.stderr
     assert not (tmp_path / "bad").exists()
+
+
+# --- the [kinematics] table and its factor switches ------------------------------------------------------------
+def _paper_dict(**tables):
+    from mrsched.world.builtin import load_scenario
+    from mrsched.world.scenario import scenario_to_dict
+
+    d = scenario_to_dict(load_scenario("paper", {}))
+    d.update(tables)
+    return d
+
+
+def test_the_kinematics_table_sets_the_robot_and_round_trips():
+    from mrsched.world.scenario import scenario_from_dict, scenario_to_dict
+
+    sc = scenario_from_dict(_paper_dict(kinematics={"v_max": 0.3, "a_max": math.inf, "turn_rate": 0}), "w.toml")
+    kp = sc.execution.kinematics
+    assert (kp.v_max, kp.a_max, kp.turn_rate, kp.radius_m) == (0.3, math.inf, math.inf, P.radius_m)
+    out = scenario_to_dict(sc)
+    assert out["kinematics"] == {"v_max": 0.3, "a_max": 0.0, "turn_rate": 0.0}  # off as 0: JSON can carry it
+    assert scenario_from_dict(out, "again").execution.kinematics == kp
+    assert "kinematics" not in scenario_to_dict(scenario_from_dict(_paper_dict(), "plain"))
+    assert sc.execution.perfect  # a robot's parameters are no imperfection
+    ex = Simulation(SimConfig(scenario=scenario_from_dict(
+        _paper_dict(kinematics={"v_max": 0.3}, execution={"model": "kinematic"}), "k"), tasks=2)).executor
+    assert isinstance(ex, KinematicExecutor) and ex.params.v_max == 0.3
+
+
+@pytest.mark.parametrize(("table", "field", "value"), [
+    ({"v_max": 0}, "kinematics.v_max", "0"), ({"v_max": math.inf}, "kinematics.v_max", "inf"),
+    ({"radius_m": -0.1}, "kinematics.radius_m", "-0.1"), ({"a_max": -1}, "kinematics.a_max", "-1"),
+    ({"turn_rate": "fast"}, "kinematics.turn_rate", "'fast'"), ({"cell_m": 0.2}, "kinematics.cell_m", "0.2"),
+    ({"speed": 1}, "kinematics.speed", "speed"), ({"v_max": True}, "kinematics.v_max", "True")])
+def test_bad_kinematics_are_one_line_naming_file_field_and_value(table, field, value):
+    from mrsched.world.scenario import scenario_from_dict
+
+    with pytest.raises(InputError) as e:
+        scenario_from_dict(_paper_dict(kinematics=table), "w.toml")
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith(f"w.toml: {field}") and value in msg
+
+
+def test_switching_acceleration_and_turning_off_leaves_distance_over_speed():
+    flat = KinematicParams(a_max=math.inf, turn_rate=math.inf)
+    ex = _executor(OPEN5, [_cell(0, 0)], flat)
+    _follow(ex, {0: [_cell(0, 0), _cell(0, 1), _cell(0, 2), _cell(1, 2), _cell(2, 2)]}, coordinated=False)
+    per_cell = flat.cell_m / flat.v_max
+    assert [tau for tau, _, _ in ex.arrivals] == pytest.approx([k * per_cell for k in range(1, 5)], abs=1e-9)
+    assert ex.poses()[0] == pytest.approx((2 * flat.cell_m, 2 * flat.cell_m, math.pi / 2))
+    turns_only = KinematicParams(a_max=math.inf)  # the corner's quarter turn is all that is left on top
+    ex = _executor(OPEN5, [_cell(0, 0)], turns_only)
+    _follow(ex, {0: [_cell(0, 0), _cell(0, 1), _cell(1, 1)]}, coordinated=False)
+    assert ex.arrivals[-1][0] == pytest.approx(2 * per_cell + (math.pi / 2) / turns_only.turn_rate, abs=1e-9)
+    from mrsched.world.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(_paper_dict(kinematics={"a_max": 0, "turn_rate": 0}), "flat")
+    sim = Simulation(SimConfig(scenario=sc, tasks=6, seed=1, planner="cbs", executor="kinematic"))
+    assert sim.executor.params == flat  # a whole run with both factors off still keeps its distance
+    assert sim.run().summary["tasks_done"] == 6 and sim.executor.min_distance >= 2 * flat.radius_m
+
+
+def test_cli_executor_flag_is_the_model_override_and_inf_is_recorded_as_off(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    def mrsched(*args):
+        return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True,
+                              cwd=tmp_path, timeout=300)
+
+    first, again = tmp_path / "first", tmp_path / "again"
+    p = mrsched("run", "--tasks", "8", "--seed", "1", "--executor", "kinematic", "--set", "kinematics.a_max=inf",
+                "--set", "kinematics.v_max=0.3", "--out", str(first))
+    assert p.returncode == 0, p.stderr
+    rec = json.loads((first / "run.json").read_text())  # strict JSON: no Infinity
+    assert rec["overrides"] == {"kinematics.a_max": 0.0, "kinematics.v_max": 0.3, "execution.model": "kinematic"}
+    p = mrsched("run", "--replay", str(first), "--out", str(again))
+    assert p.returncode == 0, p.stderr
+    assert (again / "tasks.csv").read_bytes() == (first / "tasks.csv").read_bytes()
+    bad = mrsched("run", "--tasks", "2", "--executor", "hover", "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and bad.stderr.strip() == ("mrsched: error: --executor: unknown executor 'hover'; "
+                                                          "known: grid, kinematic")
+    assert not (tmp_path / "bad").exists()

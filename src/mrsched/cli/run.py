@@ -223,6 +223,9 @@ def register(app: typer.Typer) -> None:
                                 "not with --trace)."),
         force: bool = typer.Option(
             False, "--force", help="Let --out be an earlier run's directory: its files are removed first."),
+        executor: str | None = typer.Option(
+            None, "--executor", help="How robots drive: grid (a cell a second) or kinematic (docs/kinematics.md); "
+                                     "the same as --set execution.model=NAME. Default: the scenario's."),
     ) -> None:
         """Simulate the warehouse: robots, auction, drop-point scheduler, planner; prints the paper's metrics."""
         import math
@@ -246,6 +249,17 @@ def register(app: typer.Typer) -> None:
         if not (math.isfinite(time_limit) and time_limit > 0):
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
         overrides = parse_sets(sets)
+        for key in ("kinematics.a_max", "kinematics.turn_rate"):  # inf = off, recorded as 0 (JSON has no inf)
+            if overrides.get(key) == math.inf:
+                overrides[key] = 0.0
+        if executor is not None:  # recorded as the override it is, so --replay reruns the same model
+            from mrsched.sim.executor import EXECUTORS
+
+            if executor not in EXECUTORS:
+                raise InputError(f"unknown executor {executor!r}; known: {', '.join(sorted(EXECUTORS))}",
+                                 where="--executor")
+            overrides.pop("execution.model", None)
+            overrides["execution.model"] = executor
         voice.check_not_directory(scenario, "--scenario")
         sc = load_scenario(scenario, overrides)  # the scenario and every --set checked before anything runs
         if out is None:  # a fresh directory under runs/ (fresh_run_dir): runs/ itself must take it

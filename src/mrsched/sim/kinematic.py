@@ -41,7 +41,7 @@ class KinematicExecutor:
 
     def __init__(self, ctx: ExecutorContext, params: KinematicParams | None = None) -> None:
         self.ctx = ctx
-        self.params = p = params or KinematicParams()
+        self.params = p = params or ctx.execution.kinematics  # the scenario's [kinematics] table
         p.check()
         fl, g = ctx.fleet, ctx.grid
         n = fl.n

@@ -4,7 +4,8 @@ A robot turns in place at a constant turn rate, drives straight lines with a tra
 rest to rest (a triangular one when the line is too short to reach top speed), brakes at its acceleration limit,
 and stands still. Every segment knows its duration and the pose at any time inside it, in closed form, so the
 kinematic executor (:mod:`mrsched.sim.kinematic`) integrates a 1 s kernel step exactly and deterministically.
-Defaults are a TurtleBot3-Burger-class base (docs/kinematics.md).
+Defaults are a TurtleBot3-Burger-class base (docs/kinematics.md); the parameters are the scenario's
+``[kinematics]`` table (:class:`mrsched.world.execution.KinematicParams`).
 """
 
 from __future__ import annotations
@@ -12,41 +13,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from mrsched.errors import InputError
+from mrsched.world.execution import KinematicParams
 
-
-@dataclass(frozen=True)
-class KinematicParams:
-    """A differential-drive base on a grid of square cells (SI units: metres, seconds, radians)."""
-
-    radius_m: float = 0.11  # footprint radius (TurtleBot3 Burger: 138 x 178 mm, circumscribed ~0.11 m)
-    v_max: float = 0.22  # top linear speed, m/s (TurtleBot3 Burger)
-    a_max: float = 0.5  # linear acceleration and braking, m/s^2 (a conservative value below its 2.5 m/s^2 limit)
-    turn_rate: float = 2.84  # in-place turn rate, rad/s (TurtleBot3 Burger's top angular speed)
-    cell_m: float = 0.25  # cell side, m (at least two radii, so robots in distinct cells never overlap)
-
-    def check(self) -> None:
-        """InputError naming the first parameter no robot could have."""
-        for name in ("radius_m", "v_max", "a_max", "turn_rate", "cell_m"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise InputError(f"must be a positive number, got {v!r}", where=f"kinematic.{name}")
-        if self.cell_m < 2 * self.radius_m:
-            raise InputError(f"must be at least two radii ({2 * self.radius_m:g} m), got {self.cell_m!r}",
-                             where="kinematic.cell_m")
-
-    def drive_time(self, d: float) -> float:
-        """Seconds to drive ``d`` metres from rest to rest: d/v + v/a (trapezoid), or 2·sqrt(d/a) (triangle)."""
-        v, a = self.v_max, self.a_max
-        if d <= 0:
-            return 0.0
-        if d >= v * v / a:
-            return d / v + v / a
-        return 2.0 * math.sqrt(d / a)
-
-    def turn_time(self, dtheta: float) -> float:
-        """Seconds to turn in place by ``dtheta`` radians (its magnitude)."""
-        return abs(dtheta) / self.turn_rate
+__all__ = ["KinematicParams", "Segment", "brake", "drive", "heading_change", "turn", "wait"]
 
 
 def heading_change(theta0: float, theta1: float) -> float:
@@ -81,6 +50,8 @@ class Segment:
         """(distance covered, speed) along the segment's line at time ``t`` (clamped to the segment)."""
         tau = min(max(t - self.t0, 0.0), self.dur)
         a, v = p.a_max, p.v_max
+        if a == math.inf:  # acceleration off: top speed at once, a stop at once (a brake lasts no time)
+            return (v * tau, v) if self.kind == "drive" else (0.0, 0.0)
         if self.kind == "brake":
             v0 = self.amount
             return v0 * tau - 0.5 * a * tau * tau, v0 - a * tau

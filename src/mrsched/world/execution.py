@@ -14,6 +14,13 @@ planning_latency_s_per_kexp = 0.5 # re-planned robots hold expansions/1000 × th
 replan_delay_s = 10               # coordinated plans: re-plan once a robot is this far behind (0: never)
 model = "grid"                    # how robots drive: "grid" (a cell a second) | "kinematic" (docs/kinematics.md)
 
+[kinematics]                      # the kinematic model's robot (docs/kinematics.md); read only by model = "kinematic"
+radius_m = 0.11                   # footprint radius, m
+v_max = 0.22                      # top speed, m/s
+a_max = 0.5                       # acceleration and braking, m/s²; inf (or 0) = off: top speed at once
+turn_rate = 2.84                  # in-place turn rate, rad/s; inf (or 0) = off: turning costs no time
+cell_m = 0.25                     # cell side, m (>= 2 radii)
+
 [faults]
 robot_mtbf_s = 3600               # exponential time between breakdowns, per mobile robot
 robot_mttr_s = 300                # exponential time to repair
@@ -34,7 +41,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -42,6 +49,8 @@ import numpy as np
 from mrsched.errors import InputError
 from mrsched.fields import unknown_field
 
+KINEMATICS_FIELDS = ("radius_m", "v_max", "a_max", "turn_rate", "cell_m")
+_MAY_BE_OFF = ("a_max", "turn_rate")  # inf: the factor is off
 EXECUTION_FIELDS = ("delay_prob", "transfer_time", "load_time", "planning_latency_s_per_kexp", "replan_delay_s",
                     "model")
 FAULT_FIELDS = ("robot_mtbf_s", "robot_mttr_s", "drop_mtbf_s", "drop_mttr_s", "carried_load", "events")
@@ -88,6 +97,45 @@ def _num(x: float | None) -> str:
 
 
 @dataclass(frozen=True)
+class KinematicParams:
+    """A differential-drive base on a grid of square cells (SI units: metres, seconds, radians): the
+    ``[kinematics]`` table. ``a_max`` and ``turn_rate`` may be ``math.inf``: that factor is off (a robot is at
+    top speed at once and stops at once; a turn costs no time)."""
+
+    radius_m: float = 0.11  # footprint radius (TurtleBot3 Burger: 138 x 178 mm, circumscribed ~0.11 m)
+    v_max: float = 0.22  # top linear speed, m/s (TurtleBot3 Burger)
+    a_max: float = 0.5  # linear acceleration and braking, m/s^2 (a conservative value below its 2.5 m/s^2 limit)
+    turn_rate: float = 2.84  # in-place turn rate, rad/s (TurtleBot3 Burger's top angular speed)
+    cell_m: float = 0.25  # cell side, m (at least two radii, so robots in distinct cells never overlap)
+
+    def check(self, where: str = "kinematics") -> None:
+        """InputError naming the first parameter no robot could have."""
+        for name in KINEMATICS_FIELDS:
+            v = getattr(self, name)
+            off = name in _MAY_BE_OFF and v == math.inf
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (off or math.isfinite(v)) or v <= 0:
+                raise InputError(f"must be a positive number{' or inf' if name in _MAY_BE_OFF else ''}, got {v!r}",
+                                 where=f"{where}.{name}")
+        if self.cell_m < 2 * self.radius_m:
+            raise InputError(f"must be at least two radii ({2 * self.radius_m:g} m), got {self.cell_m!r}",
+                             where=f"{where}.cell_m")
+
+    def drive_time(self, d: float) -> float:
+        """Seconds to drive ``d`` metres from rest to rest: d/v + v/a (trapezoid), or 2·sqrt(d/a) (triangle);
+        d/v without the acceleration factor (``a_max = inf``)."""
+        v, a = self.v_max, self.a_max
+        if d <= 0:
+            return 0.0
+        if d >= v * v / a:
+            return d / v + v / a
+        return 2.0 * math.sqrt(d / a)
+
+    def turn_time(self, dtheta: float) -> float:
+        """Seconds to turn in place by ``dtheta`` radians (its magnitude); 0 with ``turn_rate = inf``."""
+        return abs(dtheta) / self.turn_rate
+
+
+@dataclass(frozen=True)
 class ExecutionModel:
     """How moves and transfers go wrong or vary; the defaults are today's perfect world."""
 
@@ -97,10 +145,15 @@ class ExecutionModel:
     planning_latency_s_per_kexp: float = 0.0
     replan_delay_s: int = 0
     model: str = "grid"  # the executor robots follow their plans with (sim/executor.py)
+    kinematics: KinematicParams = field(default_factory=KinematicParams)  # the [kinematics] table
 
     @property
     def perfect(self) -> bool:
-        return self == ExecutionModel()
+        """No delays, random times, latency or re-plans (the robot's kinematic parameters are not imperfections)."""
+        return self.without_kinematics() == ExecutionModel()
+
+    def without_kinematics(self) -> ExecutionModel:
+        return replace(self, kinematics=KinematicParams())
 
 
 @dataclass(frozen=True)
@@ -176,10 +229,42 @@ def parse_duration(raw: Any, where: str) -> Duration:
     return Duration(kind, *(vals + [None, None])[:2])
 
 
-def execution_from_dict(raw: Any, source: str) -> ExecutionModel:
-    """The ``[execution]`` table (absent: the perfect world)."""
+def kinematics_from_dict(raw: Any, source: str) -> KinematicParams:
+    """The ``[kinematics]`` table (absent: the defaults). ``a_max`` and ``turn_rate`` take ``inf`` or ``0`` for
+    "factor off" (0 is the spelling JSON can carry, e.g. a ``--set`` recorded in run.json)."""
     if raw is None:
-        return ExecutionModel()
+        return KinematicParams()
+    where = f"{source}: kinematics"
+    if not isinstance(raw, dict):
+        raise InputError(f"expected a table, got {raw!r}", where=where)
+    _unknown(raw, KINEMATICS_FIELDS, where)
+    d = KinematicParams()
+    vals: dict[str, float] = {}
+    for name in KINEMATICS_FIELDS:
+        v = raw.get(name, getattr(d, name))
+        off = name in _MAY_BE_OFF
+        if isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v) or v < 0 \
+                or (not off and (v == 0 or not math.isfinite(v))):
+            raise InputError(f"must be a positive number{' (inf or 0: off)' if off else ''}, got {v!r}",
+                             where=f"{where}.{name}")
+        vals[name] = math.inf if off and v == 0 else float(v)
+    kp = KinematicParams(**vals)
+    kp.check(where)
+    return kp
+
+
+def kinematics_to_dict(kp: KinematicParams) -> dict[str, Any]:
+    """The ``[kinematics]`` table of ``kp`` (only fields off the defaults; a factor that is off as 0)."""
+    d = KinematicParams()
+    return {name: (0.0 if getattr(kp, name) == math.inf else getattr(kp, name)) for name in KINEMATICS_FIELDS
+            if getattr(kp, name) != getattr(d, name)}
+
+
+def execution_from_dict(raw: Any, source: str, kinematics: Any = None) -> ExecutionModel:
+    """The ``[execution]`` table (absent: the perfect world), with the ``[kinematics]`` table ``kinematics``."""
+    kp = kinematics_from_dict(kinematics, source)
+    if raw is None:
+        return ExecutionModel(kinematics=kp)
     where = f"{source}: execution"
     if not isinstance(raw, dict):
         raise InputError(f"expected a table, got {raw!r}", where=where)
@@ -192,6 +277,7 @@ def execution_from_dict(raw: Any, source: str) -> ExecutionModel:
                                             f"{where}.planning_latency_s_per_kexp"),
         replan_delay_s=_whole(raw.get("replan_delay_s", 0), f"{where}.replan_delay_s"),
         model=_model(raw.get("model", "grid"), f"{where}.model"),
+        kinematics=kp,
     )
 
 
@@ -277,7 +363,8 @@ def _model(raw: Any, where: str) -> str:
 
 
 def execution_to_dict(ex: ExecutionModel) -> dict[str, Any]:
-    """The ``[execution]`` table of ``ex`` (only fields that differ from the perfect world)."""
+    """The ``[execution]`` table of ``ex`` (only fields that differ from the perfect world; the kinematic
+    parameters are the ``[kinematics]`` table, :func:`kinematics_to_dict`)."""
     d = ExecutionModel()
     out: dict[str, Any] = {}
     if ex.delay_prob != d.delay_prob:

@@ -197,7 +197,8 @@ def validate_scenario(sc: Scenario, source: str = "scenario") -> None:
 # --- TOML ---------------------------------------------------------------------------------------------
 #: The fields each table knows; any other key is refused with the nearest known one (mrsched.fields).
 #: Extend these when a table gains a field.
-TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups", "execution", "faults", "stations"]
+TOP_FIELDS = ["name", "description", "map", "task", "pickups", "drops", "groups", "execution", "faults", "stations",
+              "kinematics"]
 MAP_FIELDS = ["file", "rows"]
 TASK_FIELDS = ["arrival", "arrival_rate_per_s", "service_time_s", "load_time_s", "p", "drop_table", "shift"]
 SHIFT_FIELDS = ["after_tasks", "p"]
@@ -366,7 +367,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario", base_dir:
         arrival=arrival,
     )
     sc.validate(source)
-    sc.execution = _ex.execution_from_dict(data.get("execution"), source)
+    sc.execution = _ex.execution_from_dict(data.get("execution"), source, data.get("kinematics"))
     sc.faults = _ex.faults_from_dict(data.get("faults"), source, n_robots=sc.n_robots, n_drops=len(sc.drops),
                                      width=grid.width, height=grid.height, free=grid.free)
     return sc
@@ -436,7 +437,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     if sc.hold != "at_pickup":
         out["stations"] = {"hold": sc.hold}
     for key, table in (("execution", _ex.execution_to_dict(sc.execution)),
-                       ("faults", _ex.faults_to_dict(sc.faults, g.width))):
+                       ("faults", _ex.faults_to_dict(sc.faults, g.width)),
+                       ("kinematics", _ex.kinematics_to_dict(sc.execution.kinematics))):
         if table:  # only when set, so a perfect-world scenario's TOML is as before
             out[key] = table
     return out

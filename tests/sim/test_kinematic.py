@@ -308,3 +308,57 @@ def test_cli_executor_flag_is_the_model_override_and_inf_is_recorded_as_off(tmp_
     assert bad.returncode == 2 and bad.stderr.strip() == ("mrsched: error: --executor: unknown executor 'hover'; "
                                                           "known: grid, kinematic")
     assert not (tmp_path / "bad").exists()
+
+
+# --- blocking planning ------------------------------------------------------------------------------------------
+def test_a_held_robot_stands_for_the_planners_seconds_then_drives():
+    ex = _executor(OPEN5, [_cell(2, 0)])
+    fl = ex.ctx.fleet
+    fl.path[0], fl.pidx[0] = [_cell(2, 0), _cell(2, 1), _cell(2, 2)], 0
+    ex.planned([0], 0, False)
+    ex.hold_planned([0], 0, 2.5)  # 2.5 s of planning: not a whole number of steps
+    start = ex.poses()[0]
+    for t in range(2):
+        ex.execute(t)
+        assert ex.poses()[0] == start and fl.pidx[0] == 0 and fl.occ[_cell(2, 1)] == -1
+    for t in range(2, 10):
+        ex.execute(t)
+    per_cell = _drive_by_hand(P.cell_m, P)
+    assert [tau for tau, _, _ in ex.arrivals] == pytest.approx([2.5 + per_cell, 2.5 + 2 * per_cell], abs=1e-9)
+
+
+@pytest.mark.parametrize("planner", ["astar", "cbs"])
+def test_blocking_planning_holds_replanned_robots_still_and_costs_time(planner):
+    from faultkit import paper_with
+
+    from mrsched.sim.kinematic import REST, WAIT
+    from mrsched.sim.observe import Observer
+
+    class Watch(Observer):
+        def __init__(self) -> None:
+            self.rows: list[tuple[int, list, list, list]] = []
+
+        def after_step(self, sim, more):
+            ex = sim.executor
+            self.rows.append((sim.t, ex.poses(), list(ex.hold_until), list(ex.mode)))
+
+    out = {}
+    for lat in (0.0, 60.0):
+        sc = paper_with({"model": "kinematic", "planning_latency_s_per_kexp": lat})
+        sim = Simulation(SimConfig(scenario=sc, tasks=12, seed=5, planner=planner))
+        watch = sim.add_observer(Watch())
+        res = sim.run()
+        assert res.summary["tasks_done"] == 12 and sim.executor.min_distance >= 2 * P.radius_m
+        out[lat] = (res.summary["completion_s"], tasks_csv(res.records), watch.rows)
+    assert out[60.0][0] > out[0.0][0]  # robots that stand while the planner computes finish later
+    held = 0
+    rows = out[60.0][2]
+    for (_, poses0, _, mode0), (t1, poses1, hold1, _) in zip(rows, rows[1:], strict=False):
+        for r, until in enumerate(hold1):
+            if until >= t1 and mode0[r] in (REST, WAIT):  # held for all of the step that just ended
+                held += 1
+                assert poses1[r] == poses0[r]
+    assert held > 0
+    again = Simulation(SimConfig(scenario=paper_with({"model": "kinematic", "planning_latency_s_per_kexp": 60.0}),
+                                 tasks=12, seed=5, planner=planner))
+    assert tasks_csv(again.run().records) == out[60.0][1]  # modelled time, never the wall clock

@@ -55,8 +55,10 @@ class KinematicExecutor:
         self.free_at = [0.0] * n  # when a standing robot came to rest
         self._ref_path: list[list[int] | None] = [None] * n  # the plan a moving robot follows (change detection)
         self._ref_idx = [0] * n
+        self.hold_until = [0.0] * n  # blocking planning: a re-planned robot starts nothing before this time
         self.adg: DependencyGraph | None = None
         self.plan_t = 0
+        self.plan_hold = 0.0  # the modelled planning time of the last joint plan
         self.cell_time = p.drive_time(p.cell_m)  # one straight cell from rest to rest
         self.min_distance = math.inf  # smallest centre distance seen at a step's end
         self.arrivals: list[tuple[float, int, int]] = []  # (time, robot, cell) of every arrival, when recording
@@ -68,6 +70,16 @@ class KinematicExecutor:
             path = self.ctx.fleet.path
             self.adg = DependencyGraph({r: path[r] for r in robots})
             self.plan_t = t
+            self.plan_hold = 0.0
+
+    def hold_planned(self, robots: Iterable[int], t: int, seconds: float) -> None:
+        """Blocking planning: the re-planned ``robots`` stand still for the planner's modelled ``seconds``
+        from ``t`` (a robot driving finishes its cell, or backs out of it, and stands for the rest)."""
+        until = float(t) + seconds
+        for r in robots:
+            self.hold_until[r] = until
+        if self.adg is not None and self.plan_t == t:
+            self.plan_hold = seconds
 
     def behind(self, t: int) -> bool:
         """Whether a robot of the last joint plan is ``replan_delay_s`` or more behind it, the plan's cells
@@ -76,7 +88,7 @@ class KinematicExecutor:
         if not limit or self.adg is None:
             return False
         fl = self.ctx.fleet
-        late = t - self.plan_t
+        late = t - self.plan_t - self.plan_hold
         return any(late - fl.pidx[r] * self.cell_time >= limit
                    for r in self.adg.robots if fl.pidx[r] < len(fl.path[r]) - 1)
 
@@ -95,7 +107,7 @@ class KinematicExecutor:
         for r in range(n):
             if self.mode[r] == MOVE:
                 want[r] = self.dest[r]
-            elif self.mode[r] == REST:
+            elif self.mode[r] == REST and self.hold_until[r] < t1:  # held all second: no start to gate or delay
                 i, p = fl.pidx[r], fl.path[r]
                 if i + 1 < len(p) and p[i + 1] != fl.pos[r]:
                     want[r] = p[i + 1]
@@ -221,6 +233,8 @@ class KinematicExecutor:
             return None
         pos, c = fl.pos[r], path[i + 1]
         x, y, th = self.x[r], self.y[r], self.th[r]
+        if self.hold_until[r] > tau + _EPS:  # the planner is still computing this robot's plan
+            return self.hold_until[r]
         if c == pos:  # a planned wait: one second standing still
             self.segs[r] = [wait(tau, x, y, th, 1.0)]
             self.mode[r] = WAIT

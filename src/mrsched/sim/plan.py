@@ -3,7 +3,9 @@
 A coordinated planner (CBS, ECBS, PIBT…) plans everyone moving from where they stand; after a fault an
 incremental one keeps the plans still valid (``keep_valid``). Deadlock recovery re-routes a stuck robot around
 every other robot where it stands now, and a boxed-in robot sidesteps to a random free neighbour. Planning may
-cost simulated time (``planning_latency_s_per_kexp``): the re-planned robots hold still while it is computed.
+cost simulated time (``planning_latency_s_per_kexp``): the re-planned robots hold still while it is computed
+(whole steps of waiting at the head of the path; an executor with ``hold_planned(robots, t, seconds)``, such
+as the kinematic one, is told the exact seconds instead).
 """
 
 from __future__ import annotations
@@ -127,15 +129,21 @@ class Planning:
         c.planner_expansions += res.expanded
         # Planning costs simulated time (an option): the re-planned robots hold still while it is computed.
         # Fractions of a second carry over to the next call, so many small searches add up as one big one would.
-        self._latency_s += res.expanded / 1000.0 * self.execution.planning_latency_s_per_kexp
-        hold = int(self._latency_s)
-        self._latency_s -= hold
+        latency_s = res.expanded / 1000.0 * self.execution.planning_latency_s_per_kexp
+        hold_planned = getattr(self.executor, "hold_planned", None)  # a continuous-time executor holds in seconds
+        hold = 0
+        if hold_planned is None:  # whole steps: the path starts with the held seconds
+            self._latency_s += latency_s
+            hold = int(self._latency_s)
+            self._latency_s -= hold
         for r, p in res.paths.items():
             if not p or p[0] != fl.pos[r]:
                 raise SimulationError(f"planner {self.planner.name!r} returned a path for robot {r} that does not "
                                       f"start at its cell {self.grid.xy(fl.pos[r])}")
             fl.path[r], fl.pidx[r] = ([p[0]] * hold + p if hold else p), 0
         self.executor.planned(res.paths, t, self.planner.coordinated)
+        if hold_planned is not None and latency_s > 0:
+            hold_planned(res.paths, t, latency_s)
         if res.status != Status.SOLVED:
             for r in res.paths:
                 if len(fl.path[r]) == 1 and fl.pos[r] != fl.goal[r]:

@@ -19,7 +19,8 @@ from setuptools import setup
 from setuptools.command.build_ext import build_ext
 
 NATIVE = "mrsched.planning._native"
-SOURCES = ["src/mrsched/planning/native/lowlevel.cpp", "src/mrsched/planning/native/pibt.cpp"]
+SOURCES = ["src/mrsched/planning/native/lowlevel.cpp", "src/mrsched/planning/native/pibt.cpp",
+           "src/mrsched/planning/native/lorr_pibt.cpp"]
 HERE = Path(__file__).resolve().parent
 
 

@@ -1,7 +1,10 @@
 """LoRR 2024 problems: tasks finished, steps per wall second, setup time, peak memory, beside the best known.
 
-Run: ``python benchmarks/lorr.py --data DIR [PROBLEM[:STEPS] ...] [--assign rematch] [--out-dir DIR]``, where DIR
-holds LoRR problem JSONs (e.g. the start kit's ``example_problems``; PROBLEM is a path relative to DIR). Each
+Run: ``python benchmarks/lorr.py --data DIR [PROBLEM[@TEAM][:STEPS] ...] [--assign rematch] [--out-dir DIR]``,
+where DIR holds LoRR problem JSONs (e.g. the start kit's ``example_problems``; PROBLEM is a path relative to DIR).
+``@TEAM`` runs the problem's map and tasks with TEAM robots: its start cells, then seeded random free cells
+(``mrsched.lorr.scale``; how warehouse_large_5000 and a 10,000-robot warehouse are made from
+warehouse_large_4000, which is shipped: ``warehouse.domain/warehouse_large_4000.json@5000:300``). Each
 problem runs in its own process (so peak memory is its own), writes its output JSON as it goes and is checked by
 ``mrsched lorr check``'s code. Prints a table and the machine (with the load average: the CPU seconds column is
 the figure to compare on a shared machine).
@@ -37,7 +40,7 @@ KIT_DEFAULT = {
     "warehouse_large_4000": (3332, 300, 287.0),
 }
 DEFAULT_PROBLEMS = ["random.domain/random_32_32_20_100.json:500", "warehouse.domain/warehouse_small_200.json:500",
-                    "warehouse.domain/warehouse_large_4000.json:300"]
+                    "warehouse.domain/warehouse_large_4000.json@5000:300"]
 
 
 def _one(path: str, steps: int, assign: str, out: str, queue) -> None:
@@ -75,15 +78,21 @@ def main() -> None:
     ap.add_argument("--data", required=True, type=Path, help="Directory holding the LoRR problems.")
     ap.add_argument("--assign", default="rematch")
     ap.add_argument("--out-dir", type=Path, default=Path("lorr-out"))
+    ap.add_argument("--seed", type=int, default=0, help="Seed of the extra start cells (@TEAM).")
     args = ap.parse_args()
     args.out_dir.mkdir(parents=True, exist_ok=True)
     ctx = mp.get_context("fork")
     rows = []
     for spec in args.problems:
         rel, _, steps = spec.partition(":")
+        rel, _, team = rel.partition("@")
         path = args.data / rel
         if not path.is_file():
             sys.exit(f"benchmarks/lorr.py: error: no problem file {path}")
+        if team:
+            from mrsched.lorr.scale import write_scaled
+
+            path = write_scaled(path, int(team), args.seed, args.out_dir / "problems")
         queue = ctx.Queue()
         out = args.out_dir / f"{path.stem}.json"
         proc = ctx.Process(target=_one, args=(str(path), int(steps or 500), args.assign, str(out), queue))

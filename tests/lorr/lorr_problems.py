@@ -1,4 +1,5 @@
-"""LoRR test problems: the one shipped in tests/data/lorr and small ones written per test (nothing outside the repository).
+"""LoRR test problems: the one shipped in tests/data/lorr and small ones written per test (nothing outside the
+repository).
 
 A module of its own (not conftest): ``from conftest import`` finds whichever conftest was imported first."""
 

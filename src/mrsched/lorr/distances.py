@@ -1,9 +1,10 @@
 """A bounded, shared cache of distance tables, one per goal node: ``table[v]`` = steps from node ``v`` to the goal
 on the grid (rotations not counted), ``UNREACHABLE`` where it cannot be reached and at the sentinel node.
 
-No table is built at setup; a goal's table is computed the first time it is asked for (breadth-first, in C by
+No table is built at setup; a goal's table is computed the first time it is asked for (breadth-first over the
+grid's neighbour table, in C++ straight into the cache's rows when the native extension is built, else by
 ``scipy.sparse.csgraph``, many goals per call) and the least recently used table is dropped when the cache is
-full. The tables sit in one preallocated uint16 array, so a per-step lookup for every robot is one gather.
+full. The tables sit in one uint16 array allocated once, so a per-step lookup for every robot is one gather.
 """
 
 from __future__ import annotations
@@ -19,25 +20,33 @@ UNREACHABLE = np.iinfo(np.uint16).max
 BATCH = 256  # goals per search call (bounds the float64 scratch to BATCH x N)
 
 
+def native_module():
+    """The native extension if it is built, fresh and has the LoRR functions; else None (the scipy/Python path)."""
+    from mrsched.planning import engine
+
+    mod = engine.module()
+    return mod if mod is not None and hasattr(mod, "lorr_bfs_tables") else None
+
+
 class DistanceCache:
-    def __init__(self, grid: Grid, capacity: int) -> None:
+    def __init__(self, grid: Grid, capacity: int, *, native: bool | None = None) -> None:
+        """``native``: breadth-first searches in C++ (None: when the extension is built)."""
         if capacity < 1:
             raise ValueError("capacity must be at least 1")
+        self._native = native_module() if native is not False else None
+        if native and self._native is None:
+            raise RuntimeError("the native extension is not built")
         self.grid = grid
         self.capacity = int(capacity)
-        self.tables = np.empty((0, grid.n_nodes + 1), dtype=np.uint16)  # grows up to capacity rows
+        # all rows at once, uninitialised: the memory is taken from the system only as rows are written
+        self.tables = np.empty((self.capacity, grid.n_nodes + 1), dtype=np.uint16)
         self.slot_of: OrderedDict[int, int] = OrderedDict()  # goal node -> row, least recently used first
         self.computed = 0  # tables computed so far (misses)
 
     @property
     def nbytes(self) -> int:
-        return int(self.tables.nbytes)
-
-    def _grow(self, rows: int) -> None:
-        rows = min(self.capacity, max(rows, 2 * self.tables.shape[0], 64))
-        bigger = np.empty((rows, self.tables.shape[1]), dtype=np.uint16)
-        bigger[: self.tables.shape[0]] = self.tables
-        self.tables = bigger
+        """Bytes of the rows in use."""
+        return len(self.slot_of) * int(self.tables.shape[1]) * self.tables.itemsize
 
     def slots(self, goals: np.ndarray) -> np.ndarray:
         """The table row of each goal node (computing the missing ones); rows stay valid until the next call."""
@@ -65,17 +74,20 @@ class DistanceCache:
     def _fill(self, missing: list[int]) -> None:
         have = self.slot_of
         free_rows = list(range(len(have), min(self.capacity, len(have) + len(missing))))
-        if free_rows and free_rows[-1] >= self.tables.shape[0]:
-            self._grow(free_rows[-1] + 1)
-        rows = []
+        rows: list[int] = []
         for g in missing:
-            if free_rows:
-                rows.append(free_rows.pop(0))
+            if len(rows) < len(free_rows):
+                rows.append(free_rows[len(rows)])
             else:  # evict the least recently used goal that is not asked for now
                 old, row = next(iter(have.items()))
                 del have[old]
                 rows.append(row)
             have[g] = rows[-1]
+        if self._native is not None:
+            self._native.lorr_bfs_tables(self.grid.nbr, np.asarray(missing, dtype=np.int64), self.tables,
+                                         np.asarray(rows, dtype=np.int64))
+            self.computed += len(missing)
+            return
         for k in range(0, len(missing), BATCH):
             chunk = missing[k:k + BATCH]
             d = dijkstra(self.grid.graph, directed=False, indices=chunk, unweighted=True)

@@ -125,6 +125,11 @@ class RotationPIBT:
         nodes = np.asarray(nodes, dtype=np.int64)
         goals = np.asarray(goals, dtype=np.int64)
         h = headings.astype(np.int64)
+        order, order_pushed = self.prepare(nodes, h, goals)
+        return self.actions(nodes, h, order, order_pushed)
+
+    def prepare(self, nodes: np.ndarray, h: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Priorities updated, and each robot's candidate orders (its own, stuck robots' shaken; when pushed)."""
         self._update_priorities(nodes, goals)
         order, order_pushed = self.rank(nodes, h, goals)
         self.stuck = np.where((nodes == self._last) & (goals >= 0) & (goals != nodes), self.stuck + 1, 0)
@@ -135,6 +140,10 @@ class RotationPIBT:
             noise[:, STAY] = 2.0
             noise[:, :4][self.grid.nbr[nodes[shaken]] == self.grid.n_nodes] = 3.0
             order[shaken] = np.argsort(noise, axis=1)
+        return order, order_pushed
+
+    def actions(self, nodes: np.ndarray, h: np.ndarray, order: np.ndarray, order_pushed: np.ndarray) -> np.ndarray:
+        """PIBT's targets, then the actions towards them (the reference; NativeRotationPIBT does this in C++)."""
         nxt = np.array(self.targets(nodes, order.tolist(), order_pushed.tolist()), dtype=np.int64)
         nb = self.grid.nbr[nodes]
         moving = nxt != nodes
@@ -164,3 +173,22 @@ class RotationPIBT:
                 if not stands(i):
                     act[i] = WAIT
         return act
+
+
+class NativeRotationPIBT(RotationPIBT):
+    """The same planner with its inheritance step and actions in C++ (``lorr_pibt.cpp``): identical actions.
+
+    The ranking, priorities and seeded draws stay in numpy (the same code as the reference), so both draw the same
+    random numbers; only ``actions`` differs, and tests/lorr/test_native.py compares the two step by step."""
+
+    def __init__(self, grid: Grid, cache: DistanceCache, n_robots: int, seed: int = 0) -> None:
+        from mrsched.lorr.distances import native_module
+
+        super().__init__(grid, cache, n_robots, seed=seed)
+        self._native = native_module()
+        if self._native is None:
+            raise RuntimeError("the native extension is not built (python setup.py build_ext --inplace)")
+
+    def actions(self, nodes: np.ndarray, h: np.ndarray, order: np.ndarray, order_pushed: np.ndarray) -> np.ndarray:
+        by_priority = np.argsort(-self.priority, kind="stable")
+        return self._native.lorr_pibt_actions(self.grid.nbr, nodes, h, order, order_pushed, by_priority)

@@ -14,15 +14,22 @@ from pathlib import Path
 import numpy as np
 
 from mrsched.lorr.assign import make_assigner
-from mrsched.lorr.distances import DistanceCache
+from mrsched.lorr.distances import DistanceCache, native_module
 from mrsched.lorr.grid import Grid
 from mrsched.lorr.output import output_json, write_json_atomic
-from mrsched.lorr.pibt import RotationPIBT
+from mrsched.lorr.pibt import NativeRotationPIBT, RotationPIBT
 from mrsched.lorr.problem import Problem
 from mrsched.lorr.rules import WAIT, advance, first_violation
 from mrsched.lorr.taskpool import TaskPool
 
-PLANNERS = {"pibt": RotationPIBT}
+
+def _pibt(grid: Grid, cache: DistanceCache, n_robots: int, seed: int = 0) -> RotationPIBT:
+    """The rotation PIBT, native when the extension is built (identical actions), else the Python reference."""
+    native = NativeRotationPIBT if native_module() is not None else RotationPIBT
+    return native(grid, cache, n_robots, seed=seed)
+
+
+PLANNERS = {"pibt": _pibt, "pibt-python": RotationPIBT}
 TABLE_BUDGET_BYTES = 1_500_000_000  # distance tables: at most this much memory
 
 

@@ -812,6 +812,7 @@ static i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges,
 }
 
 void register_pibt(py::module_& m);  // pibt.cpp: PIBT, LaCAM and their distance tables
+void register_lorr(py::module_& m);  // lorr_pibt.cpp: the LoRR rotation PIBT and its distance tables
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
@@ -867,6 +868,7 @@ PYBIND11_MODULE(_native, m) {
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
     register_pibt(m);
+    register_lorr(m);
     m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),
           py::arg("edge"), py::arg("block_from"), py::arg("cost"));
 }

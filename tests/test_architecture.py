@@ -41,7 +41,7 @@ ALLOWED: dict[str, set[str]] = {
     "rosbridge": _BASE,  # the protocol: it could be lifted out whole
     "study": _BASE | {"bandits", "rosbridge", "world"},  # never the simulator or the console
     "live.rosview": _BASE | {"rosbridge", "sim", "world"},  # the ROS view: message mapping and bag writer
-    "lorr": _BASE | {"tasks"},  # the LoRR competition's problems and its own step loop
+    "lorr": _BASE | {"planning", "tasks"},  # the LoRR problems, its own step loop; the native engine (planning)
     "live": _BASE | {"live.rosview", "planning", "rosbridge", "scheduling", "sim", "tasks", "world"},
     "cli": _BASE | {"__init__", "bench", "checks", "fields", "interrupts", "live", "live.rosview", "lorr", "machine",
                     "outputs", "planning", "records", "registry", "rosbridge", "scheduling", "sim", "study", "tasks",

@@ -23,3 +23,9 @@ PAPER_TABLES: dict[str, dict[str, dict[str, float]]] = {
         "fcfs": {"astar": 4733.10, "cbs": 4715.49, "ecbs": 4761.89},
     },
 }
+
+
+def paper_ratio(scheduler: str, planner: str) -> float:
+    """The paper's DAPI / Σ waiting for one cell (its Table IV over its Table III; ``scheduler`` by its paper row
+    name, e.g. ``"min-interference"``): ≈ 0.31 in every cell, i.e. the paper's schedulers hardly shift who waits."""
+    return PAPER_TABLES["table_IV_dapi"][scheduler][planner] / PAPER_TABLES["table_III_waiting"][scheduler][planner]

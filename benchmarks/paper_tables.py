@@ -73,9 +73,9 @@ AXES: tuple[tuple[str, tuple[tuple[str, dict[str, Any]], ...]], ...] = (
     ("planning latency", (("0", {}), ("2 s/kexp", {"execution.planning_latency_s_per_kexp": 2.0}))),
     ("bay size", (("6", {}), ("4", {f"drops[{j}].bay": [[24, r] for r in rows]
                                     for j, rows in enumerate((range(3, 7), range(11, 15), range(19, 23)))}))),
-    ("v_max", (("default", {}), ("0.3 m/s", {"kinematics.v_max": 0.3}))),
-    ("a_max", (("default", {}), ("1.5 m/s²", {"kinematics.a_max": 1.5}))),
-    ("turn_rate", (("default", {}), ("1.4 rad/s", {"kinematics.turn_rate": 1.4}))),
+    ("v_max", (("0.22 m/s", {}), ("0.3 m/s", {"kinematics.v_max": 0.3}), ("0.4 m/s", {"kinematics.v_max": 0.4}))),
+    ("a_max", (("0.5 m/s²", {}), ("1.5 m/s²", {"kinematics.a_max": 1.5}))),
+    ("turn_rate", (("2.84 rad/s", {}), ("off", {"kinematics.turn_rate": 0}))),
 )
 
 #: Planner-gap factors beyond the robot's motion, each as the overrides that switch it on.
@@ -85,8 +85,8 @@ EXTRA_FACTORS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("delays (p = 0.05)", {"execution.delay_prob": 0.05}),
 )
 #: The kinematic model with the turn cost and the acceleration switched off (its ``[kinematics]`` "off" values).
-TURN_OFF = {"kinematics.turn_rate": "off"}
-ACCEL_OFF = {"kinematics.a_max": "off"}
+TURN_OFF = {"kinematics.turn_rate": 0}  # 0 (or inf): turning costs no time
+ACCEL_OFF = {"kinematics.a_max": 0}  # 0 (or inf): top speed at once
 
 
 def gap_factors() -> tuple[list[tuple[str, dict[str, Any]]], list[tuple[str, str]]]:
@@ -154,9 +154,10 @@ def rank_frame(cells: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for num, col, _key in METRICS:
         for p in PLANNERS:
-            sub = cells[(cells["table"] == num) & (cells["planner"] == p)].set_index("scheduler").loc[list(SCHEDULERS)]
-            if sub["mean"].isna().any():
+            sub = cells[(cells["table"] == num) & (cells["planner"] == p)].set_index("scheduler")
+            if any(s not in sub.index for s in SCHEDULERS) or sub.loc[list(SCHEDULERS), "mean"].isna().any():
                 continue
+            sub = sub.loc[list(SCHEDULERS)]
             tau = stats.kendalltau(sub["paper"].to_numpy(), sub["mean"].to_numpy())
             rows.append({"table": num, "metric": col, "planner": p,
                          "paper_order": " < ".join(order(sub["paper"].to_dict())),
@@ -299,7 +300,7 @@ def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int
     """Summary rows of planners × schedulers × seeds at one operating point: those already in
     ``out/runs/<point>.csv`` are reused, the missing ones run (bench runner, local executor) and appended."""
     from mrsched.bench.grid import make_grid
-    from mrsched.bench.report import run_grid
+    from mrsched.bench.report import collect, run_grid
     from mrsched.world.overrides import format_value
 
     runs = out / "runs"
@@ -311,24 +312,37 @@ def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int
     done = set(zip(have["planner"], have["scheduler"], have["seed"].astype(int), strict=True))
     planners, schedulers = list(planners), list(schedulers)
     sets = [f"{k}={format_value(v)}" for k, v in overrides.items()]
-    new = []
     todo = sorted({s for s in seeds for p in planners for sc in schedulers if (p, sc, s) not in done})
-    if todo:  # one grid over the seeds some cell still lacks (cells already kept are not duplicated)
+    if todo:  # one grid over the seeds some cell still lacks; each finished run is kept at once
         grid = make_grid(planners=",".join(planners), schedulers=",".join(schedulers), seeds=todo, sets=sets)
         t0 = time.perf_counter()
-        part = run_grid(grid, "local", workers).summary
-        part = part[[(r.planner, r.scheduler, int(r.seed)) not in done for r in part.itertuples()]]
-        new.append(part)
-        print(f"  point {key}: {len(part)} runs, {time.perf_counter() - t0:.0f} s "
+        fresh: list[pd.DataFrame] = []
+
+        def keep(spec: Any, result: dict[str, Any]) -> None:
+            if "failed" in result:
+                print(f"  point {key}: {spec.planner} {spec.scheduler.label} seed {spec.seed} failed: "
+                      f"{result['failed']}", flush=True)
+                return
+            if (spec.planner, spec.scheduler.label, spec.seed) in done:
+                return
+            fresh.append(collect([result], 0.0).summary)
+            _save(path, fresh)
+
+        run_grid(grid, "local", workers, on_done=keep)
+        print(f"  point {key}: {len(fresh)} runs, {time.perf_counter() - t0:.0f} s "
               f"(load {os.getloadavg()[0]:.1f})", flush=True)
-    if new:  # re-read first: another command may have added rows of this point meanwhile
-        now = pd.read_csv(path) if path.is_file() else have.iloc[0:0]
-        have = pd.concat([now, *new], ignore_index=True).drop_duplicates(["planner", "scheduler", "seed"])
-        tmp = path.with_suffix(".csv.tmp")
-        have.to_csv(tmp, index=False)
-        tmp.replace(path)
+        have = pd.read_csv(path) if path.is_file() else have
     want = have["planner"].isin(planners) & have["scheduler"].isin(schedulers) & have["seed"].astype(int).isin(seeds)
     return have[want].reset_index(drop=True)
+
+
+def _save(path: Path, fresh: list[pd.DataFrame]) -> None:
+    """Append the newest of ``fresh`` to ``path`` (re-read first: another command may share the point)."""
+    now = pd.read_csv(path) if path.is_file() else None
+    frame = pd.concat([f for f in (now, fresh[-1]) if f is not None], ignore_index=True)
+    tmp = path.with_suffix(".csv.tmp")
+    frame.drop_duplicates(["planner", "scheduler", "seed"]).to_csv(tmp, index=False)
+    tmp.replace(path)
 
 
 def meta_lines(command: str, extra: dict[str, str] | None = None) -> list[str]:
@@ -399,6 +413,7 @@ def cmd_cells(args: argparse.Namespace) -> int:
 def cmd_fit(args: argparse.Namespace) -> int:
     base = {"execution.model": args.model}
     seeds = _seeds(args.seeds)
+    planners = [p.strip() for p in args.planners.split(",")]
     skipped, axes = [], []
     for name, values in AXES:
         refused = next((why for _v, ov in values if (why := accepted({**base, **ov}))), None)
@@ -413,7 +428,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
         ov = overrides_of(choice)
         k = point_key(ov)
         if k not in results:
-            fit = fit_of(cell_frame(measure(args.out, ov, seeds, args.workers)))
+            cells = cell_frame(measure(args.out, ov, seeds, args.workers, planners=planners))
+            fit = fit_of(cells[cells["n"] > 0])
             results[k] = (dict(choice), ov, fit)
             print(f"{choice}: MARE {100 * fit.mare:.1f} %, τ {fit.mean_tau:+.2f}", flush=True)
         return results[k][2]
@@ -448,6 +464,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     names = [n for n, _ in axes]
     md = [f"# Fit search, {args.model} model", "",
           *meta_lines(_command(), {"seeds per point": str(len(seeds)), "points": str(len(results)),
+                                   "cells in the objective": f"{', '.join(planners)} × {', '.join(SCHEDULERS)} "
+                                   f"× Tables II–IV ({12 * len(planners)} numbers)",
                                    "search wall time": f"{time.perf_counter() - t0:.0f} s"}),
           "Greedy coordinate search from the calibrated point: each axis in turn, every value with the others at the "
           "best so far, kept if the mean |relative error| over the 36 numbers drops; repeated until a round "
@@ -479,6 +497,10 @@ def cmd_gap(args: argparse.Namespace) -> int:
     factors, left_out = gap_factors()
     for name, ov in factors:
         print(f"{name}", flush=True)
+        if args.grid_from is not None and ov == {"execution.model": "grid"}:  # the recorded grid runs
+            rec = pd.read_csv(args.grid_from)
+            rows.append((f"{name} (runs of `{args.grid_from}`)", rec[rec["seed"].isin(seeds)]))
+            continue
         rows.append((name, measure(args.out, ov, seeds, args.workers, schedulers=[args.scheduler])))
     gap = gap_frame(rows, args.scheduler)
     d = args.out / "gap"
@@ -546,10 +568,14 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--seeds", default="0-2")
     f.add_argument("--final-seeds", default="0-29", help="Re-run the best point with these seeds ('' : don't).")
     f.add_argument("--rounds", type=int, default=1)
+    f.add_argument("--planners", default=",".join(PLANNERS),
+                   help="Search on these planners' cells only (the final run has all three).")
     f.add_argument("--name", default=None)
     g = sub.add_parser("gap", help="cbs/ecbs − astar on Σ completion, factor by factor.")
     g.add_argument("--seeds", default="0-29")
     g.add_argument("--scheduler", default="fcfs")
+    g.add_argument("--grid-from", type=Path, default=None,
+                   help="The grid model's row from a recorded bench's summary.csv instead of running it.")
     m = sub.add_parser("compare", help="The paper's 36 numbers beside two or more cells directories.")
     m.add_argument("names", nargs="+")
     args = ap.parse_args(argv)

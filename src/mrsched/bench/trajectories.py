@@ -3,6 +3,8 @@
 Reads a run directory written by ``mrsched run --trace`` (trace.parquet and run.json, whose scenario and
 overrides rebuild the map). Each robot's path over the chosen window is a line in its group's colour, from a
 hollow circle (where it was at the start) to a filled dot labelled with its name (where it is at the end).
+A kinematic run's trace has continuous poses (``x_m``, ``y_m``, ``theta``): its paths are drawn through them,
+in cell units (metres / ``cell_m``), and the end dot gets a tick showing the robot's heading.
 """
 
 from __future__ import annotations
@@ -108,6 +110,15 @@ def _legend(ax, groups: Sequence[int], names: Sequence[str]) -> None:
               fontsize=7, frameon=False)
 
 
+def _xy(path: pd.DataFrame, sc) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """A robot's drawn positions in cell units: its continuous pose when the trace has one, else its cells;
+    and its headings (None for a grid trace)."""
+    if "x_m" in path.columns:
+        cell_m = sc.execution.kinematics.cell_m
+        return (path["x_m"].to_numpy() / cell_m, path["y_m"].to_numpy() / cell_m, path["theta"].to_numpy())
+    return path["x"].to_numpy().astype(float), path["y"].to_numpy().astype(float), None
+
+
 def plot_trajectories(trace: pd.DataFrame, sc, out: Path, robots: Sequence[int], t_from: int, t_to: int) -> Path:
     """trajectories.png: each robot's cells from ``t_from`` to ``t_to`` on the map."""
     sub = trace[(trace["t"] >= t_from) & (trace["t"] <= t_to) & trace["robot"].isin(list(robots))]
@@ -115,11 +126,15 @@ def plot_trajectories(trace: pd.DataFrame, sc, out: Path, robots: Sequence[int],
     groups = sorted({int(g) for g in sub["group"]})
     for robot, path in sub.sort_values("t").groupby("robot", sort=True):
         colour = GROUP_COLOURS[int(path["group"].iloc[0]) % len(GROUP_COLOURS)]
-        shift = ((int(robot) % 5) - 2) * 0.07  # robots of one group on one aisle stay apart
-        x, y = path["x"].to_numpy() + shift, path["y"].to_numpy() + shift
-        ax.plot(x, y, "-", color=colour, lw=2.2, solid_capstyle="round")
+        px, py, theta = _xy(path, sc)
+        shift = 0.0 if theta is not None else ((int(robot) % 5) - 2) * 0.07  # grid: robots of one aisle apart
+        x, y = px + shift, py + shift
+        ax.plot(x, y, "-", color=colour, lw=2.2 if theta is None else 1.4, solid_capstyle="round")
         ax.plot(x[0], y[0], "o", mfc="none", mec=colour, ms=7, mew=1.6)
         ax.plot(x[-1], y[-1], "o", color=colour, ms=7)
+        if theta is not None:  # the heading at the end
+            ax.plot([x[-1], x[-1] + 0.6 * math.cos(theta[-1])], [y[-1], y[-1] + 0.6 * math.sin(theta[-1])], "-",
+                    color="black", lw=1.2)
         ax.text(x[-1] + 0.35, y[-1] - 0.35, f"M{int(robot) + 1}", fontsize=7, color="black")
     _legend(ax, groups, [g.name for g in sc.groups])
     fig.tight_layout()
@@ -139,6 +154,7 @@ def animate_trajectories(trace: pd.DataFrame, sc, out: Path, robots: Sequence[in
     times = list(range(t_from, t_to + 1, step))
     fig, ax = _axes(sc, "")
     by_robot = {int(r): p.sort_values("t") for r, p in sub.groupby("robot")}
+    drawn = {r: _xy(p, sc) for r, p in by_robot.items()}
     artists = {}
     for r, p in by_robot.items():
         colour = GROUP_COLOURS[int(p["group"].iloc[0]) % len(GROUP_COLOURS)]
@@ -149,11 +165,13 @@ def animate_trajectories(trace: pd.DataFrame, sc, out: Path, robots: Sequence[in
 
     def draw(t: int):
         for r, p in by_robot.items():
-            seen = p[(p["t"] <= t) & (p["t"] >= t - tail_s)]
+            ts = p["t"].to_numpy()
+            keep = (ts <= t) & (ts >= t - tail_s)
+            x, y, _ = drawn[r]
             line, dot = artists[r]
-            line.set_data(seen["x"].to_numpy(), seen["y"].to_numpy())
-            if len(seen):
-                dot.set_data([seen["x"].iloc[-1]], [seen["y"].iloc[-1]])
+            line.set_data(x[keep], y[keep])
+            if keep.any():
+                dot.set_data([x[keep][-1]], [y[keep][-1]])
         ax.set_title(f"t = {t} s", fontsize=9)
         return [a for pair in artists.values() for a in pair]
 

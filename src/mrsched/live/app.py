@@ -47,6 +47,7 @@ from typing import Any
 
 from mrsched.errors import InputError
 from mrsched.live import messages
+from mrsched.live.rosview.mapping import robot_poses
 from mrsched.live.services import SupervisorServices
 from mrsched.live.topics import STATE_TOPICS, STATIC_TOPICS, TYPES, check_speed, queue_depths
 from mrsched.rosbridge.auth import TokenGuard
@@ -406,9 +407,10 @@ class LiveRun:
         self._yaw = messages.headings(sc.grid, self._prev_cells, view, self._yaw)
         self._prev_cells = [rv.cell for rv in view.robots]
         pending = [self.override.pending(j) for j in range(len(view.drops))]
+        poses = robot_poses(sim)  # the kinematic model's continuous poses (None on the grid)
         return {
-            "robots": messages.robots_msg(sc.grid, view, t),
-            "robots/poses": messages.poses_msg(sc.grid, view, self._yaw, t),
+            "robots": messages.robots_msg(sc.grid, view, t, poses),
+            "robots/poses": messages.poses_msg(sc.grid, view, self._yaw, t, poses),
             "drops": messages.drops_msg(sc, view, t, pending),
             "scheduler": messages.scheduler_msg(sc, self.override.base.name, view.scheduler, self.hide_truth),
             "metrics": messages.metrics_msg(view, t, self._running_summary(view), self._status()),

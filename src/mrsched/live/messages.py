@@ -57,23 +57,31 @@ def headings(grid: Grid, prev: Sequence[int], view: SimView, yaw: Sequence[float
     return out
 
 
-def robots_msg(grid: Grid, view: SimView, t: float) -> JsonDict:
-    """``robots`` (mrsched_msgs/FleetState): every mobile robot with its cell, state, task, drop point, queue."""
+def robots_msg(grid: Grid, view: SimView, t: float,
+               poses: Sequence[tuple[float, float, float]] | None = None) -> JsonDict:
+    """``robots`` (mrsched_msgs/FleetState): every mobile robot with its cell, state, task, drop point, queue;
+    with ``poses`` (the kinematic model's x, y, θ per robot, cell units) also where it is between cells."""
     robots = []
     for rv in view.robots:
         x, y = grid.xy(rv.cell)
+        px, py, th = poses[rv.id] if poses is not None else (float(x), float(y), 0.0)
         robots.append({"id": rv.id, "name": f"M{rv.id + 1}", "group": rv.group, "x": x, "y": y,
+                       "continuous": poses is not None, "px": float(px), "py": float(py), "theta": float(th),
                        "state": rv.state.label, "task": _i(rv.task), "drop": _i(rv.drop), "queued": len(rv.queue),
                        "queue": list(rv.queue), "broken": rv.broken, "slow_every": rv.slow_every})
     return {"t": t, "robots": robots}
 
 
-def poses_msg(grid: Grid, view: SimView, yaw: Sequence[float], t: float) -> JsonDict:
-    """``robots/poses`` (geometry_msgs/PoseArray): robot ``i`` at index ``i``, frame ``map``, yaw along its move."""
+def poses_msg(grid: Grid, view: SimView, yaw: Sequence[float], t: float,
+              continuous: Sequence[tuple[float, float, float]] | None = None) -> JsonDict:
+    """``robots/poses`` (geometry_msgs/PoseArray): robot ``i`` at index ``i``, frame ``map``, yaw along its move;
+    under the kinematic model (``continuous``) its pose between cells and its heading."""
     poses = []
     for rv in view.robots:
         x, y = grid.xy(rv.cell)
         a = yaw[rv.id]
+        if continuous is not None:
+            x, y, a = continuous[rv.id]
         poses.append({"position": {"x": float(x), "y": float(y), "z": 0.0},
                       "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(a / 2), "w": math.cos(a / 2)}})
     return {"header": header(t), "poses": poses}

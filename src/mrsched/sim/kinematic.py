@@ -158,8 +158,8 @@ class KinematicExecutor:
 
     # --- reading the poses --------------------------------------------------------------------------------
     def poses(self) -> list[tuple[float, float, float]]:
-        """Every robot's (x, y, θ) at the end of the last step (metres, radians; y grows with the row)."""
-        return list(zip(self.x, self.y, self.th, strict=True))
+        """Every robot's (x, y, θ) at the end of the last step (metres, radians in (-π, π]; y grows with the row)."""
+        return [(x, y, _wrap(th)) for x, y, th in zip(self.x, self.y, self.th, strict=True)]
 
     # --- one robot ----------------------------------------------------------------------------------------
     def _pose_at(self, r: int, tt: float) -> tuple[float, float, float]:
@@ -298,6 +298,12 @@ class KinematicExecutor:
             a, b = divmod(k, fl.n)
             raise SimulationError(f"t={t}: robots {a} and {b} are {dmin:.3f} m apart, closer than two radii "
                                   f"({2.0 * self.params.radius_m:.3f} m)")
+
+
+def _wrap(th: float) -> float:
+    """A heading in (-π, π] (the executor keeps turning angles unwrapped)."""
+    w = math.remainder(th, 2.0 * math.pi)
+    return math.pi if w == -math.pi else w
 
 
 def kinematic(params: KinematicParams) -> ExecutorFactory:

@@ -4,6 +4,10 @@ The recorder is an observer (:mod:`mrsched.sim.observe`): when attached and afte
 ``Simulation.view()``, so row ``t`` holds where each robot stands at the start of second ``t`` — the cell in which
 the step of second ``t`` finds it (a task's ``loaded_s = t`` means its robot is at its loading cell in row ``t``).
 This is what ``mrsched plot trajectories`` draws, like the paper's Figure 6.
+
+With an executor that keeps continuous poses (the kinematic model, docs/kinematics.md) the trace also has each
+robot's pose at that instant: ``x_m``, ``y_m`` (metres, the centre of cell (0, 0) at the origin, y growing with
+the row) and ``theta`` (radians, 0 = facing +x, π/2 = facing down the rows); ``x`` and ``y`` stay the cell.
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ if TYPE_CHECKING:
 
 #: trace.parquet columns: second, robot id (0-based; M1 = 0), its group (0-based), cell (x, y), state, task (-1).
 TRACE_COLUMNS = ("t", "robot", "group", "x", "y", "state", "task")
+#: The columns a continuous-pose executor adds: metres and radians (docs/kinematics.md).
+POSE_COLUMNS = ("x_m", "y_m", "theta")
 
 
 class TraceRecorder(Observer):
@@ -39,19 +45,28 @@ class TraceRecorder(Observer):
         self._cell: list[int] = []
         self._state: list[int] = []
         self._task: list[int] = []
+        self._pose: list[tuple[float, float, float]] = []
         self._last_t: int | None = None
+        self.with_poses = False  # set when attached to a simulation whose executor keeps poses
 
     def attached(self, sim: Simulation) -> None:
-        self.record(sim.view())
+        self.with_poses = callable(getattr(sim.executor, "poses", None))
+        self.record(sim.view(), self._poses_of(sim))
 
     def after_step(self, sim: Simulation, more: bool) -> None:
-        self.record(sim.view())
+        self.record(sim.view(), self._poses_of(sim))
 
-    def record(self, view: SimView) -> None:
-        """Append the robots of ``view`` (a second already recorded is skipped)."""
+    def _poses_of(self, sim: Simulation) -> list[tuple[float, float, float]] | None:
+        return sim.executor.poses() if self.with_poses else None  # type: ignore[attr-defined]
+
+    def record(self, view: SimView, poses: list[tuple[float, float, float]] | None = None) -> None:
+        """Append the robots of ``view`` (a second already recorded is skipped), with their ``poses``
+        (x, y, θ per robot id) when the executor keeps them."""
         if self._last_t == view.t:
             return
         self._last_t = view.t
+        if poses is not None:
+            self._pose.extend(poses[rv.id] for rv in view.robots)
         for rv in view.robots:
             self._t.append(view.t)
             self._robot.append(rv.id)
@@ -66,6 +81,10 @@ class TraceRecorder(Observer):
 
         cell = np.asarray(self._cell, dtype=np.int64)
         names = {int(s): s.label for s in RobotState}
+        poses = {}
+        if self._pose:
+            arr = np.asarray(self._pose, dtype=np.float64).reshape(-1, 3)
+            poses = {"x_m": arr[:, 0], "y_m": arr[:, 1], "theta": arr[:, 2]}
         return pd.DataFrame({
             "t": np.asarray(self._t, dtype=np.int32),
             "robot": np.asarray(self._robot, dtype=np.int16),
@@ -74,6 +93,7 @@ class TraceRecorder(Observer):
             "y": (cell // self.width).astype(np.int16),
             "state": pd.Categorical([names[s] for s in self._state], categories=list(names.values())),
             "task": np.asarray(self._task, dtype=np.int32),
+            **poses,
         })
 
 

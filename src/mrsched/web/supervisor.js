@@ -152,6 +152,17 @@ function drawMap() {
     ctx.arc(x * cell + cell / 2, y * cell + cell / 2, cell * 0.42, 0, 2 * Math.PI);
     ctx.fillStyle = colour(r.group);
     ctx.fill();
+    if (r.continuous) {  // its heading: a tick from the centre to the rim
+      const cx = x * cell + cell / 2, cy = y * cell + cell / 2;
+      ctx.beginPath();
+      ctx.moveTo(cx, cy);
+      ctx.lineTo(cx + Math.cos(r.theta) * cell * 0.42, cy + Math.sin(r.theta) * cell * 0.42);
+      ctx.lineWidth = 2;
+      ctx.strokeStyle = "#fff";
+      ctx.stroke();
+      ctx.beginPath();
+      ctx.arc(x * cell + cell / 2, y * cell + cell / 2, cell * 0.42, 0, 2 * Math.PI);
+    }
     if (r.broken) {  // a broken robot: a red ring and a cross
       ctx.lineWidth = 3;
       ctx.strokeStyle = "#c62828";
@@ -233,7 +244,8 @@ function onRobots(msg) {
   if (a.at) a.dur = Math.max(30, Math.min(1000, 0.8 * a.dur + 0.2 * (now - a.at)));
   a.prev = new Map();
   for (const [id, p] of a.cur) a.prev.set(id, p);
-  a.cur = new Map(msg.robots.map((r) => [r.id, [r.x, r.y]]));
+  // the kinematic model's robots are drawn at their continuous pose (px, py), the grid's at their cell
+  a.cur = new Map(msg.robots.map((r) => [r.id, r.continuous ? [r.px, r.py] : [r.x, r.y]]));
   a.at = now;
   S.robots = msg.robots;
   S.messages++;

@@ -19,12 +19,17 @@ topic (under the prefix)  type                                   what
 
 A path's first pose is the robot's cell; pose ``k`` is stamped ``t + k``, the second the plan puts it there.
 
+Under the kinematic model (docs/kinematics.md) ``poses`` and the robots' markers carry each robot's continuous
+pose instead of its cell: position in the map frame's cell units (metres / ``cell_m``; x = column, y = row)
+and its heading as a yaw quaternion about z (θ = 0 faces +x, θ = π/2 faces +y, down the rows).
+
 :class:`RosViewPublisher` publishes them on a hub as typed topics (``/mrsched/ros/…``); it observes the
 simulation it watches (after a step, at most ``rate_hz`` times per wall second): see :func:`attach_ros_view`.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -53,13 +58,34 @@ STATIC = ("map", "markers/static")  # what does not: sent once (latched)
 IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 
 
+Pose2D = tuple[float, float, float]  # (x, y, θ) in cell units and radians
+
+
 def _pose(grid: Grid, cell: int) -> JsonDict:
     x, y = grid.xy(cell)
     return {"position": {"x": float(x), "y": float(y), "z": 0.0}, "orientation": dict(IDENTITY)}
 
 
-def poses_msg(grid: Grid, view: SimView) -> JsonDict:
-    """``geometry_msgs/PoseArray``: robot ``i``'s cell at index ``i``."""
+def _yaw_pose(x: float, y: float, theta: float) -> JsonDict:
+    return {"position": {"x": float(x), "y": float(y), "z": 0.0},
+            "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2.0), "w": math.cos(theta / 2.0)}}
+
+
+def robot_poses(sim: Any) -> list[Pose2D] | None:
+    """Each robot's continuous (x, y, θ) in cell units when ``sim``'s executor keeps poses (else None)."""
+    poses = getattr(sim.executor, "poses", None)
+    if not callable(poses):
+        return None
+    cell_m = sim.scenario.execution.kinematics.cell_m
+    if getattr(sim.executor, "params", None) is not None:  # a registered base may have its own cell size
+        cell_m = sim.executor.params.cell_m
+    return [(x / cell_m, y / cell_m, th) for x, y, th in poses()]
+
+
+def poses_msg(grid: Grid, view: SimView, poses: Sequence[Pose2D] | None = None) -> JsonDict:
+    """``geometry_msgs/PoseArray``: robot ``i``'s cell at index ``i``, or its continuous pose and heading."""
+    if poses is not None:
+        return {"header": header(view.t), "poses": [_yaw_pose(*poses[rv.id]) for rv in view.robots]}
     return {"header": header(view.t), "poses": [_pose(grid, rv.cell) for rv in view.robots]}
 
 
@@ -156,10 +182,11 @@ def view_messages(sim: Any, view: SimView | None = None) -> dict[str, JsonDict]:
     view = view if view is not None else sim.view()
     sc, grid = sim.scenario, sim.scenario.grid
     plans = remaining_plans(view)
+    poses = robot_poses(sim)
     return {
-        "poses": poses_msg(grid, view),
+        "poses": poses_msg(grid, view, poses),
         "plans": plans_msg(grid, view, plans),
-        "markers": markers_msg(sc, view, plans),
+        "markers": markers_msg(sc, view, plans, poses=poses),
         "drops": drops_msg(sc, view),
         "metrics": metrics_msg(view, sim.records),
     }

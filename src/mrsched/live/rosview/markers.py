@@ -85,8 +85,10 @@ def static_markers(sc: Scenario, t: float = 0.0) -> list[JsonDict]:
     return out
 
 
-def dynamic_markers(sc: Scenario, view: SimView, t: float, plans: Sequence[Sequence[int]] = ()) -> list[JsonDict]:
-    """What changes each second: bay cells, fixed-base robots, mobile robots, planned paths.
+def dynamic_markers(sc: Scenario, view: SimView, t: float, plans: Sequence[Sequence[int]] = (),
+                    poses: Sequence[tuple[float, float, float]] | None = None) -> list[JsonDict]:
+    """What changes each second: bay cells, fixed-base robots, mobile robots, planned paths. ``poses``
+    (x, y, θ per robot, cell units): a continuous-pose executor's robots, drawn where they are, not at a cell.
 
     Shapes of one kind and colour share one list marker (ids stay fixed, an empty list draws nothing), so a
     second of the run is a few dozen markers whatever the fleet's size: bags stay small and quick to write.
@@ -112,7 +114,8 @@ def dynamic_markers(sc: Scenario, view: SimView, t: float, plans: Sequence[Seque
     robots = [[list(empty), list(empty)] for _ in range(n_groups)]
     lines: list[list[JsonDict]] = [[] for _ in range(n_groups)]
     for i, rv in enumerate(view.robots):
-        robots[rv.group][rv.state in LOADED].append(point(*g.xy(rv.cell), 0.4))
+        at = poses[rv.id][:2] if poses is not None else g.xy(rv.cell)
+        robots[rv.group][rv.state in LOADED].append(point(*at, 0.4))
         cells = plans[i] if plans else ()
         for a, b in zip(cells, cells[1:], strict=False):
             lines[rv.group] += [point(*g.xy(a), 0.05), point(*g.xy(b), 0.05)]
@@ -127,10 +130,11 @@ def dynamic_markers(sc: Scenario, view: SimView, t: float, plans: Sequence[Seque
     return out
 
 
-def markers_msg(sc: Scenario, view: SimView, plans: Sequence[Sequence[int]] = (), t: float | None = None) -> JsonDict:
+def markers_msg(sc: Scenario, view: SimView, plans: Sequence[Sequence[int]] = (), t: float | None = None,
+                poses: Sequence[tuple[float, float, float]] | None = None) -> JsonDict:
     """What changes, at ``view.t`` (or ``t``), as one ``visualization_msgs/MarkerArray``."""
     t = float(view.t if t is None else t)
-    return {"markers": dynamic_markers(sc, view, t, plans)}
+    return {"markers": dynamic_markers(sc, view, t, plans, poses)}
 
 
 def static_markers_msg(sc: Scenario, t: float = 0.0) -> JsonDict:

@@ -53,9 +53,10 @@
     setRobots(robots, now, dur) {
       const seen = new Set();
       for (const rb of robots) {
-        const old = this.robots.get(rb.id), to = [rb.x, rb.y];
+        // the kinematic model's robots at their continuous pose and heading; the grid's at their cell
+        const old = this.robots.get(rb.id), to = rb.continuous ? [rb.px, rb.py] : [rb.x, rb.y];
         this.robots.set(rb.id, { from: old ? this._at(old, now) : to, to, t0: now, dur, group: rb.group, state: rb.state,
-          broken: !!rb.broken });
+          broken: !!rb.broken, theta: rb.continuous ? rb.theta : null });
         seen.add(rb.id);
       }
       for (const id of [...this.robots.keys()]) if (!seen.has(id)) this.robots.delete(id);
@@ -103,6 +104,11 @@
         const p = this.robotPos(id, now), off = broken.has(id) || m.broken;
         const col = off ? mix(rgb(colour(m.group)), rgb("#808080"), 0.75) : rgb(colour(m.group));
         out.push({ mesh: this.cube, model: M3.trs(p, 0, 0, [0.72 * s, 0.5 * s, 0.72 * s]), color: col });
+        if (m.theta !== null && m.theta !== undefined) {  // its heading: a dark nose on the side it faces
+          const [x, y] = this._at(m, now);
+          const nose = this.world(x + 0.3 * Math.cos(m.theta), y + 0.3 * Math.sin(m.theta), 0.3 * s);
+          out.push({ mesh: this.cube, model: M3.trs(nose, 0, 0, [0.18 * s, 0.14 * s, 0.18 * s]), color: rgb("#222222") });
+        }
         if (off) out.push({ mesh: this.cube, model: M3.trs(M3.add(p, [0, 0.3 * s, 0]), 0, 0, [0.5 * s, 0.1 * s, 0.5 * s]), color: rgb("#d62728") });
         if (m.state === "serving" || m.state === "in_bay") {  // a marker on robots at a drop point
           out.push({ mesh: this.cube, model: M3.trs(M3.add(p, [0, 0.32 * s, 0]), 0, 0, [0.3 * s, 0.14 * s, 0.3 * s]),

@@ -6,6 +6,12 @@ uint32 group
 # its cell (x = column, y = row)
 int32 x
 int32 y
+# continuous = true (the kinematic model): where it is between cells, in cell units (px = column, py = row),
+# and its heading theta (rad; 0 faces +x, pi/2 faces +y, down the rows). false (the grid): px, py = x, y; theta 0
+bool continuous
+float64 px
+float64 py
+float64 theta
 # idle, to_pickup, loading, to_drop, in_bay, serving, returning, ... (RobotState labels)
 string state
 # the task it carries out and the drop point it serves it at (-1: none)

@@ -362,3 +362,44 @@ def test_blocking_planning_holds_replanned_robots_still_and_costs_time(planner):
     again = Simulation(SimConfig(scenario=paper_with({"model": "kinematic", "planning_latency_s_per_kexp": 60.0}),
                                  tasks=12, seed=5, planner=planner))
     assert tasks_csv(again.run().records) == out[60.0][1]  # modelled time, never the wall clock
+
+
+# --- physical queues ----------------------------------------------------------------------------------------------
+#: Aisle cells in front of each drop point's bay (x = 22, one column west of the lane along the bays): with
+#: hold = "queue" the robots queue where the traffic to and along the bays passes.
+AISLE_QUEUES = {f"drops[{j}].queue": [[22, r] for r in rows]
+                for j, rows in enumerate((range(3, 9), range(11, 17), range(19, 25)))}
+
+
+@pytest.mark.parametrize("planner", ["astar", "cbs"])
+def test_a_robot_queued_in_the_aisle_blocks_its_cell_and_traffic_goes_round(planner):
+    from mrsched.sim.observe import Observer
+    from mrsched.world.builtin import load_scenario
+
+    sc = load_scenario("paper", {"stations.hold": "queue", **AISLE_QUEUES, "execution.model": "kinematic",
+                                 "task.arrival_rate_per_s": 0.06})
+    queue_cells = {c for d in sc.drops for c in d.queue}
+
+    class Watch(Observer):
+        queued_steps = passers = 0
+
+        def after_step(self, sim, more):
+            fl, st, ex = sim.fleet, sim.stations, sim.executor
+            half = ex.params.cell_m / 2 - 1e-9
+            for r in range(fl.n):
+                c = st.queue_of[r]
+                if c < 0 or fl.pos[r] != c:
+                    continue
+                self.queued_steps += 1  # r stands in its queue cell: it holds it, nobody's centre is inside it
+                assert fl.occ[c] == r
+                cx, cy = ex.centre[c]
+                for o, (x, y, _) in enumerate(ex.poses()):
+                    assert o == r or abs(x - cx) >= half or abs(y - cy) >= half, (sim.t, r, o)
+            self.passers += sum(1 for r in range(fl.n) if fl.pos[r] in queue_cells and st.queue_of[r] != fl.pos[r])
+
+    sim = Simulation(SimConfig(scenario=sc, tasks=40, seed=1, planner=planner))
+    watch = sim.add_observer(Watch())
+    res = sim.run()
+    assert res.summary["tasks_done"] == 40 and sim.stations.queued > 0 and watch.queued_steps > 0
+    assert watch.passers > 0  # the queue cells are aisle cells other robots drive through when they are free
+    assert sim.executor.min_distance >= 2 * sim.executor.params.radius_m

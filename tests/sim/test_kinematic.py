@@ -403,3 +403,39 @@ def test_a_robot_queued_in_the_aisle_blocks_its_cell_and_traffic_goes_round(plan
     assert res.summary["tasks_done"] == 40 and sim.stations.queued > 0 and watch.queued_steps > 0
     assert watch.passers > 0  # the queue cells are aisle cells other robots drive through when they are free
     assert sim.executor.min_distance >= 2 * sim.executor.params.radius_m
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 10_000), tasks=st.integers(1, 10), planner=st.sampled_from(["astar", "cbs", "ecbs"]),
+       v_max=st.sampled_from([0.22, 0.4]), a_max=st.sampled_from([0.5, 2.0, 0]),
+       turn_rate=st.sampled_from([2.84, 1.0, 0]), latency=st.sampled_from([0.0, 5.0]),
+       delay=st.sampled_from([0.0, 0.05]), queues=st.booleans())
+def test_random_kinematic_scenarios_finish_keep_apart_repeat_and_replay_identically(
+        seed, tasks, planner, v_max, a_max, turn_rate, latency, delay, queues):
+    """Random robots (factors on and off), planning latency, delays and aisle queues on the paper map, with
+    astar, cbs and ecbs: every task done, centres never closer than two radii, the trace (poses included)
+    identical when rerun, and the run replayed from its run.json gives the same tasks.csv."""
+    import tempfile
+    from pathlib import Path
+
+    from mrsched.sim.record import run_record, write_run_record
+    from mrsched.sim.replay import replay
+    from mrsched.sim.trace import run_traced
+    from mrsched.world.builtin import load_scenario
+
+    overrides = {"execution.model": "kinematic", "kinematics.v_max": v_max, "kinematics.a_max": a_max,
+                 "kinematics.turn_rate": turn_rate, "execution.planning_latency_s_per_kexp": latency,
+                 "execution.delay_prob": delay}
+    if queues:
+        overrides.update({"stations.hold": "queue", **AISLE_QUEUES, "task.arrival_rate_per_s": 0.05})
+    cfg = SimConfig(scenario=load_scenario("paper", overrides), tasks=tasks, seed=seed, planner=planner)
+    sim = Simulation(cfg)
+    res, trace = run_traced(sim)
+    assert res.summary["tasks_done"] == tasks
+    assert sim.executor.min_distance >= 2 * sim.executor.params.radius_m
+    again, trace2 = run_traced(Simulation(cfg))
+    assert tasks_csv(again.records) == tasks_csv(res.records) and trace2.equals(trace)
+    with tempfile.TemporaryDirectory() as d:
+        write_run_record(Path(d), run_record(scenario="paper", overrides=overrides, planner=planner, scheduler="fcfs",
+                                             planner_options={}, scheduler_options={}, tasks=tasks, seed=seed))
+        assert tasks_csv(replay(Path(d)).records) == tasks_csv(res.records)

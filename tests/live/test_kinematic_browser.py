@@ -81,3 +81,40 @@ def test_a_kinematic_robot_is_drawn_between_cells():
     finally:
         srv.stop()
         run.stop()
+
+
+def test_the_3d_view_places_a_kinematic_robot_at_its_pose_with_its_heading():
+    require_tool(CHROMIUM, "Debian chromium")
+    from playwright.sync_api import sync_playwright
+
+    from webgl_tools import GL_ARGS
+
+    hub = Hub()
+    run = LiveRun(hub, SimConfig(scheduler="fcfs", tasks=20, seed=1, executor="kinematic"), TokenGuard(TOKEN),
+                  speed=5)
+    srv = ServerThread(create_app(hub, on_startup=[lambda: run.install().start()]), hub).start()
+    between = """() => { const sc = window.warehouse3d.scene; if (!sc) return null;
+        for (const [id, m] of sc.robots) if (m.theta !== null && (Math.abs(m.to[0] - Math.round(m.to[0])) > 0.2 ||
+            Math.abs(m.to[1] - Math.round(m.to[1])) > 0.2))
+          return [m.to, m.theta, window.warehouse3d.robots.find(r => r.id === id)];
+        return null; }"""  # the scene and its last message, at once
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=GL_ARGS, headless=True)
+            try:
+                page = browser.new_page(viewport={"width": 1100, "height": 950})
+                errors: list[str] = []
+                page.on("pageerror", lambda e: errors.append(str(e)))
+                page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+                page.goto(f"{srv.http_url}/warehouse3d.html")
+                page.wait_for_function(f"({between})() !== null", timeout=60_000)
+                to, theta, r = page.evaluate(f"({between})()")
+                assert r["continuous"] and to == pytest.approx([r["px"], r["py"]]) and theta == pytest.approx(r["theta"])
+                frames = page.evaluate("window.warehouse3d.frames")
+                page.wait_for_function(f"window.warehouse3d.frames > {frames + 3}", timeout=15_000)  # and drawn
+                assert errors == []
+            finally:
+                browser.close()
+    finally:
+        srv.stop()
+        run.stop()

@@ -109,7 +109,8 @@ def test_the_3d_view_places_a_kinematic_robot_at_its_pose_with_its_heading():
                 page.goto(f"{srv.http_url}/warehouse3d.html")
                 page.wait_for_function(f"({between})() !== null", timeout=60_000)
                 to, theta, r = page.evaluate(f"({between})()")
-                assert r["continuous"] and to == pytest.approx([r["px"], r["py"]]) and theta == pytest.approx(r["theta"])
+                assert r["continuous"] and to == pytest.approx([r["px"], r["py"]])
+                assert theta == pytest.approx(r["theta"])
                 frames = page.evaluate("window.warehouse3d.frames")
                 page.wait_for_function(f"window.warehouse3d.frames > {frames + 3}", timeout=15_000)  # and drawn
                 assert errors == []

@@ -112,6 +112,22 @@ def test_distance_tables_are_shared_and_lazy(movingai):
     assert list(t(c)) == [int(v) for v in g.dist(c)]  # the same figures as the grid's own BFS
 
 
+def test_the_detour_table_is_local_and_leads_out_of_a_pocket():
+    """A robot whose way to the goal is walled off by stationary robots gets a table that goes round them near
+    it (exact inside its box) and is the shared table farther away; boxed in, it gets none."""
+    g = Grid.from_lines(["." * 30] * 5)
+    t = distance_tables(g)
+    goal, here = g.cell(2, 29), g.cell(2, 5)
+    wall = {g.cell(r, 6) for r in range(4)}  # the way past column 6 is only through row 4
+    d = t.around(goal, wall, here, radius=4)
+    assert d is not None
+    assert d[here] == int(g.dist(goal)[here]) + 4  # down to row 4 and back up, inside the box
+    assert all(d[c] == t(goal)[c] for c in range(g.size) if g.rc(c)[1] > 9)  # outside the box: shared table
+    assert all(d[c] == np.iinfo(np.int32).max for c in wall)
+    boxed = {g.cell(1, 5), g.cell(3, 5), g.cell(2, 4), g.cell(2, 6)}
+    assert t.around(goal, boxed, here, radius=4) is None
+
+
 def test_plan_cli_lacam_and_pibt_solve_200_agents_on_a_warehouse(movingai, capsys):
     import json
 

@@ -58,19 +58,54 @@ class DistanceTables:
     def __len__(self) -> int:
         return len(self._tables)
 
-    def around(self, goal: Cell, obstacles: frozenset[Cell] | set[Cell]) -> memoryview | None:
-        """A table to ``goal`` that treats ``obstacles`` as walls (not cached), or ``None`` if they cut it off."""
-        from scipy.sparse import diags
-        from scipy.sparse.csgraph import shortest_path
+    def around(self, goal: Cell, obstacles: frozenset[Cell] | set[Cell], here: Cell,
+               radius: int = 16) -> memoryview | None:
+        """A table to ``goal`` that treats ``obstacles`` as walls near ``here`` (not cached), or ``None`` if they
+        box ``here`` in.
 
-        keep = np.ones(self.grid.size)
-        keep[list(obstacles)] = 0
-        keep[goal] = 1
-        m = diags(keep) @ self._csr @ diags(keep)
-        d = shortest_path(m, directed=True, unweighted=True, indices=goal)
-        if not np.isfinite(d).sum() > 1:
+        Local, not a full-map search: inside the box of ``radius`` cells around ``here``, the distance avoids
+        the obstacles and leaves the box through its exits (a free neighbour outside, costed by the shared
+        table); outside the box the shared table stands. A robot follows it out of its pocket and on to the goal.
+        """
+        import heapq
+
+        g = self.grid
+        w, h, nbrs = g.width, g.height, g.neighbors
+        base = self(goal)
+        r0, c0 = divmod(here, w)
+        rlo, rhi, clo, chi = max(0, r0 - radius), min(h - 1, r0 + radius), max(0, c0 - radius), min(w - 1, c0 + radius)
+        cells = [r * w + c for r in range(rlo, rhi + 1) for c in range(clo, chi + 1)]
+        inside = set(cells)
+        best: dict[Cell, int] = {}
+        heap: list[tuple[int, Cell]] = []
+        if goal in inside:
+            best[goal] = 0
+            heap.append((0, goal))
+        for u in cells:
+            if u in obstacles or not nbrs[u]:
+                continue
+            for v in nbrs[u]:
+                if v not in inside and v not in obstacles and base[v] != UNREACHABLE:
+                    d = base[v] + 1
+                    if d < best.get(u, UNREACHABLE):
+                        best[u] = d
+        heap += [(d, u) for u, d in best.items() if u != goal]
+        heapq.heapify(heap)
+        while heap:
+            d, u = heapq.heappop(heap)
+            if d > best[u]:
+                continue
+            for v in nbrs[u]:
+                if v in inside and v not in obstacles and d + 1 < best.get(v, UNREACHABLE):
+                    best[v] = d + 1
+                    heapq.heappush(heap, (d + 1, v))
+        if here not in best:
             return None
-        return memoryview(np.where(np.isinf(d), UNREACHABLE, d).astype(np.int32))
+        table = np.array(base, dtype=np.int32)
+        table[cells] = UNREACHABLE
+        if best:
+            table[list(best)] = list(best.values())
+        return memoryview(table)
 
 
 _SHARED: OrderedDict[int, tuple[Grid, DistanceTables]] = OrderedDict()
@@ -256,7 +291,8 @@ class PIBTPlanner(LifelongPlanner):
     its goal last changed, plus a fixed fraction per robot that breaks ties, so a robot that has waited long
     pushes through. The shared distance tables ignore stationary robots, so a robot can sit in a pocket whose
     way out is longer than the table says; one that has not come closer to its goal for ``patience`` steps gets
-    its own table around the stationary robots of that moment until its goal changes (or it stalls again).
+    its own table around the stationary robots near it (a local search, DistanceTables.around) until its goal
+    changes (or it stalls again).
     Each step's plan is checked by the validator. Never falls back.
     """
 
@@ -310,7 +346,7 @@ class PIBTPlanner(LifelongPlanner):
             else:
                 stall[r] += 1
                 if stall[r] >= self.patience:  # stuck behind stationary robots: plan around them
-                    around = tables.around(goal, req.obstacles)
+                    around = tables.around(goal, req.obstacles, here)
                     if around is not None:
                         detour[r] = table = around
                         self.detours += 1

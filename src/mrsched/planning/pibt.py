@@ -6,9 +6,9 @@ inherits the priority and must move away first; if it cannot, the higher agent b
 Swaps are never chosen, vertex conflicts cannot arise, and following and rotations of three or more are
 allowed, as in the simulator's move model. Priorities rise with the time since an agent last got a goal.
 
-Memory: one distance table per goal cell (int32, computed lazily with a C breadth-first search and shared by
-every planner on the same grid), and a handful of flat per-cell lists allocated once per grid; a step touches
-only the cells of the agents and their neighbours.
+Memory: one distance table per goal cell (int32, computed lazily with a C breadth-first search, shared by
+every planner on the same grid, the least recently used dropped beyond a memory budget), and a handful of flat
+per-cell lists allocated once per grid; a step touches only the cells of the agents and their neighbours.
 
 Engines: :func:`pibt_solve` (and :func:`mrsched.planning.lacam.lacam_solve`) run on the default planning backend
 or the one given (``backend=``); the native one (src/mrsched/planning/native/pibt.cpp) is a port of
@@ -34,11 +34,11 @@ from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.planners import TIME_LIMIT_DOC
 from mrsched.registry import Options, configure, option
 from mrsched.types import Cell, Deadline, Status
-from mrsched.world.grid import UNREACHABLE, Grid
+from mrsched.world.grid import DIST_CACHE_BYTES, UNREACHABLE, Grid
 
 
 class DistanceTables:
-    """BFS distance tables of one grid, one per goal cell, computed on first use and kept (stations are few).
+    """BFS distance tables of one grid, one per goal cell, computed on first use and kept (a bounded LRU).
 
     They are the grid's own tables (:meth:`Grid.dist`), so the simulator and the planners share one copy.
     """
@@ -46,20 +46,28 @@ class DistanceTables:
     def __init__(self, grid: Grid) -> None:
         self.grid = grid
         self._csr = grid.graph()  # the grid's adjacency, for the tables around obstacles
-        self._tables: dict[Cell, memoryview] = {}
+        self._tables: OrderedDict[Cell, memoryview] = OrderedDict()
+        self.capacity = max(64, DIST_CACHE_BYTES // (4 * grid.size))  # as many as the grid itself keeps
 
     def __call__(self, goal: Cell) -> memoryview:
-        """Distance from every cell to ``goal`` (``UNREACHABLE`` where there is no way), indexable by cell."""
-        t = self._tables.get(goal)
+        """Distance from every cell to ``goal`` (``UNREACHABLE`` where there is no way), indexable by cell.
+
+        The least recently used views beyond ``capacity`` are dropped (a table in use stays alive)."""
+        tables = self._tables
+        t = tables.get(goal)
         if t is None:
-            t = self._tables[goal] = memoryview(self.grid.dist(goal))
+            t = tables[goal] = memoryview(self.grid.dist(goal))
+            if len(tables) > self.capacity:
+                tables.popitem(last=False)
+        else:
+            tables.move_to_end(goal)
         return t
 
     def __len__(self) -> int:
         return len(self._tables)
 
     def around(self, goal: Cell, obstacles: frozenset[Cell] | set[Cell], here: Cell,
-               radius: int = 16) -> memoryview | None:
+               radius: int = 10) -> memoryview | None:
         """A table to ``goal`` that treats ``obstacles`` as walls near ``here`` (not cached), or ``None`` if they
         box ``here`` in.
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from mrsched.planning.distances import point_distance
 from mrsched.scheduling.base import Scheduler
 from mrsched.sim.state import DropPoints, Fleet, TaskBook
 from mrsched.sim.view import RobotState, Tally
@@ -21,17 +22,39 @@ _BUSY = (RobotState.TO_PICKUP, RobotState.LOADING, RobotState.HOLDING, RobotStat
 
 
 class Distances:
-    """Grid distances the nominal figures use: to each robot's loading cell and to each drop point's anchor."""
+    """Grid distances the nominal figures use: to each drop point's anchor (one shared table each) and between a
+    robot's cell and its loading cell (exact point-to-point searches, remembered; no table per robot)."""
+
+    MAX_PAIRS = 1 << 20  # remembered point-to-point distances; forgotten all at once beyond this
 
     def __init__(self, sc: Scenario, fleet: Fleet, drops: DropPoints) -> None:
-        g = sc.grid
+        g = self.grid = sc.grid
         self.load_cell = fleet.load_cell
-        self.to_load = [g.dist(c) for c in fleet.load_cell]
         self.to_drop = [g.dist(c) for c in drops.anchor]
+        self._anchor = {c: j for j, c in reversed(list(enumerate(drops.anchor)))}
+        self._pairs: dict[tuple[int, int], int] = {}
+
+    def between(self, a: int, b: int) -> int:
+        """Distance between cells ``a`` and ``b`` (the grid's moves are symmetric): a drop point's table when one
+        of them is its anchor, else a bounded search (planning/distances.py), remembered."""
+        j = self._anchor.get(a)
+        if j is not None:
+            return int(self.to_drop[j][b])
+        j = self._anchor.get(b)
+        if j is not None:
+            return int(self.to_drop[j][a])
+        key = (a, b) if a < b else (b, a)
+        d = self._pairs.get(key)
+        if d is None:
+            if len(self._pairs) >= self.MAX_PAIRS:
+                self._pairs.clear()
+            d = self._pairs[key] = point_distance(self.grid, a, b)
+        return d
 
     def travel(self, robot: int, cell: int, pickup: int, drop: int) -> tuple[int, int]:
         """(from ``cell`` to robot's loading cell, from its loading cell to ``drop``), in cells."""
-        return int(self.to_load[robot][cell]), int(self.to_drop[drop][self.load_cell[robot]])
+        load = self.load_cell[robot]
+        return self.between(cell, load), int(self.to_drop[drop][load])
 
 
 class Allocation:

@@ -102,8 +102,8 @@ class Simulation:
             home, load = fl.parking[r], fl.load_cell[r]
             q = sc.drop_table[gi]
             to_drop = sum(q[j] * int(dist.to_drop[j][load]) for j in range(nd))
-            back = sum(q[j] * int(g.dist(home)[drops.anchor[j]]) for j in range(nd))
-            cycle.append(float(int(dist.to_load[r][home]) + sc.load_time_s + to_drop + sc.service_time_s + back))
+            back = sum(q[j] * int(dist.to_drop[j][home]) for j in range(nd))  # anchor → home: moves are symmetric
+            cycle.append(float(dist.between(home, load) + sc.load_time_s + to_drop + sc.service_time_s + back))
         clock = self._clock
         ctx = SchedulerContext(n_groups=len(sc.groups), n_drops=nd, robot_group=list(fl.group), cycle_time_s=cycle,
                                backlog=fl.backlog, incoming=expected_arrivals(sc, fl, book, clock))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+from mrsched.planning.distances import point_distance
 from mrsched.scheduling.base import Scheduler, WaitingRobot
 from mrsched.sim.allocate import Distances
 from mrsched.sim.state import DropPoints, Fleet, TaskBook
@@ -61,8 +62,8 @@ def drop_loads(sc: Scenario, fleet: Fleet, drops: DropPoints, book: TaskBook,
             if st not in _CARRYING or _drop_of(fleet, book, r) != drop:
                 continue
             cell, goal = fleet.pos[r], fleet.goal[r]
-            if st == RobotState.TO_PICKUP:
-                eta = int(grid.dist(goal)[cell]) + sc.load_time_s + int(anchor[goal])
+            if st == RobotState.TO_PICKUP:  # its goal is its own loading cell: one search, not a table per robot
+                eta = point_distance(grid, cell, goal) + sc.load_time_s + int(anchor[goal])
             elif st == RobotState.TO_DROP:
                 eta = int(grid.dist(goal)[cell])
             else:  # loading or holding at its loading cell

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -9,6 +10,8 @@ import numpy as np
 from mrsched.types import Cell
 
 UNREACHABLE = np.iinfo(np.int32).max
+#: Memory the distance tables of one grid may hold (at least 64 tables are kept whatever the map's size).
+DIST_CACHE_BYTES = 512 * 2**20
 
 
 class Grid:
@@ -18,7 +21,7 @@ class Grid:
     ``dist(goal)`` is a BFS table (int32, ``UNREACHABLE`` where unreachable), computed once per goal.
     """
 
-    __slots__ = ("width", "height", "free", "neighbors", "_dist", "_csr")
+    __slots__ = ("width", "height", "free", "neighbors", "_dist", "_csr", "_fcsr")
 
     def __init__(self, free: np.ndarray) -> None:
         free = np.asarray(free, dtype=bool)
@@ -45,8 +48,9 @@ class Grid:
                 out.append(c - 1)
             nbrs.append(tuple(out))
         self.neighbors: list[tuple[int, ...]] = nbrs
-        self._dist: dict[Cell, np.ndarray] = {}
+        self._dist: OrderedDict[Cell, np.ndarray] = OrderedDict()
         self._csr = None
+        self._fcsr = None
 
     # --- construction -------------------------------------------------------------------------
     @classmethod
@@ -87,19 +91,31 @@ class Grid:
 
     # --- distances ------------------------------------------------------------------------------
     def dist(self, goal: Cell) -> np.ndarray:
-        """Shortest 4-connected distance from every cell to ``goal`` (cached; a compiled BFS, scipy.csgraph)."""
-        table = self._dist.get(goal)
-        if table is None:
-            if self.free[goal]:
-                from scipy.sparse.csgraph import shortest_path
+        """Shortest 4-connected distance from every cell to ``goal`` (a compiled BFS, scipy.csgraph), cached:
+        the least recently used tables beyond ``DIST_CACHE_BYTES`` are dropped (and recomputed if asked again)."""
+        cache = self._dist
+        table = cache.get(goal)
+        if table is not None:
+            cache.move_to_end(goal)
+            return table
+        if self.free[goal]:
+            from scipy.sparse.csgraph import shortest_path
 
-                d = shortest_path(self.graph(), directed=True, unweighted=True, indices=goal)
-                table = np.where(np.isinf(d), UNREACHABLE, d).astype(np.int32)
-            else:
-                table = np.full(self.size, UNREACHABLE, dtype=np.int32)
-            table.setflags(write=False)
-            self._dist[goal] = table
+            d = shortest_path(self._search_graph(), directed=True, unweighted=True, indices=goal)
+            table = np.where(np.isinf(d), UNREACHABLE, d).astype(np.int32)
+        else:
+            table = np.full(self.size, UNREACHABLE, dtype=np.int32)
+        table.setflags(write=False)
+        cache[goal] = table
+        while len(cache) > max(64, DIST_CACHE_BYTES // (4 * self.size)):
+            cache.popitem(last=False)
         return table
+
+    def _search_graph(self) -> Any:
+        """The adjacency as float64 CSR (what scipy's searches take without converting it on every call)."""
+        if self._fcsr is None:
+            self._fcsr = self.graph().astype(np.float64)
+        return self._fcsr
 
     def graph(self) -> Any:
         """The 4-neighbour adjacency as a scipy sparse matrix, built once (the BFS of :meth:`dist` and the

@@ -23,16 +23,19 @@ def generate_tasks(sc: Scenario, n: int, rng: np.random.Generator) -> list[Task]
     times = np.zeros(n) if closed else np.cumsum(gaps)
     u_pick = rng.random(n)
     u_drop = rng.random(n)
-    tasks = []
     cum_p = np.cumsum(sc.p)
-    cum_shift = np.cumsum(sc.shift.p) if sc.shift is not None else None
-    cum_q = [np.cumsum(row) for row in sc.drop_table]
-    for k in range(n):
-        cp = cum_shift if (cum_shift is not None and k >= sc.shift.after_tasks) else cum_p
-        i = min(int(np.searchsorted(cp, u_pick[k], side="right")), len(cp) - 1)
-        j = min(int(np.searchsorted(cum_q[i], u_drop[k], side="right")), len(cum_q[i]) - 1)
-        tasks.append(Task(id=k, created_s=round(float(times[k]), 3), pickup=i, drop=j))
-    return tasks
+    pick = np.searchsorted(cum_p, u_pick, side="right")
+    if sc.shift is not None:  # from task ``after_tasks`` on, pickup points follow the shifted p
+        late = np.arange(n) >= sc.shift.after_tasks
+        pick[late] = np.searchsorted(np.cumsum(sc.shift.p), u_pick[late], side="right")
+    pick = np.minimum(pick, len(cum_p) - 1)
+    drop = np.zeros(n, dtype=np.int64)
+    for i, row in enumerate(sc.drop_table):
+        mine = pick == i
+        cum_q = np.cumsum(row)
+        drop[mine] = np.minimum(np.searchsorted(cum_q, u_drop[mine], side="right"), len(cum_q) - 1)
+    return [Task(id=k, created_s=round(t, 3), pickup=i, drop=j)
+            for k, (t, i, j) in enumerate(zip(times.tolist(), pick.tolist(), drop.tolist(), strict=True))]
 
 
 def true_pickup_probability(sc: Scenario, task: Task) -> float:

@@ -3,13 +3,20 @@
 Run: ``python benchmarks/scale.py --map warehouse-20-40-10-2-1.map [--robots 20,50,100,200,500]
 [--planners pibt,wecbs] [--schedulers fcfs,darts]
 [--tasks 400] [--seeds 0] [--max-robots wecbs=200,astar=100] [--executor local|ray] [--address auto]
-[--workers N] [--congestion] [--out docs/results/scale]``.
+[--workers N] [--congestion] [--out docs/results/scale]``; the closed loop:
+``python benchmarks/scale.py --map warehouse-20-40-10-2-1.map --closed [--robots 1000,2000] [--sim-seconds 300]``.
 
 Each robot count gets one scenario from ``mrsched scenario generate`` (10 pickup points, 10 drop points, the
 busiest drop point at utilisation 0.8, seed 0), written to ``OUT/scenarios/``. Every cell runs in a fresh
 process (a Ray task with ``max_calls=1`` on a cluster), so its peak resident memory is its own. Writes
 ``summary.csv``, ``scale.md`` (the table and the machine) and log-log plots ``speed.png``, ``memory.png``,
 ``completion.png`` and ``dapi.png``. Timings depend on the machine's load: the table records the load average.
+
+``--closed``: every robot busy (``arrival = "closed"``, docs/scenarios.md). Each robot count gets a generated
+scenario with 10 pickup points, 50 drop points of 20 bay cells, a 5 s transfer and a 2 s load (the rate set
+``--load-by fleet``, unused by a closed run); each planner × scheduler cell runs ``--sim-seconds`` simulated
+seconds in a fresh process and reports the setup time, the robots that moved per step (mean), simulated
+seconds per wall second over the steps, tasks done and peak memory, into ``closed.md`` and ``closed.csv``.
 """
 
 from __future__ import annotations
@@ -71,8 +78,52 @@ def scale_cell(cell: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+CLOSED_COLUMNS = ["robots", "planner", "scheduler", "seed", "setup_s", "sim_s", "wall_s", "sim_per_wall",
+                  "moving_mean", "busy_mean", "tasks_done", "peak_rss_mb", "load_1min"]
+
+
+def make_closed_scenario(robots: int, out_dir: Path, map_file: Path) -> Path:
+    """Generate (once) the closed-loop scenario for ``robots`` robots (the same arguments, the same file)."""
+    from mrsched.world.generate import GenerateRequest, generate_scenario
+
+    path = out_dir / f"warehouse-20-40-10-2-1-n{robots}-closed.toml"
+    text = generate_scenario(GenerateRequest(map_file=map_file, robots=robots, pickups=10, drops=50, bay=20,
+                                             service_time_s=5, load_time_s=2, seed=0, load_by="fleet",
+                                             arrival="closed"), path)
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+    return path
+
+
+def closed_cell(cell: dict[str, Any]) -> dict[str, Any]:
+    """Run one closed-loop cell for ``sim_s`` simulated seconds in this (fresh) process."""
+    from mrsched.sim import SimConfig, Simulation
+
+    t0 = time.perf_counter()
+    sim = Simulation(SimConfig(scenario=cell["scenario"], planner=cell["planner"], scheduler=cell["scheduler"],
+                               tasks=cell["tasks"], seed=cell["seed"]))
+    setup = time.perf_counter() - t0
+    fl = sim.fleet
+    moved = busy = 0
+    t1 = time.perf_counter()
+    for _ in range(cell["sim_s"]):
+        before = fl.pos[:]
+        if not sim.step():
+            break
+        moved += sum(a != b for a, b in zip(before, fl.pos, strict=True))
+        busy += sum(k >= 0 for k in fl.cur_task)
+    wall = time.perf_counter() - t1
+    steps = max(1, sim.t)
+    return {"robots": cell["robots"], "planner": cell["planner"], "scheduler": cell["scheduler"],
+            "seed": cell["seed"], "setup_s": round(setup, 2), "sim_s": sim.t, "wall_s": round(wall, 2),
+            "sim_per_wall": round(sim.t / wall, 2), "moving_mean": round(moved / steps, 1),
+            "busy_mean": round(busy / steps, 1), "tasks_done": sim.done,
+            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+            "load_1min": round(os.getloadavg()[0], 2)}
+
+
 def run_cells(cells: list[dict[str, Any]], executor: str, workers: int, address: str | None,
-              on_done) -> list[dict[str, Any]]:  # type: ignore[no-untyped-def]
+              on_done, fn=scale_cell) -> list[dict[str, Any]]:  # type: ignore[no-untyped-def]
     """Every cell in its own process: local pool (one task per child) or Ray tasks (``max_calls=1``)."""
     out: list[dict[str, Any]] = []
     if executor == "ray":
@@ -81,7 +132,7 @@ def run_cells(cells: list[dict[str, Any]], executor: str, workers: int, address:
         if not ray.is_initialized():
             ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False,
                      log_to_driver=False)
-        remote = ray.remote(num_cpus=1, max_calls=1)(scale_cell)
+        remote = ray.remote(num_cpus=1, max_calls=1)(fn)
         pending = [remote.remote(c) for c in cells]
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
@@ -90,7 +141,7 @@ def run_cells(cells: list[dict[str, Any]], executor: str, workers: int, address:
                 on_done(out[-1])
         return out
     with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
-        futs = {pool.submit(scale_cell, c) for c in cells}
+        futs = {pool.submit(fn, c) for c in cells}
         while futs:
             done, futs = wait(futs, return_when=FIRST_COMPLETED)
             for f in done:
@@ -152,8 +203,15 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--map", type=Path, required=True, help="warehouse-20-40-10-2-1.map (MovingAI)")
     ap.add_argument("--out", type=Path, default=Path("docs/results/scale"))
+    ap.add_argument("--closed", action="store_true",
+                    help="the closed-loop rows: every robot busy, --sim-seconds per cell (default robots 1000, "
+                         "planner pibt, scheduler darts)")
+    ap.add_argument("--sim-seconds", type=int, default=300, help="simulated seconds per closed-loop cell")
     args = ap.parse_args()
     workers = check_executor(args.executor, args.workers, args.address)
+    if args.closed:
+        closed_main(args, workers)
+        return
     limits = {k: int(v) for k, v in (kv.split("=") for kv in args.max_robots.split(",") if kv)}
     robots = [int(r) for r in args.robots.split(",")]
     (args.out / "scenarios").mkdir(parents=True, exist_ok=True)
@@ -182,6 +240,38 @@ def main() -> None:
     con.print(table)
     con.print(f"machine: {machine_line()}")
     con.print("wrote " + ", ".join(str(p) for p in [args.out / "summary.csv", args.out / "scale.md", *made]))
+
+
+def closed_main(args: argparse.Namespace, workers: int) -> None:
+    """The closed-loop table: robots × planner × scheduler, each cell ``--sim-seconds`` simulated seconds."""
+    robots = [int(r) for r in (args.robots if args.robots != "20,50,100,200,500" else "1000").split(",")]
+    planners = args.planners if args.planners != "pibt,wecbs" else "pibt"
+    schedulers = args.schedulers if args.schedulers != "fcfs,darts" else "darts"
+    (args.out / "scenarios").mkdir(parents=True, exist_ok=True)
+    scen = {n: make_closed_scenario(n, args.out / "scenarios", args.map) for n in robots}
+    cells = [{"robots": n, "scenario": str(scen[n]), "planner": p, "scheduler": s, "seed": int(seed),
+              "tasks": max(args.tasks, 20 * n), "sim_s": args.sim_seconds}
+             for n in robots for p in planners.split(",") for s in schedulers.split(",")
+             for seed in args.seeds.split(",")]
+    cells.sort(key=lambda c: -c["robots"])
+    con = Console()
+    with Progress(console=con) as prog:
+        bar = prog.add_task(f"{len(cells)} closed-loop runs", total=len(cells))
+        rows = run_cells(cells, args.executor, workers, args.address, lambda _r: prog.advance(bar), closed_cell)
+    df = pd.DataFrame(rows)[CLOSED_COLUMNS].sort_values(["planner", "scheduler", "robots", "seed"])
+    df.to_csv(args.out / "closed.csv", index=False)
+    table = markdown_table(df)
+    text = (f"# Closed-loop scale benchmark (every robot busy)\n\n`python benchmarks/scale.py --map {args.map.name} "
+            f"--closed --robots {','.join(map(str, robots))} --planners {planners} --schedulers {schedulers} "
+            f"--sim-seconds {args.sim_seconds} --seeds {args.seeds}`\n\n"
+            f"machine: {machine_line()}; {workers} worker(s); load_1min is the 1-minute load average when the "
+            f"cell ended (2 cores, shared). moving_mean: robots whose cell changed, per step; busy_mean: robots "
+            f"with a current task, per step; sim_per_wall: simulated s per wall s over the steps (setup apart)."
+            f"\n\n{table}\n")
+    (args.out / "closed.md").write_text(text)
+    con.print(table)
+    con.print(f"machine: {machine_line()}")
+    con.print("wrote " + ", ".join(str(p) for p in [args.out / "closed.csv", args.out / "closed.md"]))
 
 
 if __name__ == "__main__":

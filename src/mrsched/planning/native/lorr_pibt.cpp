@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace py = pybind11;
@@ -34,9 +35,9 @@ static int nodes_of(const Nbr& nbr) {
 }
 
 // tables[rows[k]] = steps from every node to goals[k] (UNREACHABLE where it cannot be reached, and at the
-// sentinel); breadth-first over nbr. tables: the cache's (R, N + 1) uint16 array, written in place.
+// sentinel); breadth-first over nbr. tables: the cache's (R, N + 1) uint16 array, written in place; rows distinct.
 static void bfs_tables(const Nbr& nbr, const I64s& goals, py::array_t<uint16_t, py::array::c_style> tables,
-                       const I64s& rows) {
+                       const I64s& rows, int threads) {
     const int n = nodes_of(nbr);
     if (tables.ndim() != 2 || tables.shape(1) != n + 1) throw py::value_error("tables must be R x (N + 1)");
     if (!tables.writeable()) throw py::value_error("tables must be writeable");
@@ -50,11 +51,17 @@ static void bfs_tables(const Nbr& nbr, const I64s& goals, py::array_t<uint16_t, 
         if (g[k] < 0 || g[k] >= n) throw py::value_error("goal " + std::to_string(g[k]) + " is not a node");
         if (rw[k] < 0 || rw[k] >= r_max) throw py::value_error("row " + std::to_string(rw[k]) + " out of range");
     }
-    uint16_t* base = tables.mutable_data();
     {
-        py::gil_scoped_release free_gil;
-        std::vector<int32_t> queue(static_cast<size_t>(n) + 1);
+        std::vector<char> used(static_cast<size_t>(r_max), 0);
         for (i64 k = 0; k < k_max; ++k) {
+            if (used[rw[k]]) throw py::value_error("row " + std::to_string(rw[k]) + " given twice");
+            used[rw[k]] = 1;
+        }
+    }
+    uint16_t* base = tables.mutable_data();
+    auto work = [=](i64 first, i64 step) {
+        std::vector<int32_t> queue(static_cast<size_t>(n) + 1);
+        for (i64 k = first; k < k_max; k += step) {
             uint16_t* d = base + rw[k] * static_cast<i64>(n + 1);
             std::fill(d, d + n + 1, UNREACHABLE);
             int32_t head = 0, tail = 0;
@@ -74,7 +81,14 @@ static void bfs_tables(const Nbr& nbr, const I64s& goals, py::array_t<uint16_t, 
                 }
             }
         }
-    }
+    };
+    py::gil_scoped_release free_gil;
+    // distinct rows on up to `threads` threads (one for few goals); each table is the same whoever computes it
+    i64 workers = std::max<i64>(1, std::min<i64>(threads, k_max / 16));
+    std::vector<std::thread> pool;
+    for (i64 w = 1; w < workers; ++w) pool.emplace_back(work, w, workers);
+    work(0, workers);
+    for (auto& t : pool) t.join();
 }
 
 // the action that turns heading k towards d: d == k forward, d clockwise of k (or opposite) clockwise, else counter
@@ -198,7 +212,8 @@ static py::array_t<int8_t> pibt_actions(const Nbr& nbr, const I64s& nodes, const
 void register_lorr(py::module_& m) {
     using namespace lorr;
     m.attr("LORR_UNREACHABLE") = static_cast<int>(UNREACHABLE);
-    m.def("lorr_bfs_tables", &bfs_tables, py::arg("nbr"), py::arg("goals"), py::arg("tables"), py::arg("rows"));
+    m.def("lorr_bfs_tables", &bfs_tables, py::arg("nbr"), py::arg("goals"), py::arg("tables"), py::arg("rows"),
+          py::arg("threads") = 2);
     m.def("lorr_pibt_actions", &pibt_actions, py::arg("nbr"), py::arg("nodes"), py::arg("headings"),
           py::arg("cand"), py::arg("cand_pushed"), py::arg("order"));
 }

@@ -27,6 +27,7 @@
 #include <list>
 #include <memory>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <unordered_map>
 #include <utility>
@@ -286,7 +287,18 @@ class PIBTGrid {
             t.d16[i] = static_cast<uint16_t>(d);
     }
     // Grow the search a layer at a time until free cell `target` is reached (-1: to the end).
-    void grow(Table& t, int target) {
+    void grow(Table& t, int target) { grow(t, target, next_); }
+
+  public:
+    // The same with the caller's scratch vector: distinct tables may grow on distinct threads at once (the state
+    // a table reaches depends only on how far it is grown, not on who grows it or in which order).
+    void grow_to_cell(Table& t, int c, std::vector<int>& scratch) {
+        if (t.ext != nullptr || c < 0 || c >= n || fidx[c] < 0) return;
+        grow(t, fidx[c], scratch);
+    }
+
+  private:
+    void grow(Table& t, int target, std::vector<int>& next_) {
         while (!t.complete && (target < 0 || get(t, target) == UNREACHABLE)) {
             next_.clear();
             int32_t d = t.radius + 1;
@@ -554,6 +566,40 @@ static Outcome outcome(const char* status, py::object paths, i64 lb, i64 high, i
     return py::make_tuple(status, paths, lb, high, generated, low, reason);
 }
 
+// Grow every agent's table until its start has its distance, the distinct tables split over the machine's cores
+// (at most 4 threads; one below 256 agents). The same tables as growing them one by one.
+static void grow_in_parallel(PIBTGrid& g, const std::vector<int>& starts, const std::vector<Table*>& dist) {
+    size_t n = starts.size();
+    std::unordered_map<Table*, size_t> slot;
+    std::vector<Table*> tables;
+    std::vector<std::vector<int>> cells;  // the start cells each distinct table must reach
+    for (size_t a = 0; a < n; ++a) {
+        auto it = slot.find(dist[a]);
+        if (it == slot.end()) {
+            it = slot.emplace(dist[a], tables.size()).first;
+            tables.push_back(dist[a]);
+            cells.emplace_back();
+        }
+        cells[it->second].push_back(starts[a]);
+    }
+    unsigned hw = std::max(1u, std::min(4u, std::thread::hardware_concurrency()));
+    unsigned workers = n < 256 ? 1u : hw;
+    auto work = [&](unsigned k) {
+        std::vector<int> scratch;
+        for (size_t i = k; i < tables.size(); i += workers)
+            for (int c : cells[i]) g.grow_to_cell(*tables[i], c, scratch);
+    };
+    if (workers == 1) {
+        work(0);
+        return;
+    }
+    py::gil_scoped_release free_gil;
+    std::vector<std::thread> pool;
+    for (unsigned k = 1; k < workers; ++k) pool.emplace_back(work, k);
+    work(0);
+    for (auto& t : pool) t.join();
+}
+
 // pibt.goal_distances: each agent's table; the first agent whose goal is out of reach, or -1
 static int tables_for(PIBTGrid& g, const std::vector<int>& starts, const std::vector<int>& goals,
                       std::vector<TablePtr>& hold, std::vector<Table*>& dist, i64& lb) {
@@ -568,6 +614,7 @@ static int tables_for(PIBTGrid& g, const std::vector<int>& starts, const std::ve
         hold.push_back(g.table(goals[a]));
         dist.push_back(hold.back().get());
     }
+    grow_in_parallel(g, starts, dist);
     lb = 0;
     for (size_t a = 0; a < n; ++a) {
         int32_t x = g.at(*dist[a], starts[a]);

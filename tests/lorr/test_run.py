@@ -92,3 +92,12 @@ def test_batch_schedulers_fall_back_to_greedy_above_the_pair_limit(monkeypatch) 
     assert check_output(small_limit, p).ok
     monkeypatch.setattr(assign, "BATCH_LIMIT", 0)  # always over: exactly the greedy rule on free robots
     assert strip_times(LorrRun(p, assign="hungarian").run(60)) == strip_times(LorrRun(p, assign="greedy").run(60))
+
+
+@pytest.mark.parametrize("assign", ["greedy", "rematch"])
+def test_an_independent_recount_agrees(assign) -> None:
+    from replay import recount
+
+    p = read_problem(SMALL)
+    out = LorrRun(p, assign=assign).run(150)
+    assert recount(out, SMALL) == out["numTaskFinished"] >= 15

@@ -99,6 +99,27 @@ class Greedy(_Base):
 
 
 BATCH_LIMIT = 2_000_000  # robot x task pairs above which a batch assignment step falls back to greedy
+PRUNE_ABOVE = 250_000  # robot x task pairs above which the assignment sees only each robot's cheapest tasks
+PRUNE_K = 48  # how many: the union of every robot's PRUNE_K cheapest tasks (exact if PRUNE_K >= robots)
+
+
+def assign(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Min-cost assignment of rows to columns (``linear_sum_assignment``); above ``PRUNE_ABOVE`` entries it is
+    solved over the union of each row's ``PRUNE_K`` cheapest columns only (more per row until the union has at least
+    twice as many columns as rows, so every row is still assigned).
+
+    Exact while ``PRUNE_K`` >= rows: an optimal assignment gives every row one of its ``rows`` cheapest columns (if
+    a row had another, one of those is free, and taking it costs no more). Beyond that it is a close approximation
+    that cuts the solver's work by the share of columns dropped (thousands of open tasks, a few hundred robots)."""
+    m, n = cost.shape
+    k = PRUNE_K
+    while m * n > PRUNE_ABOVE and k < min(m, n):
+        keep = np.unique(np.argpartition(cost, k - 1, axis=1)[:, :k])
+        if keep.size >= min(n, 2 * m):  # room for every row (robots crowding the same few tasks: widen)
+            rows, cols = linear_sum_assignment(cost[:, keep])
+            return rows, keep[cols]
+        k *= 2
+    return linear_sum_assignment(cost)
 
 
 class Hungarian(_Base):
@@ -135,7 +156,7 @@ class Hungarian(_Base):
                 if k >= 0:
                     cost[i, col_of[k]] -= self.keep_bonus
             proposal[robots] = -1
-            rows, cols = linear_sum_assignment(cost)
+            rows, cols = assign(cost)
             for i, j in zip(rows, cols, strict=True):
                 if cost[i, j] < _INF // 2:
                     proposal[robots[i]] = tasks[j]
@@ -146,7 +167,7 @@ class Hungarian(_Base):
         if robots.size * tasks.size > BATCH_LIMIT:  # e.g. step 0 of a 4,000-robot problem
             return Greedy.match(self, pool, robots, tasks, nodes, t)
         cost = self.costs(pool, robots, tasks, nodes)
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = assign(cost)
         return [(int(robots[i]), int(tasks[j])) for i, j in zip(rows, cols, strict=True) if cost[i, j] < _INF]
 
 

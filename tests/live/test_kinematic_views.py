@@ -1,6 +1,6 @@
 """Continuous poses downstream of the kinematic executor: trace.parquet's x_m, y_m, theta; the MCAP bag's
-PoseArray with headings; the console's /mrsched/robots fields; ``plot trajectories`` through the poses; and a
-kinematic run's trace and bag byte-identical when the run is repeated."""
+PoseArray and TF frames with headings; the console's /mrsched/robots fields; ``plot trajectories`` through the
+poses; and a kinematic run's trace and bag byte-identical when the run is repeated."""
 
 from __future__ import annotations
 
@@ -58,6 +58,20 @@ def test_bag_poses_have_continuous_positions_and_headings(tmp_path):
                 np.sin(got[:, 2]), np.sin(want["theta"]))
             seen += 1
     assert seen == len(by_t)
+    frames = 0
+    with open(path, "rb") as f:  # the TF frames M1.. in map: the same poses
+        for _, _, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/mrsched/ros/tf"]):
+            want = by_t[msg.transforms[0].header.stamp.sec]
+            assert [tf.child_frame_id for tf in msg.transforms] == [f"M{r + 1}" for r in want["robot"]]
+            assert all(tf.header.frame_id == "map" for tf in msg.transforms)
+            got = np.asarray([(tf.transform.translation.x, tf.transform.translation.y,
+                               2 * math.atan2(tf.transform.rotation.z, tf.transform.rotation.w))
+                              for tf in msg.transforms])
+            assert np.allclose(got[:, 0], want["x_m"] / cell_m) and np.allclose(got[:, 1], want["y_m"] / cell_m)
+            assert np.allclose(np.sin(got[:, 2]), np.sin(want["theta"]))
+            frames += 1
+    assert frames == len(by_t)
     again = tmp_path / "again.mcap"
     record_run(Simulation(CFG), again)
     assert again.read_bytes() == path.read_bytes()  # a kinematic run's bag is reproducible byte for byte

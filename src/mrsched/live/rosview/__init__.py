@@ -21,9 +21,11 @@ from mrsched.live.rosview.mapping import (
     remaining_plans,
     robot_path_topic,
     static_messages,
+    tf_msg,
     view_messages,
 )
 
 __all__ = ["IDENTITY", "PATH_TYPE", "PER_SECOND", "PREFIX", "ROS_TYPES", "STATIC", "RosViewPublisher",
            "attach_ros_view", "drops_msg", "metrics_msg", "occupancy_msg", "path_messages", "path_msg",
-           "plans_msg", "poses_msg", "remaining_plans", "robot_path_topic", "static_messages", "view_messages"]
+           "plans_msg", "poses_msg", "remaining_plans", "robot_path_topic", "static_messages", "tf_msg",
+           "view_messages"]

@@ -1,9 +1,10 @@
 """Runs that ROS tools open: an MCAP bag of ROS 2 CDR messages, one per topic per simulated second.
 
 The topics and messages are the ROS view of :mod:`mrsched.live.rosview.mapping` under ``/mrsched/ros``: poses
-(``geometry_msgs/PoseArray``), plans, markers (``visualization_msgs/MarkerArray``), drop-point state and
-metrics, every simulated second ``t = 0, 1, …, T`` (the state at the end of that second), and the occupancy
-grid and static markers once at ``t = 0``. Log times are simulated time (nanoseconds from the run's start).
+(``geometry_msgs/PoseArray``), plans, markers (``visualization_msgs/MarkerArray``), drop-point state,
+metrics and each robot's frame (``tf2_msgs/TFMessage``), every simulated second ``t = 0, 1, …, T`` (the state
+at the end of that second), and the occupancy grid and static markers once at ``t = 0``. Log times are
+simulated time (nanoseconds from the run's start).
 The file is written with ``mcap`` and ``mcap-ros2-support``; Foxglove and ``ros2 bag play`` open it.
 
 :class:`BagRecorder` is an observer of the simulation (:mod:`mrsched.sim.observe`): it records after every

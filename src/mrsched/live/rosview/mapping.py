@@ -15,6 +15,7 @@ topic (under the prefix)  type                                   what
 ``metrics``               ``mrsched_msgs/msg/Metrics``           the paper's sums so far, counters
 ``map``                   ``nav_msgs/msg/OccupancyGrid``         the grid (latched, once)
 ``robots/M<i>/path``      ``nav_msgs/msg/Path``                  robot M<i>'s planned path, one topic each
+``tf``                    ``tf2_msgs/msg/TFMessage``             frame ``M<i>`` in ``map``: robot M<i>'s pose
 ========================  =====================================  ==========================================
 
 A path's first pose is the robot's cell; pose ``k`` is stamped ``t + k``, the second the plan puts it there.
@@ -51,9 +52,10 @@ ROS_TYPES = {
     "drops": "mrsched_msgs/msg/DropPointStateArray",
     "metrics": "mrsched_msgs/msg/Metrics",
     "map": "nav_msgs/msg/OccupancyGrid",
+    "tf": "tf2_msgs/msg/TFMessage",
 }
 PATH_TYPE = "nav_msgs/msg/Path"  # one topic per robot (robot_path_topic), so not in ROS_TYPES (the bag's list)
-PER_SECOND = ("poses", "plans", "markers", "drops", "metrics")  # what changes with the run
+PER_SECOND = ("poses", "plans", "markers", "drops", "metrics", "tf")  # what changes with the run
 STATIC = ("map", "markers/static")  # what does not: sent once (latched)
 IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 
@@ -87,6 +89,22 @@ def poses_msg(grid: Grid, view: SimView, poses: Sequence[Pose2D] | None = None) 
     if poses is not None:
         return {"header": header(view.t), "poses": [_yaw_pose(*poses[rv.id]) for rv in view.robots]}
     return {"header": header(view.t), "poses": [_pose(grid, rv.cell) for rv in view.robots]}
+
+
+def tf_msg(grid: Grid, view: SimView, poses: Sequence[Pose2D] | None = None) -> JsonDict:
+    """``tf2_msgs/TFMessage``: one transform per robot, frame ``M<i>`` in ``map``, at its cell (identity
+    rotation) or, under the kinematic model, at its continuous pose with its heading."""
+    out = []
+    for rv in view.robots:
+        if poses is not None:
+            x, y, th = poses[rv.id]
+            rot = {"x": 0.0, "y": 0.0, "z": math.sin(th / 2.0), "w": math.cos(th / 2.0)}
+        else:
+            cx, cy = grid.xy(rv.cell)
+            x, y, rot = float(cx), float(cy), dict(IDENTITY)
+        out.append({"header": header(view.t), "child_frame_id": f"M{rv.id + 1}",
+                    "transform": {"translation": {"x": float(x), "y": float(y), "z": 0.0}, "rotation": rot}})
+    return {"transforms": out}
 
 
 def remaining_plans(view: SimView) -> list[Sequence[int]]:
@@ -189,6 +207,7 @@ def view_messages(sim: Any, view: SimView | None = None) -> dict[str, JsonDict]:
         "markers": markers_msg(sc, view, plans, poses=poses),
         "drops": drops_msg(sc, view),
         "metrics": metrics_msg(view, sim.records),
+        "tf": tf_msg(grid, view, poses),
     }
 
 

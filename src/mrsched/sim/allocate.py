@@ -36,13 +36,17 @@ class Distances:
 
     def between(self, a: int, b: int) -> int:
         """Distance between cells ``a`` and ``b`` (the grid's moves are symmetric): a drop point's table when one
-        of them is its anchor, else a bounded search (planning/distances.py), remembered."""
+        of them is its anchor, ``b``'s table if the grid holds it already, else a bounded search
+        (planning/distances.py), remembered."""
         j = self._anchor.get(a)
         if j is not None:
             return int(self.to_drop[j][b])
         j = self._anchor.get(b)
         if j is not None:
             return int(self.to_drop[j][a])
+        table = self.grid.cached_dist(b)  # a goal's table the planner holds already (a robot's loading cell)
+        if table is not None:
+            return int(table[a])
         key = (a, b) if a < b else (b, a)
         d = self._pairs.get(key)
         if d is None:
@@ -68,15 +72,28 @@ class Allocation:
         self.count = count
         self.allocator: Allocator | None = None  # set by the kernel once the allocator is built
         self.closed = sc.arrival == "closed"
+        self._bids: dict[int, Bidder] | None = None  # within one release: robots' bidders not changed since
+
+    def _batch(self, release, t: int) -> None:  # type: ignore[no-untyped-def]
+        """Run one release with the bidders remembered: only the robot that won a task is estimated again (the
+        fleet changes nowhere else while tasks are released, so a burst of n tasks costs no n × group estimates)."""
+        self._bids = {}
+        try:
+            release(t)
+        finally:
+            self._bids = None
 
     def release(self, t: int) -> None:
         """Offer the held tasks again, then release the tasks created by ``t`` (closed: ``refill``)."""
+        self._batch(self._release, t)
+
+    def _release(self, t: int) -> None:
         book = self.book
         held, book.held = book.held, []
         for task in held:  # tasks held back earlier go first, in release order
             self.allocate(task, t)
         if self.closed:
-            self.refill(t)
+            self._refill(t)
             return
         while book.next_task < len(book.tasks) and book.tasks[book.next_task].created_s <= t:
             self._release_next(t)
@@ -84,6 +101,9 @@ class Allocation:
     def refill(self, t: int) -> None:
         """The closed workload: release the next tasks of the stream, stamped ``t``, until as many are in flight
         (released, not done) as the fleet has robots. The drop phase calls it as each task is done."""
+        self._batch(self._refill, t)
+
+    def _refill(self, t: int) -> None:
         book, n = self.book, self.fleet.n
         while book.next_task < len(book.tasks) and book.next_task - book.done < n:
             k = book.next_task
@@ -110,6 +130,8 @@ class Allocation:
         rec.robot, rec.allocated_s = robot, float(t)
         self.fleet.queue[robot].append(task.id)
         self.fleet.backlog[robot] += 1
+        if self._bids is not None:
+            self._bids.pop(robot, None)
         self.scheduler.on_task_allocated(task, self.fleet.group[robot], float(t))
         snap = self.scheduler.snapshot()
         if snap:
@@ -133,7 +155,16 @@ class Allocation:
         robots = self.fleet.group_robots[group]
         broken = self.fleet.broken
         working = [r for r in robots if not broken[r]]
-        return [self.bidder(r, t) for r in (working or robots)]
+        bids = self._bids
+        if bids is None:
+            return [self.bidder(r, t) for r in (working or robots)]
+        out = []
+        for r in working or robots:
+            b = bids.get(r)
+            if b is None:
+                b = bids[r] = self.bidder(r, t)
+            out.append(b)
+        return out
 
     def bidder(self, r: int, t: int) -> Bidder:
         """Estimate when robot ``r`` finishes all its allocated tasks, and where it will be then."""

@@ -111,6 +111,10 @@ class Grid:
             cache.popitem(last=False)
         return table
 
+    def cached_dist(self, goal: Cell) -> np.ndarray | None:
+        """``dist(goal)`` if that table is in the cache now, else None (nothing is computed)."""
+        return self._dist.get(goal)
+
     def _search_graph(self) -> Any:
         """The adjacency as float64 CSR (what scipy's searches take without converting it on every call)."""
         if self._fcsr is None:

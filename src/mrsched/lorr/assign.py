@@ -56,7 +56,9 @@ class _Base:
         """Cost matrix (robots x tasks), int64; unreachable pairs get a huge cost."""
         first = self.grid.nodes([pool.open[int(k)].errands[0] for k in tasks])
         slots = self.cache.slots(first)
-        d = self.cache.tables[slots[None, :], nodes[robots][:, None]].astype(np.int64)
+        tab = self.cache.tables
+        flat = (slots * np.int64(tab.shape[1]))[None, :] + nodes[robots][:, None]  # one gather: half the time
+        d = np.take(tab.reshape(-1), flat).astype(np.int64)
         d[d >= UNREACHABLE] = _INF
         lengths = np.array([self.length(pool, int(k)) for k in tasks], dtype=np.int64)
         return d + lengths[None, :]

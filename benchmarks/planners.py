@@ -1,9 +1,13 @@
-"""One-shot MAPF benchmark: the native engine against the pure-Python one, on the same MovingAI instances.
+"""One-shot MAPF benchmark: the native CBS/ECBS high level against the Python one, on the same MovingAI instances.
 
-For each map, scenario (1-3), agent count, planner (CBS, ECBS(1.5)) and engine (``native``, ``python``): success
-within the time limit, runtime, sum of costs, lower bound, expansions, and the peak memory of the process that
-solved it (one fresh process per run, ``--jobs`` at a time). Both engines return identical plans (tests/planning),
-so the two columns differ only in time. CBS and ECBS run with the techniques ``mrsched plan`` switches on
+For each map, scenario (1-3), agent count, planner (CBS, ECBS(1.5)) and high level (``native``: native/
+highlevel.cpp, ``python``: highlevel.py, cbs.py, ecbs.py; both over the native low level): success within the time
+limit, runtime, sum of costs, lower bound, expansions, the native high level's bytes allocated per generated node,
+and the peak memory of the process that solved it (one fresh process per run, ``--jobs`` at a time). Both high
+levels return identical plans and node counts (tests/planning/test_engines.py), so the two columns differ only in
+time and memory; the summary checks that the costs are identical on every instance both solve. A technique the
+native high level does not have yet makes it run the Python one (the ``high_level_ran`` column says which ran).
+CBS and ECBS run with the techniques ``mrsched plan`` switches on
 (:data:`mrsched.planning.options.PLAN_DEFAULTS`; the ``techniques`` column of each run). ``--ablation`` runs CBS
 on the native engine with each of its techniques switched off in turn (conflict prioritisation, bypass, CG
 heuristic, target reasoning) and all off.
@@ -38,7 +42,7 @@ from mrsched.world.movingai import DATA_ENV, movingai_dir
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "results"
 
-ENGINES = ("native", "python")
+ENGINES = ("native", "python")  # the high levels compared
 PLANNERS = [("cbs", None), ("ecbs", 1.5)]
 AGENTS = {
     "random-32-32-20": {"cbs": [30, 40, 50, 60], "ecbs": [30, 40, 50, 60]},
@@ -71,7 +75,8 @@ def _fail(msg: str) -> NoReturn:
 
 
 def run_one(job: dict) -> dict:
-    """Solve one instance in this (fresh) process on the engine asked for; statistics and peak memory."""
+    """Solve one instance in this (fresh) process on the high level asked for (over the native low level);
+    statistics and peak memory."""
     from mrsched.planning import engine
     from mrsched.planning.cbs import cbs, ecbs
     from mrsched.planning.conflicts import validate
@@ -80,7 +85,8 @@ def run_one(job: dict) -> dict:
     from mrsched.types import Deadline
     from mrsched.world.movingai import read_map, read_scen
 
-    engine.use(job["engine"])
+    engine.use("native")
+    engine.use_high_level(job["high_level"])
     data, mapname = Path(job["data"]), job["map"]
     grid = read_map(data / f"{mapname}.map")
     entries = read_scen(data / f"{mapname}-random-{job['scen']}.scen", grid, job["agents"])
@@ -98,12 +104,13 @@ def run_one(job: dict) -> dict:
     valid = res.paths is not None and not validate(grid, starts, goals, res.paths)
     return {
         "map": mapname, "scen": job["scen"], "agents": job["agents"], "planner": job["planner"],
-        "w": job["w"] or "", "engine": job["engine"], "variant": job.get("variant", ""),
+        "w": job["w"] or "", "high_level": job["high_level"], "variant": job.get("variant", ""),
         "status": res.status.value, "valid": valid if res.paths is not None else "",
         "runtime_s": round(wall, 4), "sum_of_costs": res.sum_of_costs if res.paths else "",
         "lower_bound": res.lower_bound, "high_level_expanded": res.high_level_expanded,
         "low_level_expanded": res.low_level_expanded,
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        "high_level_ran": res.stats.get("high_level", ""), "bytes_per_node": res.stats.get("bytes_per_node", ""),
         "techniques": " ".join(f"{k}={int(v)}" for k, v in sorted(techniques.items())),
     }
 
@@ -119,24 +126,28 @@ def _label(planner: str, w) -> str:
 def summarise(runs: list[dict], limit: float) -> list[dict]:
     groups: dict[tuple, list[dict]] = {}
     for r in runs:
-        groups.setdefault((r["map"], r["planner"], r["w"], r["engine"], r["agents"]), []).append(r)
+        groups.setdefault((r["map"], r["planner"], r["w"], r["high_level"], r["agents"]), []).append(r)
     out = []
     for (m, p, w, eng, k), rs in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][4], kv[0][3])):
         ok = [r for r in rs if _solved(r, limit)]
         out.append({
-            "map": m, "planner": p, "w": w, "engine": eng, "agents": k, "runs": len(rs), "solved": len(ok),
+            "map": m, "planner": p, "w": w, "high_level": eng, "agents": k, "runs": len(rs), "solved": len(ok),
             "median_runtime_s": round(statistics.median([r["runtime_s"] if r in ok else limit for r in rs]), 3),
             "median_sum_of_costs": statistics.median([r["sum_of_costs"] for r in ok]) if ok else "",
             "peak_rss_mb": max(r["peak_rss_mb"] for r in rs),
+            "median_bytes_per_node": statistics.median(b) if (b := [r["bytes_per_node"] for r in rs
+                                                                     if r.get("bytes_per_node") not in ("", None)])
+            else "",
         })
     return out
 
 
 def speedups(runs: list[dict], limit: float) -> dict:
-    """Per planner: median of python/native runtime over instances both engines solved, and success counts."""
+    """Per planner: median of python/native runtime over instances both high levels solved, success counts and
+    whether the costs are identical on every instance both solved."""
     by: dict[tuple, dict[str, dict]] = {}
     for r in runs:
-        by.setdefault((r["map"], r["planner"], r["w"], r["agents"], r["scen"]), {})[r["engine"]] = r
+        by.setdefault((r["map"], r["planner"], r["w"], r["agents"], r["scen"]), {})[r["high_level"]] = r
     out: dict[str, dict] = {}
     for (m, p, w, _k, _s), pair in by.items():
         if set(pair) != set(ENGINES):
@@ -166,10 +177,11 @@ def speedups(runs: list[dict], limit: float) -> dict:
 
 
 def _run_all(jobs: list[dict], n_jobs: int, console: Console, grow: bool) -> list[dict]:
-    """Run jobs grouped by (map, planner, engine, variant); with ``grow``, stop a group's counts once none is solved."""
+    """Run jobs grouped by (map, planner, high level, variant); with ``grow``, stop a group's counts once none is
+    solved."""
     groups: dict[tuple, dict[int, list[dict]]] = {}
     for j in jobs:
-        groups.setdefault((j["map"], j["planner"], j["engine"], j.get("variant", "")), {}).setdefault(
+        groups.setdefault((j["map"], j["planner"], j["high_level"], j.get("variant", "")), {}).setdefault(
             j["agents"], []).append(j)
     runs: list[dict] = []
     LOADS.append(os.getloadavg()[0])
@@ -188,7 +200,7 @@ def _run_all(jobs: list[dict], n_jobs: int, console: Console, grow: bool) -> lis
                         if k2 > k:
                             for j in counts[k2]:
                                 runs.append({**{x: j.get(x, "") for x in ("map", "scen", "agents", "planner",
-                                                                           "engine", "variant")},
+                                                                           "high_level", "variant")},
                                              "w": j["w"] or "", "status": "not run (smaller count unsolved)",
                                              "valid": "", "runtime_s": j["limit"], "sum_of_costs": "",
                                              "lower_bound": "", "high_level_expanded": "", "low_level_expanded": "",
@@ -228,7 +240,7 @@ def main() -> None:
     base = {"data": str(data), "limit": args.time_limit}
     args.out.mkdir(parents=True, exist_ok=True)
     if args.ablation:
-        jobs = [{**base, "map": m, "scen": s, "agents": k, "planner": "cbs", "w": None, "engine": "native",
+        jobs = [{**base, "map": m, "scen": s, "agents": k, "planner": "cbs", "w": None, "high_level": "native",
                  "variant": name, "options": opts}
                 for m in args.maps for name, opts in ABLATION for k in ABLATION_AGENTS[m] for s in args.scens]
         runs = _run_all(jobs, args.jobs, console, grow=False)
@@ -253,22 +265,24 @@ def main() -> None:
         console.print(f"wrote {args.out / 'planners.ablation.csv'} and planners.ablation.runs.csv")
         return
     counts = QUICK if args.quick else AGENTS
-    jobs = [{**base, "map": m, "scen": s, "agents": k, "planner": p, "w": w, "engine": eng}
+    jobs = [{**base, "map": m, "scen": s, "agents": k, "planner": p, "w": w, "high_level": eng}
             for m in args.maps for p, w in PLANNERS if p in args.planners for eng in ENGINES
             for k in counts[m][p] for s in args.scens]
     runs = _run_all(jobs, args.jobs, console, grow=True)
     summary = summarise(runs, args.time_limit)
     table = Table(title=f"MAPF planners · solved within {args.time_limit:g} s · {machine_line()}")
-    for col in ("map", "planner", "agents", "engine", "solved", "median s", "median SoC", "peak MB"):
+    for col in ("map", "planner", "agents", "high level", "solved", "median s", "median SoC", "peak MB",
+                "bytes/node"):
         table.add_column(col, justify="right")
     for s in summary:
-        table.add_row(s["map"], _label(s["planner"], s["w"]), str(s["agents"]), s["engine"],
+        table.add_row(s["map"], _label(s["planner"], s["w"]), str(s["agents"]), s["high_level"],
                       f"{s['solved']}/{s['runs']}", str(s["median_runtime_s"]), str(s["median_sum_of_costs"]),
-                      str(s["peak_rss_mb"]))
+                      str(s["peak_rss_mb"]), str(s["median_bytes_per_node"]))
     console.print(table)
     sp = speedups(runs, args.time_limit)
     for name, d in sp.items():
-        console.print(f"{name}: median speed-up native vs python {d['median_speedup']}x over {d['both_solved']} "
+        console.print(f"{name}: median speed-up of the native high level over the Python one "
+                      f"{d['median_speedup']}x over {d['both_solved']} "
                       f"instances both solved (ratio of medians {d['speedup_of_medians']}x); solved native "
                       f"{d['solved']['native']}/{d['instances']}, python {d['solved']['python']}/{d['instances']}; "
                       f"per map {d['by_map']}; same SoC: {d['identical_soc']}")

@@ -105,8 +105,10 @@ def test_the_earliest_arrival_from_outside_may_dip_into_the_corridor():
 
 def test_the_outside_distance_tables_stay_under_their_cap(monkeypatch):
     import mrsched.planning.reasoning as reasoning
+    from mrsched.planning import engine
 
     monkeypatch.setattr(reasoning, "MAX_TABLES", 1)
+    monkeypatch.setattr(engine, "_high_level", "python")  # the Python high level's memos (the native one's are its own)
     g = Grid.from_lines(["...@@@@@@@@...", "..............", "...@@@@@@@@..."])
     starts, goals = [g.cell(1, 0), g.cell(1, 13)], [g.cell(1, 9), g.cell(0, 0)]
     search = CBS(Domain(g), starts, goals, deadline=Deadline(30), corridor=True)

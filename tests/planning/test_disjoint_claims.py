@@ -113,6 +113,9 @@ def test_the_techniques_fire_on_a_benchmark_instance_and_keep_the_optimum(mapf_i
 
     monkeypatch.setattr(CBS, "_disjoint_children", spy_dc)
     monkeypatch.setattr(CBS, "_target_children", spy_tc)
+    from mrsched.planning import engine
+
+    monkeypatch.setattr(engine, "_high_level", "python")  # the spies watch the Python high level (the reference)
     res = cbs(Domain(grid), starts, goals, deadline=Deadline(120), **PLAN_DEFAULTS["cbs"])
     assert res.status is Status.SOLVED and validate(grid, starts, goals, res.paths) == []
     assert res.sum_of_costs == 837  # the optimum plain CBS proves (docs/results/planners.runs.csv)

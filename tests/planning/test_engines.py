@@ -165,6 +165,101 @@ def test_movingai_instances_are_identical(mapf_instance, mapname, agents, w):
     assert py == nat
 
 
+def high_levels(fn):
+    """``fn()`` with the Python high level, then with the native one, both over the native low level."""
+    if not engine.available():
+        pytest.fail(f"the native planning engine is not usable ({engine.ENV}: {engine.why_not()})")
+    try:
+        engine.use("native")
+        engine.use_high_level("python")
+        a = fn()
+        engine.use_high_level("native")
+        b = fn()
+    finally:
+        engine.use_high_level(None)
+        engine.reset()
+    return a, b
+
+
+def _ran(res):
+    return res.stats["high_level"]
+
+
+@settings(max_examples=80, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(tiny_instances(), st.booleans(), st.booleans(), st.booleans(), st.booleans(), st.booleans(),
+       st.integers(1, 60))
+def test_native_high_level_matches_the_python_one_on_tiny_instances(inst, prio, target, disjoint, first, claim,
+                                                                     budget):
+    """Every native option combination of CBS and ECBS: the same paths, costs, bounds, statuses, node and expansion
+    counts and bypasses, also when a node or expansion budget ends the search (``budget``)."""
+    g, starts, goals = inst
+    cbs_opts = {"prioritize": prio, "bypass": prio, "heuristic": prio, "target_reasoning": target,
+                "disjoint": disjoint, "target_first": first, "target_claim": claim, "corridor": claim,
+                "rectangle": first}
+
+    def run():
+        out = []
+        for limits in ({"max_nodes": 2_000}, {"max_nodes": budget}, {"max_expansions": budget * 3}):
+            r = cbs(Domain(g), starts, goals, **limits, **cbs_opts)
+            out.append((_key(r), r.stats["bypasses"]))
+            for w, eecbs in ((1.0, False), (1.2, prio), (2.0, True)):
+                r = ecbs(Domain(g), starts, goals, w=w, target_reasoning=target, prioritize=eecbs, bypass=eecbs,
+                         **limits)
+                out.append((_key(r), r.stats["bypasses"]))
+        return out
+
+    py, nat = high_levels(run)
+    assert py == nat
+
+
+@pytest.mark.parametrize("mapname,scen,agents,w,opts", [
+    ("random-32-32-20", 1, 30, None, {}),
+    ("random-32-32-20", 2, 40, None, {"disjoint": True, "target_first": True, "target_claim": True}),
+    ("random-32-32-20", 1, 30, None, {"corridor": True}),
+    ("random-32-32-20", 1, 30, None, {"rectangle": True}),
+    ("random-32-32-20", 2, 40, None, PLAN_DEFAULTS["cbs"]),
+    ("warehouse-10-20-10-2-1", 1, 40, None, PLAN_DEFAULTS["cbs"]),
+    ("random-32-32-20", 1, 60, 1.5, {}),
+    ("random-32-32-20", 2, 50, 1.2, {"prioritize": True, "bypass": True}),
+    ("warehouse-10-20-10-2-1", 1, 100, 1.5, {}),
+])
+def test_native_high_level_matches_the_python_one_on_movingai(mapf_instance, mapname, scen, agents, w, opts):
+    grid, entries = mapf_instance(mapname, scen, agents)
+    starts, goals = [e.start for e in entries], [e.goal for e in entries]
+
+    def run():
+        if w is None:
+            r = cbs(Domain(grid), starts, goals, max_nodes=20_000, **opts)
+        else:
+            r = ecbs(Domain(grid), starts, goals, w=w, max_nodes=20_000, **opts)
+        return _key(r), r.stats["bypasses"], _ran(r)
+
+    py, nat = high_levels(run)
+    assert py[0][0].value == "solved"
+    assert (py[2], nat[2]) == ("python", "native")
+    assert py[:2] == nat[:2]
+
+
+def test_options_not_native_yet_run_the_python_high_level(mapf_instance):
+    """The WDG heuristic (CBS) and EES (ECBS) are refused by the native high level: the Python one runs instead,
+    with the same options, and says so (never a different search). Sub-searches (windowed ECBS) run Python's."""
+    from mrsched.planning.wecbs import WindowedECBS
+
+    grid, entries = mapf_instance("random-32-32-20", 1, 12)
+    starts, goals = [e.start for e in entries], [e.goal for e in entries]
+    engine.use("native")
+    try:
+        assert _ran(cbs(Domain(grid), starts, goals, wdg=True)) == "python"
+        assert _ran(ecbs(Domain(grid), starts, goals, w=1.5, ees=True)) == "python"
+        assert WindowedECBS(Domain(grid), starts, goals, window=4).native_refusal() is not None
+        assert _ran(cbs(Domain(grid), starts, goals, **PLAN_DEFAULTS["cbs"])) == "native"
+        assert _ran(cbs(Domain(grid), starts, goals)) == "native"
+        assert _ran(cbs(Domain(grid, backend="python"), starts, goals)) == "python"
+    finally:
+        engine.reset()
+
+
 def test_conflict_table_kept_across_nodes_holds_only_its_paths():
     """Adding and removing paths in any order leaves exactly the counts of the paths still in it (both engines)."""
     import random

@@ -135,8 +135,10 @@ def test_a_barrier_cell_the_agent_could_reach_on_time_another_way_is_dropped():
 
 def test_the_rectangle_memos_stay_under_their_cap(monkeypatch):
     import mrsched.planning.rectangle as rectangle
+    from mrsched.planning import engine
 
     monkeypatch.setattr(rectangle, "MAX_MEMO", 5)
+    monkeypatch.setattr(engine, "_high_level", "python")  # the Python high level's memos (the native one's are its own)
     rng = random.Random(3)
     g = _open(10)
     cells = list(range(g.size))

@@ -86,6 +86,19 @@ class CBS(HighLevel):
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
         return astar(space, cat, budget, self.deadline)
 
+    def native_refusal(self) -> str | None:
+        """``None`` if the native high level runs this search: CBS itself (not a subclass) without the WDG heuristic
+        (not native yet), else why not."""
+        if type(self) is not CBS:
+            return f"{type(self).__name__} has no native high level"
+        return "not native yet: wdg" if self.wdg is not None else None
+
+    def _native_settings(self) -> dict[str, Any]:
+        return {"ecbs": False, "w": 1.0, "prioritize": self.prioritize, "bypass": self.bypass,
+                "heuristic": self.heuristic, "disjoint": self.disjoint, "target_first": self.target_first,
+                "target_claim": self.target_claim, "corridor": self.corridor, "rectangle": self.rectangle,
+                "width": self.dom.width}
+
     # --- conflict classes -----------------------------------------------------------------------
     def _cardinal_side(self, node: Node, agent: int, c: Conflict) -> bool:
         """Whether every optimal path of ``agent`` under its constraints meets conflict ``c``."""

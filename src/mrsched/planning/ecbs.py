@@ -58,6 +58,18 @@ class ECBS(HighLevel):
     def _plan(self, space: AgentSpace, cat: ConflictTable, budget: int) -> SearchResult:
         return focal_astar(space, self.w, cat, budget, self.deadline)
 
+    def native_refusal(self) -> str | None:
+        """``None`` if the native high level runs this search: ECBS itself (not a subclass such as windowed ECBS)
+        without explicit estimation search (not native yet), else why not."""
+        if type(self) is not ECBS:
+            return f"{type(self).__name__} has no native high level"
+        return "not native yet: ees" if self.ees else None
+
+    def _native_settings(self) -> dict[str, Any]:
+        return {"ecbs": True, "w": self.w, "prioritize": self.prioritize, "bypass": self.bypass, "heuristic": False,
+                "disjoint": False, "target_first": False, "target_claim": False, "corridor": False, "rectangle": False,
+                "width": self.dom.width}
+
     # --- conflict choice and bypass ------------------------------------------------------------------
     def _cardinal_side(self, node: Node, agent: int, c: Conflict) -> bool:
         """Whether re-planning ``agent`` around ``c`` must raise its cost: only known for an optimal path."""

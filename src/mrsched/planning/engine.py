@@ -37,6 +37,11 @@ log = logging.getLogger(__name__)
 
 ENV = "MRSCHED_PURE_PYTHON"
 ENGINES = ("native", "python")
+#: the CBS/ECBS high levels on the native engine: its own (native/highlevel.cpp) or the Python reference
+HIGH_LEVELS = ("native", "python")
+#: ``MRSCHED_PYTHON_HIGH_LEVEL=1``: the Python high level over the native low level (the reference, and the
+#: baseline of benchmarks/planners.py)
+HL_ENV = "MRSCHED_PYTHON_HIGH_LEVEL"
 #: the folder of the native sources; every ``*.cpp`` and ``*.h`` in it is hashed
 SOURCES = Path(__file__).parent / "native"
 #: distance tables a native PIBT grid keeps cached beyond those its searches hold (least recently used out)
@@ -137,6 +142,11 @@ class NativeBackend(Backend):
                       no_entry_from: list[int]) -> int:
         return self.module.first_arrival(self.twin(space.dom), space.start, target, *space.cons.lists(),
                                          space.t_static, h, avoid, no_entry_from)
+
+    # --- the CBS/ECBS high level (highlevel.cpp) ---------------------------------------------------------------
+    def high_level(self, dom: Domain, starts: list[int], goals: list[int], options: dict[str, Any]) -> tuple:
+        """``(status code, paths | None, lower bound, expanded, generated, low-level expanded, bypasses, reason)``."""
+        return self.module.high_level(self.twin(dom), starts, goals, options)
 
     # --- PIBT and LaCAM (pibt.cpp) over a grid's native twin ---------------------------------------------------
     def pibt_grid(self, grid: Grid) -> Any:
@@ -299,6 +309,27 @@ def use(engine: str) -> None:
     """Make ``engine`` (``"native"`` or ``"python"``) the default of domains made from now on."""
     global _default
     _default = get(engine)
+
+
+_high_level: str | None = None
+
+
+def high_level() -> str:
+    """``"native"`` or ``"python"``: which CBS/ECBS high level runs on a native-engine domain (set by
+    :func:`use_high_level`, else ``"python"`` if ``MRSCHED_PYTHON_HIGH_LEVEL=1``, else ``"native"``). On the
+    pure-Python engine the high level is always Python's."""
+    if _high_level is not None:
+        return _high_level
+    return "python" if os.environ.get(HL_ENV, "") == "1" else "native"
+
+
+def use_high_level(name: str | None) -> None:
+    """Run CBS/ECBS on native-engine domains with the ``"native"`` or ``"python"`` high level (``None``: back to
+    the environment's choice)."""
+    global _high_level
+    if name is not None and name not in HIGH_LEVELS:
+        raise ValueError(f"unknown high level {name!r}; valid: {', '.join(HIGH_LEVELS)}")
+    _high_level = name
 
 
 def reset() -> None:

@@ -21,6 +21,7 @@ from array import array
 from dataclasses import dataclass, field
 from typing import Any
 
+from mrsched.planning import engine
 from mrsched.planning.conflicts import EDGE, TARGET, VERTEX, Conflict, agent_conflicts, all_conflicts, pair_conflicts
 from mrsched.planning.lowlevel import ConflictTable, SearchResult, conflict_table
 from mrsched.planning.space import EMPTY, INF, AgentSpace, Constraints, Domain
@@ -308,12 +309,37 @@ class HighLevel:
         self.generated += 1
         return child
 
+    # --- the native high level ----------------------------------------------------------------------
+    def native_refusal(self) -> str | None:
+        """Why this search does not run on the native high level (``None``: it does, on a native-engine domain
+        with :func:`engine.high_level` ``"native"``). CBS and ECBS say which of their options are not native yet."""
+        return f"{type(self).__name__} has no native high level"
+
+    def _native_settings(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def _solve_native(self, nat: Any, t0: float) -> MAPFResult:
+        """The same search on the native high level (native/highlevel.cpp): same paths, costs and counts."""
+        (st, paths, lb, self.expanded, self.generated, self.ll_expanded, self.stats_bypass, reason,
+         node_bytes) = nat.high_level(
+            self.dom, self.starts, self.goals,
+            {**self._native_settings(), "max_nodes": self.max_nodes, "max_expansions": self.max_expansions,
+             "max_memory_mb": float(self.max_memory_mb), "target_reasoning": self.target_reasoning,
+             "memo_infeasible": self.memo_infeasible, "deadline_s": _seconds(self.deadline)})
+        res = self._result(HL_STATUS[st], paths, float(lb), t0, reason)
+        res.stats["high_level"] = "native"
+        res.stats["bytes_per_node"] = round(node_bytes / max(1, self.generated))
+        return res
+
     # --- main loop ------------------------------------------------------------------------------
     def solve(self) -> MAPFResult:
         t0 = time.perf_counter()
         reason = None if self._sub() else self.dom.precheck(self.starts, self.goals)
         if reason is not None:
             return self._result(Status.INFEASIBLE, None, 0.0, t0, reason)
+        nat = self.dom.backend.native
+        if nat is not None and not self._sub() and engine.high_level() == "native" and self.native_refusal() is None:
+            return self._solve_native(nat, t0)
         try:
             try:
                 root = self._root()
@@ -380,8 +406,18 @@ class HighLevel:
             high_level_generated=self.generated,
             low_level_expanded=self.ll_expanded,
             reason=reason,
-            stats={"bypasses": self.stats_bypass},
+            stats={"bypasses": self.stats_bypass, "high_level": "python"},
         )
+
+
+#: the native high level's status codes by number (native/highlevel.cpp, HLStatus)
+HL_STATUS = (Status.SOLVED, Status.INFEASIBLE, Status.EXPANSION_BUDGET, Status.TIMEOUT, Status.NODE_BUDGET,
+             Status.MEMORY)
+
+
+def _seconds(deadline: Deadline) -> float:
+    """A deadline as the native calls take it: the seconds left, or -1 for none."""
+    return -1.0 if deadline.seconds is None else deadline.remaining()
 
 
 def _rss_mb() -> float:

@@ -13,308 +13,30 @@
 // state, so the pop order is a total order) and the same float arithmetic for the focal bound. The two engines
 // therefore return identical paths; tests/planning checks it on every instance. See docs/planning.md "Native
 // engine" for the data layout, what crosses the Python boundary and how memory is bounded.
-
-#include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
-
-#include <algorithm>
-#include <chrono>
-#include <cstdint>
-#include <map>
-#include <queue>
-#include <tuple>
-#include <unordered_map>
-#include <utility>
-#include <vector>
-
-namespace py = pybind11;
-using i64 = long long;
-
-// The constants and encodings the Python side shares; exported below and checked against it when the module is
-// loaded (mrsched.planning.engine.check_constants), so they cannot drift apart silently.
-static const i64 INF = 1LL << 60;  // mrsched.planning.space.INF
-enum StatusCode { SOLVED = 0, INFEASIBLE = 1, EXPANSION_BUDGET = 2, TIMEOUT = 3 };  // lowlevel.STATUS, by number
-static inline i64 vertex_key(i64 n, i64 t, i64 c) { return t * n + c; }               // space.Domain.vertex_key
-static inline i64 edge_key(i64 n, i64 t, i64 u, i64 v) { return (t * n + u) * n + v; }  // space.Domain.edge_key
+#include "lowlevel.h"
 
 // setup.py compiles in the sha256 of the sources it builds from (engine.source_hash); a build without it is stale.
 #ifndef MRSCHED_SOURCE_SHA256
 #define MRSCHED_SOURCE_SHA256 ""
 #endif
 
-// ---- an open-addressing hash map i64 -> i64 for non-negative keys (linear probing, power-of-two capacity) ----
-class FlatMap {
-  public:
-    explicit FlatMap(size_t hint = 16) { rehash(std::max<size_t>(16, next_pow2(hint * 2))); }
-    i64* find(i64 key) {
-        size_t i = slot(key);
-        while (keys_[i] != EMPTY) {
-            if (keys_[i] == key) return &vals_[i];
-            i = (i + 1) & mask_;
-        }
-        return nullptr;
-    }
-    const i64* find(i64 key) const { return const_cast<FlatMap*>(this)->find(key); }
-    bool contains(i64 key) const { return find(key) != nullptr; }
-    // Inserts key with value if absent; returns a reference to the stored value.
-    i64& get_or_insert(i64 key, i64 value) {
-        if ((size_ + 1) * 2 > keys_.size()) rehash(keys_.size() * 2);
-        size_t i = slot(key);
-        while (keys_[i] != EMPTY) {
-            if (keys_[i] == key) return vals_[i];
-            i = (i + 1) & mask_;
-        }
-        keys_[i] = key;
-        vals_[i] = value;
-        ++size_;
-        return vals_[i];
-    }
-    void set(i64 key, i64 value) { get_or_insert(key, value) = value; }
-    // Inserts key -> value unless key is there; whether it inserted (one probe for "if absent, add").
-    bool insert_new(i64 key, i64 value) {
-        size_t before = size_;
-        get_or_insert(key, value);
-        return size_ != before;
-    }
-    bool erase(i64 key) {  // backward-shift deletion keeps probe chains intact
-        size_t i = slot(key);
-        while (keys_[i] != EMPTY && keys_[i] != key) i = (i + 1) & mask_;
-        if (keys_[i] == EMPTY) return false;
-        size_t j = i;
-        for (;;) {
-            j = (j + 1) & mask_;
-            if (keys_[j] == EMPTY) break;
-            size_t home = slot(keys_[j]);
-            bool between = (i <= j) ? (i < home && home <= j) : (i < home || home <= j);
-            if (!between) {
-                keys_[i] = keys_[j];
-                vals_[i] = vals_[j];
-                i = j;
-            }
-        }
-        keys_[i] = EMPTY;
-        --size_;
-        return true;
-    }
-    size_t size() const { return size_; }
-    size_t bytes() const { return keys_.size() * 2 * sizeof(i64); }
-    template <class F> void for_each(F f) const {
-        for (size_t i = 0; i < keys_.size(); ++i)
-            if (keys_[i] != EMPTY) f(keys_[i], vals_[i]);
-    }
-
-  private:
-    static constexpr i64 EMPTY = -1;
-    static size_t next_pow2(size_t x) {
-        size_t p = 1;
-        while (p < x) p <<= 1;
-        return p;
-    }
-    size_t slot(i64 key) const {
-        uint64_t h = static_cast<uint64_t>(key) * 0x9E3779B97F4A7C15ULL;
-        return static_cast<size_t>(h >> 20) & mask_;
-    }
-    void rehash(size_t cap) {
-        std::vector<i64> ok(std::move(keys_)), ov(std::move(vals_));
-        keys_.assign(cap, EMPTY);
-        vals_.assign(cap, 0);
-        mask_ = cap - 1;
-        size_ = 0;
-        for (size_t i = 0; i < ok.size(); ++i)
-            if (ok[i] != EMPTY) get_or_insert(ok[i], ov[i]);
-    }
-    std::vector<i64> keys_, vals_;
-    size_t mask_ = 0, size_ = 0;
-};
-
-// ---- the grid domain: moves in CSR form and cached BFS distance tables ------------------------------------
-struct NativeDomain {
-    int n;
-    std::vector<int> off, mv;  // moves of cell c: mv[off[c] .. off[c+1]) = free neighbours, then c
-    std::vector<char> free;
-    std::unordered_map<int, std::vector<i64>> dist;
-
-    NativeDomain(const std::vector<std::vector<int>>& moves, const std::vector<int>& is_free)
-        : n(static_cast<int>(moves.size())), free(is_free.begin(), is_free.end()) {
-        off.reserve(n + 1);
-        off.push_back(0);
-        for (const auto& m : moves) {
-            mv.insert(mv.end(), m.begin(), m.end());
-            off.push_back(static_cast<int>(mv.size()));
-        }
-    }
-
-    const std::vector<i64>& h(int goal) {
-        auto it = dist.find(goal);
-        if (it != dist.end()) return it->second;
-        std::vector<i64> table(n, INF);
-        if (0 <= goal && goal < n && free[goal]) {
-            table[goal] = 0;
-            std::vector<int> q{goal};
-            for (size_t qi = 0; qi < q.size(); ++qi) {
-                int c = q[qi];
-                i64 d = table[c] + 1;
-                for (int k = off[c]; k < off[c + 1] - 1; ++k) {  // the last move is waiting
-                    int v = mv[k];
-                    if (table[v] == INF) {
-                        table[v] = d;
-                        q.push_back(v);
-                    }
-                }
-            }
-        }
-        return dist.emplace(goal, std::move(table)).first->second;
-    }
-
-    std::vector<i64> dist_py(int goal) { return h(goal); }
-    size_t cached_tables() const { return dist.size(); }
-};
-
-// ---- the conflict table (CAT / focal heuristic): counts per vertex, move and resting cell -----------------
-struct NativeCAT {
-    int n;
-    FlatMap vertex, edge;
-    std::vector<std::vector<i64>> hold;  // cell -> times from which some agent rests there (indexed by cell)
-
-    explicit NativeCAT(int n_) : n(n_), vertex(1024), edge(1024), hold(std::max(n_, 0)) {}
-
-    // A count that drops to zero is erased, so a table kept across many nodes holds only the paths now in it.
-    static void bump(FlatMap& m, i64 key, int sign) {
-        i64& v = m.get_or_insert(key, 0);
-        v += sign;
-        if (v == 0) m.erase(key);
-    }
-
-    void add(const std::vector<int>& path, int sign) {
-        if (path.empty()) return;
-        i64 nn = n;
-        size_t last = path.size() - 1;
-        int prev = path[0];
-        for (size_t t = 0; t < last; ++t) {
-            int c = path[t];
-            bump(vertex, vertex_key(nn, static_cast<i64>(t), c), sign);
-            if (t && c != prev) bump(edge, edge_key(nn, static_cast<i64>(t), prev, c), sign);
-            prev = c;
-        }
-        int c = path[last];
-        if (last && c != prev) bump(edge, edge_key(nn, static_cast<i64>(last), prev, c), sign);
-        auto& lst = hold[c];
-        if (sign > 0) {
-            lst.push_back(static_cast<i64>(last));
-        } else {
-            auto it = std::find(lst.begin(), lst.end(), static_cast<i64>(last));
-            if (it == lst.end()) throw py::value_error("removing a path that is not in the conflict table");
-            lst.erase(it);
-        }
-    }
-
-    i64 count(int u, int v, i64 t) const {
-        i64 nn = n;
-        const i64* p = vertex.find(vertex_key(nn, t, v));
-        i64 c = p ? *p : 0;
-        for (i64 T : hold[v])
-            if (T <= t) ++c;
-        if (u != v) {
-            const i64* e = edge.find(edge_key(nn, t, v, u));
-            if (e) c += *e;
-        }
-        return c;
-    }
-
-    void load(const py::dict& vx, const py::dict& ed, const py::dict& hd) {
-        for (auto item : vx) vertex.set(item.first.cast<i64>(), item.second.cast<i64>());
-        for (auto item : ed) edge.set(item.first.cast<i64>(), item.second.cast<i64>());
-        for (auto item : hd) hold[item.first.cast<int>()] = item.second.cast<std::vector<i64>>();
-    }
-};
-
-// ---- one agent's constraints, as the searches need them ---------------------------------------------------
-struct Space {
-    NativeDomain& dom;
-    int start, goal;
-    i64 gmin, ts;
-    FlatMap vc, ec, bf;
-    const std::vector<i64>* h;
-
-    Space(NativeDomain& d, int s, int g, const std::vector<i64>& vertex, const std::vector<i64>& edge,
-          const std::vector<std::pair<int, i64>>& block_from, i64 goal_min_t, i64 t_static)
-        : dom(d), start(s), goal(g), gmin(goal_min_t), ts(t_static), vc(vertex.size()), ec(edge.size()),
-          bf(block_from.size()), h(&d.h(g)) {
-        for (i64 k : vertex) vc.set(k, 1);
-        for (i64 k : edge) ec.set(k, 1);
-        for (auto& cb : block_from) bf.set(cb.first, cb.second);
-    }
-
-    i64 block(int v) const {
-        const i64* p = bf.find(v);
-        return p ? *p : INF;
-    }
-
-    // AgentSpace.successors: the moves from c arriving at t1 that no constraint forbids, in domain order.
-    template <class F> void successors(int c, i64 t1, F f) const {
-        i64 nn = dom.n;
-        i64 base = t1 * nn;
-        i64 ebase = (base + c) * nn;
-        bool any_v = vc.size() > 0, any_e = ec.size() > 0, any_b = bf.size() > 0;
-        for (int k = dom.off[c]; k < dom.off[c + 1]; ++k) {
-            int v = dom.mv[k];
-            if (any_v && vc.contains(base + v)) continue;
-            if (any_b && block(v) <= t1) continue;
-            if (any_e && ec.contains(ebase + v)) continue;
-            f(v);
-        }
-    }
-
-    bool trivial_infeasible() const {
-        const i64* p = bf.find(start);
-        return (*h)[start] >= INF || gmin >= INF || (p ? *p : 1) <= 0;
-    }
-};
-
-struct Deadline {
-    bool on;
-    std::chrono::steady_clock::time_point end;
-    explicit Deadline(double seconds) : on(seconds >= 0) {
-        if (on) end = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                              std::chrono::duration<double>(seconds));
-    }
-    bool expired() const { return on && std::chrono::steady_clock::now() >= end; }
-};
-
-static py::object rebuild(const FlatMap& parent, i64 key, i64 n) {
-    std::vector<int> out;
-    while (key >= 0) {
-        out.push_back(static_cast<int>(key % n));
-        key = *parent.find(key);
-    }
-    std::reverse(out.begin(), out.end());
-    return py::cast(out);
-}
-
-struct Entry {  // a heap entry; compared lexicographically on (a, b, c, d)
-    i64 a, b, c;
-    int d;
-    bool operator>(const Entry& o) const {
-        if (a != o.a) return a > o.a;
-        if (b != o.b) return b > o.b;
-        if (c != o.c) return c > o.c;
-        return d > o.d;
-    }
-};
-using MinHeap = std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>>;
-
-// (status, path or None, cost, lb, expanded, peak bytes of the search's tables)
+// (status, path or None, cost, lb, expanded, peak bytes of the search's tables), as Python takes it
 using Result = py::tuple;
 
-static Result result(int status, py::object path, i64 cost, i64 lb, i64 expanded, size_t bytes) {
-    return py::make_tuple(status, path, cost, lb, expanded, bytes);
+static Result to_py(const LLResult& r) {
+    py::object path = r.status == SOLVED ? py::object(py::cast(r.path)) : py::object(py::none());
+    return py::make_tuple(r.status, path, r.cost, r.lb, r.expanded, r.bytes);
 }
 
-static Result astar(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+static LLResult result(int status, std::vector<int> path, i64 cost, i64 lb, i64 expanded, size_t bytes) {
+    return LLResult{status, std::move(path), cost, lb, expanded, bytes};
+}
+
+LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                     const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
                     i64 goal_min_t, i64 t_static, const NativeCAT* cat, i64 max_expansions, double deadline_s) {
     Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
-    if (sp.trivial_infeasible()) return result(INFEASIBLE, py::none(), -1, INF, 0, 0);
+    if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
     Deadline deadline(deadline_s);
     const std::vector<i64>& hd = *sp.h;
     const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
@@ -332,15 +54,15 @@ static Result astar(NativeDomain& dom, int start, int goal, const std::vector<i6
         i64 ck = (t < ts ? t : ts) * n + c;
         if (closed.contains(ck)) continue;
         if (c == goal && t >= gmin) {
-            return result(SOLVED, rebuild(parent, t * n + c, n), t, t, expanded, parent.bytes() + closed.bytes());
+            return result(SOLVED, rebuild_path(parent, t * n + c, n), t, t, expanded, parent.bytes() + closed.bytes());
         }
         closed.set(ck, 1);
         ++expanded;
         if (expanded >= max_expansions) {
-            return result(EXPANSION_BUDGET, py::none(), -1, f, expanded, parent.bytes() + closed.bytes());
+            return result(EXPANSION_BUDGET, {}, -1, f, expanded, parent.bytes() + closed.bytes());
         }
         if (!(expanded & 1023) && deadline.expired()) {
-            return result(TIMEOUT, py::none(), -1, f, expanded, parent.bytes() + closed.bytes());
+            return result(TIMEOUT, {}, -1, f, expanded, parent.bytes() + closed.bytes());
         }
         i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
         sp.successors(c, t1, [&](int v) {
@@ -352,15 +74,15 @@ static Result astar(NativeDomain& dom, int start, int goal, const std::vector<i6
             heap.push({t1 + hv, cat ? conf + cat->count(c, v, t1) : 0, -t1, v});
         });
     }
-    return result(INFEASIBLE, py::none(), -1, INF, expanded, parent.bytes() + closed.bytes());
+    return result(INFEASIBLE, {}, -1, INF, expanded, parent.bytes() + closed.bytes());
 }
 
-static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                           const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
                           i64 goal_min_t, i64 t_static, double w, const NativeCAT* cat, i64 max_expansions,
                           double deadline_s) {
     Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
-    if (sp.trivial_infeasible()) return result(INFEASIBLE, py::none(), -1, INF, 0, 0);
+    if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
     Deadline deadline(deadline_s);
     const std::vector<i64>& hd = *sp.h;
     const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
@@ -383,7 +105,7 @@ static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vec
         i64 conf = e.a, f = e.b, t = -e.c;
         int c = e.d;
         if (c == goal && t >= gmin) {
-            return result(SOLVED, rebuild(parent, t * n + c, n), t, fmin, expanded, bytes());
+            return result(SOLVED, rebuild_path(parent, t * n + c, n), t, fmin, expanded, bytes());
         }
         *open_count.find(f) -= 1;
         i64 ck = (t < ts ? t : ts) * n + c;
@@ -392,10 +114,10 @@ static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vec
             closed.set(ck, t);
             ++expanded;
             if (expanded >= max_expansions) {
-                return result(EXPANSION_BUDGET, py::none(), -1, fmin, expanded, bytes());
+                return result(EXPANSION_BUDGET, {}, -1, fmin, expanded, bytes());
             }
             if (!(expanded & 1023) && deadline.expired()) {
-                return result(TIMEOUT, py::none(), -1, fmin, expanded, bytes());
+                return result(TIMEOUT, {}, -1, fmin, expanded, bytes());
             }
             i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
             sp.successors(c, t1, [&](int v) {
@@ -437,11 +159,11 @@ static Result focal_astar(NativeDomain& dom, int start, int goal, const std::vec
             bound = new_bound;
         }
     }
-    return result(INFEASIBLE, py::none(), -1, INF, expanded, bytes());
+    return result(INFEASIBLE, {}, -1, INF, expanded, bytes());
 }
 
 // AgentSpace.mdd: per time step the cells on some path of exactly `cost` steps (false if there is none).
-static bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                        const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
                        std::vector<std::vector<int>>& levels) {
     Space sp(dom, start, goal, vertex, edge, block_from, 0, 0);
@@ -505,10 +227,8 @@ static py::bytes mdd_singles(NativeDomain& dom, int start, int goal, const std::
 }
 
 // ---- conflicts (a port of conflicts.py: same conflicts, same order) ----------------------------------------
-enum { VERTEX = 0, EDGE = 1, TARGET = 2 };
-using Conflict = std::tuple<int, int, int, i64, int, int>;
 
-static void pair_conflicts_into(int a, const std::vector<int>& pa, int b, const std::vector<int>& pb, bool first,
+void pair_conflicts_into(int a, const std::vector<int>& pa, int b, const std::vector<int>& pb, bool first,
                                 std::vector<Conflict>& out) {
     i64 la = pa.size(), lb = pb.size();
     if (pa[0] == pb[0]) {
@@ -581,7 +301,7 @@ static std::vector<Conflict> agent_conflicts(int i, const py::sequence& paths) {
     return out;
 }
 
-static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& paths, i64 n) {
+std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& paths, i64 n) {
     std::unordered_map<i64, std::vector<int>> occ, moves;
     std::unordered_map<int, std::vector<std::pair<i64, int>>> visits;  // cell -> (t, agent) while moving
     std::unordered_map<int, std::vector<std::pair<int, i64>>> hold;    // cell -> (agent, rest-from time)
@@ -641,25 +361,11 @@ static std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& 
 // t_static on are merged, so an exhausted search means INF. The value is the optimum, whatever the tie-breaking.
 // `h_obj`: None for the domain's own distances to `target`, a buffer of int64 (array('q'), read in place, not
 // copied: a table is 8 bytes a cell), or any sequence of ints.
-static i64 first_arrival(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,
-                         const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
-                         i64 t_static, py::object h_obj, const std::vector<int>& avoid,
-                         const std::vector<int>& no_entry_from) {
+i64 first_arrival_core(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,
+                       const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                       i64 t_static, const i64* h, const std::vector<int>& avoid,
+                       const std::vector<int>& no_entry_from) {
     if (start == target) return 0;
-    std::vector<i64> copied;
-    const i64* h;
-    if (h_obj.is_none()) {
-        h = dom.h(target).data();
-    } else if (PyObject_CheckBuffer(h_obj.ptr())) {
-        py::buffer_info info = py::reinterpret_borrow<py::buffer>(h_obj).request();
-        if (info.itemsize != 8 || info.ndim != 1 || info.shape[0] < dom.n)
-            throw py::value_error("first_arrival: h must be int64, one entry a cell");
-        h = static_cast<const i64*>(info.ptr);
-    } else {
-        copied = h_obj.cast<std::vector<i64>>();
-        if (static_cast<int>(copied.size()) < dom.n) throw py::value_error("first_arrival: h must have one entry a cell");
-        h = copied.data();
-    }
     if (h[start] >= INF) return INF;
     Space sp(dom, start, target, vertex, edge, block_from, 0, t_static);
     std::vector<char> bad(dom.n, 0), inside(dom.n, 0);
@@ -688,10 +394,32 @@ static i64 first_arrival(NativeDomain& dom, int start, int target, const std::ve
     return INF;
 }
 
+static i64 first_arrival(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,
+                         const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                         i64 t_static, py::object h_obj, const std::vector<int>& avoid,
+                         const std::vector<int>& no_entry_from) {
+    if (start == target) return 0;
+    std::vector<i64> copied;
+    const i64* h;
+    if (h_obj.is_none()) {
+        h = dom.h(target).data();
+    } else if (PyObject_CheckBuffer(h_obj.ptr())) {
+        py::buffer_info info = py::reinterpret_borrow<py::buffer>(h_obj).request();
+        if (info.itemsize != 8 || info.ndim != 1 || info.shape[0] < dom.n)
+            throw py::value_error("first_arrival: h must be int64, one entry a cell");
+        h = static_cast<const i64*>(info.ptr);
+    } else {
+        copied = h_obj.cast<std::vector<i64>>();
+        if (static_cast<int>(copied.size()) < dom.n) throw py::value_error("first_arrival: h must have one entry a cell");
+        h = copied.data();
+    }
+    return first_arrival_core(dom, start, target, vertex, edge, block_from, t_static, h, avoid, no_entry_from);
+}
+
 // Static distances to `target` not passing through `avoid` (BFS; INF where unreachable), as packed int64 bytes
 // (Python wraps them in an array('q'), which first_arrival reads without copying).
 static py::bytes dist_avoiding_bytes(NativeDomain& dom, int target, const std::vector<int>& avoid);
-static std::vector<i64> dist_avoiding(NativeDomain& dom, int target, const std::vector<int>& avoid) {
+std::vector<i64> dist_avoiding(NativeDomain& dom, int target, const std::vector<int>& avoid) {
     std::vector<i64> table(dom.n, INF);
     std::vector<char> bad(dom.n, 0);
     for (int c : avoid) bad[c] = 1;
@@ -813,6 +541,7 @@ static i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges,
 
 void register_pibt(py::module_& m);  // pibt.cpp: PIBT, LaCAM and their distance tables
 void register_lorr(py::module_& m);  // lorr_pibt.cpp: the LoRR rotation PIBT and its distance tables
+void register_highlevel(py::module_& m);  // highlevel.cpp: the CBS/ECBS high level
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
@@ -843,7 +572,7 @@ PYBIND11_MODULE(_native, m) {
         "astar",
         [](NativeDomain& d, int s, int g, const std::vector<i64>& vx, const std::vector<i64>& ed,
            const std::vector<std::pair<int, i64>>& bf, i64 gmin, i64 ts, const NativeCAT* cat, i64 maxe,
-           double dl) { return astar(d, s, g, vx, ed, bf, gmin, ts, cat, maxe, dl); },
+           double dl) { return to_py(astar_core(d, s, g, vx, ed, bf, gmin, ts, cat, maxe, dl)); },
         py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
         py::arg("block_from"), py::arg("goal_min_t"), py::arg("t_static"), py::arg("cat").none(true),
         py::arg("max_expansions"), py::arg("deadline_s"));
@@ -851,7 +580,7 @@ PYBIND11_MODULE(_native, m) {
         "focal_astar",
         [](NativeDomain& d, int s, int g, const std::vector<i64>& vx, const std::vector<i64>& ed,
            const std::vector<std::pair<int, i64>>& bf, i64 gmin, i64 ts, double w, const NativeCAT* cat, i64 maxe,
-           double dl) { return focal_astar(d, s, g, vx, ed, bf, gmin, ts, w, cat, maxe, dl); },
+           double dl) { return to_py(focal_core(d, s, g, vx, ed, bf, gmin, ts, w, cat, maxe, dl)); },
         py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
         py::arg("block_from"), py::arg("goal_min_t"), py::arg("t_static"), py::arg("w"), py::arg("cat").none(true),
         py::arg("max_expansions"), py::arg("deadline_s"));
@@ -869,6 +598,7 @@ PYBIND11_MODULE(_native, m) {
           py::arg("block_from"), py::arg("cost"));
     register_pibt(m);
     register_lorr(m);
+    register_highlevel(m);
     m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),
           py::arg("edge"), py::arg("block_from"), py::arg("cost"));
 }

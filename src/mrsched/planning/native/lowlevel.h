@@ -1,0 +1,330 @@
+// The shared core of the native planning engine: the constants and encodings both sides agree on, the
+// open-addressing hash map, the grid domain, the conflict table, one agent's constraint space, deadlines and the
+// heap entry. Included by lowlevel.cpp (the low-level searches) and highlevel.cpp (the CBS/ECBS high level); every
+// class is inline, so the searches' hot loops inline across both (see lowlevel.cpp's header comment).
+#pragma once
+
+
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <queue>
+#include <tuple>
+#include <unordered_map>
+#include <string>
+#include <unordered_set>
+#include <utility>
+#include <vector>
+
+namespace py = pybind11;
+using i64 = long long;
+
+// The constants and encodings the Python side shares; exported below and checked against it when the module is
+// loaded (mrsched.planning.engine.check_constants), so they cannot drift apart silently.
+static const i64 INF = 1LL << 60;  // mrsched.planning.space.INF
+enum StatusCode { SOLVED = 0, INFEASIBLE = 1, EXPANSION_BUDGET = 2, TIMEOUT = 3 };  // lowlevel.STATUS, by number
+static inline i64 vertex_key(i64 n, i64 t, i64 c) { return t * n + c; }               // space.Domain.vertex_key
+static inline i64 edge_key(i64 n, i64 t, i64 u, i64 v) { return (t * n + u) * n + v; }  // space.Domain.edge_key
+
+
+// ---- an open-addressing hash map i64 -> i64 for non-negative keys (linear probing, power-of-two capacity) ----
+class FlatMap {
+  public:
+    explicit FlatMap(size_t hint = 16) { rehash(std::max<size_t>(16, next_pow2(hint * 2))); }
+    i64* find(i64 key) {
+        size_t i = slot(key);
+        while (keys_[i] != EMPTY) {
+            if (keys_[i] == key) return &vals_[i];
+            i = (i + 1) & mask_;
+        }
+        return nullptr;
+    }
+    const i64* find(i64 key) const { return const_cast<FlatMap*>(this)->find(key); }
+    bool contains(i64 key) const { return find(key) != nullptr; }
+    // Inserts key with value if absent; returns a reference to the stored value.
+    i64& get_or_insert(i64 key, i64 value) {
+        if ((size_ + 1) * 2 > keys_.size()) rehash(keys_.size() * 2);
+        size_t i = slot(key);
+        while (keys_[i] != EMPTY) {
+            if (keys_[i] == key) return vals_[i];
+            i = (i + 1) & mask_;
+        }
+        keys_[i] = key;
+        vals_[i] = value;
+        ++size_;
+        return vals_[i];
+    }
+    void set(i64 key, i64 value) { get_or_insert(key, value) = value; }
+    // Inserts key -> value unless key is there; whether it inserted (one probe for "if absent, add").
+    bool insert_new(i64 key, i64 value) {
+        size_t before = size_;
+        get_or_insert(key, value);
+        return size_ != before;
+    }
+    bool erase(i64 key) {  // backward-shift deletion keeps probe chains intact
+        size_t i = slot(key);
+        while (keys_[i] != EMPTY && keys_[i] != key) i = (i + 1) & mask_;
+        if (keys_[i] == EMPTY) return false;
+        size_t j = i;
+        for (;;) {
+            j = (j + 1) & mask_;
+            if (keys_[j] == EMPTY) break;
+            size_t home = slot(keys_[j]);
+            bool between = (i <= j) ? (i < home && home <= j) : (i < home || home <= j);
+            if (!between) {
+                keys_[i] = keys_[j];
+                vals_[i] = vals_[j];
+                i = j;
+            }
+        }
+        keys_[i] = EMPTY;
+        --size_;
+        return true;
+    }
+    size_t size() const { return size_; }
+    size_t bytes() const { return keys_.size() * 2 * sizeof(i64); }
+    template <class F> void for_each(F f) const {
+        for (size_t i = 0; i < keys_.size(); ++i)
+            if (keys_[i] != EMPTY) f(keys_[i], vals_[i]);
+    }
+
+  private:
+    static constexpr i64 EMPTY = -1;
+    static size_t next_pow2(size_t x) {
+        size_t p = 1;
+        while (p < x) p <<= 1;
+        return p;
+    }
+    size_t slot(i64 key) const {
+        uint64_t h = static_cast<uint64_t>(key) * 0x9E3779B97F4A7C15ULL;
+        return static_cast<size_t>(h >> 20) & mask_;
+    }
+    void rehash(size_t cap) {
+        std::vector<i64> ok(std::move(keys_)), ov(std::move(vals_));
+        keys_.assign(cap, EMPTY);
+        vals_.assign(cap, 0);
+        mask_ = cap - 1;
+        size_ = 0;
+        for (size_t i = 0; i < ok.size(); ++i)
+            if (ok[i] != EMPTY) get_or_insert(ok[i], ov[i]);
+    }
+    std::vector<i64> keys_, vals_;
+    size_t mask_ = 0, size_ = 0;
+};
+
+// ---- the grid domain: moves in CSR form and cached BFS distance tables ------------------------------------
+struct NativeDomain {
+    int n;
+    std::vector<int> off, mv;  // moves of cell c: mv[off[c] .. off[c+1]) = free neighbours, then c
+    std::vector<char> free;
+    std::unordered_map<int, std::vector<i64>> dist;
+    // the native high level's memo of (start, goal, constraint set) that have no path (HighLevel._low's
+    // Domain.infeasible_memo; highlevel.cpp keys and bounds it)
+    std::unordered_set<std::string> infeasible_memo;
+
+    NativeDomain(const std::vector<std::vector<int>>& moves, const std::vector<int>& is_free)
+        : n(static_cast<int>(moves.size())), free(is_free.begin(), is_free.end()) {
+        off.reserve(n + 1);
+        off.push_back(0);
+        for (const auto& m : moves) {
+            mv.insert(mv.end(), m.begin(), m.end());
+            off.push_back(static_cast<int>(mv.size()));
+        }
+    }
+
+    const std::vector<i64>& h(int goal) {
+        auto it = dist.find(goal);
+        if (it != dist.end()) return it->second;
+        std::vector<i64> table(n, INF);
+        if (0 <= goal && goal < n && free[goal]) {
+            table[goal] = 0;
+            std::vector<int> q{goal};
+            for (size_t qi = 0; qi < q.size(); ++qi) {
+                int c = q[qi];
+                i64 d = table[c] + 1;
+                for (int k = off[c]; k < off[c + 1] - 1; ++k) {  // the last move is waiting
+                    int v = mv[k];
+                    if (table[v] == INF) {
+                        table[v] = d;
+                        q.push_back(v);
+                    }
+                }
+            }
+        }
+        return dist.emplace(goal, std::move(table)).first->second;
+    }
+
+    std::vector<i64> dist_py(int goal) { return h(goal); }
+    size_t cached_tables() const { return dist.size(); }
+};
+
+// ---- the conflict table (CAT / focal heuristic): counts per vertex, move and resting cell -----------------
+struct NativeCAT {
+    int n;
+    FlatMap vertex, edge;
+    std::vector<std::vector<i64>> hold;  // cell -> times from which some agent rests there (indexed by cell)
+
+    explicit NativeCAT(int n_) : n(n_), vertex(1024), edge(1024), hold(std::max(n_, 0)) {}
+
+    // A count that drops to zero is erased, so a table kept across many nodes holds only the paths now in it.
+    static void bump(FlatMap& m, i64 key, int sign) {
+        i64& v = m.get_or_insert(key, 0);
+        v += sign;
+        if (v == 0) m.erase(key);
+    }
+
+    void add(const std::vector<int>& path, int sign) {
+        if (path.empty()) return;
+        i64 nn = n;
+        size_t last = path.size() - 1;
+        int prev = path[0];
+        for (size_t t = 0; t < last; ++t) {
+            int c = path[t];
+            bump(vertex, vertex_key(nn, static_cast<i64>(t), c), sign);
+            if (t && c != prev) bump(edge, edge_key(nn, static_cast<i64>(t), prev, c), sign);
+            prev = c;
+        }
+        int c = path[last];
+        if (last && c != prev) bump(edge, edge_key(nn, static_cast<i64>(last), prev, c), sign);
+        auto& lst = hold[c];
+        if (sign > 0) {
+            lst.push_back(static_cast<i64>(last));
+        } else {
+            auto it = std::find(lst.begin(), lst.end(), static_cast<i64>(last));
+            if (it == lst.end()) throw py::value_error("removing a path that is not in the conflict table");
+            lst.erase(it);
+        }
+    }
+
+    i64 count(int u, int v, i64 t) const {
+        i64 nn = n;
+        const i64* p = vertex.find(vertex_key(nn, t, v));
+        i64 c = p ? *p : 0;
+        for (i64 T : hold[v])
+            if (T <= t) ++c;
+        if (u != v) {
+            const i64* e = edge.find(edge_key(nn, t, v, u));
+            if (e) c += *e;
+        }
+        return c;
+    }
+
+    void load(const py::dict& vx, const py::dict& ed, const py::dict& hd) {
+        for (auto item : vx) vertex.set(item.first.cast<i64>(), item.second.cast<i64>());
+        for (auto item : ed) edge.set(item.first.cast<i64>(), item.second.cast<i64>());
+        for (auto item : hd) hold[item.first.cast<int>()] = item.second.cast<std::vector<i64>>();
+    }
+};
+
+// ---- one agent's constraints, as the searches need them ---------------------------------------------------
+struct Space {
+    NativeDomain& dom;
+    int start, goal;
+    i64 gmin, ts;
+    FlatMap vc, ec, bf;
+    const std::vector<i64>* h;
+
+    Space(NativeDomain& d, int s, int g, const std::vector<i64>& vertex, const std::vector<i64>& edge,
+          const std::vector<std::pair<int, i64>>& block_from, i64 goal_min_t, i64 t_static)
+        : dom(d), start(s), goal(g), gmin(goal_min_t), ts(t_static), vc(vertex.size()), ec(edge.size()),
+          bf(block_from.size()), h(&d.h(g)) {
+        for (i64 k : vertex) vc.set(k, 1);
+        for (i64 k : edge) ec.set(k, 1);
+        for (auto& cb : block_from) bf.set(cb.first, cb.second);
+    }
+
+    i64 block(int v) const {
+        const i64* p = bf.find(v);
+        return p ? *p : INF;
+    }
+
+    // AgentSpace.successors: the moves from c arriving at t1 that no constraint forbids, in domain order.
+    template <class F> void successors(int c, i64 t1, F f) const {
+        i64 nn = dom.n;
+        i64 base = t1 * nn;
+        i64 ebase = (base + c) * nn;
+        bool any_v = vc.size() > 0, any_e = ec.size() > 0, any_b = bf.size() > 0;
+        for (int k = dom.off[c]; k < dom.off[c + 1]; ++k) {
+            int v = dom.mv[k];
+            if (any_v && vc.contains(base + v)) continue;
+            if (any_b && block(v) <= t1) continue;
+            if (any_e && ec.contains(ebase + v)) continue;
+            f(v);
+        }
+    }
+
+    bool trivial_infeasible() const {
+        const i64* p = bf.find(start);
+        return (*h)[start] >= INF || gmin >= INF || (p ? *p : 1) <= 0;
+    }
+};
+
+struct Deadline {
+    bool on;
+    std::chrono::steady_clock::time_point end;
+    explicit Deadline(double seconds) : on(seconds >= 0) {
+        if (on) end = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                              std::chrono::duration<double>(seconds));
+    }
+    bool expired() const { return on && std::chrono::steady_clock::now() >= end; }
+};
+
+static inline std::vector<int> rebuild_path(const FlatMap& parent, i64 key, i64 n) {
+    std::vector<int> out;
+    while (key >= 0) {
+        out.push_back(static_cast<int>(key % n));
+        key = *parent.find(key);
+    }
+    std::reverse(out.begin(), out.end());
+    return out;
+}
+
+struct Entry {  // a heap entry; compared lexicographically on (a, b, c, d)
+    i64 a, b, c;
+    int d;
+    bool operator>(const Entry& o) const {
+        if (a != o.a) return a > o.a;
+        if (b != o.b) return b > o.b;
+        if (c != o.c) return c > o.c;
+        return d > o.d;
+    }
+};
+using MinHeap = std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>>;
+
+// ---- the low level as the high level calls it (lowlevel.cpp) ----------------------------------------------
+// A search's outcome: status code, path (empty unless SOLVED), cost, lower bound, expansions, table bytes.
+struct LLResult {
+    int status;
+    std::vector<int> path;
+    i64 cost, lb, expanded;
+    size_t bytes;
+};
+LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                    const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                    i64 goal_min_t, i64 t_static, const NativeCAT* cat, i64 max_expansions, double deadline_s);
+LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                    const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                    i64 goal_min_t, i64 t_static, double w, const NativeCAT* cat, i64 max_expansions,
+                    double deadline_s);
+bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
+                std::vector<std::vector<int>>& levels);
+
+// corridor reasoning's searches (reasoning.py): the earliest arrival at `target` under the constraints with the
+// consistent heuristic h (INF: none), and static distances to `target` not passing through `avoid`
+i64 first_arrival_core(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,
+                       const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                       i64 t_static, const i64* h, const std::vector<int>& avoid,
+                       const std::vector<int>& no_entry_from);
+std::vector<i64> dist_avoiding(NativeDomain& dom, int target, const std::vector<int>& avoid);
+
+// ---- conflicts (conflicts.py's tuples: kind, a, b, t, u, v) ------------------------------------------------
+enum { VERTEX = 0, EDGE = 1, TARGET = 2 };
+using Conflict = std::tuple<int, int, int, i64, int, int>;
+void pair_conflicts_into(int a, const std::vector<int>& pa, int b, const std::vector<int>& pb, bool first,
+                         std::vector<Conflict>& out);
+std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& paths, i64 n);

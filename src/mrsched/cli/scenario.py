@@ -50,9 +50,10 @@ def register(app: typer.Typer) -> None:
         sc = load_scenario(name, parse_sets(sets))
         con = Console()
         con.print(f"[bold]{sc.name}[/bold] — {sc.description}")
+        arrivals = ("closed: a task released each time one is done" if sc.arrival == "closed" else
+                    f"arrival rate {sc.arrival_rate_per_s} tasks/s ({sc.arrival_rate_per_s * 3600:.1f}/h)")
         con.print(f"map {sc.grid.width}×{sc.grid.height}, {int(sc.grid.free.sum())} free cells; "
-                  f"{sc.n_robots} robots; arrival rate {sc.arrival_rate_per_s} tasks/s "
-                  f"({sc.arrival_rate_per_s * 3600:.1f}/h); transfer {sc.service_time_s} s; load {sc.load_time_s} s")
+                  f"{sc.n_robots} robots; {arrivals}; transfer {sc.service_time_s} s; load {sc.load_time_s} s")
         t = Table(title="pickup points, groups and the drop table (Table I)")
         for col in ["pickup", "p", "group", "robots", *[d.name for d in sc.drops]]:
             t.add_column(col, justify="right")

@@ -16,6 +16,9 @@ from mrsched.errors import InputError
 def nearest(key: str, known: Iterable[str]) -> str | None:
     """The known name closest to ``key``, or None if none is close enough to be a likely typo."""
     names = list(known)
+    longer = [n for n in names if n.startswith(key) and n != key]
+    if len(key) >= 4 and len(longer) == 1:  # a name cut short ("arrival_rat") means the one it starts
+        return longer[0]
     hits = difflib.get_close_matches(key, names, n=1, cutoff=0.7)
     if hits:
         return hits[0]

@@ -57,8 +57,8 @@ def test_apply_creates_missing_tables_and_keeps_the_input():
 
 
 @pytest.mark.parametrize("text, needle", [
-    ("task.arrival_rate_s=0.02", "--set task.arrival_rate_s=0.02: unknown field 'arrival_rate_s' (did you mean "
-                                 "arrival_rate_per_s?)"),
+    ("task.arrival_rat=0.02", "--set task.arrival_rat=0.02: unknown field 'arrival_rat' (did you mean "
+                              "arrival_rate_per_s?)"),
     ("descripton=x", "unknown field 'descripton' (did you mean description?)"),
     ("task.arrival_rate_per_s=-1", "--set task.arrival_rate_per_s=-1: must be > 0"),
     ("task.arrival_rate_per_s=fast", "--set task.arrival_rate_per_s=fast: must be a number"),

@@ -12,17 +12,31 @@ from mrsched.bench.grid import SUMMARY_COLUMNS
 from mrsched.bench.report import load_outputs
 from mrsched.cli import main
 
-
-@pytest.mark.parametrize("args", [
+BAD_INPUT = [
     ["--seeds", "5-2"], ["--seeds", "x"], ["--planners", "astar,nope"], ["--schedulers", "fcfs,nope"],
     ["--schedulers", "darts:bogus=1"], ["--workers", "0"], ["--tasks", "0"], ["--executor", "dask"],
     ["--address", "127.0.0.1:6379"], ["--planners", "cbs:replan=bogus"], ["--planners", "cbs:foo=1"],
     ["--planners", "cbs:replan"],
-])
-def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args):
+]
+
+
+@pytest.mark.parametrize("args", BAD_INPUT)
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, args):
+    # in this process (a new one per case spent ~5 s importing the bench stack): main() is what
+    # ``python -m mrsched`` runs, and test_bad_input_from_a_shell checks that process once
+    out = tmp_path / "out"
+    assert main(["bench", "--planners", "astar", "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert err.startswith("mrsched: error:")
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_input_from_a_shell_is_one_line_exit_2_and_writes_nothing(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "mrsched", "bench", "--planners", "astar", "--out", str(out),
-                           *args], capture_output=True, text=True, timeout=60)
+                           *BAD_INPUT[0]], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert proc.stderr.startswith("mrsched: error:")

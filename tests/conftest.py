@@ -22,7 +22,7 @@ pytest_plugins = ["server_fixtures"]  # the live-server fixtures of tests/rosbri
 
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addini("xdist_workers", "pytest-xdist workers when -n is not given (0: one process)", default="2")
-    parser.addini("xdist_dist", "pytest-xdist distribution mode when --dist is not given", default="loadgroup")
+    parser.addini("xdist_dist", "pytest-xdist distribution mode when --dist is not given", default="loadfile")
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -40,6 +40,7 @@ def pytest_cmdline_main(config: pytest.Config) -> None:
         config.option.numprocesses = int(workers) if workers.isdigit() else workers  # or "auto", "logical"
     if config.option.numprocesses and config.option.dist == "no":
         config.option.dist = config.getini("xdist_dist")
+
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "tests" / "data"

@@ -36,6 +36,8 @@ from mrsched.registry import Options, configure, option
 from mrsched.types import Cell, Deadline, Status
 from mrsched.world.grid import DIST_CACHE_BYTES, UNREACHABLE, Grid
 
+DETOUR_RADIUS = 10  # a stalled robot's first detour searches the box of this many cells around it
+
 
 class DistanceTables:
     """BFS distance tables of one grid, one per goal cell, computed on first use and kept (a bounded LRU).
@@ -67,7 +69,7 @@ class DistanceTables:
         return len(self._tables)
 
     def around(self, goal: Cell, obstacles: frozenset[Cell] | set[Cell], here: Cell,
-               radius: int = 10) -> memoryview | None:
+               radius: int = DETOUR_RADIUS) -> memoryview | None:
         """A table to ``goal`` that treats ``obstacles`` as walls near ``here`` (not cached), or ``None`` if they
         box ``here`` in.
 
@@ -300,7 +302,7 @@ class PIBTPlanner(LifelongPlanner):
     pushes through. The shared distance tables ignore stationary robots, so a robot can sit in a pocket whose
     way out is longer than the table says; one that has not come closer to its goal for ``patience`` steps gets
     its own table around the stationary robots near it (a local search, DistanceTables.around) until its goal
-    changes (or it stalls again).
+    changes (or it stalls again: each stall towards one goal searches a box twice as wide, up to the whole map).
     Each step's plan is checked by the validator. Never falls back.
     """
 
@@ -316,6 +318,7 @@ class PIBTPlanner(LifelongPlanner):
         self._best: dict[int, int] = {}
         self._stall: dict[int, int] = {}
         self._detour: dict[int, memoryview] = {}
+        self._reach: dict[int, int] = {}  # detours towards the current goal: each searches a box twice as wide
         self.detours = 0
         self._grid: Grid | None = None
         self._core: PIBTCore | None = None
@@ -329,13 +332,15 @@ class PIBTPlanner(LifelongPlanner):
         if self._grid is not g:
             self._grid, self._core, self._tables = g, PIBTCore(g, self.seed), distance_tables(g)
             self._detour.clear()
+            self._reach.clear()
             nat = engine.default().native  # the engine is fixed per grid: the draws of one core only
             self._stepper = nat.pibt_stepper(g, self.seed) if nat is not None and 0 <= self.seed < 2**63 else None
         core, tables = self._core, self._tables
         assert core is not None and tables is not None
         robots = sorted(req.starts)
         cur = [req.starts[r] for r in robots]
-        since, last, best, stall, detour = self._since, self._goal, self._best, self._stall, self._detour
+        since, last, best, stall, detour, reach = (self._since, self._goal, self._best, self._stall, self._detour,
+                                                   self._reach)
         dist = []
         for r in robots:
             goal, here = req.goals[r], req.starts[r]
@@ -345,6 +350,7 @@ class PIBTPlanner(LifelongPlanner):
                 best[r] = UNREACHABLE
                 stall[r] = 0
                 detour.pop(r, None)
+                reach.pop(r, None)
             else:
                 since[r] += 1
             table = detour.get(r) or tables(goal)
@@ -354,7 +360,11 @@ class PIBTPlanner(LifelongPlanner):
             else:
                 stall[r] += 1
                 if stall[r] >= self.patience:  # stuck behind stationary robots: plan around them
-                    around = tables.around(goal, req.obstacles, here)
+                    # a box of 21 cells, then 41, 81, ...: a pocket wider than the box (its exits lead back into
+                    # the jam) is searched whole on a later stall, at worst the whole map
+                    k = reach.get(r, 0)
+                    reach[r] = k + 1
+                    around = tables.around(goal, req.obstacles, here, radius=DETOUR_RADIUS << min(k, 16))
                     if around is not None:
                         detour[r] = table = around
                         self.detours += 1

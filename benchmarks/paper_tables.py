@@ -67,15 +67,15 @@ QUEUE = {"stations.hold": "queue", **QUEUE_CELLS}
 #: Fit-search axes: name, the overrides of each value (the first value is the calibrated default, where the
 #: search starts). An axis whose keys this build's scenario refuses is skipped and reported.
 AXES: tuple[tuple[str, tuple[tuple[str, dict[str, Any]], ...]], ...] = (
+    ("v_max", (("0.22 m/s", {}), ("0.3 m/s", {"kinematics.v_max": 0.3}), ("0.4 m/s", {"kinematics.v_max": 0.4}))),
+    ("a_max", (("0.5 m/s²", {}), ("1.5 m/s²", {"kinematics.a_max": 1.5}))),
     ("arrival rate", (("0.0285", {}), ("0.025", {"task.arrival_rate_per_s": 0.025}),
-                      ("0.021", {"task.arrival_rate_per_s": 0.021}))),
+                      ("0.032", {"task.arrival_rate_per_s": 0.032}))),
+    ("turn_rate", (("2.84 rad/s", {}), ("off", {"kinematics.turn_rate": 0}))),
     ("hold", (("at_pickup", {}), ("queue", QUEUE))),
     ("planning latency", (("0", {}), ("2 s/kexp", {"execution.planning_latency_s_per_kexp": 2.0}))),
     ("bay size", (("6", {}), ("4", {f"drops[{j}].bay": [[24, r] for r in rows]
                                     for j, rows in enumerate((range(3, 7), range(11, 15), range(19, 23)))}))),
-    ("v_max", (("0.22 m/s", {}), ("0.3 m/s", {"kinematics.v_max": 0.3}), ("0.4 m/s", {"kinematics.v_max": 0.4}))),
-    ("a_max", (("0.5 m/s²", {}), ("1.5 m/s²", {"kinematics.a_max": 1.5}))),
-    ("turn_rate", (("2.84 rad/s", {}), ("off", {"kinematics.turn_rate": 0}))),
 )
 
 #: Planner-gap factors beyond the robot's motion, each as the overrides that switch it on.
@@ -299,8 +299,8 @@ def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int
             planners: Iterable[str] = PLANNERS, schedulers: Iterable[str] = SCHEDULERS) -> pd.DataFrame:
     """Summary rows of planners × schedulers × seeds at one operating point: those already in
     ``out/runs/<point>.csv`` are reused, the missing ones run (bench runner, local executor) and appended."""
+    from mrsched.bench.executors import execute
     from mrsched.bench.grid import make_grid
-    from mrsched.bench.report import collect, run_grid
     from mrsched.world.overrides import format_value
 
     runs = out / "runs"
@@ -325,10 +325,10 @@ def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int
                 return
             if (spec.planner, spec.scheduler.label, spec.seed) in done:
                 return
-            fresh.append(collect([result], 0.0).summary)
+            fresh.append(pd.DataFrame([result["summary"]]))  # the run's summary row (no offline bound: not used)
             _save(path, fresh)
 
-        run_grid(grid, "local", workers, on_done=keep)
+        execute(grid.runs(), "local", workers, None, keep)
         print(f"  point {key}: {len(fresh)} runs, {time.perf_counter() - t0:.0f} s "
               f"(load {os.getloadavg()[0]:.1f})", flush=True)
         have = pd.read_csv(path) if path.is_file() else have
@@ -431,6 +431,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
             cells = cell_frame(measure(args.out, ov, seeds, args.workers, planners=planners))
             fit = fit_of(cells[cells["n"] > 0])
             results[k] = (dict(choice), ov, fit)
+            write_search()
             print(f"{choice}: MARE {100 * fit.mare:.1f} %, τ {fit.mean_tau:+.2f}", flush=True)
         return results[k][2]
 
@@ -439,6 +440,36 @@ def cmd_fit(args: argparse.Namespace) -> int:
         for name, values in axes:
             ov.update(dict(values)[choice[name]])
         return ov
+
+    d = args.out / "fit"
+    d.mkdir(parents=True, exist_ok=True)
+    names = [n for n, _ in axes]
+
+    def write_search() -> None:
+        rows = [{**choice, "point": k, "mare": f.mare, "max_abs_err": f.max_abs_err, "mean_tau": f.mean_tau,
+                 "same_order": f.same_order, "same_best": f.same_best, "seeds": len(seeds)}
+                for k, (choice, _ov, f) in results.items()]
+        frame = pd.DataFrame(rows).sort_values("mare")
+        frame.to_csv(d / f"search-{args.model}.csv", index=False)
+        md = [f"# Fit search, {args.model} model", "",
+              *meta_lines(_command(), {"seeds per point": str(len(seeds)), "points": str(len(results)),
+                                       "cells in the objective": f"{', '.join(planners)} × {', '.join(SCHEDULERS)} "
+                                       f"× Tables II–IV ({12 * len(planners)} numbers)",
+                                       "search wall time so far": f"{time.perf_counter() - t0:.0f} s"}),
+              "Greedy coordinate search from the calibrated point: each axis in turn (in this order), every value "
+              "with the others at the best so far, kept if the mean |relative error| (MARE) over the objective's "
+              "numbers drops. Sorted best first.", "",
+              "| " + " | ".join(names) + " | MARE | largest error | mean τ | paper's order | paper's best |",
+              "|" + "---|" * len(names) + "---:|---:|---:|---:|---:|"]
+        n_cols = 3 * len(planners)
+        for r in frame.to_dict("records"):
+            md.append("| " + " | ".join(str(r[n]) for n in names) + f" | {100 * r['mare']:.1f} % | "
+                      f"{100 * r['max_abs_err']:.1f} % | {r['mean_tau']:+.2f} | {r['same_order']}/{n_cols} | "
+                      f"{r['same_best']}/{n_cols} |")
+        if skipped:
+            md += ["", "Axes this build's scenario refuses (left out of the search):", ""]
+            md += [f"- {name}: {why}" for name, why in skipped]
+        (d / f"search-{args.model}.md").write_text("\n".join(md) + "\n")
 
     best = {name: values[0][0] for name, values in axes}
     best_fit = evaluate(best)
@@ -454,31 +485,6 @@ def cmd_fit(args: argparse.Namespace) -> int:
                     best, best_fit, improved = trial, f, True
         if not improved:
             break
-    d = args.out / "fit"
-    d.mkdir(parents=True, exist_ok=True)
-    rows = [{**choice, "point": k, "mare": f.mare, "max_abs_err": f.max_abs_err, "mean_tau": f.mean_tau,
-             "same_order": f.same_order, "same_best": f.same_best, "seeds": len(seeds)}
-            for k, (choice, _ov, f) in results.items()]
-    frame = pd.DataFrame(rows).sort_values("mare")
-    frame.to_csv(d / f"search-{args.model}.csv", index=False)
-    names = [n for n, _ in axes]
-    md = [f"# Fit search, {args.model} model", "",
-          *meta_lines(_command(), {"seeds per point": str(len(seeds)), "points": str(len(results)),
-                                   "cells in the objective": f"{', '.join(planners)} × {', '.join(SCHEDULERS)} "
-                                   f"× Tables II–IV ({12 * len(planners)} numbers)",
-                                   "search wall time": f"{time.perf_counter() - t0:.0f} s"}),
-          "Greedy coordinate search from the calibrated point: each axis in turn, every value with the others at the "
-          "best so far, kept if the mean |relative error| over the 36 numbers drops; repeated until a round "
-          "changes nothing (or --rounds). Sorted best first.", "",
-          "| " + " | ".join(names) + " | MARE | largest error | mean τ | paper's order | paper's best |",
-          "|" + "---|" * len(names) + "---:|---:|---:|---:|---:|"]
-    for r in frame.to_dict("records"):
-        md.append("| " + " | ".join(str(r[n]) for n in names) + f" | {100 * r['mare']:.1f} % | "
-                  f"{100 * r['max_abs_err']:.1f} % | {r['mean_tau']:+.2f} | {r['same_order']}/9 | {r['same_best']}/9 |")
-    if skipped:
-        md += ["", "Axes this build's scenario refuses (left out of the search):", ""]
-        md += [f"- {name}: {why}" for name, why in skipped]
-    (d / f"search-{args.model}.md").write_text("\n".join(md) + "\n")
     ov = overrides_of(best)
     print(f"best {best}: MARE {100 * best_fit.mare:.1f} % at {len(seeds)} seeds; re-running at {args.final_seeds}")
     if args.final_seeds:

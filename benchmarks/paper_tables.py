@@ -496,6 +496,40 @@ def cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """The fit at every point of a recorded ``mrsched bench --sweep`` (its summary.csv has one column per axis)."""
+    if not args.summary.is_file():
+        raise InputError("no such file", where=f"sweep {args.summary}")
+    summary = pd.read_csv(args.summary)
+    if args.axis not in summary:
+        raise InputError(f"no column {args.axis!r}", where=f"sweep {args.summary}")
+    rows = []
+    for value, sub in summary.groupby(args.axis, sort=False):
+        cells = cell_frame(sub)
+        f = fit_of(cells[cells["n"] > 0])
+        rows.append({args.axis: value, "cells": int((cells["n"] > 0).sum()), "seeds": int(sub["seed"].nunique()),
+                     "mare": f.mare, "max_abs_err": f.max_abs_err, "mean_tau": f.mean_tau,
+                     "same_order": f.same_order, "same_best": f.same_best})
+    frame = pd.DataFrame(rows).sort_values("mare")
+    d = args.out / "fit"
+    d.mkdir(parents=True, exist_ok=True)
+    name = args.name or args.axis.replace("[", "").replace("]", "").replace(".", "-")
+    frame.to_csv(d / f"sweep-{name}.csv", index=False)
+    md = [f"# Fit at each point of a recorded sweep: `{args.axis}`", "", *meta_lines(_command()),
+          f"Runs: `{args.summary}` (its tables.md has their command). Objective as in the search: mean |relative "
+          "error| over the cells that sweep ran.", "",
+          f"| {args.axis} | cells | seeds | MARE | largest error | mean τ | paper's order | paper's best |",
+          "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in frame.to_dict("records"):
+        n_cols = r["cells"] // 4
+        md.append(f"| {r[args.axis]} | {r['cells']} | {r['seeds']} | {100 * r['mare']:.1f} % | "
+                  f"{100 * r['max_abs_err']:.1f} % | {r['mean_tau']:+.2f} | {r['same_order']}/{n_cols} | "
+                  f"{r['same_best']}/{n_cols} |")
+    (d / f"sweep-{name}.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md[-len(frame) - 2:]))
+    return 0
+
+
 def cmd_gap(args: argparse.Namespace) -> int:
     seeds = _seeds(args.seeds)
     rows = []
@@ -539,6 +573,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
                      f"{_f(c['paper'])} | " + " | ".join(parts) + " |")
     lines += ["", "| | " + " | ".join(frames) + " |", "|---|" + "---:|" * len(frames)]
     fits = {n: fit_of(f) for n, f in frames.items()}
+    astar = {n: fit_of(f[f["planner"] == "astar"]) for n, f in frames.items()}
+    lines.append("| mean abs. relative error, astar's 12 (the search's objective) | "
+                 + " | ".join(f"{100 * f.mare:.1f} %" for f in astar.values()) + " |")
     for label, get in (("mean abs. relative error", lambda f: f"{100 * f.mare:.1f} %"),
                        ("largest abs. relative error", lambda f: f"{100 * f.max_abs_err:.1f} %"),
                        ("mean Kendall τ (9 columns)", lambda f: f"{f.mean_tau:+.2f}"),
@@ -582,11 +619,16 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--scheduler", default="fcfs")
     g.add_argument("--grid-from", type=Path, default=None,
                    help="The grid model's row from a recorded bench's summary.csv instead of running it.")
+    w = sub.add_parser("sweep", help="The fit at every point of a recorded mrsched bench --sweep.")
+    w.add_argument("summary", type=Path)
+    w.add_argument("--axis", required=True, help="The swept column, e.g. task.arrival_rate_per_s.")
+    w.add_argument("--name", default=None)
     m = sub.add_parser("compare", help="The paper's 36 numbers beside two or more cells directories.")
     m.add_argument("names", nargs="+")
     args = ap.parse_args(argv)
     try:
-        return {"cells": cmd_cells, "fit": cmd_fit, "gap": cmd_gap, "compare": cmd_compare}[args.cmd](args)
+        return {"cells": cmd_cells, "fit": cmd_fit, "sweep": cmd_sweep, "gap": cmd_gap,
+                "compare": cmd_compare}[args.cmd](args)
     except InputError as e:
         print(f"paper_tables: {e}", file=sys.stderr)
         return 2

@@ -120,3 +120,18 @@ def test_missing_cells_are_nan_not_zero(pt):
     assert (ecbs["n"] == 0).all() and ecbs["rel_err"].isna().all()
     assert not math.isnan(pt.fit_of(cells).mare)  # the mean is over the cells that were run
     assert len(pt.rank_frame(cells)) == 6
+
+
+def test_sweep_ranks_recorded_points_by_fit(pt, tmp_path, capsys):
+    near = fake_summary(lambda m, s, p: 1.05 * paper(m, s, p)).assign(x=1)
+    far = fake_summary(lambda m, s, p: 1.5 * paper(m, s, p)).assign(x=2)
+    path = tmp_path / "summary.csv"
+    pd.concat([far, near]).to_csv(path, index=False)
+    assert pt.main(["--out", str(tmp_path), "sweep", str(path), "--axis", "x"]) == 0
+    got = pd.read_csv(tmp_path / "fit" / "sweep-x.csv")
+    assert got["x"].tolist() == [1, 2]
+    assert got["mare"].tolist() == pytest.approx([0.05, 0.5])
+    capsys.readouterr()
+    assert pt.main(["--out", str(tmp_path), "sweep", str(path), "--axis", "nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nope" in err[0]

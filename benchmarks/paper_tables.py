@@ -298,7 +298,8 @@ def accepted(overrides: dict[str, Any]) -> str | None:
 def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int,
             planners: Iterable[str] = PLANNERS, schedulers: Iterable[str] = SCHEDULERS) -> pd.DataFrame:
     """Summary rows of planners × schedulers × seeds at one operating point: those already in
-    ``out/runs/<point>.csv`` are reused, the missing ones run (bench runner, local executor) and appended."""
+    ``out/runs/<point>.csv`` are reused, the missing ones run (bench runner, local executor) and appended.
+    With ``workers`` = 0 nothing runs: the rows already kept (a table of what was measured so far)."""
     from mrsched.bench.executors import execute
     from mrsched.bench.grid import make_grid
     from mrsched.world.overrides import format_value
@@ -313,7 +314,7 @@ def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int
     planners, schedulers = list(planners), list(schedulers)
     sets = [f"{k}={format_value(v)}" for k, v in overrides.items()]
     todo = sorted({s for s in seeds for p in planners for sc in schedulers if (p, sc, s) not in done})
-    if todo:  # one grid over the seeds some cell still lacks; each finished run is kept at once
+    if todo and workers > 0:  # one grid over the seeds some cell still lacks; each finished run is kept at once
         grid = make_grid(planners=",".join(planners), schedulers=",".join(schedulers), seeds=todo, sets=sets)
         t0 = time.perf_counter()
         fresh: list[pd.DataFrame] = []
@@ -598,7 +599,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=OUT)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=2, help="0: run nothing, table the runs already kept.")
     sub = ap.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("cells", help="The 12 cells at one operating point.")
     c.add_argument("--name", required=True)

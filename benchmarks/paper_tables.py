@@ -198,11 +198,12 @@ def fit_of(cells: pd.DataFrame) -> Fit:
 
 
 def gap_frame(summaries: Sequence[tuple[str, pd.DataFrame]], scheduler: str = "fcfs") -> pd.DataFrame:
-    """Per factor row: Σ completion of cbs − astar and ecbs − astar, paired by seed (mean, 95 % CI, p, n)."""
+    """Per factor row: Σ completion of cbs − astar and ecbs − astar, paired by seed (mean, 95 % CI, p, n), on the
+    seeds every planner of the row ran (``astar``: its mean over those seeds)."""
     rows = []
     for name, summary in summaries:
         sub = summary[summary["scheduler"] == scheduler]
-        wide = sub.pivot_table(index="seed", columns="planner", values="completion_s", aggfunc="first")
+        wide = sub.pivot_table(index="seed", columns="planner", values="completion_s", aggfunc="first").dropna()
         row: dict[str, Any] = {"factor": name, "scheduler": scheduler,
                                "astar": float(wide["astar"].mean()) if "astar" in wide else math.nan}
         for p in ("cbs", "ecbs"):

@@ -147,3 +147,28 @@ def test_solve_lacam_is_deterministic(movingai):
     a = solve(g, [x.start for x in e], [x.goal for x in e], "lacam")
     b = solve(g, [x.start for x in e], [x.goal for x in e], "lacam")
     assert a.status is Status.SOLVED and a.paths == b.paths and a.stats["valid"]
+
+
+def test_detour_over_the_whole_map_is_the_exact_distance_around_the_obstacles():
+    """``around(radius=None)``, a stalled robot's second detour towards one goal: exact over the whole map (a
+    wall longer than any box), and ``None`` when the obstacles box the robot in."""
+    from collections import deque
+
+    g = Grid.from_lines(["." * 30] * 12)
+    t = distance_tables(g)
+    goal, here = g.cell(2, 29), g.cell(2, 5)
+    wall = {g.cell(r, 6) for r in range(11)}  # the only way past column 6 is row 11, far outside a 4-cell box
+    d = t.around(goal, wall, here, radius=None)
+    assert d is not None
+    want = {goal: 0}
+    q = deque([goal])
+    while q:
+        u = q.popleft()
+        for v in g.neighbors[u]:
+            if v not in want and v not in wall:
+                want[v] = want[u] + 1
+                q.append(v)
+    assert all(d[c] == want.get(c, np.iinfo(np.int32).max) for c in range(g.size))
+    assert d[here] == int(g.dist(goal)[here]) + 2 * 9  # down to row 11 and back up
+    boxed = {g.cell(1, 5), g.cell(3, 5), g.cell(2, 4), g.cell(2, 6)}
+    assert t.around(goal, boxed, here, radius=None) is None

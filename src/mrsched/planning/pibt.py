@@ -69,14 +69,17 @@ class DistanceTables:
         return len(self._tables)
 
     def around(self, goal: Cell, obstacles: frozenset[Cell] | set[Cell], here: Cell,
-               radius: int = DETOUR_RADIUS) -> memoryview | None:
-        """A table to ``goal`` that treats ``obstacles`` as walls near ``here`` (not cached), or ``None`` if they
-        box ``here`` in.
+               radius: int | None = DETOUR_RADIUS) -> memoryview | None:
+        """A table to ``goal`` that treats ``obstacles`` as walls (not cached), or ``None`` if they box ``here`` in.
 
-        Local, not a full-map search: inside the box of ``radius`` cells around ``here``, the distance avoids
-        the obstacles and leaves the box through its exits (a free neighbour outside, costed by the shared
-        table); outside the box the shared table stands. A robot follows it out of its pocket and on to the goal.
+        With a ``radius``, local, not a full-map search: inside the box of ``radius`` cells around ``here``, the
+        distance avoids the obstacles and leaves the box through its exits (a free neighbour outside, costed by the
+        shared table); outside the box the shared table stands. A robot follows it out of its pocket and on to the
+        goal. With ``radius=None``: the whole map, exact (a compiled BFS on the grid without the obstacles), for a
+        pocket wider than the box, whose exits lead back into the jam.
         """
+        if radius is None:
+            return self._around_all(goal, obstacles, here)
         import heapq
 
         g = self.grid
@@ -116,6 +119,20 @@ class DistanceTables:
         if best:
             table[list(best)] = list(best.values())
         return memoryview(table)
+
+    def _around_all(self, goal: Cell, obstacles: frozenset[Cell] | set[Cell], here: Cell) -> memoryview | None:
+        """The whole-map table to ``goal`` with ``obstacles`` as walls (``here`` and ``goal`` kept open)."""
+        from scipy.sparse import diags
+        from scipy.sparse.csgraph import shortest_path
+
+        keep = np.ones(self.grid.size)
+        keep[list(obstacles)] = 0
+        keep[goal] = keep[here] = 1
+        m = diags(keep) @ self._csr @ diags(keep)
+        d = shortest_path(m, directed=True, unweighted=True, indices=goal)
+        if not np.isfinite(d[here]):
+            return None
+        return memoryview(np.where(np.isinf(d), UNREACHABLE, d).astype(np.int32))
 
 
 _SHARED: OrderedDict[int, tuple[Grid, DistanceTables]] = OrderedDict()
@@ -302,7 +319,7 @@ class PIBTPlanner(LifelongPlanner):
     pushes through. The shared distance tables ignore stationary robots, so a robot can sit in a pocket whose
     way out is longer than the table says; one that has not come closer to its goal for ``patience`` steps gets
     its own table around the stationary robots near it (a local search, DistanceTables.around) until its goal
-    changes (or it stalls again: each stall towards one goal searches a box twice as wide, up to the whole map).
+    changes (a second stall towards one goal searches the whole map).
     Each step's plan is checked by the validator. Never falls back.
     """
 
@@ -318,7 +335,7 @@ class PIBTPlanner(LifelongPlanner):
         self._best: dict[int, int] = {}
         self._stall: dict[int, int] = {}
         self._detour: dict[int, memoryview] = {}
-        self._reach: dict[int, int] = {}  # detours towards the current goal: each searches a box twice as wide
+        self._reach: dict[int, int] = {}  # detours towards the current goal: the second searches the whole map
         self.detours = 0
         self._grid: Grid | None = None
         self._core: PIBTCore | None = None
@@ -360,11 +377,11 @@ class PIBTPlanner(LifelongPlanner):
             else:
                 stall[r] += 1
                 if stall[r] >= self.patience:  # stuck behind stationary robots: plan around them
-                    # a box of 21 cells, then 41, 81, ...: a pocket wider than the box (its exits lead back into
-                    # the jam) is searched whole on a later stall, at worst the whole map
+                    # the box around it first; stalled again towards the same goal, the pocket is wider than the
+                    # box (its exits lead back into the jam): the whole map
                     k = reach.get(r, 0)
                     reach[r] = k + 1
-                    around = tables.around(goal, req.obstacles, here, radius=DETOUR_RADIUS << min(k, 16))
+                    around = tables.around(goal, req.obstacles, here, radius=DETOUR_RADIUS if k == 0 else None)
                     if around is not None:
                         detour[r] = table = around
                         self.detours += 1

@@ -793,17 +793,18 @@ class Search {
     };
     std::map<std::tuple<Conflict, const Path*, const Path*, const Cons*, const Cons*>, RectHit> rects_;
 
-    const Levels* full_levels(const Node& node, int i) {
+    // shared, not a raw pointer: a later call may clear the cache (512 entries) while the caller still reads
+    std::shared_ptr<Levels> full_levels(const Node& node, int i) {
         const ConsP& cons = node.cons[i];
         i64 cost = static_cast<i64>(node.paths[i]->size()) - 1;
         auto key = std::make_tuple(i, cons.get(), cost);
         auto it = levels_.find(key);
-        if (it != levels_.end() && it->second.cons == cons) return it->second.levels.get();
+        if (it != levels_.end() && it->second.cons == cons) return it->second.levels;
         if (levels_.size() >= 512) levels_.clear();
         auto lv = std::make_shared<Levels>();
         if (!mdd_levels(dom_, starts_[i], goals_[i], cons->vertex, cons->edge, cons->block, cost, *lv)) lv = nullptr;
         levels_[key] = LevelsHit{cons, lv};
-        return lv.get();
+        return lv;
     }
 
     i64 md(int c, int d) const {
@@ -1035,7 +1036,8 @@ class Search {
         for (int m : moves)
             if (std::find(moves.begin(), moves.end(), -m) != moves.end()) return false;
         const int agents[2] = {a, b};
-        const Levels* levels[2] = {full_levels(node, a), full_levels(node, b)};
+        const std::shared_ptr<Levels> held[2] = {full_levels(node, a), full_levels(node, b)};
+        const Levels* levels[2] = {held[0].get(), held[1].get()};
         auto c0 = candidates(*paths[0], t, v, levels[0]);
         auto c1 = candidates(*paths[1], t, v, levels[1]);
         if (fronts_.size() > MAX_MEMO) fronts_.clear();

@@ -202,13 +202,18 @@ def test_delays_and_a_breakdown_under_the_kinematic_model():
         assert sim.executor.min_distance >= 2 * P.radius_m
 
 
-def test_cli_kinematic_run_replays_byte_identical(tmp_path):
+def _mrsched(cwd, *args):
+    """``python -m mrsched ARGS`` in ``cwd``, its output captured."""
     import subprocess
     import sys
 
+    return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_cli_kinematic_run_replays_byte_identical(tmp_path):
     def mrsched(*args):
-        return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True,
-                              cwd=tmp_path, timeout=300)
+        return _mrsched(tmp_path, *args)
 
     first, again = tmp_path / "first", tmp_path / "again"
     p = mrsched("run", "--planner", "cbs", "--tasks", "15", "--seed", "2", "--set", 'execution.model="kinematic"',
@@ -288,12 +293,9 @@ def test_switching_acceleration_and_turning_off_leaves_distance_over_speed():
 
 def test_cli_executor_flag_is_the_model_override_and_inf_is_recorded_as_off(tmp_path):
     import json
-    import subprocess
-    import sys
 
     def mrsched(*args):
-        return subprocess.run([sys.executable, "-m", "mrsched", *args], capture_output=True, text=True,
-                              cwd=tmp_path, timeout=300)
+        return _mrsched(tmp_path, *args)
 
     first, again = tmp_path / "first", tmp_path / "again"
     p = mrsched("run", "--tasks", "8", "--seed", "1", "--executor", "kinematic", "--set", "kinematics.a_max=inf",

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from scipy import stats
 
 from mrsched.bench import tables as bench_tables
@@ -320,7 +321,12 @@ def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int
         t0 = time.perf_counter()
         fresh: list[pd.DataFrame] = []
 
+        specs = list(grid.runs())
+        bar = Progress(TextColumn(f"point {key}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        task = bar.add_task("runs", total=len(specs))
+
         def keep(spec: Any, result: dict[str, Any]) -> None:
+            bar.advance(task)
             if "failed" in result:
                 print(f"  point {key}: {spec.planner} {spec.scheduler.label} seed {spec.seed} failed: "
                       f"{result['failed']}", flush=True)
@@ -330,7 +336,8 @@ def measure(out: Path, overrides: dict[str, Any], seeds: list[int], workers: int
             fresh.append(pd.DataFrame([result["summary"]]))  # the run's summary row (no offline bound: not used)
             _save(path, fresh)
 
-        execute(grid.runs(), "local", workers, None, keep)
+        with bar:
+            execute(specs, "local", workers, None, keep)
         print(f"  point {key}: {len(fresh)} runs, {time.perf_counter() - t0:.0f} s "
               f"(load {os.getloadavg()[0]:.1f})", flush=True)
         have = pd.read_csv(path) if path.is_file() else have

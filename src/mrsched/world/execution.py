@@ -185,6 +185,13 @@ class FaultSpec:
 
 
 # --- parsing --------------------------------------------------------------------------------------------------
+def _table(raw: Any, known: tuple[str, ...], where: str) -> None:
+    """Refuse a value that is not a table, or a table with a key outside ``known`` (one line each)."""
+    if not isinstance(raw, dict):
+        raise InputError(f"expected a table, got {raw!r}", where=where)
+    _unknown(raw, known, where)
+
+
 def _unknown(table: Mapping[str, Any], known: tuple[str, ...], where: str) -> None:
     for key in table:
         if key not in known:  # with the nearest known field (mrsched.fields), as every other table
@@ -235,9 +242,7 @@ def kinematics_from_dict(raw: Any, source: str) -> KinematicParams:
     if raw is None:
         return KinematicParams()
     where = f"{source}: kinematics"
-    if not isinstance(raw, dict):
-        raise InputError(f"expected a table, got {raw!r}", where=where)
-    _unknown(raw, KINEMATICS_FIELDS, where)
+    _table(raw, KINEMATICS_FIELDS, where)
     d = KinematicParams()
     vals: dict[str, float] = {}
     for name in KINEMATICS_FIELDS:
@@ -266,9 +271,7 @@ def execution_from_dict(raw: Any, source: str, kinematics: Any = None) -> Execut
     if raw is None:
         return ExecutionModel(kinematics=kp)
     where = f"{source}: execution"
-    if not isinstance(raw, dict):
-        raise InputError(f"expected a table, got {raw!r}", where=where)
-    _unknown(raw, EXECUTION_FIELDS, where)
+    _table(raw, EXECUTION_FIELDS, where)
     return ExecutionModel(
         delay_prob=_number(raw.get("delay_prob", 0.0), f"{where}.delay_prob", hi=1.0),
         transfer_time=parse_duration(raw.get("transfer_time", "fixed"), f"{where}.transfer_time"),
@@ -295,9 +298,7 @@ def faults_from_dict(raw: Any, source: str, *, n_robots: int, n_drops: int, widt
     if raw is None:
         return FaultSpec()
     where = f"{source}: faults"
-    if not isinstance(raw, dict):
-        raise InputError(f"expected a table, got {raw!r}", where=where)
-    _unknown(raw, FAULT_FIELDS, where)
+    _table(raw, FAULT_FIELDS, where)
     rates = {}
     for key in ("robot_mtbf_s", "robot_mttr_s", "drop_mtbf_s", "drop_mttr_s"):
         rates[key] = None if key not in raw else _number(raw[key], f"{where}.{key}", lo_open=True)

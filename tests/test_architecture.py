@@ -23,7 +23,7 @@ ALLOWED: dict[str, set[str]] = {
     "__main__": {"cli"},
     "errors": set(),
     "types": set(),
-    "machine": set(),
+    "machine": {"planning"},  # the record beside a benchmark names the planning engine that ran
     "fields": {"errors"},
     "registry": {"errors"},  # the component registry; it loads the built-in components by module name only
     "interrupts": set(),  # SIGINT/SIGTERM handling of the long commands

@@ -41,14 +41,27 @@ def _memory() -> str:
     return f"{kb / 1024 / 1024:.1f} GiB"
 
 
+def _engine() -> str:
+    """Which planning engine this process's domains use: a stale or missing native build silently halves the speed
+    of every planner, so a timing must say it ran on the pure-Python engine."""
+    from mrsched.planning import engine
+
+    if os.environ.get(engine.ENV, "") == "1":
+        return f"pure Python ({engine.ENV}=1)"
+    if engine.available():
+        return "native"
+    return "pure Python: the native build is " + ("stale" if "stale" in engine.why_not() else "missing")
+
+
 def machine_info() -> dict[str, str]:
     """A small JSON-able description of this machine and checkout."""
     return {"CPU": _cpu_model(), "cores": str(os.cpu_count() or 1), "memory": _memory(),
             "Python": platform.python_version(), "OS": f"{platform.system()} {platform.release()}",
-            "git": _git_rev()}
+            "git": _git_rev(), "planning engine": _engine()}
 
 
 def machine_line() -> str:
     """The machine as one line for a table caption."""
     m = machine_info()
-    return f"{m['CPU']}, {m['cores']} cores, {m['memory']}, Python {m['Python']}, {m['OS']}, git {m['git']}"
+    return (f"{m['CPU']}, {m['cores']} cores, {m['memory']}, Python {m['Python']}, {m['OS']}, git {m['git']}, "
+            f"planning engine {m['planning engine']}")

@@ -241,9 +241,69 @@ def test_native_high_level_matches_the_python_one_on_movingai(mapf_instance, map
     assert py[:2] == nat[:2]
 
 
+@st.composite
+def windowed_instances(draw):
+    """A small grid with a few obstacles, 2-6 agents, 0-3 blocked cells (stationary robots: not a start, sometimes a
+    goal) and a window of 1-6 steps."""
+    h, w = draw(st.integers(3, 5)), draw(st.integers(3, 6))
+    rows = ["".join(draw(st.sampled_from(".....@")) for _ in range(w)) for _ in range(h)]
+    g = Grid.from_lines(rows)
+    free = [c for c in range(g.size) if g.free[c]]
+    k = draw(st.integers(min(2, len(free)), min(6, len(free))))
+    order = draw(st.permutations(free))
+    starts = list(order[:k])
+    goals = list(draw(st.permutations(free))[:k])
+    blocked = frozenset(order[k:k + draw(st.integers(0, min(3, len(free) - k)))])
+    return g, starts, goals, blocked, draw(st.integers(1, 6))
+
+
+@settings(max_examples=120, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(windowed_instances(), st.sampled_from([1.0, 1.2, 1.5, 2.0]), st.booleans(), st.integers(1, 40))
+def test_windowed_ecbs_is_identical_on_both_high_levels(inst, w, eecbs, budget):
+    """Windowed ECBS (wecbs's search, on its domain without the precheck, so unreachable and blocked goals reach
+    the search): the window's conflicts only, the blocked cells barred for all time; the same paths, costs, bounds,
+    statuses, node and expansion counts and bypasses, also when a budget ends the search."""
+    from mrsched.planning.wecbs import WindowedECBS, _WindowDomain
+
+    g, starts, goals, blocked, window = inst
+
+    def run():
+        out = []
+        for limits in ({"max_nodes": 2_000}, {"max_nodes": budget}, {"max_expansions": budget * 3}):
+            r = WindowedECBS(_WindowDomain(g), starts, goals, window=window, blocked=blocked, w=w, prioritize=eecbs,
+                             bypass=eecbs, **limits).solve()
+            out.append((_key(r), r.stats["bypasses"], _ran(r)))
+        return out
+
+    py, nat = high_levels(run)
+    assert [x[:2] for x in py] == [x[:2] for x in nat]
+    assert {x[2] for x in py} == {"python"} and {x[2] for x in nat} == {"native"}
+
+
+@pytest.mark.parametrize("agents,blocked,window,w", [(150, 40, 10, 1.5), (200, 30, 5, 1.2), (100, 0, 20, 1.5)])
+def test_windowed_ecbs_is_identical_on_a_crowded_warehouse(mapf_instance, agents, blocked, window, w):
+    """wecbs's windowed search on warehouse-10-20-10-2-1 (the scenario's starts and goals, the next cells of the
+    scenario as stationary robots), as the lifelong planner sets it up: on both high levels, the same results."""
+    from mrsched.planning.wecbs import WindowedECBS, _WindowDomain
+
+    grid, entries = mapf_instance("warehouse-10-20-10-2-1", 1, agents + blocked)
+    starts, goals = [e.start for e in entries[:agents]], [e.goal for e in entries[:agents]]
+    still = frozenset(e.start for e in entries[agents:]) - set(goals)
+
+    def run():
+        r = WindowedECBS(_WindowDomain(grid), starts, goals, window=window, blocked=still, w=w, max_nodes=200,
+                         max_expansions=200_000).solve()
+        return _key(r), r.stats["bypasses"], _ran(r)
+
+    py, nat = high_levels(run)
+    assert (py[2], nat[2]) == ("python", "native")
+    assert py[:2] == nat[:2]
+
+
 def test_options_not_native_yet_run_the_python_high_level(mapf_instance):
-    """The WDG heuristic (CBS) and EES (ECBS) are refused by the native high level: the Python one runs instead,
-    with the same options, and says so (never a different search). Sub-searches (windowed ECBS) run Python's."""
+    """The WDG heuristic (CBS) and EES (ECBS, windowed ECBS) are refused by the native high level: the Python one
+    runs instead, with the same options, and says so (never a different search)."""
     from mrsched.planning.wecbs import WindowedECBS
 
     grid, entries = mapf_instance("random-32-32-20", 1, 12)
@@ -252,7 +312,8 @@ def test_options_not_native_yet_run_the_python_high_level(mapf_instance):
     try:
         assert _ran(cbs(Domain(grid), starts, goals, wdg=True)) == "python"
         assert _ran(ecbs(Domain(grid), starts, goals, w=1.5, ees=True)) == "python"
-        assert WindowedECBS(Domain(grid), starts, goals, window=4).native_refusal() is not None
+        assert WindowedECBS(Domain(grid), starts, goals, window=4).native_refusal() is None
+        assert WindowedECBS(Domain(grid), starts, goals, window=4, ees=True).native_refusal() is not None
         assert _ran(cbs(Domain(grid), starts, goals, **PLAN_DEFAULTS["cbs"])) == "native"
         assert _ran(cbs(Domain(grid), starts, goals)) == "native"
         assert _ran(cbs(Domain(grid, backend="python"), starts, goals)) == "python"

@@ -1,4 +1,5 @@
-"""Windowed ECBS (RHCR): windows conflict-free, options as name:key=value, runs complete and repeat exactly."""
+"""Windowed ECBS (RHCR): windows conflict-free, options as name:key=value, runs complete and repeat exactly; on
+both high levels (native/highlevel.cpp and the Python reference)."""
 
 from __future__ import annotations
 
@@ -10,13 +11,23 @@ from hypothesis import strategies as st
 from test_pibt import instances
 
 from mrsched.errors import InputError
-from mrsched.planning import PlanRequest, make_planner, parse_planner_spec
+from mrsched.planning import PlanRequest, engine, make_planner, parse_planner_spec
 from mrsched.planning.conflicts import validate
 from mrsched.planning.wecbs import WindowedECBSPlanner
 from mrsched.sim.config import SimConfig
 from mrsched.sim.engine import Simulation
 from mrsched.world.generate import GenerateRequest, generate_scenario
 from mrsched.world.scenario import scenario_from_dict
+
+
+@pytest.fixture(params=engine.HIGH_LEVELS, autouse=True)
+def high_level(request, planning_engine):
+    """Every test on both CBS/ECBS high levels (on the native engine; the pure-Python engine has Python's only)."""
+    if planning_engine == "python" and request.param == "native":
+        pytest.skip("the pure-Python engine has the Python high level only")
+    engine.use_high_level(request.param)
+    yield request.param
+    engine.use_high_level(None)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)

@@ -59,8 +59,8 @@ class ECBS(HighLevel):
         return focal_astar(space, self.w, cat, budget, self.deadline)
 
     def native_refusal(self) -> str | None:
-        """``None`` if the native high level runs this search: ECBS itself (not a subclass such as windowed ECBS)
-        without explicit estimation search (not native yet), else why not."""
+        """``None`` if the native high level runs this search: ECBS itself (a subclass only if it says so, as
+        windowed ECBS does) without explicit estimation search (not native yet), else why not."""
         if type(self) is not ECBS:
             return f"{type(self).__name__} has no native high level"
         return "not native yet: ees" if self.ees else None

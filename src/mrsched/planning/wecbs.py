@@ -34,6 +34,8 @@ class WindowedECBS(ECBS):
 
     ``blocked`` cells (stationary robots) are barred for all time by a constraint on every agent, so the
     search runs on the obstacle-free domain, whose distance tables (and native twin) are built once per run.
+    Both high levels run it: the native one (native/highlevel.cpp) is given the window and the blocked cells
+    (:meth:`_native_settings`) and returns the same paths and counts as this reference.
     """
 
     def __init__(self, *args: object, window: int, blocked: frozenset[Cell] = frozenset(),
@@ -41,6 +43,14 @@ class WindowedECBS(ECBS):
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.window = window
         self._base = {c: 0 for c in blocked}
+
+    def native_refusal(self) -> str | None:
+        """``None``: the native high level runs windowed ECBS too (told the window and the blocked cells), unless
+        explicit estimation search is on (not native yet)."""
+        return "not native yet: ees" if self.ees else None
+
+    def _native_settings(self) -> dict[str, Any]:
+        return {**super()._native_settings(), "window": self.window, "base": sorted(self._base)}
 
     def _space(self, i: int, cons: Constraints) -> AgentSpace:
         bf = self._base

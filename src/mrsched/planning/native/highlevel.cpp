@@ -120,6 +120,10 @@ struct Settings {
     bool target_reasoning = true, prioritize = true, bypass = true, heuristic = true, disjoint = false,
          target_first = false, target_claim = false, memo_infeasible = false, corridor = false, rectangle = false;
     int width = 1;  // the grid's width (rectangle reasoning's coordinates)
+    // windowed ECBS (wecbs.WindowedECBS): only conflicts at times <= window count (-1: every conflict), and the
+    // base cells are barred for every agent for all time (merged into each agent's range constraints)
+    i64 window = -1;
+    std::vector<int> base;  // sorted, unique
 };
 
 class Search {
@@ -272,8 +276,11 @@ class Search {
         root->mdds.assign(k_, nullptr);
         NativeCAT cat(dom_.n);
         std::vector<std::vector<int>> plain(k_);
+        std::vector<std::pair<int, i64>> base;
+        for (int cell : s_.base) base.emplace_back(cell, 0);
         for (int i = 0; i < k_; ++i) {
             auto c = std::make_shared<Cons>();
+            c->block = base;
             c->times(dom_.n, goals_[i]);
             root->cons[i] = c;
             LLResult r = low(i, *c, cat);
@@ -301,6 +308,7 @@ class Search {
         pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
         for (auto& ab : pairs) pair_conflicts_into(ab.first, plain[ab.first], ab.second, plain[ab.second], false,
                                                    root->conflicts);
+        windowed(root->conflicts, 0);
         generated_ = 1;
         node_bytes_ += own_bytes(*root);
         for (int i = 0; i < k_; ++i)
@@ -345,10 +353,21 @@ class Search {
         return c;
     }
 
+    // WindowedECBS._agent_conflicts / _root: drop the conflicts in out[from:] after the window (in order)
+    void windowed(std::vector<Conflict>& out, size_t from) const {
+        if (s_.window < 0) return;
+        i64 w = s_.window;
+        out.erase(std::remove_if(out.begin() + static_cast<std::ptrdiff_t>(from), out.end(),
+                                 [w](const Conflict& c) { return std::get<3>(c) > w; }),
+                  out.end());
+    }
+
     void agent_conflicts(int i, const std::vector<PathP>& paths, std::vector<Conflict>& out) const {
         const Path& pi = *paths[i];
+        size_t from = out.size();
         for (int j = 0; j < k_; ++j)
             if (j != i) pair_conflicts_into(i, pi, j, *paths[j], false, out);
+        windowed(out, from);
     }
 
     // HighLevel._child: re-plan the branch's agent under its new constraint (nullptr: it has no path).
@@ -1332,6 +1351,12 @@ py::tuple high_level(NativeDomain& dom, const std::vector<int>& starts, const st
     s.corridor = opts["corridor"].cast<bool>();
     s.rectangle = opts["rectangle"].cast<bool>();
     s.width = opts["width"].cast<int>();
+    if (opts.contains("window")) s.window = opts["window"].cast<i64>();
+    if (opts.contains("base")) {
+        s.base = opts["base"].cast<std::vector<int>>();
+        std::sort(s.base.begin(), s.base.end());
+        s.base.erase(std::unique(s.base.begin(), s.base.end()), s.base.end());
+    }
     Search search(dom, starts, goals, s);
     return search.run();
 }

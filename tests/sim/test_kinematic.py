@@ -441,3 +441,33 @@ def test_random_kinematic_scenarios_finish_keep_apart_repeat_and_replay_identica
         write_run_record(Path(d), run_record(scenario="paper", overrides=overrides, planner=planner, scheduler="fcfs",
                                              planner_options={}, scheduler_options={}, tasks=tasks, seed=seed))
         assert tasks_csv(replay(Path(d)).records) == tasks_csv(res.records)
+
+
+def test_a_robot_asked_to_replan_while_it_drives_replans_once_it_has_arrived():
+    """The planning phase plans from ``fleet.pos``, the cell a driving robot left; asked before it arrives, the
+    new plan would take it back. The executor holds the request (re-plan or re-route) until the arrival."""
+    slow = KinematicParams(a_max=math.inf, turn_rate=math.inf)  # 1.136 s a cell: the sidestep outlasts its step
+    ex = _executor(OPEN5, [_cell(0, 0), _cell(4, 4)], slow)
+    fl = ex.ctx.fleet
+    fl.path[0], fl.pidx[0] = [_cell(0, 0), _cell(0, 1)], 0  # a sidestep, as the deadlock recovery gives one
+    ex.planned({0: fl.path[0]}, 0, coordinated=False)
+    fl.changed.add(0)
+    fl.stuck.add(0)
+    ex.execute(0)
+    assert ex.mode[0] == 1 and fl.pos[0] == _cell(0, 0)  # still driving at the step's end …
+    assert 0 not in fl.changed and 0 not in fl.stuck  # … so the planning phase of t = 1 leaves it alone
+    ex.execute(1)
+    assert fl.pos[0] == _cell(0, 1) and 0 in fl.changed and 0 in fl.stuck  # arrived: it plans from its new cell
+
+
+def test_two_robots_facing_each_other_in_a_bay_sidestep_and_every_task_finishes():
+    """The stand-off found by the planner-gap runs (docs/results/paper-tables/README.md): astar + FCFS, seed 29,
+    acceleration and turn cost off; robots 0 and 3 faced each other in drop point M1's bay from t = 1142, each
+    sidestep undone by the next step's re-plan, and 4 tasks never finished."""
+    from mrsched.world.builtin import load_scenario
+
+    sc = load_scenario("paper", {"execution.model": "kinematic", "kinematics.a_max": 0, "kinematics.turn_rate": 0})
+    sim = Simulation(SimConfig(scenario=sc, tasks=200, seed=29, planner="astar", max_time_s=20_000))
+    res = sim.run()
+    assert res.summary["tasks_done"] == 200 and sim.count.deadlock_replans > 0
+    assert sim.executor.min_distance >= 2 * sim.executor.params.radius_m

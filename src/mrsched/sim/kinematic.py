@@ -62,6 +62,8 @@ class KinematicExecutor:
         self.cell_time = p.drive_time(p.cell_m)  # one straight cell from rest to rest
         self.min_distance = math.inf  # smallest centre distance seen at a step's end
         self.arrivals: list[tuple[float, int, int]] = []  # (time, robot, cell) of every arrival, when recording
+        self._changed_on_arrival: set[int] = set()  # robots asked to re-plan while driving into a cell …
+        self._stuck_on_arrival: set[int] = set()  # … or to re-route (fleet.changed, fleet.stuck), deferred
         self.record_arrivals = False
 
     # --- the Executor interface ---------------------------------------------------------------------------
@@ -154,7 +156,23 @@ class KinematicExecutor:
         for r in range(n):
             if self.segs[r]:
                 self.x[r], self.y[r], self.th[r] = self._pose_at(r, t1)
+        self._defer_replans()
         self._check(t)
+
+    def _defer_replans(self) -> None:
+        """A robot asked to re-plan or re-route (``fleet.changed``, ``fleet.stuck``) while it drives into a cell
+        does so once it has arrived there.
+
+        A plan starts from ``fleet.pos``, the cell the robot left; planned before it arrives, the new plan would
+        have it back out of the cell it is entering. That undid every deadlock sidestep (a cell takes more
+        than a step at 0.22 m/s): two robots facing each other in a bay sidestepped and backed in turn forever.
+        """
+        fl = self.ctx.fleet
+        for asked, deferred in ((fl.changed, self._changed_on_arrival), (fl.stuck, self._stuck_on_arrival)):
+            driving = {r for r in asked if self.mode[r] == MOVE}
+            if driving:
+                asked -= driving
+                deferred |= driving
 
     # --- reading the poses --------------------------------------------------------------------------------
     def poses(self) -> list[tuple[float, float, float]]:
@@ -208,6 +226,10 @@ class KinematicExecutor:
         self.th[r] = self.segs[r][-1].end(self.params)[2]
         if mode == MOVE:
             c = self.dest[r]
+            for deferred, asked in ((self._changed_on_arrival, fl.changed), (self._stuck_on_arrival, fl.stuck)):
+                if r in deferred:
+                    deferred.discard(r)
+                    asked.add(r)
             release.append((r, fl.pos[r]))
             fl.pos[r] = c
             fl.pidx[r] += 1

@@ -172,3 +172,23 @@ def test_detour_over_the_whole_map_is_the_exact_distance_around_the_obstacles():
     assert d[here] == int(g.dist(goal)[here]) + 2 * 9  # down to row 11 and back up
     boxed = {g.cell(1, 5), g.cell(3, 5), g.cell(2, 4), g.cell(2, 6)}
     assert t.around(goal, boxed, here, radius=None) is None
+
+
+def test_a_robot_between_two_cells_steps_from_the_cell_it_enters():
+    """``PlanRequest.moving_into``: a robot caught driving from a to b (the kinematic executor) takes its step
+    from b; its path starts in a, so the executor keeps it driving. Without it, it is planned from a."""
+    g = Grid.from_lines(["....."])
+    req = PlanRequest(grid=g, t=0, starts={0: 0, 1: 4}, goals={0: 3, 1: 4 - 3}, changed={0, 1}, current={},
+                      obstacles=frozenset(), moving_into={0: 1})
+    res = make_planner("pibt").plan(req)
+    assert res.paths[0] == [0, 1, 2]  # a → b, then b's step towards the goal
+    assert res.paths[1] == [4, 3]
+    again = make_planner("pibt").plan(PlanRequest(grid=g, t=0, starts={0: 0}, goals={0: 3}, changed={0},
+                                                  current={}, obstacles=frozenset(), moving_into={0: 1}))
+    assert again.paths[0] == [0, 1, 2]
+    at_goal = make_planner("pibt").plan(PlanRequest(grid=g, t=0, starts={0: 0}, goals={0: 1}, changed={0},
+                                                    current={}, obstacles=frozenset(), moving_into={0: 1}))
+    assert at_goal.paths[0] == [0, 1]  # entering its goal: it stays there
+    plain = make_planner("pibt").plan(PlanRequest(grid=g, t=0, starts={0: 0}, goals={0: 3}, changed={0},
+                                                  current={}, obstacles=frozenset()))
+    assert plain.paths[0] == [0, 1]

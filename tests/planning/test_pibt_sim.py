@@ -66,3 +66,21 @@ def test_generated_instances_run_to_the_end(movingai, name, robots, k, m, seed, 
     assume(sc is not None)
     _sim, res = _run(sc, planner, 30, seed=seed)
     assert res.summary["tasks_done"] == 30 and res.summary["collisions"] == 0
+
+
+def test_pibt_under_the_kinematic_model_plans_a_driving_robot_from_the_cell_it_enters():
+    """Planned every step, a robot that takes more than a step per cell used to be planned from the cell it left
+    and backed out of the one it entered: twice the grid's Σ completion. Planned from the cell it enters
+    (``PlanRequest.moving_into``), the kinematic run costs only the slower drive (grid: 49 s travel per task)."""
+    from mrsched.world.builtin import load_scenario
+
+    def run(model: str):
+        sim = Simulation(SimConfig(scenario=load_scenario("paper", {"execution.model": model}), planner="pibt",
+                                   tasks=60, seed=0))
+        return sim, sim.run().summary
+
+    _, grid = run("grid")
+    sim, kin = run("kinematic")
+    assert kin["tasks_done"] == 60 and sim.executor.min_distance >= 2 * sim.executor.params.radius_m
+    assert kin["completion_s"] < 1.35 * grid["completion_s"]
+    assert kin["mean_travel_s"] < 2.0 * grid["mean_travel_s"]

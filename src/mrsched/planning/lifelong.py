@@ -18,6 +18,10 @@ class PlanRequest:
     (``current[r][0] == starts[r]``). ``obstacles`` are cells of stationary robots: blocked for all time.
     ``keep_valid``: plan incrementally (see :meth:`LifelongPlanner.incremental`): keep the ``current`` paths
     that are still valid and plan only the other robots, against them.
+    ``moving_into``: robots caught between two cells by a continuous-time executor (the kinematic one), each
+    with the cell it is driving into; ``starts`` still gives the cell it left. Optional: a planner that ignores
+    it plans such a robot from ``starts`` (the robot then turns back); one that uses it (``pibt``) plans from
+    the cell it enters and returns a path ``[starts[r], moving_into[r], …]``.
     """
 
     grid: Grid
@@ -29,6 +33,7 @@ class PlanRequest:
     obstacles: frozenset[Cell]
     deadline: Deadline = field(default_factory=Deadline)
     keep_valid: bool = False
+    moving_into: dict[int, Cell] = field(default_factory=dict)
 
 
 @dataclass

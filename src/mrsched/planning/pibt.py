@@ -355,12 +355,14 @@ class PIBTPlanner(LifelongPlanner):
         core, tables = self._core, self._tables
         assert core is not None and tables is not None
         robots = sorted(req.starts)
-        cur = [req.starts[r] for r in robots]
+        # A robot driving between two cells (req.moving_into) takes its step from the cell it is entering.
+        starts = {r: req.moving_into.get(r, c) for r, c in req.starts.items()}
+        cur = [starts[r] for r in robots]
         since, last, best, stall, detour, reach = (self._since, self._goal, self._best, self._stall, self._detour,
                                                    self._reach)
         dist = []
         for r in robots:
-            goal, here = req.goals[r], req.starts[r]
+            goal, here = req.goals[r], starts[r]
             if last.get(r) != goal:
                 last[r] = goal
                 since[r] = 0
@@ -407,10 +409,13 @@ class PIBTPlanner(LifelongPlanner):
             expanded = core.expanded - e0
         assert nxt is not None
         paths = {r: [cur[i], nxt[i]] for i, r in enumerate(robots)}
-        errors = validate(g, req.starts, None, paths, req.obstacles)
+        errors = validate(g, starts, None, paths, req.obstacles)
         if errors:  # cannot happen by construction; stay safe: everyone waits where it is
             paths = {r: [req.starts[r]] for r in robots}
             return PlanResult(paths=paths, status=Status.TIMEOUT, fallback=True, expanded=expanded)
+        for r in req.moving_into.keys() & paths.keys():  # the path starts in the cell the robot is leaving
+            p = paths[r]
+            paths[r] = [req.starts[r], p[0]] if p[1] == p[0] else [req.starts[r], *p]
         return PlanResult(paths=paths, status=Status.SOLVED, expanded=expanded)
 
 

@@ -174,6 +174,10 @@ class KinematicExecutor:
                 asked -= driving
                 deferred |= driving
 
+    def moving_into(self, robots: Iterable[int]) -> dict[int, int]:
+        """Of ``robots``, those driving into their next cell, with that cell (``PlanRequest.moving_into``)."""
+        return {r: self.dest[r] for r in robots if self.mode[r] == MOVE}
+
     # --- reading the poses --------------------------------------------------------------------------------
     def poses(self) -> list[tuple[float, float, float]]:
         """Every robot's (x, y, θ) at the end of the last step (metres, radians in (-π, π]; y grows with the row)."""

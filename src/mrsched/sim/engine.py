@@ -113,7 +113,14 @@ class Simulation:
         self.allocation = alloc = Allocation(sc, fl, drops, book, dist, sched, self.count)
         allocator = make_allocator(cfg.allocator, sc, dist, sched, drop_loads(sc, fl, drops, book, clock))
         alloc.allocator = wrap_allocator(allocator) if wrap_allocator is not None else allocator
-        self.stations = Stations(sc, fl, drops) if Stations.needed(sc) else None  # station congestion
+        model = cfg.executor
+        if model is None:  # the scenario's [execution] model
+            model = sc.execution.model
+            if model not in EXECUTORS:
+                raise InputError(f"unknown model {model!r}; known: {', '.join(sorted(EXECUTORS))}",
+                                 where=f"{cfg.scenario_name}: execution.model")
+        # Station congestion; a queue in the aisle moves up under a model whose robots stand there physically.
+        self.stations = Stations(sc, fl, drops, move_up=model != "grid") if Stations.needed(sc) else None
         last = tasks[-1].created_s if tasks else 0.0
         self.max_time_s = cfg.max_time_s or int(last + 200 * (len(tasks) + 50) + 10_000)
         # The imperfect world (issue 10): off unless the scenario's [execution] and [faults] tables say so. Its
@@ -124,12 +131,6 @@ class Simulation:
                                alloc.refill if alloc.closed else None)
         self.faults = Disruptions(sc, fl, drops, book, alloc, self.moves, sched, triggers, self.count, rng_faults,
                                   self._emit)
-        model = cfg.executor
-        if model is None:  # the scenario's [execution] model
-            model = sc.execution.model
-            if model not in EXECUTORS:
-                raise InputError(f"unknown model {model!r}; known: {', '.join(sorted(EXECUTORS))}",
-                                 where=f"{cfg.scenario_name}: execution.model")
         self.executor: Executor = make_executor(model, ExecutorContext(
             grid=g, fleet=fl, execution=sc.execution, rng=rng_exec, count=self.count, gate=self.faults))
         # Under delays or faults a coordinated planner may plan incrementally: keep the plans still valid, plan

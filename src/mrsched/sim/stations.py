@@ -11,6 +11,10 @@ simulator behaves exactly as before:
   the order they asked; queue cells too. With every queue cell taken the robot holds at its loading cell, as
   by default. Waiting happens only at parking, loading and queue cells, which the scenario generator keeps off
   the aisles' only ways through, so the queues do not block the traffic around them.
+  With ``move_up`` (the kinematic model, whose queues stand physically in the aisle) the queue is a line: its
+  robots stand in the drop point's queue cells in the order they came, the first listed cell at its head, and
+  when one leaves for the bay everyone behind it moves up a cell; the earliest requester still holding at its
+  pickup joins at the back.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from mrsched.world.scenario import Scenario
 class Stations:
     """Shared loading cells and drop-point queue cells of one run."""
 
-    def __init__(self, sc: Scenario, fleet: Fleet, drops: DropPoints) -> None:
+    def __init__(self, sc: Scenario, fleet: Fleet, drops: DropPoints, move_up: bool = False) -> None:
         self.fleet = fleet
         self.drops = drops
         self.pooled = [len(pk.cells) < grp.size for pk, grp in zip(sc.pickups, sc.groups, strict=True)]
@@ -35,6 +39,10 @@ class Stations:
         self.queue_mode = sc.hold == "queue"
         self.queue_free = [list(d.queue) for d in sc.drops]
         self.queue_of = [-1] * fleet.n
+        self.move_up = move_up
+        self.queue_cells = [list(d.queue) for d in sc.drops]  # head first
+        self.line: list[list[int]] = [[] for _ in sc.drops]  # with move_up: the queued robots, head first
+        self.moved_up = 0  # times a queued robot moved up a cell
         self.waits_for_cell = 0  # times a robot had to wait for a loading cell
         self.queued = 0  # times a robot went to a queue cell
 
@@ -84,7 +92,14 @@ class Stations:
         """Robot ``r`` could not get a bay cell at drop point ``j``: to a queue cell if there is one free."""
         if not self.queue_mode or self.queue_of[r] >= 0 or not self.queue_free[j]:
             return
-        self.queue_of[r] = c = self.queue_free[j].pop(0)
+        if self.move_up:  # the cell behind the last robot in the line
+            line = self.line[j]
+            c = self.queue_cells[j][len(line)]
+            self.queue_free[j].remove(c)
+            line.append(r)
+            self.queue_of[r] = c
+        else:
+            self.queue_of[r] = c = self.queue_free[j].pop(0)
         self.queued += 1
         self.fleet.set_goal(r, c)
         self.left_pickup(r)
@@ -96,9 +111,25 @@ class Stations:
         if c < 0:
             return
         self.queue_of[r] = -1
-        self.queue_free[j].append(c)
-        self.queue_free[j].sort()
+        if self.move_up:
+            self._close_up(j, r)
+        else:
+            self.queue_free[j].append(c)
+            self.queue_free[j].sort()
         for o in self.drops.bay_requests[j]:  # the earliest requester still holding at its pickup moves up
             if self.queue_of[o] < 0:
                 self.hold(o, j)
                 break
+
+    def _close_up(self, j: int, r: int) -> None:
+        """Robot ``r`` left drop point ``j``'s line: everyone behind it moves up a cell; the last cell is free."""
+        line, cells, fleet = self.line[j], self.queue_cells[j], self.fleet
+        k = line.index(r)
+        del line[k]
+        for i in range(k, len(line)):
+            o = line[i]
+            self.queue_of[o] = cells[i]
+            fleet.set_goal(o, cells[i])
+            self.moved_up += 1
+        self.queue_free[j].append(cells[len(line)])
+        self.queue_free[j].sort()

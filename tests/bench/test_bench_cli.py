@@ -16,7 +16,7 @@ BAD_INPUT = [
     ["--seeds", "5-2"], ["--seeds", "x"], ["--planners", "astar,nope"], ["--schedulers", "fcfs,nope"],
     ["--schedulers", "darts:bogus=1"], ["--workers", "0"], ["--tasks", "0"], ["--executor", "dask"],
     ["--address", "127.0.0.1:6379"], ["--planners", "cbs:replan=bogus"], ["--planners", "cbs:foo=1"],
-    ["--planners", "cbs:replan"],
+    ["--planners", "cbs:replan"], ["--model", "hover"],
 ]
 
 
@@ -104,3 +104,27 @@ def test_planner_options_are_their_own_row(tmp_path):
     assert summary.planner.tolist() == ["cbs", "cbs:replan=all"]
     assert (summary.tasks_done == 2).all()
     assert "cbs:replan=all" in (out / "tables.md").read_text()
+
+
+def test_model_flag_runs_every_run_kinematic_and_inf_is_recorded_as_off(tmp_path, capsys):
+    """``--model kinematic`` is the ``execution.model`` override of every run (as run's ``--executor``), in the
+    command and grid.json; ``--set kinematics.a_max=inf`` (off) is kept as 0, never as JSON's invalid
+    ``Infinity``, in grid.json, the stored runs and the tables."""
+    import json
+
+    out = tmp_path / "bench"
+    rc = main(["bench", "--planners", "astar", "--schedulers", "fcfs", "--seeds", "0", "--tasks", "4",
+               "--workers", "1", "--model", "kinematic", "--set", "kinematics.a_max=inf",
+               "--sweep", "kinematics.turn_rate=2.84,inf", "--out", str(out)])
+    assert rc == 0
+    grid = json.loads((out / "grid.json").read_text())
+    assert grid["overrides"] == {"kinematics.a_max": 0.0, "execution.model": "kinematic"}
+    assert grid["sweep"] == {"kinematics.turn_rate": [2.84, 0.0]}
+    for f in [out / "grid.json", out / "tables.md", *(out / "runs").iterdir()]:
+        assert "Infinity" not in f.read_text(), f
+    assert "--model kinematic" in (out / "tables.md").read_text()
+    grid_time = pd.read_csv(out / "summary.csv")["completion_s"]
+    plain = tmp_path / "plain"
+    assert main(["bench", "--planners", "astar", "--schedulers", "fcfs", "--seeds", "0", "--tasks", "4",
+                 "--workers", "1", "--out", str(plain)]) == 0
+    assert (grid_time > pd.read_csv(plain / "summary.csv")["completion_s"].iloc[0]).all()  # slower robots

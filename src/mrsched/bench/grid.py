@@ -224,11 +224,13 @@ def make_grid(
     sets: list[str] | None = None,
     sweeps: list[str] | None = None,
     allocator: str = "auction",
+    model: str | None = None,
 ) -> ExperimentGrid:
     """Parse and validate every name and value of a grid before anything runs; InputError on the first problem.
 
     ``sets`` are ``--set KEY=VALUE`` scenario overrides for every run; ``sweeps`` are ``--sweep KEY=V1,V2``
-    axes (mrsched.world.overrides). Every sweep point's scenario is built and validated here.
+    axes (mrsched.world.overrides). Every sweep point's scenario is built and validated here. ``model`` (the
+    ``--model`` flag: grid, kinematic) is the override ``execution.model`` for every run, as ``run --executor``.
     """
     from mrsched import registry
     from mrsched.planning import PLANNERS, make_planner
@@ -240,15 +242,23 @@ def make_grid(
 
     if not isinstance(tasks, int) or isinstance(tasks, bool) or tasks < 1:
         raise InputError(f"must be a positive integer, got {tasks!r}", where="--tasks")
+    from mrsched.world.execution import off_as_zero
     from mrsched.world.overrides import parse_sets, parse_sweep
 
-    overrides = parse_sets(sets)
+    overrides = off_as_zero(parse_sets(sets))  # a kinematic factor's inf (off) kept as 0: JSON has no inf
     sweep: dict[str, list[Any]] = {}
     for text in sweeps or []:
         key, values = parse_sweep(text)
         if key in sweep:
             raise InputError("key swept twice", where=f"--sweep {text}")
-        sweep[key] = values
+        sweep[key] = [off_as_zero({key: v})[key] for v in values]
+    if model is not None:  # recorded as the override it is (grid.json), as run's --executor
+        from mrsched.sim.executor import EXECUTORS
+
+        if model not in EXECUTORS:
+            raise InputError(f"unknown model {model!r}; known: {', '.join(sorted(EXECUTORS))}", where="--model")
+        overrides.pop("execution.model", None)
+        overrides["execution.model"] = model
     sc = load_scenario(scenario, overrides)
     for key, values in sweep.items():
         for v in values:

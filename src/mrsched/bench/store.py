@@ -24,7 +24,7 @@ RUNS_DIR = "runs"
 VERSION = 1
 #: make_grid's arguments that bench.json records (everything that defines the grid; not how it is executed).
 GRID_ARGS = ("scenario", "planners", "schedulers", "seeds", "tasks", "time_limit_s", "w", "sets", "sweeps",
-             "allocator")
+             "allocator", "model")
 #: The bench's table options, recorded beside them so that a resumed bench writes the same tables.
 TABLE_ARGS = ("equivalence_margin", "pair")
 

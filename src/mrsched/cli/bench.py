@@ -47,7 +47,10 @@ def register(app: typer.Typer) -> None:
         seeds: str = typer.Option("0-9", help="Seeds: a range 0-9, a list 0,3,5, or both (each seed once)."),
         tasks: int = typer.Option(200, help="Tasks per run (1 to 100,000; the paper's columns need 200)."),
         out: Path = typer.Option(DEFAULT_OUT, help="Output directory (created; must be new or empty, see --force)."),
-        executor: str = typer.Option("local", help="local (worker processes) or ray."),
+        executor: str = typer.Option("local", help="local (worker processes) or ray: where the runs run."),
+        model: str = typer.Option(
+            None, "--model", help="How robots drive in every run: grid (a cell a second) or kinematic "
+                                  "(docs/kinematics.md); the same as --set execution.model=NAME (run's --executor)."),
         workers: int = typer.Option(None, help="Parallel runs (default: the cores available)."),
         address: str = typer.Option(None, help="Ray cluster to join (ray executor); a local one otherwise."),
         time_limit: float = typer.Option(
@@ -100,7 +103,7 @@ def register(app: typer.Typer) -> None:
             check_tasks(tasks)
             args = {"scenario": scenario, "planners": planners, "schedulers": schedulers, "seeds": seeds,
                     "tasks": tasks, "time_limit_s": time_limit, "w": w, "sets": sets, "sweeps": sweeps,
-                    "allocator": allocator, "equivalence_margin": equivalence_margin, "pair": pair}
+                    "allocator": allocator, "model": model, "equivalence_margin": equivalence_margin, "pair": pair}
         margin, pairs = _equivalence_args(args.get("equivalence_margin"), args.get("pair"))
         voice.check_not_directory(args["scenario"], "--scenario")
         check_distinct_seeds(args["seeds"])
@@ -165,7 +168,7 @@ def register(app: typer.Typer) -> None:
         ok = [results[i] for i in sorted(results) if i not in failed]
         res = collect(ok, time.perf_counter() - t0)
         meta = {"command": "mrsched bench " + _args_text(scenario, planners, schedulers, seeds, tasks, executor,
-                                                          n_workers, sets, sweeps),
+                                                          n_workers, sets, sweeps, args.get("model")),
                 "executor": f"{executor}, {n_workers} workers", "allocator": grid.allocator}
         if grid.overrides:
             meta["overrides"] = ", ".join(f"{k}={format_value(v)}" for k, v in grid.overrides.items())
@@ -221,11 +224,13 @@ def _equivalence_args(margin: float | None,
     return margin, tuple(out)
 
 
-def _args_text(scenario, planners, schedulers, seeds, tasks, executor, workers, sets=None, sweeps=None) -> str:
+def _args_text(scenario, planners, schedulers, seeds, tasks, executor, workers, sets=None, sweeps=None,
+               model=None) -> str:
     parts = [f"--scenario {scenario}"]
     if planners:
         parts.append(f"--planners {planners}")
     parts += [f"--schedulers {schedulers}", f"--seeds {seeds}", f"--tasks {tasks}", f"--executor {executor}",
               f"--workers {workers}"]
+    parts += [f"--model {model}"] if model else []
     parts += [f"--set {shlex.quote(t)}" for t in sets or []] + [f"--sweep {shlex.quote(t)}" for t in sweeps or []]
     return " ".join(parts)

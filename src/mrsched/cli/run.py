@@ -238,6 +238,7 @@ def register(app: typer.Typer) -> None:
         from mrsched.sim.record import run_record
         from mrsched.tasks.allocation import check_allocator
         from mrsched.world.builtin import load_scenario
+        from mrsched.world.execution import off_as_zero
         from mrsched.world.overrides import parse_sets
 
         if fmt not in ("table", "json"):
@@ -248,10 +249,7 @@ def register(app: typer.Typer) -> None:
         check_tasks(tasks)
         if not (math.isfinite(time_limit) and time_limit > 0):
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
-        overrides = parse_sets(sets)
-        for key in ("kinematics.a_max", "kinematics.turn_rate"):  # inf = off, recorded as 0 (JSON has no inf)
-            if overrides.get(key) == math.inf:
-                overrides[key] = 0.0
+        overrides = off_as_zero(parse_sets(sets))  # inf = off, recorded as 0 (JSON has no inf)
         if executor is not None:  # recorded as the override it is, so --replay reruns the same model
             from mrsched.sim.executor import EXECUTORS
 

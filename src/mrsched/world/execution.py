@@ -265,6 +265,13 @@ def kinematics_to_dict(kp: KinematicParams) -> dict[str, Any]:
             if getattr(kp, name) != getattr(d, name)}
 
 
+def off_as_zero(overrides: dict[str, Any]) -> dict[str, Any]:
+    """Scenario overrides with a kinematic factor set to ``inf`` (off) written as ``0``, the documented other
+    spelling of off: run.json, grid.json and the stored runs are JSON, which has no infinity."""
+    keys = {f"kinematics.{name}" for name in _MAY_BE_OFF}
+    return {k: (0.0 if k in keys and v == math.inf else v) for k, v in overrides.items()}
+
+
 def execution_from_dict(raw: Any, source: str, kinematics: Any = None) -> ExecutionModel:
     """The ``[execution]`` table (absent: the perfect world), with the ``[kinematics]`` table ``kinematics``."""
     kp = kinematics_from_dict(kinematics, source)

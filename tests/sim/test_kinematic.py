@@ -407,6 +407,42 @@ def test_a_robot_queued_in_the_aisle_blocks_its_cell_and_traffic_goes_round(plan
     assert sim.executor.min_distance >= 2 * sim.executor.params.radius_m
 
 
+def test_queued_robots_move_up_the_line_when_the_one_ahead_leaves_for_the_bay():
+    """Under the kinematic model a drop point's queue is a line: its robots hold the first queue cells in the
+    order they came (the first listed cell is the head), and when one leaves for the bay those behind it
+    drive up a cell. The grid model keeps its queue cells as they were given out."""
+    from mrsched.sim.observe import Observer
+    from mrsched.world.builtin import load_scenario
+
+    overrides = {"stations.hold": "queue", **AISLE_QUEUES, "task.arrival_rate_per_s": 0.06}
+
+    class Watch(Observer):
+        moved_up = 0
+
+        def __init__(self) -> None:
+            self.at: dict[int, int] = {}  # queued robot -> the line position of the cell it stood in
+
+        def after_step(self, sim, more):
+            fl, st = sim.fleet, sim.stations
+            for j, line in enumerate(st.line):
+                cells = st.queue_cells[j]
+                assert [st.queue_of[r] for r in line] == cells[:len(line)]  # a line without gaps, head first
+                assert sorted(st.queue_free[j]) == sorted(cells[len(line):])
+                for i, r in enumerate(line):
+                    if fl.pos[r] == cells[i]:
+                        self.moved_up += self.at.get(r, i) == i + 1  # it stood a cell further back before
+                        self.at[r] = i
+            self.at = {r: i for r, i in self.at.items() if st.queue_of[r] >= 0}
+
+    sc = load_scenario("paper", {**overrides, "execution.model": "kinematic"})
+    sim = Simulation(SimConfig(scenario=sc, tasks=40, seed=1, planner="astar"))
+    watch = sim.add_observer(Watch())
+    assert sim.run().summary["tasks_done"] == 40
+    assert sim.stations.moved_up > 0 and watch.moved_up > 0  # robots were sent up, and drove up
+    grid = Simulation(SimConfig(scenario=load_scenario("paper", overrides), tasks=40, seed=1, planner="astar"))
+    assert grid.run().summary["tasks_done"] == 40 and grid.stations.moved_up == 0 and not any(grid.stations.line)
+
+
 @settings(max_examples=8, deadline=None)
 @given(seed=st.integers(0, 10_000), tasks=st.integers(1, 10), planner=st.sampled_from(["astar", "cbs", "ecbs"]),
        v_max=st.sampled_from([0.22, 0.4]), a_max=st.sampled_from([0.5, 2.0, 0]),

@@ -66,17 +66,22 @@ QUEUE_CELLS = {f"drops[{j}].queue": [[22, r] for r in rows]
 QUEUE = {"stations.hold": "queue", **QUEUE_CELLS}
 
 #: Fit-search axes: name, the overrides of each value (the first value is the calibrated default, where the
-#: search starts). An axis whose keys this build's scenario refuses is skipped and reported.
+#: search starts). An axis whose keys this build's scenario refuses is skipped and reported. ``cell_m`` must stay
+#: at least two radii, so the 0.2 m cell comes with a 0.1 m robot. ``radius_m`` enters only the safety check
+#: (centre distance >= 2 radii; cells keep robots apart), never a motion time: its points repeat the others.
 AXES: tuple[tuple[str, tuple[tuple[str, dict[str, Any]], ...]], ...] = (
-    ("v_max", (("0.22 m/s", {}), ("0.3 m/s", {"kinematics.v_max": 0.3}), ("0.4 m/s", {"kinematics.v_max": 0.4}))),
-    ("a_max", (("0.5 m/s²", {}), ("1.5 m/s²", {"kinematics.a_max": 1.5}))),
     ("arrival rate", (("0.0285", {}), ("0.025", {"task.arrival_rate_per_s": 0.025}),
                       ("0.032", {"task.arrival_rate_per_s": 0.032}))),
-    ("turn_rate", (("2.84 rad/s", {}), ("off", {"kinematics.turn_rate": 0}))),
+    ("v_max", (("0.22 m/s", {}), ("0.3 m/s", {"kinematics.v_max": 0.3}), ("0.4 m/s", {"kinematics.v_max": 0.4}))),
+    ("cell_m", (("0.25 m", {}), ("0.2 m (radius 0.1 m)", {"kinematics.cell_m": 0.2, "kinematics.radius_m": 0.1}),
+                ("0.35 m", {"kinematics.cell_m": 0.35}))),
     ("hold", (("at_pickup", {}), ("queue", QUEUE))),
-    ("planning latency", (("0", {}), ("2 s/kexp", {"execution.planning_latency_s_per_kexp": 2.0}))),
     ("bay size", (("6", {}), ("4", {f"drops[{j}].bay": [[24, r] for r in rows]
                                     for j, rows in enumerate((range(3, 7), range(11, 15), range(19, 23)))}))),
+    ("a_max", (("0.5 m/s²", {}), ("1.5 m/s²", {"kinematics.a_max": 1.5}))),
+    ("turn_rate", (("2.84 rad/s", {}), ("off", {"kinematics.turn_rate": 0}))),
+    ("planning latency", (("0", {}), ("2 s/kexp", {"execution.planning_latency_s_per_kexp": 2.0}))),
+    ("radius_m", (("0.11 m", {}), ("0.08 m", {"kinematics.radius_m": 0.08}))),
 )
 
 #: Planner-gap factors beyond the robot's motion, each as the overrides that switch it on.
@@ -424,7 +429,11 @@ def cmd_fit(args: argparse.Namespace) -> int:
     seeds = _seeds(args.seeds)
     planners = [p.strip() for p in args.planners.split(",")]
     skipped, axes = [], []
-    for name, values in AXES:
+    wanted = [a.strip() for a in args.axes.split(",")] if args.axes else [n for n, _ in AXES]
+    unknown = sorted(set(wanted) - {n for n, _ in AXES})
+    if unknown:
+        raise InputError(f"unknown axis {unknown[0]!r}; known: {', '.join(n for n, _ in AXES)}", where="--axes")
+    for name, values in sorted((a for a in AXES if a[0] in wanted), key=lambda a: wanted.index(a[0])):
         refused = next((why for _v, ov in values if (why := accepted({**base, **ov}))), None)
         if refused:
             skipped.append((name, refused))
@@ -623,6 +632,8 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--planners", default=",".join(PLANNERS),
                    help="Search on these planners' cells only (the final run has all three).")
     f.add_argument("--name", default=None)
+    f.add_argument("--axes", default=None, help="Comma-separated axes to search, in this order (default: all of "
+                   "AXES in its order).")
     g = sub.add_parser("gap", help="cbs/ecbs − astar on Σ completion, factor by factor.")
     g.add_argument("--seeds", default="0-29")
     g.add_argument("--scheduler", default="fcfs")

@@ -135,3 +135,17 @@ def test_sweep_ranks_recorded_points_by_fit(pt, tmp_path, capsys):
     assert pt.main(["--out", str(tmp_path), "sweep", str(path), "--axis", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nope" in err[0]
+
+
+def test_every_fit_axis_value_is_a_kinematic_point_the_scenario_takes(pt, tmp_path, capsys):
+    """Each value of the fit search (cell size and radius included: a cell stays at least two radii) is accepted
+    on top of the kinematic model, and ``--axes`` names only known axes (one line, exit 2)."""
+    names = [n for n, _ in pt.AXES]
+    assert {"cell_m", "radius_m", "v_max", "arrival rate"} <= set(names)
+    for _name, values in pt.AXES:
+        for _v, ov in values:
+            assert pt.accepted({"execution.model": "kinematic", **ov}) is None, ov
+    assert pt.main(["--out", str(tmp_path), "--workers", "0", "fit", "--axes", "v_max,warp"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("paper_tables: --axes: unknown axis 'warp'") and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []

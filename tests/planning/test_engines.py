@@ -188,15 +188,15 @@ def _ran(res):
 @settings(max_examples=80, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(tiny_instances(), st.booleans(), st.booleans(), st.booleans(), st.booleans(), st.booleans(),
-       st.integers(1, 60))
+       st.integers(1, 60), st.booleans())
 def test_native_high_level_matches_the_python_one_on_tiny_instances(inst, prio, target, disjoint, first, claim,
-                                                                     budget):
+                                                                     budget, wdg):
     """Every native option combination of CBS and ECBS: the same paths, costs, bounds, statuses, node and expansion
     counts and bypasses, also when a node or expansion budget ends the search (``budget``)."""
     g, starts, goals = inst
     cbs_opts = {"prioritize": prio, "bypass": prio, "heuristic": prio, "target_reasoning": target,
                 "disjoint": disjoint, "target_first": first, "target_claim": claim, "corridor": claim,
-                "rectangle": first}
+                "rectangle": first, "wdg": wdg, "wdg_nodes": 1 + budget % 7}
 
     def run():
         out = []
@@ -219,6 +219,9 @@ def test_native_high_level_matches_the_python_one_on_tiny_instances(inst, prio, 
     ("random-32-32-20", 1, 30, None, {"corridor": True}),
     ("random-32-32-20", 1, 30, None, {"rectangle": True}),
     ("random-32-32-20", 2, 40, None, PLAN_DEFAULTS["cbs"]),
+    ("random-32-32-20", 1, 40, None, {**PLAN_DEFAULTS["cbs"], "wdg": True}),
+    ("random-32-32-20", 2, 30, None, {"wdg": True, "wdg_nodes": 3}),
+    ("warehouse-10-20-10-2-1", 1, 60, None, {**PLAN_DEFAULTS["cbs"], "wdg": True}),
     ("warehouse-10-20-10-2-1", 1, 40, None, PLAN_DEFAULTS["cbs"]),
     ("random-32-32-20", 1, 60, 1.5, {}),
     ("random-32-32-20", 2, 50, 1.2, {"prioritize": True, "bypass": True}),
@@ -302,15 +305,15 @@ def test_windowed_ecbs_is_identical_on_a_crowded_warehouse(mapf_instance, agents
 
 
 def test_options_not_native_yet_run_the_python_high_level(mapf_instance):
-    """The WDG heuristic (CBS) and EES (ECBS, windowed ECBS) are refused by the native high level: the Python one
-    runs instead, with the same options, and says so (never a different search)."""
+    """EES (ECBS, windowed ECBS) is refused by the native high level: the Python one runs instead, with the same
+    options, and says so (never a different search). WDG's pair searches run inside the native CBS's own WDG."""
     from mrsched.planning.wecbs import WindowedECBS
 
     grid, entries = mapf_instance("random-32-32-20", 1, 12)
     starts, goals = [e.start for e in entries], [e.goal for e in entries]
     engine.use("native")
     try:
-        assert _ran(cbs(Domain(grid), starts, goals, wdg=True)) == "python"
+        assert _ran(cbs(Domain(grid), starts, goals, wdg=True)) == "native"
         assert _ran(ecbs(Domain(grid), starts, goals, w=1.5, ees=True)) == "python"
         assert WindowedECBS(Domain(grid), starts, goals, window=4).native_refusal() is None
         assert WindowedECBS(Domain(grid), starts, goals, window=4, ees=True).native_refusal() is not None

@@ -87,17 +87,19 @@ class CBS(HighLevel):
         return astar(space, cat, budget, self.deadline)
 
     def native_refusal(self) -> str | None:
-        """``None`` if the native high level runs this search: CBS itself (not a subclass) without the WDG heuristic
-        (not native yet), else why not."""
+        """``None`` if the native high level runs this search: CBS itself (not a subclass, such as WDG's pair
+        searches, which the native high level runs inside its own WDG), else why not."""
         if type(self) is not CBS:
             return f"{type(self).__name__} has no native high level"
-        return "not native yet: wdg" if self.wdg is not None else None
+        return None
 
     def _native_settings(self) -> dict[str, Any]:
+        opts = self.options
+        assert isinstance(opts, CBSOptions)
         return {"ecbs": False, "w": 1.0, "prioritize": self.prioritize, "bypass": self.bypass,
                 "heuristic": self.heuristic, "disjoint": self.disjoint, "target_first": self.target_first,
                 "target_claim": self.target_claim, "corridor": self.corridor, "rectangle": self.rectangle,
-                "width": self.dom.width}
+                "width": self.dom.width, "wdg": self.wdg is not None, "wdg_nodes": opts.wdg_nodes}
 
     # --- conflict classes -----------------------------------------------------------------------
     def _cardinal_side(self, node: Node, agent: int, c: Conflict) -> bool:

@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -124,41 +125,62 @@ struct Settings {
     // base cells are barred for every agent for all time (merged into each agent's range constraints)
     i64 window = -1;
     std::vector<int> base;  // sorted, unique
+    // CBS's WDG heuristic (wdg.py): pair searches of at most wdg_nodes nodes each
+    bool wdg = false;
+    i64 wdg_nodes = 100;
 };
+
+// wdg.DEAD: a node's h (and a pair's weight) when two of its agents have no joint plan
+static constexpr i64 DEAD = INF;
 
 class Search {
   public:
-    Search(NativeDomain& dom, std::vector<int> starts, std::vector<int> goals, const Settings& s)
+    // roots: a WDG pair search's (wdg.PairCBS) root constraint sets, the owner node's sets of its two agents
+    // (PairCBS._space merges them into each call; here they are the sets the pair's constraints are added to)
+    Search(NativeDomain& dom, std::vector<int> starts, std::vector<int> goals, const Settings& s,
+           std::vector<ConsP> roots = {})
         : dom_(dom), starts_(std::move(starts)), goals_(std::move(goals)), k_(static_cast<int>(starts_.size())),
-          s_(s), deadline_(s.deadline_s), cat_(dom.n) {
+          s_(s), deadline_(s.deadline_s), cat_(dom.n), roots_(std::move(roots)) {
         if (s.deadline_s >= 0) end_ = std::chrono::steady_clock::now() + std::chrono::duration_cast<
                                           std::chrono::steady_clock::duration>(std::chrono::duration<double>(s.deadline_s));
     }
 
     py::tuple run() {
-        int status;
         NodeP found;
         std::string reason;
         double lb = 0.0;
+        int status = solve(found, lb, reason);
+        return out(status, found, lb, reason);
+    }
+
+    // HighLevel.solve after the precheck: the status, the solution node (if solved), the bound and why not
+    int solve(NodeP& found, double& lb, std::string& reason) {
+        int status;
         try {
             NodeP root;
             try {
                 root = make_root();
             } catch (const Infeasible& e) {
-                return out(HL_INFEASIBLE, nullptr, 0.0, "agent " + std::to_string(e.agent) + " has no path");
+                reason = "agent " + std::to_string(e.agent) + " has no path";
+                return HL_INFEASIBLE;
             }
             if (s_.ecbs)
                 status = search_ecbs(root, found, lb);
             else
-                status = search_cbs(root, found, lb);
-            if (status == HL_INFEASIBLE) reason = "every branch is infeasible";
+                status = search_cbs(root, found, lb, reason);
+            if (status == HL_INFEASIBLE && reason.empty()) reason = "every branch is infeasible";
         } catch (const Stop& st) {
             static const char* names[] = {"solved", "infeasible", "expansion_budget", "timeout", "node_budget",
                                           "memory"};
-            return out(st.status, nullptr, lb_on_stop_, std::string("limit reached (") + names[st.status] + ")");
+            found = nullptr;
+            lb = lb_on_stop_;
+            reason = std::string("limit reached (") + names[st.status] + ")";
+            return st.status;
         }
-        return out(status, found, lb, reason);
+        return status;
     }
+
+    i64 low_level_expanded() const { return ll_expanded_; }
 
   private:
     NativeDomain& dom_;
@@ -170,6 +192,7 @@ class Search {
     NativeCAT cat_;                 // the one conflict table, moved from node to node by diffs (HighLevel._cat)
     std::vector<PathP> cat_paths_;  // the paths it holds now
     bool cat_made_ = false;
+    std::vector<ConsP> roots_;      // a pair search's root constraint sets (empty: a search of its own)
     i64 ll_expanded_ = 0, generated_ = 0, expanded_ = 0, ids_ = 0, bypasses_ = 0;
     double lb_on_stop_ = 0.0;
     // bytes allocated for the nodes generated: each node's own part (its pointer vectors, bounds and conflict
@@ -239,6 +262,26 @@ class Search {
         return r;
     }
 
+    // HighLevel._low_first: a pair search's first agent at the root (an empty conflict table), memoised on the
+    // domain by its constraint set; only budget-independent results are kept.
+    LLResult low_first(const ConsP& c) {
+        auto key = std::make_tuple(starts_[0], goals_[0], static_cast<const void*>(c.get()));
+        auto it = dom_.plan_memo.find(key);
+        if (it != dom_.plan_memo.end() && it->second.cons == c) {
+            const auto& hit = it->second;
+            return LLResult{hit.status, hit.path, hit.cost, hit.lb, hit.expanded, 0};
+        }
+        i64 budget = std::max<i64>(1, s_.max_expansions - ll_expanded_);
+        LLResult r = astar_core(dom_, starts_[0], goals_[0], c->vertex, c->edge, c->block, c->gmin, c->ts, nullptr,
+                                budget, remaining());
+        ll_expanded_ += r.expanded;
+        if (r.status == SOLVED || r.status == INFEASIBLE) {
+            if (dom_.plan_memo.size() >= 4096) dom_.plan_memo.clear();
+            dom_.plan_memo[key] = NativeDomain::FirstPlan{c, r.status, r.path, r.cost, r.lb, r.expanded};
+        }
+        return r;
+    }
+
     static int ll_stop(int st) { return st == EXPANSION_BUDGET ? HL_EXPANSION : HL_TIMEOUT; }
 
     // HighLevel._cat: the table brought from the last node's paths to these by the paths that differ.
@@ -279,11 +322,17 @@ class Search {
         std::vector<std::pair<int, i64>> base;
         for (int cell : s_.base) base.emplace_back(cell, 0);
         for (int i = 0; i < k_; ++i) {
-            auto c = std::make_shared<Cons>();
-            c->block = base;
-            c->times(dom_.n, goals_[i]);
+            ConsP c;
+            if (!roots_.empty()) {
+                c = roots_[i];
+            } else {
+                auto made = std::make_shared<Cons>();
+                made->block = base;
+                made->times(dom_.n, goals_[i]);
+                c = made;
+            }
             root->cons[i] = c;
-            LLResult r = low(i, *c, cat);
+            LLResult r = !roots_.empty() && i == 0 ? low_first(c) : low(i, *c, cat);
             if (r.status != SOLVED) {
                 if (r.status == EXPANSION_BUDGET || r.status == TIMEOUT) throw Stop{ll_stop(r.status)};
                 throw Infeasible{i};
@@ -442,7 +491,10 @@ class Search {
     void classify(Node& node) {
         node.classified = true;
         node.classes.assign(node.conflicts.size(), 0);
-        if (!s_.prioritize) return;
+        if (!s_.prioritize) {
+            if (s_.wdg) node.h = wdg_h(node);
+            return;
+        }
         for (size_t j = 0; j < node.conflicts.size(); ++j) {
             auto [kind, a, b, t, u, v] = node.conflicts[j];
             const Single& sa = mdd(node, a);
@@ -455,7 +507,9 @@ class Search {
                 cl = (kind == TARGET || (t < la && sa[t] == u)) + (t < lb && sb[t] == u);
             node.classes[j] = cl;
         }
-        if (s_.heuristic) {
+        if (s_.wdg) {
+            node.h = wdg_h(node);
+        } else if (s_.heuristic) {
             std::vector<char> matched(k_, 0);
             i64 m = 0;
             for (size_t j = 0; j < node.conflicts.size(); ++j) {
@@ -467,6 +521,79 @@ class Search {
             }
             node.h = m;
         }
+    }
+
+    // --- the WDG heuristic (wdg.py) -----------------------------------------------------------------------------
+    // PairWeights._cache: (a, b, their constraint sets) -> weight, holding the sets (so the addresses stay unique)
+    std::map<std::tuple<int, int, const Cons*, const Cons*>, std::tuple<ConsP, ConsP, i64>> pair_weights_;
+
+    // wdg.wdg_h: the edge-weighted vertex cover of the node's pairs with a conflict (DEAD: a pair has no plan)
+    i64 wdg_h(const Node& node) {
+        std::vector<std::pair<int, int>> pairs;  // in the order of their first conflict
+        std::vector<char> card;
+        std::map<std::pair<int, int>, size_t> at;
+        for (size_t j = 0; j < node.conflicts.size(); ++j) {
+            int a = std::get<1>(node.conflicts[j]), b = std::get<2>(node.conflicts[j]);
+            std::pair<int, int> ab = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
+            auto it = at.find(ab);
+            if (it == at.end()) {
+                at.emplace(ab, pairs.size());
+                pairs.push_back(ab);
+                card.push_back(node.classes[j] == 2);
+            } else if (node.classes[j] == 2) {
+                card[it->second] = 1;
+            }
+        }
+        std::vector<std::tuple<int, int, i64>> edges;
+        for (size_t q = 0; q < pairs.size(); ++q) {
+            i64 w = pair_weight(node, pairs[q].first, pairs[q].second, card[q] != 0);
+            if (w >= DEAD) return DEAD;
+            edges.emplace_back(pairs[q].first, pairs[q].second, w);
+        }
+        return min_vertex_cover(edges, WDG_EXACT_MAX);
+    }
+    static constexpr int WDG_EXACT_MAX = 10;  // wdg.EXACT_MAX
+
+    // PairWeights.weight: only a pair with a cardinal conflict is searched (the others weigh 0)
+    i64 pair_weight(const Node& node, int a, int b, bool cardinal) {
+        if (!cardinal) return 0;
+        const ConsP& ca = node.cons[a];
+        const ConsP& cb = node.cons[b];
+        auto key = std::make_tuple(a, b, ca.get(), cb.get());
+        auto it = pair_weights_.find(key);
+        if (it != pair_weights_.end()) return std::get<2>(it->second);
+        i64 w = pair_search(node, a, b);
+        if (w < 1) w = 1;  // a cardinal conflict alone costs at least one more step
+        pair_weights_[key] = std::make_tuple(ca, cb, w);
+        return w;
+    }
+
+    // PairWeights._pair: CBS on agents a and b alone under the node's constraints (PairCBS): the extra cost of the
+    // pair over its two paths, DEAD if it has no plan, from its lower bound if a limit ended it
+    i64 pair_search(const Node& node, int a, int b) {
+        Settings ps;
+        ps.max_nodes = s_.wdg_nodes;
+        ps.max_expansions = std::max<i64>(1, s_.max_expansions - ll_expanded_);
+        ps.max_memory_mb = s_.max_memory_mb;
+        ps.deadline_s = remaining();
+        ps.target_reasoning = s_.target_reasoning;
+        ps.corridor = s_.corridor;
+        ps.rectangle = s_.rectangle;
+        ps.memo_infeasible = true;  // a sub-search memoises infeasible low-level searches (HighLevel._low)
+        ps.width = s_.width;
+        Search sub(dom_, {starts_[a], starts_[b]}, {goals_[a], goals_[b]}, ps, {node.cons[a], node.cons[b]});
+        NodeP found;
+        double lb = 0.0;
+        std::string why;
+        int st = sub.solve(found, lb, why);
+        ll_expanded_ += sub.low_level_expanded();
+        i64 alone = static_cast<i64>(node.paths[a]->size() + node.paths[b]->size()) - 2;
+        if (st == HL_SOLVED) {
+            i64 soc = static_cast<i64>(found->paths[0]->size() + found->paths[1]->size()) - 2;
+            return std::max<i64>(0, soc - alone);
+        }
+        if (st == HL_INFEASIBLE) return DEAD;
+        return std::max<i64>(0, static_cast<i64>(std::ceil(lb - 1e-9)) - alone);
     }
 
     // --- CBS's splitting: claims, positive constraints, disjoint splitting -------------------------------------
@@ -1136,14 +1263,33 @@ class Search {
         }
     };
 
-    int search_cbs(NodeP root, NodeP& found, double& lb) {
+    int search_cbs(NodeP root, NodeP& found, double& lb, std::string& reason) {
         classify(*root);
+        if (root->h >= DEAD) {
+            reason = "two agents have no joint plan (WDG)";
+            return HL_INFEASIBLE;
+        }
         std::priority_queue<CEntry, std::vector<CEntry>, std::greater<CEntry>> heap;
         heap.push({root->cost + root->h, static_cast<i64>(root->conflicts.size()), root->id, root});
+        // With WDG (an expensive h) a child's classes and h are computed when it is popped, not when it is
+        // generated (CBS._search, as CBSH2-RTC does): it enters OPEN with the parent's f (pathmax), and goes back
+        // if its own f is larger.
+        const bool lazy = s_.wdg;
         while (!heap.empty()) {
             lb_on_stop_ = static_cast<double>(heap.top().f);
+            i64 f = heap.top().f;
             NodeP node = heap.top().node;
             heap.pop();
+            if (!node->classified && !node->conflicts.empty()) {
+                i64 bound = node->h;
+                classify(*node);
+                if (node->h >= DEAD) continue;
+                node->h = std::max(node->h, bound);
+                if (node->cost + node->h > f) {
+                    heap.push({node->cost + node->h, static_cast<i64>(node->conflicts.size()), node->id, node});
+                    continue;
+                }
+            }
             if (node->conflicts.empty()) {
                 ++expanded_;
                 found = node;
@@ -1181,6 +1327,11 @@ class Search {
             }
             for (auto& ch : children) {
                 if (!ch) continue;
+                if (lazy) {
+                    ch->h = std::max<i64>(0, node->cost + node->h - ch->cost);
+                    heap.push({ch->cost + ch->h, static_cast<i64>(ch->conflicts.size()), ch->id, ch});
+                    continue;
+                }
                 classify(*ch);
                 ch->h = std::max(ch->h, node->cost + node->h - ch->cost);
                 heap.push({ch->cost + ch->h, static_cast<i64>(ch->conflicts.size()), ch->id, ch});
@@ -1351,6 +1502,8 @@ py::tuple high_level(NativeDomain& dom, const std::vector<int>& starts, const st
     s.corridor = opts["corridor"].cast<bool>();
     s.rectangle = opts["rectangle"].cast<bool>();
     s.width = opts["width"].cast<int>();
+    if (opts.contains("wdg")) s.wdg = opts["wdg"].cast<bool>();
+    if (opts.contains("wdg_nodes")) s.wdg_nodes = opts["wdg_nodes"].cast<i64>();
     if (opts.contains("window")) s.window = opts["window"].cast<i64>();
     if (opts.contains("base")) {
         s.base = opts["base"].cast<std::vector<int>>();

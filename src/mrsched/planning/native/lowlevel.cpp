@@ -470,7 +470,7 @@ struct CoverBB {
     }
 };
 
-static i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges, int exact_max) {
+i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges, int exact_max) {
     std::map<int, std::map<int, i64>> adj;
     for (auto& e : edges) {
         int a = std::get<0>(e), b = std::get<1>(e);

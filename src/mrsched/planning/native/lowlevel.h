@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <queue>
 #include <tuple>
 #include <unordered_map>
@@ -125,6 +126,15 @@ struct NativeDomain {
     // the native high level's memo of (start, goal, constraint set) that have no path (HighLevel._low's
     // Domain.infeasible_memo; highlevel.cpp keys and bounds it)
     std::unordered_set<std::string> infeasible_memo;
+    // WDG pair searches' plans of their first agent at the root (HighLevel._low_first's Domain.plan_memo): by
+    // (start, goal, the constraint set's address), holding the set (so the address stays unique) and the plan
+    struct FirstPlan {
+        std::shared_ptr<const void> cons;
+        int status;
+        std::vector<int> path;
+        i64 cost, lb, expanded;
+    };
+    std::map<std::tuple<int, int, const void*>, FirstPlan> plan_memo;
 
     NativeDomain(const std::vector<std::vector<int>>& moves, const std::vector<int>& is_free)
         : n(static_cast<int>(moves.size())), free(is_free.begin(), is_free.end()) {
@@ -321,6 +331,8 @@ i64 first_arrival_core(NativeDomain& dom, int start, int target, const std::vect
                        i64 t_static, const i64* h, const std::vector<int>& avoid,
                        const std::vector<int>& no_entry_from);
 std::vector<i64> dist_avoiding(NativeDomain& dom, int target, const std::vector<int>& avoid);
+// WDG's edge-weighted minimum vertex cover (wdg.min_vertex_cover): edges (a, b, weight)
+i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges, int exact_max);
 
 // ---- conflicts (conflicts.py's tuples: kind, a, b, t, u, v) ------------------------------------------------
 enum { VERTEX = 0, EDGE = 1, TARGET = 2 };

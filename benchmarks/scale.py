@@ -16,7 +16,8 @@ process (a Ray task with ``max_calls=1`` on a cluster), so its peak resident mem
 scenario with 10 pickup points, 50 drop points of 20 bay cells, a 5 s transfer and a 2 s load (the rate set
 ``--load-by fleet``, unused by a closed run); each planner × scheduler cell runs ``--sim-seconds`` simulated
 seconds in a fresh process and reports the setup time, the robots that moved per step (mean), simulated
-seconds per wall second over the steps, tasks done and peak memory, into ``closed.md`` and ``closed.csv``.
+seconds per wall second over the steps, tasks done, the planner calls, fallbacks, fallback share and planner
+seconds (the simulation's counters) and peak memory, into ``closed.md`` and ``closed.csv``.
 """
 
 from __future__ import annotations
@@ -79,7 +80,8 @@ def scale_cell(cell: dict[str, Any]) -> dict[str, Any]:
 
 
 CLOSED_COLUMNS = ["robots", "planner", "scheduler", "seed", "setup_s", "sim_s", "wall_s", "sim_per_wall",
-                  "moving_mean", "busy_mean", "tasks_done", "peak_rss_mb", "load_1min"]
+                  "moving_mean", "busy_mean", "tasks_done", "planner_calls", "fallbacks", "fallback_share",
+                  "planner_s", "peak_rss_mb", "load_1min"]
 
 
 def make_closed_scenario(robots: int, out_dir: Path, map_file: Path) -> Path:
@@ -114,10 +116,13 @@ def closed_cell(cell: dict[str, Any]) -> dict[str, Any]:
         busy += sum(k >= 0 for k in fl.cur_task)
     wall = time.perf_counter() - t1
     steps = max(1, sim.t)
+    c = sim.counters()  # the simulation's own planner counters (sim/view.py RunCounters)
     return {"robots": cell["robots"], "planner": cell["planner"], "scheduler": cell["scheduler"],
             "seed": cell["seed"], "setup_s": round(setup, 2), "sim_s": sim.t, "wall_s": round(wall, 2),
             "sim_per_wall": round(sim.t / wall, 2), "moving_mean": round(moved / steps, 1),
-            "busy_mean": round(busy / steps, 1), "tasks_done": sim.done,
+            "busy_mean": round(busy / steps, 1), "tasks_done": sim.done, "planner_calls": c.planner_calls,
+            "fallbacks": c.fallbacks, "fallback_share": round(c.fallbacks / max(1, c.planner_calls), 4),
+            "planner_s": round(c.planner_time_s, 2),
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             "load_1min": round(os.getloadavg()[0], 2)}
 
@@ -266,8 +271,10 @@ def closed_main(args: argparse.Namespace, workers: int) -> None:
             f"--sim-seconds {args.sim_seconds} --seeds {args.seeds}`\n\n"
             f"machine: {machine_line()}; {workers} worker(s); load_1min is the 1-minute load average when the "
             f"cell ended (2 cores, shared). moving_mean: robots whose cell changed, per step; busy_mean: robots "
-            f"with a current task, per step; sim_per_wall: simulated s per wall s over the steps (setup apart)."
-            f"\n\n{table}\n")
+            f"with a current task, per step; sim_per_wall: simulated s per wall s over the steps (setup apart); "
+            f"planner_calls, fallbacks (calls that ended in the prioritized fallback), fallback_share "
+            f"(fallbacks / planner_calls) and planner_s (wall seconds inside the planner) are the simulation's "
+            f"own counters.\n\n{table}\n")
     (args.out / "closed.md").write_text(text)
     con.print(table)
     con.print(f"machine: {machine_line()}")

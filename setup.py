@@ -20,7 +20,8 @@ from setuptools.command.build_ext import build_ext
 
 NATIVE = "mrsched.planning._native"
 SOURCES = ["src/mrsched/planning/native/lowlevel.cpp", "src/mrsched/planning/native/pibt.cpp",
-           "src/mrsched/planning/native/lorr_pibt.cpp", "src/mrsched/planning/native/highlevel.cpp"]
+           "src/mrsched/planning/native/lorr_pibt.cpp", "src/mrsched/planning/native/highlevel.cpp",
+           "src/mrsched/planning/native/lifelong.cpp"]
 HERE = Path(__file__).resolve().parent
 
 

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import logging
 from collections import OrderedDict
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
 from mrsched.planning.cbs import MAPFResult, conflict_search
-from mrsched.planning.conflicts import pair_conflicts, validate
+from mrsched.planning.conflicts import validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.lowlevel import SearchResult, astar
 from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
@@ -57,26 +58,52 @@ class ECBSPlannerOptions(CBSPlannerOptions):
 
 
 class _DomainCache:
-    """Reuses distance tables across calls while the grid and the obstacle set are unchanged."""
+    """Reuses distance tables across calls while the grid and the obstacle set are unchanged.
+
+    A new obstacle set's domain (on the native engine) takes over the previous domain's tables of the goals it is
+    asked for where the change of obstacles between the two is provably local (``adopt_tables`` in
+    ``native/lifelong.cpp``: value for value the table its own search would make); the others it searches.
+    """
+
+    ADOPT_MAX_CHANGES = 256  # obstacle cells added plus removed beyond which the previous tables are not repaired
 
     def __init__(self, size: int = 4) -> None:
         self._cache: OrderedDict[tuple[int, frozenset[int]], Domain] = OrderedDict()
         self._size = size
         self._base: Domain | None = None  # the grid without obstacles, which a new obstacle set's domain patches
+        self._last: Domain | None = None  # the domain returned last: the one a new domain's tables come from
+        self.adopted = 0  # distance tables repaired from the previous domain
+        self.left = 0  # tables whose repair was not local (the new domain searches them)
 
-    def get(self, grid: Grid, obstacles: frozenset[int]) -> Domain:
+    def get(self, grid: Grid, obstacles: frozenset[int], goals: Iterable[Cell] = ()) -> Domain:
         key = (id(grid), obstacles)
         dom = self._cache.get(key)
         if dom is None or dom.grid is not grid:
             if self._base is None or self._base.grid is not grid:
                 self._base = Domain(grid)
             dom = Domain(grid, obstacles, base=self._base)
+            self._adopt(dom, goals)
             self._cache[key] = dom
             if len(self._cache) > self._size:
                 self._cache.popitem(last=False)
         else:
             self._cache.move_to_end(key)
+        self._last = dom
         return dom
+
+    def _adopt(self, dom: Domain, goals: Iterable[Cell]) -> None:
+        last, nat = self._last, dom.backend.native
+        if nat is None or last is None or last.grid is not dom.grid or last._twin is None:
+            return
+        if last.backend is not dom.backend:
+            return
+        added, removed = dom.obstacles - last.obstacles, last.obstacles - dom.obstacles
+        if len(added) + len(removed) > self.ADOPT_MAX_CHANGES:
+            return
+        got, left = nat.module.adopt_tables(nat.twin(dom), last._twin, sorted(set(goals)), sorted(added),
+                                            sorted(removed))
+        self.adopted += got
+        self.left += left
 
 
 class AStarPlanner(LifelongPlanner):
@@ -94,7 +121,7 @@ class AStarPlanner(LifelongPlanner):
         self.budget_hits = 0  # calls in which some robot's search ran out of its budget or the deadline
 
     def plan(self, req: PlanRequest) -> PlanResult:
-        dom = self._domains.get(req.grid, frozenset(req.obstacles))
+        dom = self._domains.get(req.grid, frozenset(req.obstacles), (req.goals[r] for r in req.changed))
         deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
         paths: dict[int, list[int]] = {}
         status = Status.SOLVED
@@ -140,15 +167,27 @@ def prioritized_fallback(
     vertex: set[int] = set()
     edge: set[int] = set()
     hold: dict[Cell, int] = {}
+    # The times an AgentSpace derives from the reservations (its goal_min_t and t_static), kept up to date here
+    # instead of being recomputed from the whole sets for every search: the latest vertex and edge times, and
+    # per cell the latest time it is reserved.
+    latest = [0]
+    cell_latest: dict[Cell, int] = {}
 
     def reserve(p: list[Cell]) -> None:
         last = len(p) - 1
         for t in range(last):
-            vertex.add(t * n + p[t])
-            if t and p[t] != p[t - 1]:
-                edge.add((t * n + p[t]) * n + p[t - 1])
+            c = p[t]
+            vertex.add(t * n + c)
+            if cell_latest.get(c, -1) < t:
+                cell_latest[c] = t
+            if t and c != p[t - 1]:
+                edge.add((t * n + c) * n + p[t - 1])
+        top = last - 1
         if last and p[last] != p[last - 1]:
             edge.add((last * n + p[last]) * n + p[last - 1])
+            top = last
+        if top > latest[0]:
+            latest[0] = top
         hold[p[last]] = min(last, hold.get(p[last], INF))
 
     paths: dict[int, list[Cell]] = {}
@@ -157,7 +196,7 @@ def prioritized_fallback(
         reserve(p)
     todo = [r for r in starts if r not in paths]
     if protect_waiting:
-        todo.sort(key=lambda r: dom.dist(goals[r])[starts[r]])
+        todo.sort(key=lambda r: dom.distance(starts[r], goals[r]))
     progress = True
     while todo and progress:
         progress = False
@@ -168,6 +207,9 @@ def prioritized_fallback(
                     if o != r:
                         blocked[starts[o]] = 0
             cons = Constraints(vertex, edge, blocked)  # type: ignore[arg-type]
+            g = goals[r]
+            gmin = INF if g in blocked else cell_latest.get(g, -1) + 1
+            cons.assume_times(n, g, gmin, max(latest[0], max(blocked.values(), default=0)) + 1)
             res = SearchResult(Status.TIMEOUT, None, -1, 0, 0)
             if deadline is None or not deadline.expired():
                 res = astar(AgentSpace(dom, starts[r], goals[r], cons), None, max_expansions, deadline)
@@ -231,7 +273,7 @@ class ConflictBasedPlanner(LifelongPlanner):
         deadline = req.deadline if req.deadline.seconds is not None else Deadline(self.time_limit_s)
         if deadline.seconds is not None and deadline.seconds > self.time_limit_s:
             deadline = Deadline(self.time_limit_s)
-        dom = self._domains.get(req.grid, frozenset(req.obstacles))
+        dom = self._domains.get(req.grid, frozenset(req.obstacles), req.goals.values())
         spent = 0
         if req.keep_valid:
             inserted, spent = self._insert(req, dom, deadline)
@@ -305,11 +347,12 @@ class ConflictBasedPlanner(LifelongPlanner):
         """The ``current`` paths of robots without a new goal that still hold on their own: from the robot's
         cell to its goal, through free cells, one step at a time."""
         cand: dict[int, list[Cell]] = {}
+        free, n = dom.free_mask(), dom.n
         for r in sorted(req.current):
             p = req.current[r]
             if r in req.changed or r not in req.starts or not p or p[0] != req.starts[r]:
                 continue
-            if p[-1] != req.goals[r] or any(not dom.is_free(c) for c in p):
+            if p[-1] != req.goals[r] or any(c < 0 or c >= n or not free[c] for c in p):
                 continue
             if any(p[t] != p[t - 1] and p[t] not in dom.neighbors[p[t - 1]] for t in range(1, len(p))):
                 continue
@@ -318,22 +361,66 @@ class ConflictBasedPlanner(LifelongPlanner):
 
     @classmethod
     def _valid_current(cls, req: PlanRequest, dom: Domain) -> dict[int, list[Cell]]:
-        """The ``current`` paths that can be kept: still valid, mutually conflict-free, clear of new starts."""
+        """The ``current`` paths that can be kept: still valid, mutually conflict-free, clear of new starts.
+
+        In robot order, a path is kept unless it conflicts with a path kept before it (a vertex, a swap, or a
+        cell where one of the two rests at the end of its path: :func:`pair_conflicts`' conflicts), looked up in
+        a reservation table of the kept paths (:class:`_Kept`) instead of path against path."""
         cand = cls._intact(req, dom)
         keep: dict[int, list[Cell]] = {}
         while True:
             others = {c for r, c in req.starts.items() if r not in cand}
             keep = {}
+            table = _Kept(dom.n)
             for r, p in cand.items():
                 if any(c in others for c in p[1:]):
                     continue  # it would run into a robot that may have to wait where it stands
-                if any(pair_conflicts(r, p, o, q, first=True) for o, q in keep.items()):
+                if table.conflicts(p):
                     continue
                 keep[r] = p
+                table.add(p)
             if len(keep) == len(cand):
                 break
             cand = keep
         return keep
+
+
+class _Kept:
+    """A reservation table of mutually conflict-free paths (each rests at its last cell afterwards): whether a
+    new path has a conflict with any of them, as :func:`pair_conflicts` defines one."""
+
+    __slots__ = ("n", "vertex", "edge", "rest", "latest")
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.vertex: set[int] = set()  # t * n + cell, for t < len(path)
+        self.edge: set[int] = set()  # (t * n + u) * n + v for a move u -> v arriving at t
+        self.rest: dict[Cell, int] = {}  # cell -> the time from which a path rests there
+        self.latest: dict[Cell, int] = {}  # cell -> the latest time a path is there (t < len(path))
+
+    def add(self, p: list[Cell]) -> None:
+        n, vertex, edge, latest = self.n, self.vertex, self.edge, self.latest
+        prev = p[0]
+        for t, c in enumerate(p):
+            vertex.add(t * n + c)
+            if latest.get(c, -1) < t:
+                latest[c] = t
+            if c != prev:
+                edge.add((t * n + prev) * n + c)
+            prev = c
+        last = len(p) - 1
+        self.rest[p[last]] = min(last, self.rest.get(p[last], INF))
+
+    def conflicts(self, p: list[Cell]) -> bool:
+        n, vertex, edge, rest = self.n, self.vertex, self.edge, self.rest
+        prev = p[0]
+        for t, c in enumerate(p):
+            if t * n + c in vertex or rest.get(c, INF) <= t:
+                return True  # the same cell at the same time, or a cell where a kept path already rests
+            if c != prev and (t * n + c) * n + prev in edge:
+                return True  # a swap
+            prev = c
+        return self.latest.get(p[-1], -1) >= len(p) - 1  # a kept path passes where this one rests
 
 
 class CBSPlanner(ConflictBasedPlanner):

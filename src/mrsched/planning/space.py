@@ -27,8 +27,8 @@ INF = 1 << 60
 class Domain:
     """A grid with extra permanently blocked cells, free 4-neighbours and cached BFS distances (lists)."""
 
-    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "backend", "_dist", "_twin", "plan_memo",
-                 "infeasible_memo")
+    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "backend", "_dist", "_twin", "_free",
+                 "plan_memo", "infeasible_memo")
 
     def __init__(self, grid: Grid, obstacles: Iterable[Cell] = (), base: Domain | None = None,
                  backend: str | engine.Backend | None = None) -> None:
@@ -62,6 +62,7 @@ class Domain:
             self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
         self._dist: dict[Cell, list[int]] = {}
         self._twin = None  # the native backend's twin of this domain (NativeBackend.twin), built on first use
+        self._free: bytearray | None = None  # free_mask(), made on first use
         #: plans memoised by the high level (HighLevel._low_first), bounded there
         self.plan_memo: dict = {}
         self.infeasible_memo: set = set()
@@ -99,6 +100,22 @@ class Domain:
             self._dist[goal] = table
         return table
 
+    def distance(self, cell: Cell, goal: Cell) -> int:
+        """``dist(goal)[cell]``; on the native engine looked up in its table, without copying the table out."""
+        nat = self.backend.native
+        if nat is not None and goal not in self._dist:
+            return nat.module.dist_at(nat.twin(self), goal, cell)
+        return self.dist(goal)[cell]
+
+    def free_mask(self) -> bytearray:
+        """``free_mask()[c]`` is 1 where :meth:`is_free` holds (made once per domain)."""
+        mask = self._free
+        if mask is None:
+            mask = self._free = bytearray(self.grid.free.tobytes())  # a bool array: one 0/1 byte a cell
+            for c in self.obstacles:
+                mask[c] = 0
+        return mask
+
     def precheck(self, starts: list[Cell], goals: list[Cell]) -> str | None:
         """Reasons an instance is infeasible that are cheap to see (shared cell, blocked or unreachable goal)."""
         if len(starts) != len(goals):
@@ -113,7 +130,7 @@ class Domain:
                     return f"agents {seen[c]} and {i} share the {what} {xy(c)}"
                 seen[c] = i
         for i, (s, g) in enumerate(zip(starts, goals, strict=True)):
-            if self.dist(g)[s] >= INF:
+            if self.distance(s, g) >= INF:
                 return f"agent {i}: goal {xy(g)} is unreachable from {xy(s)}"
         return self.corridor_order_problem(starts, goals)
 
@@ -194,6 +211,12 @@ class Constraints:
         if out is None:
             out = self._lists = (list(self.vertex), list(self.edge), list(self.block_from.items()))
         return out
+
+    def assume_times(self, n: int, goal: Cell, goal_min_t: int, t_static: int) -> Constraints:
+        """Record the derived times an :class:`AgentSpace` of ``goal`` on an ``n``-cell grid would compute from
+        these sets, when the caller has kept them up to date (prioritized planning's growing reservations)."""
+        self._times = (n, goal, goal_min_t, t_static)
+        return self
 
     def with_vertex(self, key: int) -> Constraints:
         out = Constraints(self.vertex | {key}, self.edge, self.block_from, self.min_arrival)

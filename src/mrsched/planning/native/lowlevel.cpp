@@ -542,6 +542,7 @@ i64 min_vertex_cover(const std::vector<std::tuple<int, int, i64>>& edges, int ex
 void register_pibt(py::module_& m);  // pibt.cpp: PIBT, LaCAM and their distance tables
 void register_lorr(py::module_& m);  // lorr_pibt.cpp: the LoRR rotation PIBT and its distance tables
 void register_highlevel(py::module_& m);  // highlevel.cpp: the CBS/ECBS high level
+void register_lifelong(py::module_& m);  // lifelong.cpp: distance tables carried across lifelong calls
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "mrsched's native low level: space-time A*, focal A*, conflict table, MDDs (docs/planning.md)";
@@ -599,6 +600,7 @@ PYBIND11_MODULE(_native, m) {
     register_pibt(m);
     register_lorr(m);
     register_highlevel(m);
+    register_lifelong(m);
     m.def("mdd_singles", &mdd_singles, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"),
           py::arg("edge"), py::arg("block_from"), py::arg("cost"));
 }

@@ -70,7 +70,7 @@ def test_kept_table_finds_exactly_the_pairwise_conflicts() -> None:
     for _ in range(3000):
         n = rng.randint(2, 9)
 
-        def walk() -> list[int]:
+        def walk(n: int = n) -> list[int]:
             c = rng.randrange(n)
             p = [c]
             for _ in range(rng.choice([0, 1, rng.randint(1, 12)])):

@@ -304,6 +304,27 @@ def test_windowed_ecbs_is_identical_on_a_crowded_warehouse(mapf_instance, agents
     assert py[:2] == nat[:2]
 
 
+@pytest.mark.parametrize("agents", [30, 40])
+def test_rectangle_checks_survive_the_mdd_cache_emptying_itself(mapf_instance, monkeypatch, agents):
+    """The full-MDD cache of rectangle reasoning empties itself when full; with a cap of one entry it does so on
+    every second MDD, i.e. while a rectangle check still holds the first agent's levels (the native engine once
+    read them freed: a segfault at 40-50 agents, 4c517fc). Both high levels still return the same results."""
+    from mrsched.planning import highlevel
+
+    monkeypatch.setattr(highlevel, "MDD_LEVELS_CAP", 1)
+    grid, entries = mapf_instance("random-32-32-20", 1, agents)
+    starts, goals = [e.start for e in entries], [e.goal for e in entries]
+
+    def run():
+        r = cbs(Domain(grid), starts, goals, max_nodes=20_000, rectangle=True, corridor=True)
+        return _key(r), r.stats["bypasses"], _ran(r)
+
+    py, nat = high_levels(run)
+    assert py[0][0].value == "solved"
+    assert (py[2], nat[2]) == ("python", "native")
+    assert py[:2] == nat[:2]
+
+
 def test_options_not_native_yet_run_the_python_high_level(mapf_instance):
     """EES (ECBS, windowed ECBS) is refused by the native high level: the Python one runs instead, with the same
     options, and says so (never a different search). WDG's pair searches run inside the native CBS's own WDG."""

@@ -238,7 +238,7 @@ class HighLevel:
         hit = self._levels.get(key)
         if hit is not None and hit[0] is cons:
             return hit[1]
-        if len(self._levels) >= 512:
+        if len(self._levels) >= MDD_LEVELS_CAP:
             self._levels.clear()
         levels = self._space(i, cons).mdd(cost)
         self._levels[key] = (cons, levels)
@@ -325,7 +325,8 @@ class HighLevel:
             self.dom, self.starts, self.goals,
             {**self._native_settings(), "max_nodes": self.max_nodes, "max_expansions": self.max_expansions,
              "max_memory_mb": float(self.max_memory_mb), "target_reasoning": self.target_reasoning,
-             "memo_infeasible": self.memo_infeasible, "deadline_s": _seconds(self.deadline)})
+             "memo_infeasible": self.memo_infeasible, "deadline_s": _seconds(self.deadline),
+             "mdd_levels_cap": MDD_LEVELS_CAP})
         res = self._result(HL_STATUS[st], paths, float(lb), t0, reason)
         res.stats["high_level"] = "native"
         res.stats["bytes_per_node"] = round(node_bytes / max(1, self.generated))
@@ -409,6 +410,11 @@ class HighLevel:
             stats={"bypasses": self.stats_bypass, "high_level": "python"},
         )
 
+
+#: full MDDs (every level's cells) a search keeps cached for symmetry reasoning (``HighLevel._mdd_levels``, and
+#: the native high level's twin of it); the cache is emptied when it is full. A module constant so a test can
+#: make the native cache empty itself while a rectangle check still reads an MDD it returned.
+MDD_LEVELS_CAP = 512
 
 #: the native high level's status codes by number (native/highlevel.cpp, HLStatus)
 HL_STATUS = (Status.SOLVED, Status.INFEASIBLE, Status.EXPANSION_BUDGET, Status.TIMEOUT, Status.NODE_BUDGET,

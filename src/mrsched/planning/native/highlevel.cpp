@@ -128,6 +128,7 @@ struct Settings {
     // CBS's WDG heuristic (wdg.py): pair searches of at most wdg_nodes nodes each
     bool wdg = false;
     i64 wdg_nodes = 100;
+    i64 mdd_levels_cap = 512;  // full MDDs cached for rectangle reasoning (HighLevel._mdd_levels)
 };
 
 // wdg.DEAD: a node's h (and a pair's weight) when two of its agents have no joint plan
@@ -581,6 +582,7 @@ class Search {
         ps.rectangle = s_.rectangle;
         ps.memo_infeasible = true;  // a sub-search memoises infeasible low-level searches (HighLevel._low)
         ps.width = s_.width;
+        ps.mdd_levels_cap = s_.mdd_levels_cap;
         Search sub(dom_, {starts_[a], starts_[b]}, {goals_[a], goals_[b]}, ps, {node.cons[a], node.cons[b]});
         NodeP found;
         double lb = 0.0;
@@ -939,14 +941,15 @@ class Search {
     };
     std::map<std::tuple<Conflict, const Path*, const Path*, const Cons*, const Cons*>, RectHit> rects_;
 
-    // shared, not a raw pointer: a later call may clear the cache (512 entries) while the caller still reads
+    // shared, not a raw pointer: a later call may clear the cache (mdd_levels_cap entries, 512 unless a test
+    // lowers highlevel.MDD_LEVELS_CAP) while the caller still reads
     std::shared_ptr<Levels> full_levels(const Node& node, int i) {
         const ConsP& cons = node.cons[i];
         i64 cost = static_cast<i64>(node.paths[i]->size()) - 1;
         auto key = std::make_tuple(i, cons.get(), cost);
         auto it = levels_.find(key);
         if (it != levels_.end() && it->second.cons == cons) return it->second.levels;
-        if (levels_.size() >= 512) levels_.clear();
+        if (static_cast<i64>(levels_.size()) >= s_.mdd_levels_cap) levels_.clear();
         auto lv = std::make_shared<Levels>();
         if (!mdd_levels(dom_, starts_[i], goals_[i], cons->vertex, cons->edge, cons->block, cost, *lv)) lv = nullptr;
         levels_[key] = LevelsHit{cons, lv};
@@ -1504,6 +1507,7 @@ py::tuple high_level(NativeDomain& dom, const std::vector<int>& starts, const st
     s.width = opts["width"].cast<int>();
     if (opts.contains("wdg")) s.wdg = opts["wdg"].cast<bool>();
     if (opts.contains("wdg_nodes")) s.wdg_nodes = opts["wdg_nodes"].cast<i64>();
+    if (opts.contains("mdd_levels_cap")) s.mdd_levels_cap = std::max<i64>(1, opts["mdd_levels_cap"].cast<i64>());
     if (opts.contains("window")) s.window = opts["window"].cast<i64>();
     if (opts.contains("base")) {
         s.base = opts["base"].cast<std::vector<int>>();

@@ -1,11 +1,11 @@
 // The native low level of mrsched's planners: space-time A*, focal A*, the conflict table, MDD construction (full
 // and singleton levels), conflict detection, corridor reasoning's searches and WDG's vertex cover.
 //
-// Why one file of ~850 lines (the style guide asks for ~500): it is one translation unit on purpose. The hash map
-// (FlatMap), the domain and an agent's constraint space (Space) are small inline classes that every search uses
-// in its hot loop; kept beside the searches the compiler inlines the successor loop and the hash probes without a
-// header shared between objects, and setup.py builds one source. Its sections follow the Python modules they
-// port, in order: lowlevel.py, space.py, conflicts.py, reasoning.py's searches, wdg.py's vertex cover.
+// The shared pieces (the hash map FlatMap, the domain, the conflict table, an agent's constraint space Space,
+// the heap entry) are small inline classes in lowlevel.h, which highlevel.cpp (the CBS/ECBS high level) includes
+// too, so the successor loop and the hash probes inline into every search of either file; this file has the
+// searches and the module's registration. Its sections follow the Python modules they port, in order:
+// lowlevel.py, space.py, conflicts.py, reasoning.py's searches, wdg.py's vertex cover.
 //
 // A line-for-line port of src/mrsched/planning/lowlevel.py and space.py (AgentSpace.successors, AgentSpace.mdd):
 // the same integer encodings (vertex t*n+c, move (t*n+u)*n+v), the same successor order (neighbours, then

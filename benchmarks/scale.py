@@ -199,8 +199,9 @@ def main() -> None:
     ap.add_argument("--schedulers", default="fcfs,darts")
     ap.add_argument("--tasks", type=int, default=400)
     ap.add_argument("--seeds", default="0")
-    ap.add_argument("--max-robots", default="wecbs=200,astar=100,ecbs=100,cbs=50",
-                    help="skip larger counts for slow planners, e.g. wecbs=200")
+    ap.add_argument("--max-robots", default=None,
+                    help="skip larger counts for slow planners, e.g. wecbs=200 (default wecbs=200,astar=100,ecbs=100,"
+                         "cbs=50; --closed: none)")
     ap.add_argument("--congestion", action="store_true",
                     help="shared loading cells (2 per pickup point) and drop-point queues (4 cells, hold = queue)")
     ap.add_argument("--executor", default="local")
@@ -217,13 +218,13 @@ def main() -> None:
     if args.closed:
         closed_main(args, workers)
         return
-    limits = {k: int(v) for k, v in (kv.split("=") for kv in args.max_robots.split(",") if kv)}
+    limits = _limits(args.max_robots or "wecbs=200,astar=100,ecbs=100,cbs=50")
     robots = [int(r) for r in args.robots.split(",")]
     (args.out / "scenarios").mkdir(parents=True, exist_ok=True)
     scen = {n: make_scenario(n, args.out / "scenarios", args.map, args.congestion) for n in robots}
     cells = [{"robots": n, "scenario": str(scen[n]), "planner": p, "scheduler": s, "seed": int(seed),
               "tasks": args.tasks}
-             for n in robots for p in args.planners.split(",") if n <= limits.get(p, 10**9)
+             for n in robots for p in args.planners.split(",") if _allowed(p, n, limits)
              for s in args.schedulers.split(",") for seed in args.seeds.split(",")]
     cells.sort(key=lambda c: -c["robots"])  # the longest first, so the pool ends evenly
     con = Console()
@@ -247,16 +248,27 @@ def main() -> None:
     con.print("wrote " + ", ".join(str(p) for p in [args.out / "summary.csv", args.out / "scale.md", *made]))
 
 
+def _limits(text: str) -> dict[str, int]:
+    """``"wecbs=200,ecbs=100"`` -> the largest robot count per planner (a planner spec such as
+    ``ecbs:replan=changed`` is limited by its name, ``ecbs``)."""
+    return {k: int(v) for k, v in (kv.rsplit("=", 1) for kv in text.split(",") if kv)}
+
+
+def _allowed(planner: str, robots: int, limits: dict[str, int]) -> bool:
+    return robots <= limits.get(planner, limits.get(planner.split(":")[0], 10**9))
+
+
 def closed_main(args: argparse.Namespace, workers: int) -> None:
     """The closed-loop table: robots × planner × scheduler, each cell ``--sim-seconds`` simulated seconds."""
     robots = [int(r) for r in (args.robots if args.robots != "20,50,100,200,500" else "1000").split(",")]
     planners = args.planners if args.planners != "pibt,wecbs" else "pibt"
     schedulers = args.schedulers if args.schedulers != "fcfs,darts" else "darts"
+    limits = _limits(args.max_robots or "")
     (args.out / "scenarios").mkdir(parents=True, exist_ok=True)
     scen = {n: make_closed_scenario(n, args.out / "scenarios", args.map) for n in robots}
     cells = [{"robots": n, "scenario": str(scen[n]), "planner": p, "scheduler": s, "seed": int(seed),
               "tasks": max(args.tasks, 20 * n), "sim_s": args.sim_seconds}
-             for n in robots for p in planners.split(",") for s in schedulers.split(",")
+             for n in robots for p in planners.split(",") if _allowed(p, n, limits) for s in schedulers.split(",")
              for seed in args.seeds.split(",")]
     cells.sort(key=lambda c: -c["robots"])
     con = Console()
@@ -268,7 +280,9 @@ def closed_main(args: argparse.Namespace, workers: int) -> None:
     table = markdown_table(df)
     text = (f"# Closed-loop scale benchmark (every robot busy)\n\n`python benchmarks/scale.py --map {args.map.name} "
             f"--closed --robots {','.join(map(str, robots))} --planners {planners} --schedulers {schedulers} "
-            f"--sim-seconds {args.sim_seconds} --seeds {args.seeds}`\n\n"
+            f"--sim-seconds {args.sim_seconds} --seeds {args.seeds}"
+            f"{' --max-robots ' + args.max_robots if args.max_robots else ''}"
+            f"{' --workers ' + str(args.workers) if args.workers else ''}`\n\n"
             f"machine: {machine_line()}; {workers} worker(s); load_1min is the 1-minute load average when the "
             f"cell ended (2 cores, shared). moving_mean: robots whose cell changed, per step; busy_mean: robots "
             f"with a current task, per step; sim_per_wall: simulated s per wall s over the steps (setup apart); "

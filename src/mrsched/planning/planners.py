@@ -14,6 +14,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from mrsched.planning.cbs import MAPFResult, conflict_search
 from mrsched.planning.conflicts import validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
@@ -169,26 +171,24 @@ def prioritized_fallback(
     hold: dict[Cell, int] = {}
     # The times an AgentSpace derives from the reservations (its goal_min_t and t_static), kept up to date here
     # instead of being recomputed from the whole sets for every search: the latest vertex and edge times, and
-    # per cell the latest time it is reserved.
+    # per cell the latest time it is reserved. A path's keys are made with numpy, a whole path at a time.
     latest = [0]
-    cell_latest: dict[Cell, int] = {}
+    cell_latest = np.full(n, -1, dtype=np.int64)
 
     def reserve(p: list[Cell]) -> None:
         last = len(p) - 1
-        for t in range(last):
-            c = p[t]
-            vertex.add(t * n + c)
-            if cell_latest.get(c, -1) < t:
-                cell_latest[c] = t
-            if t and c != p[t - 1]:
-                edge.add((t * n + c) * n + p[t - 1])
-        top = last - 1
-        if last and p[last] != p[last - 1]:
-            edge.add((last * n + p[last]) * n + p[last - 1])
-            top = last
+        hold[p[last]] = min(last, hold.get(p[last], INF))
+        if not last:
+            return
+        cells = np.asarray(p, dtype=np.int64)
+        ts = np.arange(last + 1, dtype=np.int64)
+        vertex.update((ts[:last] * n + cells[:last]).tolist())
+        np.maximum.at(cell_latest, cells[:last], ts[:last])
+        moved = np.flatnonzero(cells[1:] != cells[:-1]) + 1  # the times of the moves, each a move t-1 -> t
+        edge.update(((moved * n + cells[moved]) * n + cells[moved - 1]).tolist())
+        top = last if p[last] != p[last - 1] else last - 1
         if top > latest[0]:
             latest[0] = top
-        hold[p[last]] = min(last, hold.get(p[last], INF))
 
     paths: dict[int, list[Cell]] = {}
     for r, p in keep.items():
@@ -208,7 +208,7 @@ def prioritized_fallback(
                         blocked[starts[o]] = 0
             cons = Constraints(vertex, edge, blocked)  # type: ignore[arg-type]
             g = goals[r]
-            gmin = INF if g in blocked else cell_latest.get(g, -1) + 1
+            gmin = INF if g in blocked else int(cell_latest[g]) + 1
             cons.assume_times(n, g, gmin, max(latest[0], max(blocked.values(), default=0)) + 1)
             res = SearchResult(Status.TIMEOUT, None, -1, 0, 0)
             if deadline is None or not deadline.expired():
@@ -347,14 +347,18 @@ class ConflictBasedPlanner(LifelongPlanner):
         """The ``current`` paths of robots without a new goal that still hold on their own: from the robot's
         cell to its goal, through free cells, one step at a time."""
         cand: dict[int, list[Cell]] = {}
-        free, n = dom.free_mask(), dom.n
+        free, n, w = np.frombuffer(dom.free_mask(), dtype=np.uint8), dom.n, dom.width
         for r in sorted(req.current):
             p = req.current[r]
-            if r in req.changed or r not in req.starts or not p or p[0] != req.starts[r]:
+            if r in req.changed or r not in req.starts or not p or p[0] != req.starts[r] or p[-1] != req.goals[r]:
                 continue
-            if p[-1] != req.goals[r] or any(c < 0 or c >= n or not free[c] for c in p):
+            cells = np.asarray(p, dtype=np.int64)
+            if cells.min() < 0 or cells.max() >= n or not free[cells].all():
                 continue
-            if any(p[t] != p[t - 1] and p[t] not in dom.neighbors[p[t - 1]] for t in range(1, len(p))):
+            # between free cells of the domain, a step is a neighbour (or a wait) iff it is one of the grid's 4 moves
+            d = cells[1:] - cells[:-1]
+            side = ((d == 1) | (d == -1)) & (cells[1:] // w == cells[:-1] // w)
+            if not ((d == 0) | side | (d == w) | (d == -w)).all():
                 continue
             cand[r] = p
         return cand
@@ -387,7 +391,8 @@ class ConflictBasedPlanner(LifelongPlanner):
 
 class _Kept:
     """A reservation table of mutually conflict-free paths (each rests at its last cell afterwards): whether a
-    new path has a conflict with any of them, as :func:`pair_conflicts` defines one."""
+    new path has a conflict with any of them, as :func:`pair_conflicts` defines one. A path's keys are made
+    with numpy, a whole path at a time."""
 
     __slots__ = ("n", "vertex", "edge", "rest", "latest")
 
@@ -395,32 +400,33 @@ class _Kept:
         self.n = n
         self.vertex: set[int] = set()  # t * n + cell, for t < len(path)
         self.edge: set[int] = set()  # (t * n + u) * n + v for a move u -> v arriving at t
-        self.rest: dict[Cell, int] = {}  # cell -> the time from which a path rests there
-        self.latest: dict[Cell, int] = {}  # cell -> the latest time a path is there (t < len(path))
+        self.rest = np.full(n, INF, dtype=np.int64)  # cell -> the time from which a path rests there
+        self.latest = np.full(n, -1, dtype=np.int64)  # cell -> the latest time a path is there (t < len(path))
 
     def add(self, p: list[Cell]) -> None:
-        n, vertex, edge, latest = self.n, self.vertex, self.edge, self.latest
-        prev = p[0]
-        for t, c in enumerate(p):
-            vertex.add(t * n + c)
-            if latest.get(c, -1) < t:
-                latest[c] = t
-            if c != prev:
-                edge.add((t * n + prev) * n + c)
-            prev = c
+        n = self.n
+        cells = np.asarray(p, dtype=np.int64)
+        ts = np.arange(len(p), dtype=np.int64)
+        self.vertex.update((ts * n + cells).tolist())
+        np.maximum.at(self.latest, cells, ts)
+        moved = np.flatnonzero(cells[1:] != cells[:-1]) + 1
+        self.edge.update(((moved * n + cells[moved - 1]) * n + cells[moved]).tolist())
         last = len(p) - 1
-        self.rest[p[last]] = min(last, self.rest.get(p[last], INF))
+        if last < self.rest[p[last]]:
+            self.rest[p[last]] = last
 
     def conflicts(self, p: list[Cell]) -> bool:
-        n, vertex, edge, rest = self.n, self.vertex, self.edge, self.rest
-        prev = p[0]
-        for t, c in enumerate(p):
-            if t * n + c in vertex or rest.get(c, INF) <= t:
-                return True  # the same cell at the same time, or a cell where a kept path already rests
-            if c != prev and (t * n + c) * n + prev in edge:
-                return True  # a swap
-            prev = c
-        return self.latest.get(p[-1], -1) >= len(p) - 1  # a kept path passes where this one rests
+        n = self.n
+        cells = np.asarray(p, dtype=np.int64)
+        ts = np.arange(len(p), dtype=np.int64)
+        if not self.vertex.isdisjoint((ts * n + cells).tolist()):
+            return True  # the same cell at the same time
+        if bool((self.rest[cells] <= ts).any()):
+            return True  # a cell where a kept path already rests
+        moved = np.flatnonzero(cells[1:] != cells[:-1]) + 1
+        if not self.edge.isdisjoint(((moved * n + cells[moved]) * n + cells[moved - 1]).tolist()):
+            return True  # a swap
+        return bool(self.latest[p[-1]] >= len(p) - 1)  # a kept path passes where this one rests
 
 
 class CBSPlanner(ConflictBasedPlanner):

@@ -32,6 +32,21 @@ static LLResult result(int status, std::vector<int> path, i64 cost, i64 lb, i64 
     return LLResult{status, std::move(path), cost, lb, expanded, bytes};
 }
 
+// The tables of A* and focal A* (parents, closed states, open f counts), one set per thread, emptied by each
+// search instead of made anew: a high level runs thousands of searches of similar sizes one after another, and
+// fresh tables were allocated, faulted in and rehashed as they grew every time (~9 % of ECBS(1.5)'s time on
+// warehouse-10-20-10-2-1 with 250 agents). The searches never run inside one another, so one set is enough.
+struct Tables {
+    FlatMap parent{256}, closed{256}, open_count{64};
+};
+static Tables& tables() {
+    thread_local Tables t;
+    t.parent.reset();
+    t.closed.reset();
+    t.open_count.reset();
+    return t;
+}
+
 LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                     const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
                     i64 goal_min_t, i64 t_static, const NativeCAT* cat, i64 max_expansions, double deadline_s) {
@@ -41,7 +56,8 @@ LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i6
     const std::vector<i64>& hd = *sp.h;
     const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
     MinHeap heap;
-    FlatMap parent(256), closed(256);  // small: most searches are short, and the tables double as they fill
+    Tables& tab = tables();
+    FlatMap &parent = tab.parent, &closed = tab.closed;
     int s = start;
     heap.push({std::max(hd[s], gmin), 0, 0, s});
     parent.set(s, -1);
@@ -88,12 +104,12 @@ LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i6
     const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
     int s = start;
     i64 f0 = std::max(hd[s], gmin);
-    FlatMap open_count(64);
+    Tables& tab = tables();
+    FlatMap &open_count = tab.open_count, &parent = tab.parent, &closed = tab.closed;
     open_count.set(f0, 1);
     std::unordered_map<i64, std::vector<Entry>> pending;
     MinHeap focal;
     focal.push({0, f0, 0, s});
-    FlatMap parent(256), closed(256);
     parent.set(s, -1);
     i64 fmin = f0;
     i64 bound = static_cast<i64>(w * static_cast<double>(fmin) + 1e-9);

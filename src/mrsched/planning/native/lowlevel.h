@@ -88,6 +88,20 @@ class FlatMap {
     }
     size_t size() const { return size_; }
     size_t bytes() const { return keys_.size() * 2 * sizeof(i64); }
+    // Empty it for the next search. It keeps its table if that is at most 8 times what the last search needed
+    // (so the next one of a similar size neither allocates nor rehashes as it grows); a larger table, left by an
+    // unusually large search, is freed and replaced by one of that size.
+    void reset() {
+        size_t want = std::max<size_t>(16, next_pow2(std::max<size_t>(size_, 8) * 2));
+        if (keys_.size() > want * 8) {
+            std::vector<i64>(want, EMPTY).swap(keys_);
+            std::vector<i64>(want, 0).swap(vals_);
+            mask_ = want - 1;
+        } else {
+            std::fill(keys_.begin(), keys_.end(), EMPTY);
+        }
+        size_ = 0;
+    }
     template <class F> void for_each(F f) const {
         for (size_t i = 0; i < keys_.size(); ++i)
             if (keys_[i] != EMPTY) f(keys_[i], vals_[i]);

@@ -284,15 +284,17 @@ def test_windowed_ecbs_is_identical_on_both_high_levels(inst, w, eecbs, budget):
     assert {x[2] for x in py} == {"python"} and {x[2] for x in nat} == {"native"}
 
 
-@pytest.mark.parametrize("agents,blocked,window,w", [(150, 40, 10, 1.5), (200, 30, 5, 1.2), (100, 0, 20, 1.5)])
-def test_windowed_ecbs_is_identical_on_a_crowded_warehouse(mapf_instance, agents, blocked, window, w):
-    """wecbs's windowed search on warehouse-10-20-10-2-1 (the scenario's starts and goals, the next cells of the
-    scenario as stationary robots), as the lifelong planner sets it up: on both high levels, the same results."""
+@pytest.mark.parametrize("agents,blocked,window,w,status", [(300, 40, 10, 1.2, "solved"), (100, 0, 20, 1.5, "solved"),
+                                                             (250, 60, 10, 1.0, "node_budget")])
+def test_windowed_ecbs_is_identical_on_a_crowded_warehouse(mapf_instance, agents, blocked, window, w, status):
+    """wecbs's windowed search on warehouse-10-20-10-2-1 (the scenario's starts and goals; the next entries' starts
+    in open cells, four free neighbours, as stationary robots, so no goal is walled off), as the lifelong planner
+    sets it up: on both high levels, the same results, also when the node budget ends the search."""
     from mrsched.planning.wecbs import WindowedECBS, _WindowDomain
 
     grid, entries = mapf_instance("warehouse-10-20-10-2-1", 1, agents + blocked)
     starts, goals = [e.start for e in entries[:agents]], [e.goal for e in entries[:agents]]
-    still = frozenset(e.start for e in entries[agents:]) - set(goals)
+    still = frozenset(e.start for e in entries[agents:] if len(grid.neighbors[e.start]) == 4) - set(goals)
 
     def run():
         r = WindowedECBS(_WindowDomain(grid), starts, goals, window=window, blocked=still, w=w, max_nodes=200,
@@ -300,6 +302,7 @@ def test_windowed_ecbs_is_identical_on_a_crowded_warehouse(mapf_instance, agents
         return _key(r), r.stats["bypasses"], _ran(r)
 
     py, nat = high_levels(run)
+    assert py[0][0].value == status
     assert (py[2], nat[2]) == ("python", "native")
     assert py[:2] == nat[:2]
 

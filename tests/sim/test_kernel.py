@@ -29,6 +29,9 @@ class StopAndGo:
     def behind(self, t: int) -> bool:
         return False
 
+    def moving_into(self, robots: Iterable[int]) -> dict[int, int]:
+        return {}
+
     def execute(self, t: int) -> None:
         fl = self.ctx.fleet
         self.steps += 1

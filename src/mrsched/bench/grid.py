@@ -253,12 +253,10 @@ def make_grid(
             raise InputError("key swept twice", where=f"--sweep {text}")
         sweep[key] = [off_as_zero({key: v})[key] for v in values]
     if model is not None:  # recorded as the override it is (grid.json), as run's --executor
-        from mrsched.sim.executor import EXECUTORS
+        from mrsched.sim.executor import check_executor
 
-        if model not in EXECUTORS:
-            raise InputError(f"unknown model {model!r}; known: {', '.join(sorted(EXECUTORS))}", where="--model")
-        overrides.pop("execution.model", None)
-        overrides["execution.model"] = model
+        overrides.pop("execution.model", None)  # and last among them, as a --set it replaces
+        overrides["execution.model"] = check_executor(model, "--model", "model")
     sc = load_scenario(scenario, overrides)
     for key, values in sweep.items():
         for v in values:

@@ -251,13 +251,10 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"must be a positive number of seconds, got {time_limit}", where="--time-limit")
         overrides = off_as_zero(parse_sets(sets))  # inf = off, recorded as 0 (JSON has no inf)
         if executor is not None:  # recorded as the override it is, so --replay reruns the same model
-            from mrsched.sim.executor import EXECUTORS
+            from mrsched.sim.executor import check_executor
 
-            if executor not in EXECUTORS:
-                raise InputError(f"unknown executor {executor!r}; known: {', '.join(sorted(EXECUTORS))}",
-                                 where="--executor")
-            overrides.pop("execution.model", None)
-            overrides["execution.model"] = executor
+            overrides.pop("execution.model", None)  # and last among them, as a --set it replaces
+            overrides["execution.model"] = check_executor(executor, "--executor")
         voice.check_not_directory(scenario, "--scenario")
         sc = load_scenario(scenario, overrides)  # the scenario and every --set checked before anything runs
         if out is None:  # a fresh directory under runs/ (fresh_run_dir): runs/ itself must take it

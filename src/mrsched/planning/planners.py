@@ -95,9 +95,8 @@ class _DomainCache:
 
     def _adopt(self, dom: Domain, goals: Iterable[Cell]) -> None:
         last, nat = self._last, dom.backend.native
-        if nat is None or last is None or last.grid is not dom.grid or last._twin is None:
-            return
-        if last.backend is not dom.backend:
+        if (nat is None or last is None or last.grid is not dom.grid or last._twin is None
+                or last.backend is not dom.backend):
             return
         added, removed = dom.obstacles - last.obstacles, last.obstacles - dom.obstacles
         if len(added) + len(removed) > self.ADOPT_MAX_CHANGES:

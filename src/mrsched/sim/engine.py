@@ -17,7 +17,6 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
-from mrsched.errors import InputError
 from mrsched.planning import make_planner
 from mrsched.planning.lifelong import LifelongPlanner
 from mrsched.scheduling import make_scheduler
@@ -29,7 +28,7 @@ from mrsched.sim.audit import tasks_lost, unfinished
 from mrsched.sim.config import SimConfig, extra_streams, run_streams
 from mrsched.sim.disruption import Disruptions
 from mrsched.sim.errors import SimulationError
-from mrsched.sim.executor import EXECUTORS, Executor, ExecutorContext, make_executor
+from mrsched.sim.executor import Executor, ExecutorContext, check_executor, make_executor
 from mrsched.sim.feeds import drop_loads, expected_arrivals, make_allocator
 from mrsched.sim.metrics import RunInfo, RunResult, summarize
 from mrsched.sim.observe import Observer, Progress
@@ -115,10 +114,7 @@ class Simulation:
         alloc.allocator = wrap_allocator(allocator) if wrap_allocator is not None else allocator
         model = cfg.executor
         if model is None:  # the scenario's [execution] model
-            model = sc.execution.model
-            if model not in EXECUTORS:
-                raise InputError(f"unknown model {model!r}; known: {', '.join(sorted(EXECUTORS))}",
-                                 where=f"{cfg.scenario_name}: execution.model")
+            model = check_executor(sc.execution.model, f"{cfg.scenario_name}: execution.model", "model")
         # Station congestion; a queue in the aisle moves up under a model whose robots stand there physically.
         self.stations = Stations(sc, fl, drops, move_up=model != "grid") if Stations.needed(sc) else None
         last = tasks[-1].created_s if tasks else 0.0

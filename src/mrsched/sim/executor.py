@@ -68,6 +68,11 @@ class Executor(Protocol):
         """The execute phase of second ``t``: move the robots one step and check the invariants."""
         ...
 
+    def moving_into(self, robots: Iterable[int]) -> dict[int, int]:
+        """Of ``robots``, those caught between two cells, each with the cell it is entering
+        (``PlanRequest.moving_into``); a discrete executor, whose robots are always in a cell, returns ``{}``."""
+        ...
+
 
 ExecutorFactory = Callable[[ExecutorContext], Executor]
 EXECUTORS: dict[str, ExecutorFactory] = {}
@@ -79,8 +84,13 @@ def register_executor(name: str, factory: ExecutorFactory) -> ExecutorFactory:
     return factory
 
 
+def check_executor(name: str, where: str, what: str = "executor") -> str:
+    """``name`` if an executor is registered under it, else InputError at ``where`` naming the known ones."""
+    if name not in EXECUTORS:
+        raise InputError(f"unknown {what} {name!r}; known: {', '.join(sorted(EXECUTORS))}", where=where)
+    return name
+
+
 def make_executor(name: str, ctx: ExecutorContext) -> Executor:
     """The executor called ``name`` on ``ctx``; InputError naming the known ones otherwise."""
-    if name not in EXECUTORS:
-        raise InputError(f"unknown executor {name!r}; known: {', '.join(sorted(EXECUTORS))}", where="executor")
-    return EXECUTORS[name](ctx)
+    return EXECUTORS[check_executor(name, "executor")](ctx)

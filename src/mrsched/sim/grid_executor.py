@@ -36,6 +36,10 @@ class GridExecutor:
             self.adg = DependencyGraph({r: path[r] for r in robots})
             self.plan_t = t
 
+    def moving_into(self, robots: Iterable[int]) -> dict[int, int]:
+        """Grid robots are always in a cell."""
+        return {}
+
     def behind(self, t: int) -> bool:
         """Whether a robot of the last coordinated plan is ``replan_delay_s`` or more behind its schedule."""
         limit = self.ctx.execution.replan_delay_s

@@ -111,8 +111,7 @@ class Planning:
         req = PlanRequest(grid=self.grid, t=t, starts={r: fl.pos[r] for r in moving},
                           goals={r: fl.goal[r] for r in moving}, changed=set(changed), current=current,
                           obstacles=obstacles, deadline=Deadline(self.time_limit_s), keep_valid=keep_valid,
-                          moving_into=self.executor.moving_into(moving) if hasattr(self.executor, "moving_into")
-                          else {})
+                          moving_into=self.executor.moving_into(moving))
         t0 = time.perf_counter()
         res = self.planner.plan(req)
         c = self.count

@@ -37,11 +37,13 @@ class Stations:
         self.cell_wait: list[deque[int]] = [deque() for _ in sc.pickups]
         self.cell_of = [-1] * fleet.n  # the shared loading cell a robot holds
         self.queue_mode = sc.hold == "queue"
-        self.queue_free = [list(d.queue) for d in sc.drops]
-        self.queue_of = [-1] * fleet.n
         self.move_up = move_up
-        self.queue_cells = [list(d.queue) for d in sc.drops]  # head first
-        self.line: list[list[int]] = [[] for _ in sc.drops]  # with move_up: the queued robots, head first
+        # Without move_up, each drop point's free queue cells (taken lowest first); with it, the queue cells head
+        # first and the line of queued robots, head first (robot line[i] stands in queue_cells[i]).
+        self.queue_free = [] if move_up else [list(d.queue) for d in sc.drops]
+        self.queue_cells = [list(d.queue) for d in sc.drops] if move_up else []
+        self.line: list[list[int]] = [[] for _ in sc.drops] if move_up else []
+        self.queue_of = [-1] * fleet.n
         self.moved_up = 0  # times a queued robot moved up a cell
         self.waits_for_cell = 0  # times a robot had to wait for a loading cell
         self.queued = 0  # times a robot went to a queue cell
@@ -90,16 +92,18 @@ class Stations:
 
     def hold(self, r: int, j: int) -> None:
         """Robot ``r`` could not get a bay cell at drop point ``j``: to a queue cell if there is one free."""
-        if not self.queue_mode or self.queue_of[r] >= 0 or not self.queue_free[j]:
+        if not self.queue_mode or self.queue_of[r] >= 0:
             return
         if self.move_up:  # the cell behind the last robot in the line
             line = self.line[j]
-            c = self.queue_cells[j][len(line)]
-            self.queue_free[j].remove(c)
+            if len(line) == len(self.queue_cells[j]):
+                return
+            self.queue_of[r] = c = self.queue_cells[j][len(line)]
             line.append(r)
-            self.queue_of[r] = c
-        else:
+        elif self.queue_free[j]:
             self.queue_of[r] = c = self.queue_free[j].pop(0)
+        else:
+            return
         self.queued += 1
         self.fleet.set_goal(r, c)
         self.left_pickup(r)
@@ -122,7 +126,7 @@ class Stations:
                 break
 
     def _close_up(self, j: int, r: int) -> None:
-        """Robot ``r`` left drop point ``j``'s line: everyone behind it moves up a cell; the last cell is free."""
+        """Robot ``r`` left drop point ``j``'s line: everyone behind it moves up a cell."""
         line, cells, fleet = self.line[j], self.queue_cells[j], self.fleet
         k = line.index(r)
         del line[k]
@@ -131,5 +135,3 @@ class Stations:
             self.queue_of[o] = cells[i]
             fleet.set_goal(o, cells[i])
             self.moved_up += 1
-        self.queue_free[j].append(cells[len(line)])
-        self.queue_free[j].sort()

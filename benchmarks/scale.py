@@ -38,8 +38,8 @@ from mrsched.bench.executors import check_executor
 from mrsched.machine import machine_line
 
 COLUMNS = ["robots", "planner", "scheduler", "seed", "tasks", "tasks_done", "throughput_per_h", "mean_completion_s",
-           "mean_dapi", "dapi", "fallbacks", "planner_calls", "fallback_share", "collisions", "sim_time_s", "wall_s",
-           "sim_per_wall", "peak_rss_mb", "load_1min"]
+           "mean_dapi", "dapi", "fallbacks", "planner_calls", "fallback_share", "fallback_reasons", "collisions",
+           "sim_time_s", "wall_s", "sim_per_wall", "peak_rss_mb", "load_1min"]
 
 
 def make_scenario(robots: int, out_dir: Path, map_file: Path, congestion: bool = False) -> Path:
@@ -73,7 +73,7 @@ def scale_cell(cell: dict[str, Any]) -> dict[str, Any]:
     row = {k: s.get(k) for k in COLUMNS if k in s}
     row.update(robots=cell["robots"], planner=cell["planner"], scheduler=cell["scheduler"], seed=cell["seed"],
                tasks=cell["tasks"], wall_s=round(wall, 3), sim_per_wall=round(s["sim_time_s"] / wall, 2),
-               fallback_share=round(s["fallbacks"] / calls, 4),
+               fallback_share=round(s["fallbacks"] / calls, 4), fallback_reasons=fallback_reasons(sim.planner),
                peak_rss_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
                load_1min=round(os.getloadavg()[0], 2))
     return row
@@ -81,7 +81,16 @@ def scale_cell(cell: dict[str, Any]) -> dict[str, Any]:
 
 CLOSED_COLUMNS = ["robots", "planner", "scheduler", "seed", "setup_s", "sim_s", "wall_s", "sim_per_wall",
                   "moving_mean", "busy_mean", "tasks_done", "planner_calls", "fallbacks", "fallback_share",
-                  "planner_s", "peak_rss_mb", "load_1min"]
+                  "fallback_reasons", "planner_s", "peak_rss_mb", "load_1min"]
+
+
+def fallback_reasons(planner: object) -> str:
+    """The planner's fallbacks by what ended the search (``fallback_reasons``, e.g. ``expansion_budget=16``), one
+    ``reason=count`` per reason, most frequent first; ``-`` for none, ``n/a`` for a planner that does not count them."""
+    reasons = getattr(planner, "fallback_reasons", None)
+    if reasons is None:
+        return "n/a"
+    return " ".join(f"{k}={v}" for k, v in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))) or "-"
 
 
 def make_closed_scenario(robots: int, out_dir: Path, map_file: Path) -> Path:
@@ -122,6 +131,7 @@ def closed_cell(cell: dict[str, Any]) -> dict[str, Any]:
             "sim_per_wall": round(sim.t / wall, 2), "moving_mean": round(moved / steps, 1),
             "busy_mean": round(busy / steps, 1), "tasks_done": sim.done, "planner_calls": c.planner_calls,
             "fallbacks": c.fallbacks, "fallback_share": round(c.fallbacks / max(1, c.planner_calls), 4),
+            "fallback_reasons": fallback_reasons(sim.planner),
             "planner_s": round(c.planner_time_s, 2),
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             "load_1min": round(os.getloadavg()[0], 2)}
@@ -288,7 +298,8 @@ def closed_main(args: argparse.Namespace, workers: int) -> None:
             f"with a current task, per step; sim_per_wall: simulated s per wall s over the steps (setup apart); "
             f"planner_calls, fallbacks (calls that ended in the prioritized fallback), fallback_share "
             f"(fallbacks / planner_calls) and planner_s (wall seconds inside the planner) are the simulation's "
-            f"own counters.\n\n{table}\n")
+            f"own counters; fallback_reasons: the planner's fallbacks by what ended its search (a budget, the "
+            f"deadline, infeasible, or invalid: a plan the validator refused).\n\n{table}\n")
     (args.out / "closed.md").write_text(text)
     con.print(table)
     con.print(f"machine: {machine_line()}")

@@ -263,6 +263,9 @@ class ConflictBasedPlanner(LifelongPlanner):
         self._failed: tuple | None = None  # the last situation a joint search failed on (within its budget)
         self.calls = 0
         self.budget_hits = 0  # calls that fell back because a budget or the deadline ended the search
+        #: fallbacks by what ended the joint search: a :class:`Status` value (``expansion_budget``, ``node_budget``,
+        #: ``timeout``, ``infeasible``, ``memory``) or ``invalid`` (a joint plan the validator refused)
+        self.fallback_reasons: dict[str, int] = {}
 
     def incremental(self, uncertain: bool) -> bool:
         return self.replan == "changed" or (self.replan == "auto" and uncertain)
@@ -304,6 +307,8 @@ class ConflictBasedPlanner(LifelongPlanner):
             log.error("%s returned an invalid joint plan (%s); using the fallback", self.name, errors[0])
         log.info("%s: %s after %.3fs (%s); prioritized fallback", self.name, res.status.value,
                  res.runtime_s, res.reason)
+        why = res.status.value if res.status is not Status.SOLVED else "invalid"
+        self.fallback_reasons[why] = self.fallback_reasons.get(why, 0) + 1
         keep = self._valid_current(req, dom)
         paths, waiting = prioritized_fallback(dom, req.starts, req.goals, keep, deadline)
         errors = validate(req.grid, req.starts, None, paths, req.obstacles)

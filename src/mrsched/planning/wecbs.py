@@ -125,6 +125,8 @@ class WindowedECBSPlanner(LifelongPlanner):
         self.insertions = 0  # robots planned alone between windows
         self.calls = 0
         self.budget_hits = 0  # windows planned by the fallback because a budget or the deadline ended the search
+        #: fallback windows by what ended the search: a :class:`Status` value or ``invalid`` (a refused window)
+        self.fallback_reasons: dict[str, int] = {}
 
     def plan(self, req: PlanRequest) -> PlanResult:
         self.calls += 1
@@ -151,6 +153,8 @@ class WindowedECBSPlanner(LifelongPlanner):
             if not errors:
                 return PlanResult(paths=paths, status=Status.SOLVED, expanded=res.low_level_expanded)
             log.error("wecbs returned an invalid window (%s); using the fallback", errors[0])
+        why = res.status.value if res.status is not Status.SOLVED else "invalid"
+        self.fallback_reasons[why] = self.fallback_reasons.get(why, 0) + 1
         paths, waiting = prioritized_fallback(dom, req.starts, req.goals, _stationary(req.obstacles), deadline)
         paths = {r: p[: self.window + 1] for r, p in paths.items() if r >= 0}
         if validate(req.grid, req.starts, None, paths, req.obstacles):

@@ -20,6 +20,7 @@ from mrsched.planning.cbs import MAPFResult, conflict_search
 from mrsched.planning.conflicts import validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.lowlevel import SearchResult, astar
+from mrsched.planning.repair import repair as repair_waiting
 from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
 from mrsched.registry import Options, configure, option
 from mrsched.types import Cell, Deadline, Status
@@ -50,6 +51,11 @@ class CBSPlannerOptions(Options):
     search_share: float = option(0.75, "share of the call's deadline the joint search may use", gt=0, le=1)
     replan: str = option("auto", "when a call plans incrementally: auto (runs with delays or faults), all "
                          "(never), changed (always)", choices=REPLAN)
+    repair: bool = option(False, "incremental calls: when a robot is left without a route, re-plan it and the "
+                          "robots in its way jointly against the other paths before the joint search of everyone")
+    repair_rounds: int = option(3, "repair: searches per call, each with a group grown by the robots in the way",
+                                ge=1)
+    repair_group: int = option(32, "repair: the largest group of robots searched jointly", ge=1)
 
 
 @dataclass(frozen=True)
@@ -244,6 +250,12 @@ class ConflictBasedPlanner(LifelongPlanner):
     in many equivalent ways, exhaust the whole budget (docs/results/faults/README.md). Fault-free runs keep
     the joint search at every call. A joint search that failed on a budget is not repeated for the same
     starts, goals and obstacles: the next call goes straight to the fallback.
+
+    ``repair=True`` (off by default) puts a bounded repair (:func:`mrsched.planning.repair.repair`) between the
+    failed insertion and the joint search of everyone: the robots left without a route and the robots whose paths
+    are in their way are re-planned together by the same search (ECBS(w) or CBS), against every other robot's path.
+    At 200 busy robots on warehouse-20-40-10-2-1 the joint searches it replaces ran out of their expansion budget
+    in 16 of 16 calls; the repair solved each with a group of 2–11 robots (docs/results/scale-closed-ecbs/).
     """
 
     name = "cbs"
@@ -258,6 +270,7 @@ class ConflictBasedPlanner(LifelongPlanner):
         self.max_nodes = opts.max_nodes
         self.max_expansions = opts.max_expansions
         self.search_share = opts.search_share
+        self.repair, self.repair_rounds, self.repair_group = opts.repair, opts.repair_rounds, opts.repair_group
         self._domains = _DomainCache()
         self.last_result: MAPFResult | None = None
         self._failed: tuple | None = None  # the last situation a joint search failed on (within its budget)
@@ -266,6 +279,9 @@ class ConflictBasedPlanner(LifelongPlanner):
         #: fallbacks by what ended the joint search: a :class:`Status` value (``expansion_budget``, ``node_budget``,
         #: ``timeout``, ``infeasible``, ``memory``) or ``invalid`` (a joint plan the validator refused)
         self.fallback_reasons: dict[str, int] = {}
+        self.repairs = 0  # incremental calls that left a robot without a route and ran the repair
+        self.repaired = 0  # of those, the calls the repair solved
+        self.repair_robots = 0  # robots in the groups of the solved repairs
 
     def incremental(self, uncertain: bool) -> bool:
         return self.replan == "changed" or (self.replan == "auto" and uncertain)
@@ -332,6 +348,22 @@ class ConflictBasedPlanner(LifelongPlanner):
         counts: dict[str, int] = {}
         paths, waiting = prioritized_fallback(dom, req.starts, req.goals, keep, deadline, counts=counts)
         spent = counts.get("low_level_expanded", 0)
+        if waiting and self.repair:
+            self.repairs += 1
+            fix = repair_waiting(dom, req.starts, req.goals, paths, waiting, w=self.w, max_nodes=self.max_nodes,
+                                 max_expansions=self.max_expansions,
+                                 deadline=Deadline(deadline.remaining() * self.search_share),
+                                 rounds=self.repair_rounds, max_group=self.repair_group)
+            spent += fix.expanded
+            if fix.paths is not None:
+                self.repaired += 1
+                self.repair_robots += len(fix.group)
+                paths = {**paths, **fix.paths}
+                waiting = []
+                keep = {r: p for r, p in keep.items() if r not in fix.paths}
+            else:
+                log.info("%s: repair of %s failed (%s, group of %d); joint search", self.name, sorted(fix.group),
+                         fix.status.value, len(fix.group))
         if waiting:
             return None, spent
         errors = validate(req.grid, req.starts, req.goals, paths, req.obstacles)

@@ -244,6 +244,43 @@ def test_native_high_level_matches_the_python_one_on_movingai(mapf_instance, map
     assert py[:2] == nat[:2]
 
 
+@pytest.mark.parametrize("mapname,agents,w,opts", [
+    ("random-32-32-20", 30, None, PLAN_DEFAULTS["cbs"]),
+    ("warehouse-10-20-10-2-1", 40, None, PLAN_DEFAULTS["cbs"]),
+    ("warehouse-10-20-10-2-1", 60, 1.5, {}),
+])
+def test_the_hash_map_tables_give_what_the_dense_slices_give(mapf_instance, mapname, agents, w, opts):
+    """The native searches keep parents and closed states in per-time slices, or, past their byte limit, run again
+    on hash maps: every limit gives the same paths, costs and counts, a search that outgrows the slices midway
+    included (a limit of 12 time steps)."""
+    if not engine.available():
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+    from mrsched.planning import _native
+
+    grid, entries = mapf_instance(mapname, 1, agents)
+    starts, goals = [e.start for e in entries], [e.goal for e in entries]
+    cells = grid.width * grid.height
+
+    def run(limit):
+        old = _native.dense_slice_limit(limit)
+        try:
+            if w is None:
+                r = cbs(Domain(grid, backend="native"), starts, goals, max_nodes=20_000, **opts)
+            else:
+                r = ecbs(Domain(grid, backend="native"), starts, goals, w=w, max_nodes=20_000, **opts)
+        finally:
+            _native.dense_slice_limit(old)
+        return _key(r), r.stats["bypasses"]
+
+    engine.use("native")
+    try:
+        dense, hashed, switched = run(None), run(0), run(12 * cells * 16)
+    finally:
+        engine.reset()
+    assert dense[0][0].value == "solved"
+    assert dense == hashed == switched
+
+
 @st.composite
 def windowed_instances(draw):
     """A small grid with a few obstacles, 2-6 agents, 0-3 blocked cells (stationary robots: not a start, sometimes a

@@ -15,6 +15,11 @@
 // engine" for the data layout, what crosses the Python boundary and how memory is bounded.
 #include "lowlevel.h"
 
+#include <cstdlib>
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
+
 // setup.py compiles in the sha256 of the sources it builds from (engine.source_hash); a build without it is stale.
 #ifndef MRSCHED_SOURCE_SHA256
 #define MRSCHED_SOURCE_SHA256 ""
@@ -38,13 +43,192 @@ static LLResult result(int status, std::vector<int> path, i64 cost, i64 lb, i64 
 // warehouse-10-20-10-2-1 with 250 agents). The searches never run inside one another, so one set is enough.
 struct Tables {
     FlatMap parent{256}, closed{256}, open_count{64};
+    KeyHeap heap;  // empty between searches; its vector keeps its capacity
 };
 static Tables& tables() {
     thread_local Tables t;
     t.parent.reset();
     t.closed.reset();
     t.open_count.reset();
+    t.heap.clear();  // a search that returned early left entries
     return t;
+}
+
+// ---- where a search keeps its parents and closed states ----------------------------------------------------
+// A search's states are (t, cell), and every move goes from t to t + 1, so a state's parent is the cell it came
+// from at t - 1. Two stores hold the same facts: FlatStore in the hash maps above (keys t*n+c, any size), and
+// DenseStore in per-time arrays of n slots (one slice per time step, reused by every search of the thread and
+// told apart by a search number, so nothing is cleared). The dense one is the fast one: the successors of a
+// state are neighbouring slots of one slice, where the hash map scattered them over the table; it was ~30 % of
+// A*'s time on warehouse-10-20-10-2-1. It is bounded (DenseSlices::MAX_BYTES); a search that would need more
+// slices than that is run again on the hash maps, which gives the same result.
+struct Slot {
+    uint32_t pgen, cgen;  // the search that set the parent / closed the state
+    int32_t pcell, cval;  // the parent's cell (-1: the start); the closed value (1 for A*, the time for focal)
+};
+
+class DenseSlices {
+  public:
+    static constexpr size_t MAX_BYTES = size_t(192) << 20;  // the range reserved
+    static inline size_t limit = MAX_BYTES;  // the bytes a search may use (dense_slice_limit; tests lower it)
+    DenseSlices() = default;
+    DenseSlices(const DenseSlices&) = delete;
+    DenseSlices& operator=(const DenseSlices&) = delete;
+    ~DenseSlices() { release(); }
+    // Starts a search on a domain of n cells: a new search number (slots of older searches read as empty).
+    void begin(int n) {
+        if (n != n_) {
+            release();
+            n_ = n;
+        }
+        if (++gen_ == 0) {  // the number wrapped: forget every old mark once
+            std::fill(base_, base_ + ptrs_.size() * static_cast<size_t>(n_), Slot{0, 0, 0, 0});
+            gen_ = 1;
+        }
+    }
+    // Makes the slices of times 0..t exist; false if that would pass the limit.
+    bool reserve(i64 t) {
+        if (static_cast<i64>(ptrs_.size()) > t) return t < 0 || (static_cast<size_t>(t) + 1) * static_cast<size_t>(n_) * sizeof(Slot) <= limit;
+        if (base_ == nullptr && !map()) return false;
+        while (static_cast<i64>(ptrs_.size()) <= t) {
+            if ((ptrs_.size() + 1) * static_cast<size_t>(n_) * sizeof(Slot) > limit) return false;
+            ptrs_.push_back(base_ + ptrs_.size() * static_cast<size_t>(n_));  // zero pages until first written
+        }
+        return true;
+    }
+    Slot* const* slices() const { return ptrs_.data(); }
+    uint32_t gen() const { return gen_; }
+    size_t bytes() const { return ptrs_.size() * static_cast<size_t>(n_) * sizeof(Slot); }
+
+  private:
+    // One reserved range of MAX_BYTES, faulted in as it is written, in transparent huge pages where the kernel
+    // allows (the slices are read at scattered places, and with 4 KB pages the TLB missed on most of them).
+    bool map() {
+#ifdef __linux__
+        void* p = mmap(nullptr, MAX_BYTES, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+        if (p == MAP_FAILED) return false;
+        madvise(p, MAX_BYTES, MADV_HUGEPAGE);
+        base_ = static_cast<Slot*>(p);
+#else
+        base_ = static_cast<Slot*>(std::calloc(MAX_BYTES / sizeof(Slot), sizeof(Slot)));
+        if (base_ == nullptr) return false;
+#endif
+        return true;
+    }
+    void release() {
+        if (base_ != nullptr) {
+#ifdef __linux__
+            munmap(base_, MAX_BYTES);
+#else
+            std::free(base_);
+#endif
+        }
+        base_ = nullptr;
+        ptrs_.clear();
+        gen_ = 0;
+    }
+    int n_ = -1;
+    uint32_t gen_ = 0;
+    Slot* base_ = nullptr;
+    std::vector<Slot*> ptrs_;
+};
+static DenseSlices& dense_slices() {
+    thread_local DenseSlices d;
+    return d;
+}
+
+struct DenseStore {
+    DenseSlices& d;
+    uint32_t gen;
+    Slot* const* sl = nullptr;
+    DenseStore(DenseSlices& slices, int n) : d(slices) {
+        d.begin(n);
+        gen = d.gen();
+    }
+    bool reach(i64 t) {  // before touching times up to t
+        if (!d.reserve(t)) return false;
+        sl = d.slices();
+        return true;
+    }
+    i64 closed_at(i64 tc, int c) const {
+        const Slot& x = sl[tc][c];
+        return x.cgen == gen ? x.cval : -1;
+    }
+    void close(i64 tc, int c, i64 v) {
+        Slot& x = sl[tc][c];
+        x.cgen = gen;
+        x.cval = static_cast<int32_t>(v);
+    }
+    bool add_parent(i64 t1, int v, int c) {  // false if (t1, v) has its parent already
+        Slot& x = sl[t1][v];
+        if (x.pgen == gen) return false;
+        x.pgen = gen;
+        x.pcell = c;
+        return true;
+    }
+    std::vector<int> path(i64 t, int c) const {
+        std::vector<int> out(static_cast<size_t>(t + 1));
+        for (i64 k = t; k >= 0; --k) {
+            out[static_cast<size_t>(k)] = c;
+            c = sl[k][c].pcell;
+        }
+        return out;
+    }
+    size_t bytes() const { return d.bytes(); }
+};
+
+struct FlatStore {
+    FlatMap &parent, &closed;
+    i64 n;
+    bool reach(i64) { return true; }
+    i64 closed_at(i64 tc, int c) const {
+        const i64* p = closed.find(tc * n + c);
+        return p ? *p : -1;
+    }
+    void close(i64 tc, int c, i64 v) { closed.set(tc * n + c, v); }
+    bool add_parent(i64 t1, int v, int c) { return parent.insert_new(t1 * n + v, c < 0 ? -1 : (t1 - 1) * n + c); }
+    std::vector<int> path(i64 t, int c) const { return rebuild_path(parent, t * n + c, n); }
+    size_t bytes() const { return parent.bytes() + closed.bytes(); }
+};
+
+// A search that ran out of dense slices (the caller runs it again on FlatStore).
+static constexpr int OUT_OF_SLICES = -1;
+
+template <class Store>
+static LLResult astar_run(Store& st, Tables& tab, const Space& sp, const NativeCAT* cat, i64 max_expansions,
+                          const Deadline& deadline) {
+    const std::vector<i64>& hd = *sp.h;
+    const int goal = sp.goal;
+    const i64 gmin = sp.gmin, ts = sp.ts;
+    KeyHeap& heap = tab.heap;
+    int s = sp.start;
+    if (!st.reach(0)) return result(OUT_OF_SLICES, {}, -1, INF, 0, 0);
+    heap.push(pack(std::max(hd[s], gmin), 0, 0, s));
+    st.add_parent(0, s, -1);
+    i64 expanded = 0;
+    while (!heap.empty()) {
+        Key e = heap.top();
+        heap.pop();
+        i64 f = key_a(e), conf = key_b(e), t = key_time(e);
+        int c = key_cell(e);
+        i64 tc = t < ts ? t : ts;
+        if (st.closed_at(tc, c) >= 0) continue;
+        if (c == goal && t >= gmin) return result(SOLVED, st.path(t, c), t, t, expanded, st.bytes());
+        st.close(tc, c, 1);
+        ++expanded;
+        if (expanded >= max_expansions) return result(EXPANSION_BUDGET, {}, -1, f, expanded, st.bytes());
+        if (!(expanded & 1023) && deadline.expired()) return result(TIMEOUT, {}, -1, f, expanded, st.bytes());
+        i64 t1 = t + 1, tc1 = t1 < ts ? t1 : ts;
+        if (!st.reach(t1)) return result(OUT_OF_SLICES, {}, -1, f, expanded, st.bytes());
+        sp.successors(c, t1, [&](int v) {
+            i64 hv = hd[v];  // the same three tests as lowlevel.py, cheapest first; the parent probed once
+            if (hv >= INF || st.closed_at(tc1, v) >= 0) return;
+            if (!st.add_parent(t1, v, c)) return;
+            if (gmin - t1 > hv) hv = gmin - t1;
+            heap.push(pack(t1 + hv, cat ? conf + cat->count(c, v, t1) : 0, t1, v));
+        });
+    }
+    return result(INFEASIBLE, {}, -1, INF, expanded, st.bytes());
 }
 
 LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
@@ -53,99 +237,59 @@ LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i6
     Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
     if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
     Deadline deadline(deadline_s);
-    const std::vector<i64>& hd = *sp.h;
-    const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
-    MinHeap heap;
-    Tables& tab = tables();
-    FlatMap &parent = tab.parent, &closed = tab.closed;
-    int s = start;
-    heap.push({std::max(hd[s], gmin), 0, 0, s});
-    parent.set(s, -1);
-    i64 expanded = 0;
-    while (!heap.empty()) {
-        Entry e = heap.top();
-        heap.pop();
-        i64 f = e.a, conf = e.b, t = -e.c;
-        int c = e.d;
-        i64 ck = (t < ts ? t : ts) * n + c;
-        if (closed.contains(ck)) continue;
-        if (c == goal && t >= gmin) {
-            return result(SOLVED, rebuild_path(parent, t * n + c, n), t, t, expanded, parent.bytes() + closed.bytes());
-        }
-        closed.set(ck, 1);
-        ++expanded;
-        if (expanded >= max_expansions) {
-            return result(EXPANSION_BUDGET, {}, -1, f, expanded, parent.bytes() + closed.bytes());
-        }
-        if (!(expanded & 1023) && deadline.expired()) {
-            return result(TIMEOUT, {}, -1, f, expanded, parent.bytes() + closed.bytes());
-        }
-        i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
-        sp.successors(c, t1, [&](int v) {
-            i64 key = base + v;
-            i64 hv = hd[v];  // the same three tests as lowlevel.py, cheapest first; parent probed once
-            if (hv >= INF || closed.contains(ct1 + v)) return;
-            if (!parent.insert_new(key, pkey)) return;
-            if (gmin - t1 > hv) hv = gmin - t1;
-            heap.push({t1 + hv, cat ? conf + cat->count(c, v, t1) : 0, -t1, v});
-        });
+    {
+        DenseStore st(dense_slices(), dom.n);
+        LLResult r = astar_run(st, tables(), sp, cat, max_expansions, deadline);
+        if (r.status != OUT_OF_SLICES) return r;
     }
-    return result(INFEASIBLE, {}, -1, INF, expanded, parent.bytes() + closed.bytes());
+    Tables& tab = tables();
+    FlatStore st{tab.parent, tab.closed, dom.n};
+    return astar_run(st, tab, sp, cat, max_expansions, deadline);
 }
 
-LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
-                          const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
-                          i64 goal_min_t, i64 t_static, double w, const NativeCAT* cat, i64 max_expansions,
-                          double deadline_s) {
-    Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
-    if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
-    Deadline deadline(deadline_s);
+template <class Store>
+static LLResult focal_run(Store& st, Tables& tab, const Space& sp, double w, const NativeCAT* cat,
+                          i64 max_expansions, const Deadline& deadline) {
     const std::vector<i64>& hd = *sp.h;
-    const i64 n = dom.n, gmin = sp.gmin, ts = sp.ts;
-    int s = start;
+    const int goal = sp.goal;
+    const i64 gmin = sp.gmin, ts = sp.ts;
+    int s = sp.start;
     i64 f0 = std::max(hd[s], gmin);
-    Tables& tab = tables();
-    FlatMap &open_count = tab.open_count, &parent = tab.parent, &closed = tab.closed;
+    FlatMap& open_count = tab.open_count;
+    if (!st.reach(0)) return result(OUT_OF_SLICES, {}, -1, INF, 0, 0);
     open_count.set(f0, 1);
-    std::unordered_map<i64, std::vector<Entry>> pending;
-    MinHeap focal;
-    focal.push({0, f0, 0, s});
-    parent.set(s, -1);
+    std::unordered_map<i64, std::vector<Key>> pending;
+    KeyHeap& focal = tab.heap;
+    focal.push(pack(0, f0, 0, s));
+    st.add_parent(0, s, -1);
     i64 fmin = f0;
     i64 bound = static_cast<i64>(w * static_cast<double>(fmin) + 1e-9);
     i64 expanded = 0;
-    auto bytes = [&]() { return parent.bytes() + closed.bytes(); };
     while (!focal.empty()) {
-        Entry e = focal.top();
+        Key e = focal.top();
         focal.pop();
-        i64 conf = e.a, f = e.b, t = -e.c;
-        int c = e.d;
-        if (c == goal && t >= gmin) {
-            return result(SOLVED, rebuild_path(parent, t * n + c, n), t, fmin, expanded, bytes());
-        }
+        i64 conf = key_a(e), f = key_b(e), t = key_time(e);
+        int c = key_cell(e);
+        if (c == goal && t >= gmin) return result(SOLVED, st.path(t, c), t, fmin, expanded, st.bytes());
         *open_count.find(f) -= 1;
-        i64 ck = (t < ts ? t : ts) * n + c;
-        const i64* prev = closed.find(ck);
-        if (prev == nullptr || t < *prev) {
-            closed.set(ck, t);
+        i64 tc = t < ts ? t : ts;
+        i64 prev = st.closed_at(tc, c);
+        if (prev < 0 || t < prev) {
+            st.close(tc, c, t);
             ++expanded;
-            if (expanded >= max_expansions) {
-                return result(EXPANSION_BUDGET, {}, -1, fmin, expanded, bytes());
-            }
-            if (!(expanded & 1023) && deadline.expired()) {
-                return result(TIMEOUT, {}, -1, fmin, expanded, bytes());
-            }
-            i64 t1 = t + 1, base = t1 * n, pkey = t * n + c, ct1 = (t1 < ts ? t1 : ts) * n;
+            if (expanded >= max_expansions) return result(EXPANSION_BUDGET, {}, -1, fmin, expanded, st.bytes());
+            if (!(expanded & 1023) && deadline.expired()) return result(TIMEOUT, {}, -1, fmin, expanded, st.bytes());
+            i64 t1 = t + 1, tc1 = t1 < ts ? t1 : ts;
+            if (!st.reach(t1)) return result(OUT_OF_SLICES, {}, -1, fmin, expanded, st.bytes());
             sp.successors(c, t1, [&](int v) {
-                i64 key = base + v;
                 i64 hv = hd[v];
                 if (hv >= INF) return;
-                const i64* pc = closed.find(ct1 + v);
-                if (pc != nullptr && *pc <= t1) return;
-                if (!parent.insert_new(key, pkey)) return;
+                i64 pc = st.closed_at(tc1, v);
+                if (pc >= 0 && pc <= t1) return;
+                if (!st.add_parent(t1, v, c)) return;
                 if (gmin - t1 > hv) hv = gmin - t1;
                 i64 f1 = t1 + hv;
-                Entry en{cat ? conf + cat->count(c, v, t1) : 0, f1, -t1, v};
+                Key en = pack(cat ? conf + cat->count(c, v, t1) : 0, f1, t1, v);
                 open_count.get_or_insert(f1, 0) += 1;
                 if (f1 <= bound)
                     focal.push(en);
@@ -169,13 +313,30 @@ LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i6
             for (i64 fv = bound + 1; fv <= new_bound; ++fv) {
                 auto it = pending.find(fv);
                 if (it == pending.end()) continue;
-                for (const Entry& en : it->second) focal.push(en);
+                for (Key en : it->second) focal.push(en);
                 pending.erase(it);
             }
             bound = new_bound;
         }
     }
-    return result(INFEASIBLE, {}, -1, INF, expanded, bytes());
+    return result(INFEASIBLE, {}, -1, INF, expanded, st.bytes());
+}
+
+LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                    const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
+                    i64 goal_min_t, i64 t_static, double w, const NativeCAT* cat, i64 max_expansions,
+                    double deadline_s) {
+    Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
+    if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
+    Deadline deadline(deadline_s);
+    {
+        DenseStore st(dense_slices(), dom.n);
+        LLResult r = focal_run(st, tables(), sp, w, cat, max_expansions, deadline);
+        if (r.status != OUT_OF_SLICES) return r;
+    }
+    Tables& tab = tables();
+    FlatStore st{tab.parent, tab.closed, dom.n};
+    return focal_run(st, tab, sp, w, cat, max_expansions, deadline);
 }
 
 // AgentSpace.mdd: per time step the cells on some path of exactly `cost` steps (false if there is none).
@@ -187,14 +348,23 @@ bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& 
     levels.clear();
     levels.reserve(cost + 1);
     levels.push_back({start});
-    std::vector<i64> mark(dom.n, -1);  // mark[v] == t: v already in level t
+    // per-thread scratch of one mark a cell, reused by every call: mark[v] == stamp: v is in the level being
+    // built (each level takes a stamp never used before, so nothing is cleared); after[] is left all zero
+    thread_local std::vector<uint64_t> mark;
+    thread_local std::vector<char> after;
+    thread_local uint64_t stamp = 0;
+    if (mark.size() < static_cast<size_t>(dom.n)) {
+        mark.assign(static_cast<size_t>(dom.n), 0);
+        after.assign(static_cast<size_t>(dom.n), 0);
+    }
     for (i64 t = 1; t <= cost; ++t) {
         std::vector<int> nxt;
         i64 rem = cost - t;
+        uint64_t level = ++stamp;
         for (int c : levels.back())
             sp.successors(c, t, [&](int v) {
-                if (mark[v] != t && hd[v] <= rem) {
-                    mark[v] = t;
+                if (mark[v] != level && hd[v] <= rem) {
+                    mark[v] = level;
                     nxt.push_back(v);
                 }
             });
@@ -202,7 +372,6 @@ bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& 
     }
     if (std::find(levels[cost].begin(), levels[cost].end(), goal) == levels[cost].end()) return false;
     levels[cost] = {goal};
-    std::vector<char> after(dom.n, 0);
     for (i64 t = cost - 1; t >= 0; --t) {
         for (int v : levels[t + 1]) after[v] = 1;
         std::vector<int> keep;
@@ -372,6 +541,34 @@ std::vector<Conflict> all_conflicts(const std::vector<std::vector<int>>& paths, 
 }
 
 // ---- corridor reasoning's searches (reasoning.py: earliest_arrival, earliest_outside_arrival, _dist_avoiding) ----
+template <class Store>
+static i64 first_arrival_run(Store& st, Tables& tab, const Space& sp, const i64* h, const std::vector<char>& bad,
+                             const std::vector<char>& inside) {
+    const int target = sp.goal;
+    const i64 ts = sp.ts;
+    KeyHeap& heap = tab.heap;  // (f, t, cell): any order gives the same earliest time
+    if (!st.reach(0)) return OUT_OF_SLICES;
+    heap.push(pack(h[sp.start], 0, 0, sp.start));
+    while (!heap.empty()) {
+        Key e = heap.top();
+        heap.pop();
+        i64 t = key_b(e);
+        int c = key_cell(e);
+        if (c == target) return t;
+        i64 tc = t < ts ? t : ts;
+        if (st.closed_at(tc, c) >= 0) continue;
+        st.close(tc, c, 1);
+        i64 t1 = t + 1;
+        if (!st.reach(t1)) return OUT_OF_SLICES;
+        bool from_inside = inside[c];
+        sp.successors(c, t1, [&](int v) {
+            if (bad[v] || (v == target && from_inside)) return;
+            if (h[v] < INF) heap.push(pack(t1 + h[v], t1, 0, v));
+        });
+    }
+    return INF;
+}
+
 // The earliest time the agent (start, constraints) can be at `target`: space-time A* on the consistent heuristic
 // `h`, never entering a cell of `avoid`, never stepping into `target` from a cell of `no_entry_from`; states from
 // t_static on are merged, so an exhausted search means INF. The value is the optimum, whatever the tie-breaking.
@@ -387,27 +584,14 @@ i64 first_arrival_core(NativeDomain& dom, int start, int target, const std::vect
     std::vector<char> bad(dom.n, 0), inside(dom.n, 0);
     for (int c : avoid) bad[c] = 1;
     for (int c : no_entry_from) inside[c] = 1;
-    const i64 n = dom.n, ts = t_static;
-    MinHeap heap;
-    FlatMap closed(256);
-    heap.push({h[start], 0, 0, start});
-    while (!heap.empty()) {
-        Entry e = heap.top();
-        heap.pop();
-        i64 t = e.b;
-        int c = e.d;
-        if (c == target) return t;
-        i64 key = (t < ts ? t : ts) * n + c;
-        if (closed.contains(key)) continue;
-        closed.set(key, 1);
-        i64 t1 = t + 1;
-        bool from_inside = inside[c];
-        sp.successors(c, t1, [&](int v) {
-            if (bad[v] || (v == target && from_inside)) return;
-            if (h[v] < INF) heap.push({t1 + h[v], t1, 0, v});
-        });
+    {
+        DenseStore st(dense_slices(), dom.n);
+        i64 r = first_arrival_run(st, tables(), sp, h, bad, inside);
+        if (r != OUT_OF_SLICES) return r;
     }
-    return INF;
+    Tables& tab = tables();
+    FlatStore st{tab.parent, tab.closed, dom.n};
+    return first_arrival_run(st, tab, sp, h, bad, inside);
 }
 
 static i64 first_arrival(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,
@@ -611,6 +795,16 @@ PYBIND11_MODULE(_native, m) {
           py::arg("no_entry_from"));
     m.def("dist_avoiding", &dist_avoiding, py::arg("dom"), py::arg("target"), py::arg("avoid"));
     m.def("dist_avoiding_bytes", &dist_avoiding_bytes, py::arg("dom"), py::arg("target"), py::arg("avoid"));
+    m.def(
+        "dense_slice_limit",
+        [](py::object bytes) {
+            size_t old = DenseSlices::limit;
+            if (!bytes.is_none()) DenseSlices::limit = std::min(bytes.cast<size_t>(), DenseSlices::MAX_BYTES);
+            return old;
+        },
+        py::arg("bytes").none(true) = py::none(),
+        "The bytes of per-time slices a search may use before it runs on the hash maps instead (the same result); "
+        "returns the previous limit. Tests lower it to run the hash-map path.");
     m.def("mdd", &mdd, py::arg("dom"), py::arg("start"), py::arg("goal"), py::arg("vertex"), py::arg("edge"),
           py::arg("block_from"), py::arg("cost"));
     register_pibt(m);

@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <queue>
+#include <stdexcept>
 #include <tuple>
 #include <unordered_map>
 #include <string>
@@ -57,6 +58,7 @@ class FlatMap {
         keys_[i] = key;
         vals_[i] = value;
         ++size_;
+        if (used_.size() < (keys_.size() >> 4)) used_.push_back(static_cast<uint32_t>(i));
         return vals_[i];
     }
     void set(i64 key, i64 value) { get_or_insert(key, value) = value; }
@@ -88,18 +90,31 @@ class FlatMap {
     }
     size_t size() const { return size_; }
     size_t bytes() const { return keys_.size() * 2 * sizeof(i64); }
-    // Empty it for the next search. It keeps its table if that is at most 8 times what the last search needed
-    // (so the next one of a similar size neither allocates nor rehashes as it grows); a larger table, left by an
-    // unusually large search, is freed and replaced by one of that size.
+    // Empty it for the next search. It keeps its table while that is at most 8 times what the largest of the
+    // last 64 searches needed (so the next one of a similar size neither allocates nor rehashes as it grows; a
+    // high level alternates small and large searches, and shrinking after each small one made the next large one
+    // regrow through every doubling: ~10 % of CBS's time on warehouse-10-20-10-2-1). A larger table, left by an
+    // unusually large search, is freed after 64 searches and replaced by one the size they needed.
     void reset() {
         size_t want = std::max<size_t>(16, next_pow2(std::max<size_t>(size_, 8) * 2));
-        if (keys_.size() > want * 8) {
-            std::vector<i64>(want, EMPTY).swap(keys_);
-            std::vector<i64>(want, 0).swap(vals_);
-            mask_ = want - 1;
+        recent_ = std::max(recent_, want);
+        if (++resets_ >= 64) {
+            if (keys_.size() > recent_ * 8) {
+                std::vector<i64>(recent_, EMPTY).swap(keys_);
+                std::vector<i64>(recent_, 0).swap(vals_);
+                mask_ = recent_ - 1;
+                size_ = 0;
+            }
+            resets_ = 0;
+            recent_ = 0;
+        }
+        if (size_ == 0) {
+        } else if (used_.size() < (keys_.size() >> 4)) {  // few slots were filled: empty just those
+            for (uint32_t i : used_) keys_[i] = EMPTY;
         } else {
             std::fill(keys_.begin(), keys_.end(), EMPTY);
         }
+        used_.clear();
         size_ = 0;
     }
     template <class F> void for_each(F f) const {
@@ -120,6 +135,7 @@ class FlatMap {
     }
     void rehash(size_t cap) {
         std::vector<i64> ok(std::move(keys_)), ov(std::move(vals_));
+        used_.clear();
         keys_.assign(cap, EMPTY);
         vals_.assign(cap, 0);
         mask_ = cap - 1;
@@ -129,6 +145,10 @@ class FlatMap {
     }
     std::vector<i64> keys_, vals_;
     size_t mask_ = 0, size_ = 0;
+    size_t recent_ = 0, resets_ = 0;  // reset(): the largest need of the searches since the last shrink check
+    // the slots filled since the last reset, while they are under 1/16 of the table (a slot emptied by erase's
+    // backward shift stays listed: clearing a superset is still right); once full, reset() clears the whole table
+    std::vector<uint32_t> used_;
 };
 
 // ---- the grid domain: moves in CSR form and cached BFS distance tables ------------------------------------
@@ -318,6 +338,26 @@ struct Entry {  // a heap entry; compared lexicographically on (a, b, c, d)
     }
 };
 using MinHeap = std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>>;
+
+// The open lists of A* and focal A*: a heap entry (a, b, -t, cell) packed into one 128-bit unsigned integer, a
+// and b in the high word, -t (as 2^32-1-t) and the cell in the low one, so that comparing two keys as integers is
+// comparing the tuples lexicographically. Half the bytes of Entry and one comparison instead of four: the heap was
+// a quarter of CBS's time on warehouse-10-20-10-2-1. Every field fits in 32 bits (a search stops long before 2^31
+// steps or conflicts); pack() checks it.
+using Key = unsigned __int128;
+static inline Key pack(i64 a, i64 b, i64 t, int cell) {
+    if ((a | b | t) >> 31) throw std::overflow_error("native search: a value beyond 2^31 in an open-list key");
+    uint64_t hi = (static_cast<uint64_t>(a) << 32) | static_cast<uint64_t>(b);
+    uint64_t lo = ((0xFFFFFFFFULL - static_cast<uint64_t>(t)) << 32) | static_cast<uint32_t>(cell);
+    return (static_cast<Key>(hi) << 64) | lo;
+}
+static inline i64 key_a(Key k) { return static_cast<i64>(static_cast<uint64_t>(k >> 64) >> 32); }
+static inline i64 key_b(Key k) { return static_cast<i64>(static_cast<uint64_t>(k >> 64) & 0xFFFFFFFFULL); }
+static inline i64 key_time(Key k) { return static_cast<i64>(0xFFFFFFFFULL - (static_cast<uint64_t>(k) >> 32)); }
+static inline int key_cell(Key k) { return static_cast<int>(static_cast<uint64_t>(k) & 0xFFFFFFFFULL); }
+struct KeyHeap : std::priority_queue<Key, std::vector<Key>, std::greater<Key>> {
+    void clear() { c.clear(); }  // keeps the vector's capacity for the next search
+};
 
 // ---- the low level as the high level calls it (lowlevel.cpp) ----------------------------------------------
 // A search's outcome: status code, path (empty unless SOLVED), cost, lower bound, expansions, table bytes.

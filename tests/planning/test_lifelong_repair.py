@@ -9,7 +9,7 @@ from mrsched.planning import PlanRequest, make_planner
 from mrsched.planning.conflicts import validate
 from mrsched.planning.ecbs import ECBS
 from mrsched.planning.planners import _DomainCache
-from mrsched.planning.repair import Reservations, ReservedECBS, in_the_way
+from mrsched.planning.repair import Reservations, ReservedECBS, in_the_way, repair
 from mrsched.types import Deadline, Status
 from mrsched.world.grid import Grid
 
@@ -77,3 +77,17 @@ def test_a_reserved_search_never_conflicts_with_the_reservations():
     paths = {**fixed, 10: res.paths[0], 11: res.paths[1]}
     assert validate(GRID, {T: 20, 10: 14, 11: 16}, {T: 23, 10: 21, 11: 18}, paths) == []
     assert len(res.paths[0]) - 1 == 4  # it waits until T has passed (6, 2), then drops in behind it
+
+
+def test_a_repair_out_of_budget_gives_up_after_one_search_when_nobody_new_is_in_the_way():
+    dom = _DomainCache().get(GRID, frozenset())
+    paths = {K: CURRENT[K], T: CURRENT[T], N: [STARTS[N]]}
+    fix = repair(dom, STARTS, GOALS, paths, [N], w=1.5, max_nodes=1, max_expansions=100_000,
+                 deadline=Deadline(5.0))
+    assert fix.paths is None and fix.status is Status.NODE_BUDGET
+    assert fix.group == [K, N] and fix.searches == 1
+    # in the planner the call then goes to the joint search of everyone, which solves it
+    p = make_planner("ecbs", replan="changed", repair=True, repair_nodes=1)
+    res = p.plan(_request())
+    assert (p.repairs, p.repaired) == (1, 0) and p.last_result is not None
+    assert not res.fallback and validate(GRID, STARTS, GOALS, res.paths) == []

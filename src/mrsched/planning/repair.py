@@ -73,8 +73,16 @@ class Reservations:
 
 class _Reserved:
     """A conflict-based search whose agents are all planned against :class:`Reservations` (the Python high
-    level: the native one takes no reservations)."""
+    level: the native one takes no reservations).
 
+    Each low-level call plans against its node's constraints merged with the reservations: a set as large as
+    every reserved path (some 50,000 keys at 200 robots), made for the call and not kept with the node, so memory
+    does not grow with the nodes; the last few are kept, as a node's agent is often planned twice in a row."""
+
+    MERGED_KEPT = 8
+    dom: Domain
+    starts: list[Cell]
+    goals: list[Cell]
     reserved: Reservations
     _merged: dict[tuple[int, int], tuple[Constraints, AgentSpace]]
 
@@ -83,9 +91,10 @@ class _Reserved:
         hit = self._merged.get(key)
         if hit is not None and hit[0] is cons:
             return hit[1]
-        me: Any = self
-        plain = AgentSpace(me.dom, me.starts[i], me.goals[i], cons)
-        space = AgentSpace(me.dom, me.starts[i], me.goals[i], self.reserved.constraints(cons, plain))
+        plain = AgentSpace(self.dom, self.starts[i], self.goals[i], cons)
+        space = AgentSpace(self.dom, self.starts[i], self.goals[i], self.reserved.constraints(cons, plain))
+        if len(self._merged) >= self.MERGED_KEPT:
+            self._merged.clear()
         self._merged[key] = (cons, space)
         return space
 
@@ -173,13 +182,15 @@ def repair(
     frontier = set(waiting)
     searches = expanded = 0
     status = Status.INCOMPLETE
-    for _ in range(rounds):
+    for k in range(rounds):
         grown: set[int] = set()
         for r in sorted(frontier):
             way, spent = in_the_way(dom, r, starts[r], goals[r], paths, max_expansions)
             grown |= way
             expanded += spent
         frontier = grown - group
+        if k and not frontier:
+            break  # nobody new is in the way: the same group would be the same failed search
         group |= frontier
         if len(group) > max_group or deadline.expired():
             break
@@ -195,6 +206,4 @@ def repair(
         status = res.status
         if res.status is Status.SOLVED and res.paths is not None:
             return RepairResult(dict(zip(members, res.paths, strict=True)), members, searches, expanded, status)
-        if not frontier:
-            break  # nobody new is in the way: a bigger group would be the same search
     return RepairResult(None, sorted(group), searches, expanded, status)

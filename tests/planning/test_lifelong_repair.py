@@ -71,7 +71,7 @@ def test_a_reserved_search_never_conflicts_with_the_reservations():
     starts, goals = [14, 16], [21, 18]  # robot 10 drops from (6, 1) to (5, 2): its free route swaps with T
     free = ECBS(dom, starts, goals, w=1.0).solve()
     assert validate(GRID, {T: 20, 10: 14}, {T: 23, 10: 21}, {**fixed, 10: free.paths[0]}) != []
-    res = ReservedECBS(dom, starts, goals, Reservations(dom.n, fixed), w=1.0, max_nodes=1000,
+    res = ReservedECBS(dom, starts, goals, Reservations(dom.n, fixed.values()), w=1.0, max_nodes=1000,
                        max_expansions=100_000).solve()
     assert res.status is Status.SOLVED and res.stats["high_level"] == "python"
     paths = {**fixed, 10: res.paths[0], 11: res.paths[1]}

@@ -20,6 +20,7 @@ from mrsched.planning.cbs import MAPFResult, conflict_search
 from mrsched.planning.conflicts import validate
 from mrsched.planning.lifelong import LifelongPlanner, PlanRequest, PlanResult
 from mrsched.planning.lowlevel import SearchResult, astar
+from mrsched.planning.repair import Reservations
 from mrsched.planning.repair import repair as repair_waiting
 from mrsched.planning.space import INF, AgentSpace, Constraints, Domain
 from mrsched.registry import Options, configure, option
@@ -173,34 +174,15 @@ def prioritized_fallback(
     given, accumulates ``low_level_expanded`` and ``searches`` (the single-agent A* calls).
     """
     n = dom.n
-    vertex: set[int] = set()
-    edge: set[int] = set()
-    hold: dict[Cell, int] = {}
-    # The times an AgentSpace derives from the reservations (its goal_min_t and t_static), kept up to date here
-    # instead of being recomputed from the whole sets for every search: the latest vertex and edge times, and
-    # per cell the latest time it is reserved. A path's keys are made with numpy, a whole path at a time.
-    latest = [0]
-    cell_latest = np.full(n, -1, dtype=np.int64)
-
-    def reserve(p: list[Cell]) -> None:
-        last = len(p) - 1
-        hold[p[last]] = min(last, hold.get(p[last], INF))
-        if not last:
-            return
-        cells = np.asarray(p, dtype=np.int64)
-        ts = np.arange(last + 1, dtype=np.int64)
-        vertex.update((ts[:last] * n + cells[:last]).tolist())
-        np.maximum.at(cell_latest, cells[:last], ts[:last])
-        moved = np.flatnonzero(cells[1:] != cells[:-1]) + 1  # the times of the moves, each a move t-1 -> t
-        edge.update(((moved * n + cells[moved]) * n + cells[moved - 1]).tolist())
-        top = last if p[last] != p[last - 1] else last - 1
-        if top > latest[0]:
-            latest[0] = top
+    # The reservation table keeps the times an AgentSpace derives from it (its goal_min_t and t_static) up to date
+    # instead of their being recomputed from the whole sets for every search.
+    table = Reservations(n)
+    vertex, edge, hold, cell_latest = table.vertex, table.edge, table.hold, table.cell_latest
 
     paths: dict[int, list[Cell]] = {}
     for r, p in keep.items():
         paths[r] = p
-        reserve(p)
+        table.add(p)
     todo = [r for r in starts if r not in paths]
     if protect_waiting:
         todo.sort(key=lambda r: dom.distance(starts[r], goals[r]))
@@ -216,7 +198,7 @@ def prioritized_fallback(
             cons = Constraints(vertex, edge, blocked)  # type: ignore[arg-type]
             g = goals[r]
             gmin = INF if g in blocked else int(cell_latest[g]) + 1
-            cons.assume_times(n, g, gmin, max(latest[0], max(blocked.values(), default=0)) + 1)
+            cons.assume_times(n, g, gmin, max(table.latest, max(blocked.values(), default=0)) + 1)
             res = SearchResult(Status.TIMEOUT, None, -1, 0, 0)
             if deadline is None or not deadline.expired():
                 res = astar(AgentSpace(dom, starts[r], goals[r], cons), None, max_expansions, deadline)
@@ -225,7 +207,7 @@ def prioritized_fallback(
                     counts["searches"] = counts.get("searches", 0) + 1
             if res.path is not None:
                 paths[r] = res.path
-                reserve(res.path)
+                table.add(res.path)
                 todo.remove(r)
                 progress = protect_waiting
     for r in todo:

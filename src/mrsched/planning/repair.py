@@ -15,7 +15,7 @@ expansion budgets, never by the clock alone, so a run stays deterministic.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,39 +32,44 @@ from mrsched.types import Cell, Deadline, Status
 class Reservations:
     """The space-time cells of fixed paths (each robot rests at its last cell afterwards), as the constraints
     an agent planned against them must obey: ``vertex`` (``t * n + cell`` for every step but the last), ``edge``
-    (the reverse of every move: no swap), ``hold`` (cell -> the time from which a path rests there), and the
-    derived times of :class:`AgentSpace` (``goal_min_t`` per goal, ``t_static``)."""
+    (the reverse of every move: no swap), ``hold`` (cell -> the time from which a path rests there), and what an
+    :class:`AgentSpace` derives from them: ``cell_latest`` (per cell the latest time a path is there, resting
+    apart) and ``latest`` (the latest time of any vertex or edge reservation). Paths are added one at a time
+    (:meth:`add`: prioritized planning's growing reservation table), a path's keys made with numpy."""
 
     __slots__ = ("n", "vertex", "edge", "hold", "cell_latest", "latest")
 
-    def __init__(self, n: int, paths: Mapping[int, list[Cell]]) -> None:
+    def __init__(self, n: int, paths: Iterable[list[Cell]] = ()) -> None:
         self.n = n
-        vertex: set[int] = set()
-        edge: set[int] = set()
+        self.vertex: set[int] = set()
+        self.edge: set[int] = set()
         self.hold: dict[Cell, int] = {}
-        self.cell_latest = np.full(n, -1, dtype=np.int64)  # cell -> the latest time a path is there (not resting)
-        self.latest = 0  # the latest time of any vertex or edge reservation
-        for p in paths.values():
-            last = len(p) - 1
-            self.hold[p[last]] = min(last, self.hold.get(p[last], INF))
-            if not last:
-                continue
-            cells = np.asarray(p, dtype=np.int64)
-            ts = np.arange(last + 1, dtype=np.int64)
-            vertex.update((ts[:last] * n + cells[:last]).tolist())
-            np.maximum.at(self.cell_latest, cells[:last], ts[:last])
-            moved = np.flatnonzero(cells[1:] != cells[:-1]) + 1
-            edge.update(((moved * n + cells[moved]) * n + cells[moved - 1]).tolist())
-            self.latest = max(self.latest, last)
-        self.vertex = frozenset(vertex)
-        self.edge = frozenset(edge)
+        self.cell_latest = np.full(n, -1, dtype=np.int64)
+        self.latest = 0
+        for p in paths:
+            self.add(p)
+
+    def add(self, p: list[Cell]) -> None:
+        n, last = self.n, len(p) - 1
+        self.hold[p[last]] = min(last, self.hold.get(p[last], INF))
+        if not last:
+            return
+        cells = np.asarray(p, dtype=np.int64)
+        ts = np.arange(last + 1, dtype=np.int64)
+        self.vertex.update((ts[:last] * n + cells[:last]).tolist())
+        np.maximum.at(self.cell_latest, cells[:last], ts[:last])
+        moved = np.flatnonzero(cells[1:] != cells[:-1]) + 1  # the times of the moves, each a move t-1 -> t
+        self.edge.update(((moved * n + cells[moved]) * n + cells[moved - 1]).tolist())
+        top = last if p[last] != p[last - 1] else last - 1
+        if top > self.latest:
+            self.latest = top
 
     def constraints(self, node: Constraints, space: AgentSpace) -> Constraints:
         """``node``'s constraints (a search node's, whose times ``space`` derived) with these reservations added."""
         bf = dict(self.hold)
         for c, t in node.block_from.items():
             bf[c] = min(t, bf.get(c, INF))
-        out = Constraints(node.vertex | self.vertex, node.edge | self.edge, bf, node.min_arrival)
+        out = Constraints(node.vertex | self.vertex, node.edge | self.edge, bf, node.min_arrival)  # type: ignore[arg-type]
         g = space.goal
         gmin = INF if g in self.hold or space.goal_min_t >= INF else max(space.goal_min_t, int(self.cell_latest[g]) + 1)
         t_static = max(space.t_static, self.latest + 1, max(self.hold.values(), default=0) + 1)
@@ -195,7 +200,7 @@ def repair(
         if len(group) > max_group or deadline.expired():
             break
         members = sorted(group)
-        reserved = Reservations(dom.n, {r: p for r, p in paths.items() if r not in group})
+        reserved = Reservations(dom.n, (p for r, p in paths.items() if r not in group))
         cls: type[HighLevel] = ReservedCBS if w is None else ReservedECBS
         extra: dict[str, Any] = {} if w is None else {"w": w}
         search = cls(dom, [starts[r] for r in members], [goals[r] for r in members], reserved,  # type: ignore[call-arg]

@@ -3,6 +3,9 @@ insertion leaves without a route is re-planned jointly with the robots in its wa
 
 from __future__ import annotations
 
+import random
+
+import numpy as np
 import pytest
 
 from mrsched.planning import PlanRequest, make_planner
@@ -10,6 +13,7 @@ from mrsched.planning.conflicts import validate
 from mrsched.planning.ecbs import ECBS
 from mrsched.planning.planners import _DomainCache
 from mrsched.planning.repair import Reservations, ReservedECBS, in_the_way, repair
+from mrsched.planning.space import INF
 from mrsched.types import Deadline, Status
 from mrsched.world.grid import Grid
 
@@ -91,3 +95,43 @@ def test_a_repair_out_of_budget_gives_up_after_one_search_when_nobody_new_is_in_
     res = p.plan(_request())
     assert (p.repairs, p.repaired) == (1, 0) and p.last_result is not None
     assert not res.fallback and validate(GRID, STARTS, GOALS, res.paths) == []
+
+
+def _random_instance(rng: random.Random):
+    """A 7 x 6 grid with walls, 6 robots at distinct starts with distinct goals, a joint ECBS plan of them, and
+    two of them given new goals: every robot's path is the plan's, the two re-goaled robots' a one-cell wait."""
+    while True:
+        free = np.array([[rng.random() >= 0.15 for _ in range(7)] for _ in range(6)])
+        grid = Grid(free)
+        dom = _DomainCache().get(grid, frozenset())
+        cells = [c for c in range(grid.width * grid.height) if free.flat[c]]
+        if len(cells) < 20:
+            continue
+        picks = rng.sample(cells, 14)
+        starts, goals, fresh = picks[:6], picks[6:12], picks[12:]
+        if any(dom.distance(s, g) >= INF for s, g in zip(starts, goals, strict=True)):
+            continue
+        plan = ECBS(dom, starts, goals, w=1.5, max_nodes=500, max_expansions=50_000).solve()
+        if plan.paths is None:
+            continue
+        moved = rng.sample(range(6), 2)
+        new_goals = {r: (fresh[moved.index(r)] if r in moved else goals[r]) for r in range(6)}
+        if any(dom.distance(starts[r], new_goals[r]) >= INF for r in moved):
+            continue
+        paths = {r: ([starts[r]] if r in moved else plan.paths[r]) for r in range(6)}
+        return grid, dom, dict(enumerate(starts)), new_goals, paths, sorted(moved)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_whatever_the_repair_returns_is_conflict_free_with_the_reserved_paths(seed):
+    grid, dom, starts, goals, paths, waiting = _random_instance(random.Random(seed))
+    for w in (None, 1.5):
+        fix = repair(dom, starts, goals, paths, waiting, w=w, max_nodes=200, max_expansions=50_000,
+                     deadline=Deadline(10.0))
+        if fix.paths is None:
+            continue
+        assert set(waiting) <= set(fix.group) == set(fix.paths)
+        joint = {**paths, **fix.paths}
+        assert validate(grid, starts, goals, joint) == [], (seed, w, fix.group)
+        kept = [r for r in paths if r not in fix.paths]
+        assert all(joint[r] is paths[r] for r in kept)

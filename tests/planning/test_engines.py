@@ -412,6 +412,45 @@ def test_conflict_table_kept_across_nodes_holds_only_its_paths():
     assert py_kept == py_fresh == nat_kept == nat_fresh
 
 
+@st.composite
+def _path_pairs(draw):
+    """Two paths on a 3x3 grid's cells (any steps; the table does not check moves) and a set of other paths."""
+    cells = st.integers(0, 8)
+    path = st.lists(cells, min_size=1, max_size=7)
+    old = draw(path)
+    new = draw(st.one_of(path, st.builds(lambda k, tail: old[:k] + tail, st.integers(0, len(old)),
+                                         st.lists(cells, max_size=4)).filter(bool)))
+    return old, new, draw(st.lists(path, max_size=3))
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, database=None)
+@given(_path_pairs())
+def test_conflict_table_replace_and_count_without_match_add_and_remove(case):
+    """The native conflict table's two shortcuts give the counts of the long way: replace(old, new) those of
+    add(old, -1), add(new, 1); count_without(p, ...) those of the table with p taken out."""
+    if not engine.available():
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+    from mrsched.planning import _native
+
+    old, new, others = case
+    quick, slow, without = (_native.NativeCAT(9) for _ in range(3))
+    for cat in (quick, slow, without):
+        for p in others:
+            cat.add(p)
+    quick.add(old)
+    slow.add(old)
+    quick.replace(old, new)
+    slow.add(old, -1)
+    slow.add(new, 1)
+    without.add(new)
+    probes = [(u, v, t) for u in range(9) for v in range(9) for t in range(10)]
+    assert [quick.count(*q) for q in probes] == [slow.count(*q) for q in probes]
+    base = _native.NativeCAT(9)
+    for p in others:
+        base.add(p)
+    assert [without.count_without(new, *q) for q in probes] == [base.count(*q) for q in probes]
+
+
 @settings(max_examples=200, deadline=None, derandomize=True, database=None)
 @given(st.dictionaries(st.tuples(st.integers(0, 12), st.integers(0, 12)).filter(lambda e: e[0] < e[1]),
                        st.integers(0, 4), max_size=24))

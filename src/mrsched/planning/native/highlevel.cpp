@@ -296,8 +296,7 @@ class Search {
         }
         for (int i = 0; i < k_; ++i) {
             if (cat_paths_[i] != paths[i]) {
-                if (!cat_paths_[i]->empty()) cat_.add(*cat_paths_[i], -1);
-                if (!paths[i]->empty()) cat_.add(*paths[i], 1);
+                cat_.replace(*cat_paths_[i], *paths[i]);
                 cat_paths_[i] = paths[i];
             }
         }
@@ -424,9 +423,15 @@ class Search {
     NodeP child(const Node& node, const Branch& br, NativeCAT& cat) {
         int i = br.agent;
         ConsP nc = apply(*node.cons[i], br, goals_[i]);
-        cat.add(*node.paths[i], -1);
-        LLResult r = low(i, *nc, cat);
-        cat.add(*node.paths[i], 1);
+        cat.excluded = node.paths[i]->empty() ? nullptr : node.paths[i].get();  // the table of the others
+        LLResult r;
+        try {
+            r = low(i, *nc, cat);
+        } catch (...) {
+            cat.excluded = nullptr;
+            throw;
+        }
+        cat.excluded = nullptr;
         if (r.status != SOLVED) {
             if (r.status == EXPANSION_BUDGET || r.status == TIMEOUT) throw Stop{ll_stop(r.status)};
             return nullptr;

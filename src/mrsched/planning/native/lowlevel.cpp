@@ -768,6 +768,16 @@ PYBIND11_MODULE(_native, m) {
         .def_readonly("n", &NativeCAT::n)
         .def("add", &NativeCAT::add, py::arg("path"), py::arg("sign") = 1)
         .def("count", &NativeCAT::count, py::arg("u"), py::arg("v"), py::arg("t"))
+        .def("replace", &NativeCAT::replace, py::arg("old"), py::arg("new"))
+        .def(
+            "count_without",
+            [](NativeCAT& cat, const std::vector<int>& path, int u, int v, i64 t) {
+                cat.excluded = &path;
+                i64 c = cat.count(u, v, t);
+                cat.excluded = nullptr;
+                return c;
+            },
+            py::arg("path"), py::arg("u"), py::arg("v"), py::arg("t"))
         .def("load", &NativeCAT::load);
     m.def(
         "astar",

@@ -244,6 +244,39 @@ struct NativeCAT {
         }
     }
 
+    // add(old, -1) then add(now, 1), touching only the entries in which the two paths differ (a re-planned path
+    // mostly keeps its old cells; the kept table moves from node to node by such replacements).
+    void replace(const std::vector<int>& old, const std::vector<int>& now) {
+        if (old.empty() || now.empty()) {
+            add(old, -1);
+            add(now, 1);
+            return;
+        }
+        i64 nn = n;
+        size_t lo = old.size() - 1, ln = now.size() - 1, common = std::min(lo, ln);
+        size_t t = 0;
+        while (t < common && old[t] == now[t]) ++t;  // vertices (t < last) and moves (1 <= t < last) shared
+        for (size_t k = t; k < lo; ++k) {
+            bump(vertex, vertex_key(nn, static_cast<i64>(k), old[k]), -1);
+            if (k && old[k] != old[k - 1]) bump(edge, edge_key(nn, static_cast<i64>(k), old[k - 1], old[k]), -1);
+        }
+        if (lo && old[lo] != old[lo - 1] && (lo < t || lo > ln || now[lo] != old[lo] || now[lo - 1] != old[lo - 1] || lo != ln))
+            bump(edge, edge_key(nn, static_cast<i64>(lo), old[lo - 1], old[lo]), -1);
+        for (size_t k = t; k < ln; ++k) {
+            bump(vertex, vertex_key(nn, static_cast<i64>(k), now[k]), 1);
+            if (k && now[k] != now[k - 1]) bump(edge, edge_key(nn, static_cast<i64>(k), now[k - 1], now[k]), 1);
+        }
+        if (ln && now[ln] != now[ln - 1] && (ln < t || ln > lo || now[ln] != old[ln] || now[ln - 1] != old[ln - 1] || lo != ln))
+            bump(edge, edge_key(nn, static_cast<i64>(ln), now[ln - 1], now[ln]), 1);
+        if (lo != ln || old[lo] != now[ln]) {
+            auto& ho = hold[old[lo]];
+            auto it = std::find(ho.begin(), ho.end(), static_cast<i64>(lo));
+            if (it == ho.end()) throw py::value_error("removing a path that is not in the conflict table");
+            ho.erase(it);
+            hold[now[ln]].push_back(static_cast<i64>(ln));
+        }
+    }
+
     i64 count(int u, int v, i64 t) const {
         i64 nn = n;
         const i64* p = vertex.find(vertex_key(nn, t, v));
@@ -254,6 +287,22 @@ struct NativeCAT {
             const i64* e = edge.find(edge_key(nn, t, v, u));
             if (e) c += *e;
         }
+        if (excluded) c -= own(*excluded, u, v, t);
+        return c;
+    }
+
+    // The table without one of its paths, for the search that re-plans that path's agent: count() leaves out
+    // what the path adds (the same numbers as taking it out with add(path, -1) and putting it back after, which
+    // rehashed both tables twice per child node). nullptr: every path counts.
+    const std::vector<int>* excluded = nullptr;
+    // what add(path, 1) contributed to count(u, v, t)
+    static i64 own(const std::vector<int>& path, int u, int v, i64 t) {
+        i64 last = static_cast<i64>(path.size()) - 1;
+        if (last < 0) return 0;
+        i64 c = 0;
+        if (t < last ? path[static_cast<size_t>(t)] == v : path[static_cast<size_t>(last)] == v) ++c;  // vertex/hold
+        if (u != v && t >= 1 && t <= last && path[static_cast<size_t>(t - 1)] == v && path[static_cast<size_t>(t)] == u)
+            ++c;
         return c;
     }
 

@@ -466,13 +466,9 @@ class Search {
     const Single& mdd(Node& node, int i) {
         if (!node.mdds[i]) {
             const Cons& c = *node.cons[i];
-            std::vector<std::vector<int>> levels;
             auto single = std::make_shared<Single>();
             i64 cost = static_cast<i64>(node.paths[i]->size()) - 1;
-            if (mdd_levels(dom_, starts_[i], goals_[i], c.vertex, c.edge, c.block, cost, levels)) {
-                single->resize(levels.size());
-                for (size_t t = 0; t < levels.size(); ++t) (*single)[t] = levels[t].size() == 1 ? levels[t][0] : -1;
-            }
+            mdd_singletons(dom_, starts_[i], goals_[i], c.vertex, c.edge, c.block, cost, *single);
             node_bytes_ += static_cast<i64>(sizeof(Single) + SHARED + single->capacity() * sizeof(int));
             node.mdds[i] = single;
         }

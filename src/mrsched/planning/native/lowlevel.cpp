@@ -339,17 +339,22 @@ LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i6
     return focal_run(st, tab, sp, w, cat, max_expansions, deadline);
 }
 
-// AgentSpace.mdd: per time step the cells on some path of exactly `cost` steps (false if there is none).
-bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
-                       const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
-                       std::vector<std::vector<int>>& levels) {
+// AgentSpace.mdd in one flat buffer: level t's cells are cells[off[t] .. off[t+1]), in the order they were found,
+// and alive[k] says whether cells[k] stays in the MDD after the backward pass. Per-thread buffers, reused by every
+// call (a high level builds an MDD per child node: the vectors of each level were a tenth of CBS's time).
+struct MddFlat {
+    std::vector<int> cells;
+    std::vector<size_t> off;
+    std::vector<char> alive;
+};
+
+static bool mdd_flat(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                     const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
+                     MddFlat& m) {
     Space sp(dom, start, goal, vertex, edge, block_from, 0, 0);
     const std::vector<i64>& hd = *sp.h;
-    levels.clear();
-    levels.reserve(cost + 1);
-    levels.push_back({start});
-    // per-thread scratch of one mark a cell, reused by every call: mark[v] == stamp: v is in the level being
-    // built (each level takes a stamp never used before, so nothing is cleared); after[] is left all zero
+    // mark[v] == stamp: v is in the level being built (each level takes a stamp never used before, so nothing is
+    // cleared); after[] is left all zero
     thread_local std::vector<uint64_t> mark;
     thread_local std::vector<char> after;
     thread_local uint64_t stamp = 0;
@@ -357,31 +362,73 @@ bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& 
         mark.assign(static_cast<size_t>(dom.n), 0);
         after.assign(static_cast<size_t>(dom.n), 0);
     }
+    m.cells.assign(1, start);
+    m.off.assign({0, 1});
     for (i64 t = 1; t <= cost; ++t) {
-        std::vector<int> nxt;
         i64 rem = cost - t;
         uint64_t level = ++stamp;
-        for (int c : levels.back())
+        for (size_t k = m.off[t - 1], e = m.off[t]; k < e; ++k) {
+            int c = m.cells[k];
             sp.successors(c, t, [&](int v) {
                 if (mark[v] != level && hd[v] <= rem) {
                     mark[v] = level;
-                    nxt.push_back(v);
+                    m.cells.push_back(v);
                 }
             });
-        levels.push_back(std::move(nxt));
-    }
-    if (std::find(levels[cost].begin(), levels[cost].end(), goal) == levels[cost].end()) return false;
-    levels[cost] = {goal};
-    for (i64 t = cost - 1; t >= 0; --t) {
-        for (int v : levels[t + 1]) after[v] = 1;
-        std::vector<int> keep;
-        for (int c : levels[t]) {
-            bool ok = false;
-            sp.successors(c, t + 1, [&](int v) { ok = ok || after[v]; });
-            if (ok) keep.push_back(c);
         }
-        for (int v : levels[t + 1]) after[v] = 0;
-        levels[t] = std::move(keep);
+        m.off.push_back(m.cells.size());
+    }
+    size_t last = m.off[cost];
+    if (std::find(m.cells.begin() + static_cast<std::ptrdiff_t>(last), m.cells.end(), goal) == m.cells.end()) return false;
+    m.cells.resize(last + 1);
+    m.cells[last] = goal;
+    m.off[cost + 1] = last + 1;
+    m.alive.assign(m.cells.size(), 1);
+    for (i64 t = cost - 1; t >= 0; --t) {
+        size_t b1 = m.off[t + 1], e1 = m.off[t + 2];
+        for (size_t k = b1; k < e1; ++k)
+            if (m.alive[k]) after[m.cells[k]] = 1;
+        for (size_t k = m.off[t]; k < b1; ++k) {
+            bool ok = false;
+            sp.successors(m.cells[k], t + 1, [&](int v) { ok = ok || after[v]; });
+            m.alive[k] = ok;
+        }
+        for (size_t k = b1; k < e1; ++k) after[m.cells[k]] = 0;
+    }
+    return true;
+}
+
+// AgentSpace.mdd: per time step the cells on some path of exactly `cost` steps (false if there is none).
+bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
+                std::vector<std::vector<int>>& levels) {
+    thread_local MddFlat m;
+    levels.clear();
+    if (!mdd_flat(dom, start, goal, vertex, edge, block_from, cost, m)) return false;
+    levels.resize(static_cast<size_t>(cost + 1));
+    for (i64 t = 0; t <= cost; ++t)
+        for (size_t k = m.off[t]; k < m.off[t + 1]; ++k)
+            if (m.alive[k]) levels[static_cast<size_t>(t)].push_back(m.cells[k]);
+    return true;
+}
+
+// The MDD's singleton levels only (cell, or -1 where a level has more than one cell); false if there is no MDD.
+// All that conflict classification needs.
+bool mdd_singletons(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                    const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
+                    std::vector<int>& single) {
+    thread_local MddFlat m;
+    single.clear();
+    if (!mdd_flat(dom, start, goal, vertex, edge, block_from, cost, m)) return false;
+    single.assign(static_cast<size_t>(cost + 1), -1);
+    for (i64 t = 0; t <= cost; ++t) {
+        int only = -1, alive = 0;
+        for (size_t k = m.off[t]; k < m.off[t + 1] && alive < 2; ++k)
+            if (m.alive[k]) {
+                only = m.cells[k];
+                ++alive;
+            }
+        if (alive == 1) single[static_cast<size_t>(t)] = only;
     }
     return true;
 }
@@ -404,11 +451,10 @@ static py::object mdd(NativeDomain& dom, int start, int goal, const std::vector<
 static py::bytes mdd_singles(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                              const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
                              i64 cost) {
-    std::vector<std::vector<int>> levels;
-    if (!mdd_levels(dom, start, goal, vertex, edge, block_from, cost, levels)) return py::bytes("", 0);
-    std::vector<int32_t> single(levels.size());
-    for (size_t t = 0; t < levels.size(); ++t) single[t] = levels[t].size() == 1 ? levels[t][0] : -1;
-    return py::bytes(reinterpret_cast<const char*>(single.data()), single.size() * sizeof(int32_t));
+    std::vector<int> single;
+    if (!mdd_singletons(dom, start, goal, vertex, edge, block_from, cost, single)) return py::bytes("", 0);
+    std::vector<int32_t> packed(single.begin(), single.end());
+    return py::bytes(reinterpret_cast<const char*>(packed.data()), packed.size() * sizeof(int32_t));
 }
 
 // ---- conflicts (a port of conflicts.py: same conflicts, same order) ----------------------------------------

@@ -426,6 +426,9 @@ LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i6
 bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                 const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
                 std::vector<std::vector<int>>& levels);
+bool mdd_singletons(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
+                    const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
+                    std::vector<int>& single);
 
 // corridor reasoning's searches (reasoning.py): the earliest arrival at `target` under the constraints with the
 // consistent heuristic h (INF: none), and static distances to `target` not passing through `avoid`

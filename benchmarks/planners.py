@@ -18,12 +18,19 @@ maps and scenarios are read from ``--data`` or, if not given, the directory in t
 run), ``planners.json`` (machine, limits, speed-ups) and, with ``--ablation``, ``planners.ablation.csv``.
 """
 
+# ruff: noqa: E402  (the BLAS thread count below must be set before numpy is first imported)
 from __future__ import annotations
+
+import os
+
+# One BLAS thread in this process and in the workers it forks: OpenBLAS's idle threads spin, and on a 2-core
+# machine running two jobs they took 2-3 % of the CPU from the other job (perf, warehouse-10-20-10-2-1 CBS).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import argparse
 import csv
 import json
-import os
 import resource
 import statistics
 import sys

@@ -412,6 +412,27 @@ def test_conflict_table_kept_across_nodes_holds_only_its_paths():
     assert py_kept == py_fresh == nat_kept == nat_fresh
 
 
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
+@given(st.integers(1, 7), st.integers(1, 7), st.data())
+def test_the_native_twin_has_the_moves_of_the_domain(h, w, data):
+    """NativeDomain.from_grid makes the moves Domain.moves lists (free neighbours up, right, down, left, then the
+    cell), with obstacles, and for a domain patched from a base one."""
+    if not engine.available():
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+    from mrsched.planning import _native
+
+    rows = ["".join(data.draw(st.sampled_from("...@")) for _ in range(w)) for _ in range(h)]
+    g = Grid.from_lines(rows)
+    free = [c for c in range(h * w) if g.free[c]]
+    obs = data.draw(st.lists(st.sampled_from(free), max_size=4, unique=True)) if free else []
+    base = Domain(g, backend="python")
+    for dom in (base, Domain(g, obs, backend="python"), Domain(g, obs, base=base)):
+        twin = _native.NativeDomain.from_grid(w, h, g.free.tobytes(), sorted(dom.obstacles))
+        assert [tuple(twin.moves_of(c)) for c in range(h * w)] == [tuple(m) for m in dom.moves]
+        for goal in free[:3]:
+            assert twin.dist(goal) == dom.dist(goal)
+
+
 @st.composite
 def _path_pairs(draw):
     """Two paths on a 3x3 grid's cells (any steps; the table does not check moves) and a set of other paths."""

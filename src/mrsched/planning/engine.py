@@ -93,11 +93,10 @@ class NativeBackend(Backend):
     # --- the domain's twin (moves in CSR form, cached distance tables), built once per domain ---------------
     def twin(self, dom: Domain) -> Any:
         nd = dom._twin
-        if nd is None:
-            free = [bool(f) for f in dom.grid.free]
-            for c in dom.obstacles:
-                free[c] = False
-            nd = dom._twin = self.module.NativeDomain(dom.moves, free)  # (tuples convert as lists do)
+        if nd is None:  # the moves of Domain.moves, made natively from the grid and the obstacles
+            g = dom.grid
+            nd = dom._twin = self.module.NativeDomain.from_grid(g.width, g.height, g.free.tobytes(),
+                                                                sorted(dom.obstacles))
         return nd
 
     def dist(self, dom: Domain, goal: int) -> list[int]:

@@ -27,8 +27,8 @@ INF = 1 << 60
 class Domain:
     """A grid with extra permanently blocked cells, free 4-neighbours and cached BFS distances (lists)."""
 
-    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "moves", "backend", "_dist", "_twin", "_free",
-                 "plan_memo", "infeasible_memo")
+    __slots__ = ("grid", "n", "width", "obstacles", "neighbors", "_moves", "_base", "backend", "_dist", "_twin",
+                 "_free", "plan_memo", "infeasible_memo")
 
     def __init__(self, grid: Grid, obstacles: Iterable[Cell] = (), base: Domain | None = None,
                  backend: str | engine.Backend | None = None) -> None:
@@ -45,27 +45,40 @@ class Domain:
         self.width = grid.width
         self.obstacles = frozenset(obstacles)
         obs = self.obstacles
+        self._moves: list[tuple[Cell, ...]] | None = None  # made on first use (the native engine has its own)
+        self._base = None
         if obs and base is not None and base.grid is grid and not base.obstacles:
             gnb = grid.neighbors
             self.neighbors = list(gnb)
-            self.moves = list(base.moves)
+            self._base = base
             for c in {v for o in obs for v in gnb[o]}:  # only a cell next to an obstacle loses a neighbour
-                nb = tuple(v for v in gnb[c] if v not in obs)
-                self.neighbors[c] = nb
-                self.moves[c] = (*nb, c)
+                self.neighbors[c] = tuple(v for v in gnb[c] if v not in obs)
+        elif obs:
+            self.neighbors = [tuple(v for v in nb if v not in obs) for nb in grid.neighbors]
         else:
-            if obs:
-                self.neighbors = [tuple(v for v in nb if v not in obs) for nb in grid.neighbors]
-            else:
-                self.neighbors = grid.neighbors
-            #: ``moves[c]``: the cells an agent at ``c`` may be at one step later (its free neighbours, then ``c``).
-            self.moves = [(*nb, c) for c, nb in enumerate(self.neighbors)]
+            self.neighbors = grid.neighbors
         self._dist: dict[Cell, list[int]] = {}
         self._twin = None  # the native backend's twin of this domain (NativeBackend.twin), built on first use
         self._free: bytearray | None = None  # free_mask(), made on first use
         #: plans memoised by the high level (HighLevel._low_first), bounded there
         self.plan_memo: dict = {}
         self.infeasible_memo: set = set()
+
+    @property
+    def moves(self) -> list[tuple[Cell, ...]]:
+        """``moves[c]``: the cells an agent at ``c`` may be at one step later (its free neighbours, then ``c``)."""
+        mv = self._moves
+        if mv is None:
+            base = self._base
+            if base is not None:  # the base's moves, patched next to the obstacles
+                mv = list(base.moves)
+                gnb, nbs = self.grid.neighbors, self.neighbors
+                for c in {v for o in self.obstacles for v in gnb[o]}:
+                    mv[c] = (*nbs[c], c)
+            else:
+                mv = [(*nb, c) for c, nb in enumerate(self.neighbors)]
+            self._moves = mv
+        return mv
 
     def vertex_key(self, t: int, c: Cell) -> int:
         """The space-time vertex ``(c, t)`` as one int."""

@@ -806,7 +806,10 @@ PYBIND11_MODULE(_native, m) {
     py::class_<NativeDomain>(m, "NativeDomain")
         .def(py::init<const std::vector<std::vector<int>>&, const std::vector<int>&>(), py::arg("moves"),
              py::arg("free"))
+        .def_static("from_grid", &NativeDomain::from_grid, py::arg("width"), py::arg("height"), py::arg("free"),
+                    py::arg("obstacles"))
         .def_readonly("n", &NativeDomain::n)
+        .def("moves_of", &NativeDomain::moves_of, py::arg("cell"))
         .def("dist", &NativeDomain::dist_py, py::arg("goal"))
         .def("cached_tables", &NativeDomain::cached_tables);
     py::class_<NativeCAT>(m, "NativeCAT")

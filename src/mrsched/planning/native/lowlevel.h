@@ -170,6 +170,7 @@ struct NativeDomain {
     };
     std::map<std::tuple<int, int, const void*>, FirstPlan> plan_memo;
 
+    NativeDomain() : n(0) {}
     NativeDomain(const std::vector<std::vector<int>>& moves, const std::vector<int>& is_free)
         : n(static_cast<int>(moves.size())), free(is_free.begin(), is_free.end()) {
         off.reserve(n + 1);
@@ -178,6 +179,43 @@ struct NativeDomain {
             mv.insert(mv.end(), m.begin(), m.end());
             off.push_back(static_cast<int>(mv.size()));
         }
+    }
+
+    // The domain of a width x height grid (free: one 0/1 byte a cell) without the cells `obstacles`: the moves
+    // space.Domain lists (a cell's free 4-neighbours up, right, down, left, then the cell; a blocked cell only
+    // itself), made here rather than converted from Python's lists (~4 ms a domain of 10,000 cells).
+    static NativeDomain from_grid(int width, int height, const std::string& grid_free, const std::vector<int>& obstacles) {
+        size_t n = static_cast<size_t>(width) * static_cast<size_t>(height);
+        if (width <= 0 || height <= 0 || grid_free.size() != n) throw py::value_error("from_grid: free must have one byte a cell");
+        std::vector<char> ok(n);
+        for (size_t c = 0; c < n; ++c) ok[c] = grid_free[c] != 0;
+        std::vector<char> open(ok);
+        for (int o : obstacles) {
+            if (o < 0 || static_cast<size_t>(o) >= n) throw py::value_error("from_grid: an obstacle outside the grid");
+            open[static_cast<size_t>(o)] = 0;
+        }
+        NativeDomain d;
+        d.n = static_cast<int>(n);
+        d.free.assign(open.begin(), open.end());
+        d.off.reserve(n + 1);
+        d.mv.reserve(n * 3);
+        d.off.push_back(0);
+        for (int c = 0; c < d.n; ++c) {
+            if (ok[static_cast<size_t>(c)]) {
+                int r = c / width, q = c % width;
+                if (r > 0 && open[static_cast<size_t>(c - width)]) d.mv.push_back(c - width);
+                if (q + 1 < width && open[static_cast<size_t>(c + 1)]) d.mv.push_back(c + 1);
+                if (r + 1 < height && open[static_cast<size_t>(c + width)]) d.mv.push_back(c + width);
+                if (q > 0 && open[static_cast<size_t>(c - 1)]) d.mv.push_back(c - 1);
+            }
+            d.mv.push_back(c);
+            d.off.push_back(static_cast<int>(d.mv.size()));
+        }
+        return d;
+    }
+    std::vector<int> moves_of(int c) const {
+        if (c < 0 || c >= n) throw py::value_error("moves_of: a cell outside the domain");
+        return std::vector<int>(mv.begin() + off[c], mv.begin() + off[c + 1]);
     }
 
     const std::vector<i64>& h(int goal) {

@@ -58,7 +58,7 @@ def test_a_robot_walled_in_by_a_stationary_robot_is_not_repaired_and_falls_back(
                       obstacles=frozenset({6}), deadline=Deadline(5.0), keep_valid=True)
     p = make_planner("ecbs", replan="changed", repair=True)
     res = p.plan(req)
-    assert (p.repairs, p.repaired) == (1, 0)
+    assert (p.repairs, p.repaired) == (1, 0) and p.repair_failures == {"infeasible": 1}
     assert res.fallback and p.fallback_reasons == {"infeasible": 1}
     assert validate(GRID, starts, None, res.paths, obstacles=[6]) == []
 
@@ -94,6 +94,7 @@ def test_a_repair_out_of_budget_gives_up_after_one_search_when_nobody_new_is_in_
     p = make_planner("ecbs", replan="changed", repair=True, repair_nodes=1)
     res = p.plan(_request())
     assert (p.repairs, p.repaired) == (1, 0) and p.last_result is not None
+    assert p.repair_failures == {"node_budget": 1}
     assert not res.fallback and validate(GRID, STARTS, GOALS, res.paths) == []
 
 

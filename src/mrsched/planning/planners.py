@@ -267,6 +267,9 @@ class ConflictBasedPlanner(LifelongPlanner):
         self.repairs = 0  # incremental calls that left a robot without a route and ran the repair
         self.repaired = 0  # of those, the calls the repair solved
         self.repair_robots = 0  # robots in the groups of the solved repairs
+        #: failed repairs by what ended the last search (a :class:`Status` value), or ``group`` when the robots in
+        #: the way were more than ``repair_group`` before any search
+        self.repair_failures: dict[str, int] = {}
 
     def incremental(self, uncertain: bool) -> bool:
         return self.replan == "changed" or (self.replan == "auto" and uncertain)
@@ -347,8 +350,10 @@ class ConflictBasedPlanner(LifelongPlanner):
                 waiting = []
                 keep = {r: p for r, p in keep.items() if r not in fix.paths}
             else:
+                why = fix.status.value if fix.searches else "group"
+                self.repair_failures[why] = self.repair_failures.get(why, 0) + 1
                 log.info("%s: repair of %s failed (%s, group of %d); joint search", self.name, sorted(fix.group),
-                         fix.status.value, len(fix.group))
+                         why, len(fix.group))
         if waiting:
             return None, spent
         errors = validate(req.grid, req.starts, req.goals, paths, req.obstacles)

@@ -57,8 +57,8 @@ class CBSPlannerOptions(Options):
     repair_rounds: int = option(3, "repair: searches per call, each with a group grown by the robots in the way",
                                 ge=1)
     repair_group: int = option(32, "repair: the largest group of robots searched jointly", ge=1)
-    repair_nodes: int = option(1000, "repair: high-level nodes per search (its low-level budget is max_expansions)",
-                               ge=1)
+    repair_nodes: int = option(1000, "repair: high-level nodes per search", ge=1)
+    repair_expansions: int = option(100_000, "repair: low-level expansions per search", ge=1)
 
 
 @dataclass(frozen=True)
@@ -255,7 +255,7 @@ class ConflictBasedPlanner(LifelongPlanner):
         self.max_expansions = opts.max_expansions
         self.search_share = opts.search_share
         self.repair, self.repair_rounds, self.repair_group = opts.repair, opts.repair_rounds, opts.repair_group
-        self.repair_nodes = opts.repair_nodes
+        self.repair_nodes, self.repair_expansions = opts.repair_nodes, opts.repair_expansions
         self._domains = _DomainCache()
         self.last_result: MAPFResult | None = None
         self._failed: tuple | None = None  # the last situation a joint search failed on (within its budget)
@@ -339,7 +339,7 @@ class ConflictBasedPlanner(LifelongPlanner):
         if waiting and self.repair:
             self.repairs += 1
             fix = repair_waiting(dom, req.starts, req.goals, paths, waiting, w=self.w, max_nodes=self.repair_nodes,
-                                 max_expansions=self.max_expansions,
+                                 max_expansions=self.repair_expansions,
                                  deadline=Deadline(deadline.remaining() * self.search_share),
                                  rounds=self.repair_rounds, max_group=self.repair_group)
             spent += fix.expanded

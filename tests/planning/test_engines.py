@@ -191,8 +191,9 @@ def _ran(res):
        st.integers(1, 60), st.booleans())
 def test_native_high_level_matches_the_python_one_on_tiny_instances(inst, prio, target, disjoint, first, claim,
                                                                      budget, wdg):
-    """Every native option combination of CBS and ECBS: the same paths, costs, bounds, statuses, node and expansion
-    counts and bypasses, also when a node or expansion budget ends the search (``budget``)."""
+    """Every native option combination of CBS and ECBS (explicit estimation search included): the same paths,
+    costs, bounds, statuses, node and expansion counts and bypasses, also when a node or expansion budget ends the
+    search (``budget``)."""
     g, starts, goals = inst
     cbs_opts = {"prioritize": prio, "bypass": prio, "heuristic": prio, "target_reasoning": target,
                 "disjoint": disjoint, "target_first": first, "target_claim": claim, "corridor": claim,
@@ -203,9 +204,10 @@ def test_native_high_level_matches_the_python_one_on_tiny_instances(inst, prio, 
         for limits in ({"max_nodes": 2_000}, {"max_nodes": budget}, {"max_expansions": budget * 3}):
             r = cbs(Domain(g), starts, goals, **limits, **cbs_opts)
             out.append((_key(r), r.stats["bypasses"]))
-            for w, eecbs in ((1.0, False), (1.2, prio), (2.0, True)):
+            for w, eecbs, ees in ((1.0, False, False), (1.2, prio, False), (2.0, True, False), (1.5, prio, True),
+                                  (1.2, True, True)):
                 r = ecbs(Domain(g), starts, goals, w=w, target_reasoning=target, prioritize=eecbs, bypass=eecbs,
-                         **limits)
+                         ees=ees, **limits)
                 out.append((_key(r), r.stats["bypasses"]))
         return out
 
@@ -226,6 +228,8 @@ def test_native_high_level_matches_the_python_one_on_tiny_instances(inst, prio, 
     ("random-32-32-20", 1, 60, 1.5, {}),
     ("random-32-32-20", 2, 50, 1.2, {"prioritize": True, "bypass": True}),
     ("warehouse-10-20-10-2-1", 1, 100, 1.5, {}),
+    ("random-32-32-20", 1, 60, 1.2, {"ees": True, "prioritize": True, "bypass": True}),
+    ("warehouse-10-20-10-2-1", 1, 80, 1.1, {"ees": True}),
 ])
 def test_native_high_level_matches_the_python_one_on_movingai(mapf_instance, mapname, scen, agents, w, opts):
     grid, entries = mapf_instance(mapname, scen, agents)
@@ -299,8 +303,8 @@ def windowed_instances(draw):
 
 @settings(max_examples=120, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-@given(windowed_instances(), st.sampled_from([1.0, 1.2, 1.5, 2.0]), st.booleans(), st.integers(1, 40))
-def test_windowed_ecbs_is_identical_on_both_high_levels(inst, w, eecbs, budget):
+@given(windowed_instances(), st.sampled_from([1.0, 1.2, 1.5, 2.0]), st.booleans(), st.integers(1, 40), st.booleans())
+def test_windowed_ecbs_is_identical_on_both_high_levels(inst, w, eecbs, budget, ees):
     """Windowed ECBS (wecbs's search, on its domain without the precheck, so unreachable and blocked goals reach
     the search): the window's conflicts only, the blocked cells barred for all time; the same paths, costs, bounds,
     statuses, node and expansion counts and bypasses, also when a budget ends the search."""
@@ -312,7 +316,7 @@ def test_windowed_ecbs_is_identical_on_both_high_levels(inst, w, eecbs, budget):
         out = []
         for limits in ({"max_nodes": 2_000}, {"max_nodes": budget}, {"max_expansions": budget * 3}):
             r = WindowedECBS(_WindowDomain(g), starts, goals, window=window, blocked=blocked, w=w, prioritize=eecbs,
-                             bypass=eecbs, **limits).solve()
+                             bypass=eecbs, ees=ees, **limits).solve()
             out.append((_key(r), r.stats["bypasses"], _ran(r)))
         return out
 
@@ -365,22 +369,30 @@ def test_rectangle_checks_survive_the_mdd_cache_emptying_itself(mapf_instance, m
     assert py[:2] == nat[:2]
 
 
-def test_options_not_native_yet_run_the_python_high_level(mapf_instance):
-    """EES (ECBS, windowed ECBS) is refused by the native high level: the Python one runs instead, with the same
-    options, and says so (never a different search). WDG's pair searches run inside the native CBS's own WDG."""
+def test_a_search_the_native_high_level_does_not_know_runs_the_python_one(mapf_instance):
+    """Every option of CBS, ECBS (EES included) and windowed ECBS runs on the native high level; a subclass of
+    ECBS that does not say it is native (it may change what a node means) is refused, and the Python one runs it
+    instead and says so (never a different search)."""
+    from mrsched.planning.ecbs import ECBS
     from mrsched.planning.wecbs import WindowedECBS
+
+    class Tweaked(ECBS):
+        pass
 
     grid, entries = mapf_instance("random-32-32-20", 1, 12)
     starts, goals = [e.start for e in entries], [e.goal for e in entries]
     engine.use("native")
     try:
         assert _ran(cbs(Domain(grid), starts, goals, wdg=True)) == "native"
-        assert _ran(ecbs(Domain(grid), starts, goals, w=1.5, ees=True)) == "python"
+        assert _ran(ecbs(Domain(grid), starts, goals, w=1.5, ees=True)) == "native"
         assert WindowedECBS(Domain(grid), starts, goals, window=4).native_refusal() is None
-        assert WindowedECBS(Domain(grid), starts, goals, window=4, ees=True).native_refusal() is not None
+        assert WindowedECBS(Domain(grid), starts, goals, window=4, ees=True).native_refusal() is None
         assert _ran(cbs(Domain(grid), starts, goals, **PLAN_DEFAULTS["cbs"])) == "native"
         assert _ran(cbs(Domain(grid), starts, goals)) == "native"
         assert _ran(cbs(Domain(grid, backend="python"), starts, goals)) == "python"
+        tweaked = Tweaked(Domain(grid), starts, goals, w=1.5)
+        assert tweaked.native_refusal() == "Tweaked has no native high level"
+        assert _ran(tweaked.solve()) == "python"
     finally:
         engine.reset()
 

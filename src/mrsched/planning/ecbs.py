@@ -59,14 +59,15 @@ class ECBS(HighLevel):
         return focal_astar(space, self.w, cat, budget, self.deadline)
 
     def native_refusal(self) -> str | None:
-        """``None`` if the native high level runs this search: ECBS itself (a subclass only if it says so, as
-        windowed ECBS does) without explicit estimation search (not native yet), else why not."""
+        """``None`` if the native high level runs this search: ECBS itself, with or without explicit estimation
+        search (a subclass only if it says so, as windowed ECBS does), else why not."""
         if type(self) is not ECBS:
             return f"{type(self).__name__} has no native high level"
-        return "not native yet: ees" if self.ees else None
+        return None
 
     def _native_settings(self) -> dict[str, Any]:
-        return {"ecbs": True, "w": self.w, "prioritize": self.prioritize, "bypass": self.bypass, "heuristic": False,
+        return {"ecbs": True, "w": self.w, "ees": self.ees, "prioritize": self.prioritize, "bypass": self.bypass,
+                "heuristic": False,
                 "disjoint": False, "target_first": False, "target_claim": False, "corridor": False, "rectangle": False,
                 "width": self.dom.width}
 

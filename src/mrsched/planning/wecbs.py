@@ -45,9 +45,9 @@ class WindowedECBS(ECBS):
         self._base = {c: 0 for c in blocked}
 
     def native_refusal(self) -> str | None:
-        """``None``: the native high level runs windowed ECBS too (told the window and the blocked cells), unless
-        explicit estimation search is on (not native yet)."""
-        return "not native yet: ees" if self.ees else None
+        """``None``: the native high level runs windowed ECBS too (told the window and the blocked cells), with or
+        without explicit estimation search."""
+        return None
 
     def _native_settings(self) -> dict[str, Any]:
         return {**super()._native_settings(), "window": self.window, "base": sorted(self._base)}

@@ -129,6 +129,7 @@ struct Settings {
     bool wdg = false;
     i64 wdg_nodes = 100;
     i64 mdd_levels_cap = 512;  // full MDDs cached for rectangle reasoning (HighLevel._mdd_levels)
+    bool ees = false;  // ECBS: explicit estimation search in place of FOCAL (ECBS._search_ees, EECBS)
 };
 
 // wdg.DEAD: a node's h (and a pair's weight) when two of its agents have no joint plan
@@ -165,7 +166,9 @@ class Search {
                 reason = "agent " + std::to_string(e.agent) + " has no path";
                 return HL_INFEASIBLE;
             }
-            if (s_.ecbs)
+            if (s_.ecbs && s_.ees)
+                status = search_ees(root, found, lb);
+            else if (s_.ecbs)
                 status = search_ecbs(root, found, lb);
             else
                 status = search_cbs(root, found, lb, reason);
@@ -1484,6 +1487,94 @@ class Search {
         }
         return HL_INFEASIBLE;
     }
+
+    // ECBS._search_ees: explicit estimation search over the nodes (Thayer, Dionne & Ruml 2011, as EECBS uses it):
+    // CLEANUP by lb, OPEN by f^ = cost + h^, FOCAL by conflicts among the nodes with f^ <= w * min f^. The
+    // estimate h^ = d / (1 - e_d) * e_h (d the node's conflicts; e_h, e_d the one-step errors averaged online)
+    // steers which node is taken, never the bound: a node is taken only if its cost is <= w * LB, or it is
+    // CLEANUP's head. The same heaps, ties (by id) and float arithmetic as the Python one, so the same nodes.
+    int search_ees(NodeP root, NodeP& found, double& lb_out) {
+        const double w = s_.w;
+        using IE = std::pair<i64, i64>;                  // CLEANUP: (lb, id)
+        using DE = std::pair<double, i64>;               // OPEN and the pending list: (f^, id)
+        using FE = std::tuple<i64, double, i64>;         // FOCAL: (conflicts, f^, id)
+        std::priority_queue<IE, std::vector<IE>, std::greater<IE>> cleanup;
+        std::priority_queue<DE, std::vector<DE>, std::greater<DE>> open, pending;  // pending: alive, not in FOCAL
+        std::priority_queue<FE, std::vector<FE>, std::greater<FE>> focal;
+        std::unordered_map<i64, NodeP> alive;
+        alive[root->id] = root;
+        cleanup.push({root->lb, root->id});
+        open.push({static_cast<double>(root->cost), root->id});
+        pending.push({static_cast<double>(root->cost), root->id});
+        double err_h = 0.0, err_d = 0.0;
+        i64 n_err = 0;
+        auto clean = [&](auto& heap, auto id_of) {
+            while (!alive.count(id_of(heap.top()))) heap.pop();
+        };
+        auto pair_id = [](const auto& e) { return e.second; };
+        while (!alive.empty()) {
+            clean(cleanup, pair_id);
+            i64 lb_min = cleanup.top().first;
+            lb_on_stop_ = static_cast<double>(lb_min);
+            clean(open, pair_id);
+            double bound_f = w * open.top().first + 1e-9;
+            while (!pending.empty() && pending.top().first <= bound_f) {
+                DE e = pending.top();
+                pending.pop();
+                auto it = alive.find(e.second);
+                if (it != alive.end()) focal.push({static_cast<i64>(it->second->conflicts.size()), e.first, e.second});
+            }
+            while (!focal.empty() && (!alive.count(std::get<2>(focal.top())) || std::get<1>(focal.top()) > bound_f)) {
+                FE e = focal.top();
+                focal.pop();
+                if (alive.count(std::get<2>(e))) pending.push({std::get<1>(e), std::get<2>(e)});  // waits to be within w
+            }
+            double bound = w * static_cast<double>(lb_min);
+            NodeP node;
+            if (!focal.empty() && static_cast<double>(alive[std::get<2>(focal.top())]->cost) <= bound)
+                node = alive[std::get<2>(focal.top())];
+            else if (static_cast<double>(alive[open.top().second]->cost) <= bound)
+                node = alive[open.top().second];
+            else
+                node = alive[cleanup.top().second];
+            alive.erase(node->id);
+            if (node->conflicts.empty()) {
+                ++expanded_;
+                found = node;
+                lb_out = static_cast<double>(lb_min);
+                return HL_SOLVED;
+            }
+            check_limits();
+            ++expanded_;
+            i64 parent_cost = node->cost, parent_d = static_cast<i64>(node->conflicts.size());
+            bool bypassed = false;
+            std::vector<NodeP> children = expand_ecbs(node, bound, bypassed);
+            if (bypassed && node->conflicts.empty()) {
+                children = {node};
+            } else if (!children.empty()) {
+                const NodeP* best = &children[0];  // the first of the least (cost, conflicts)
+                for (const NodeP& ch : children)
+                    if (std::make_pair(ch->cost, ch->conflicts.size()) <
+                        std::make_pair((*best)->cost, (*best)->conflicts.size()))
+                        best = &ch;
+                ++n_err;
+                err_h += (static_cast<double>(std::max<i64>(0, (*best)->cost - parent_cost)) - err_h) /
+                         static_cast<double>(n_err);
+                err_d += (static_cast<double>(std::max<i64>(0, static_cast<i64>((*best)->conflicts.size()) - parent_d + 1)) -
+                          err_d) / static_cast<double>(n_err);
+            }
+            double e_d = std::min(err_d, 0.99);
+            for (const NodeP& ch : children) {
+                double d = static_cast<double>(ch->conflicts.size());
+                double fv = static_cast<double>(ch->cost) + (d / (1.0 - e_d)) * err_h;
+                alive[ch->id] = ch;
+                cleanup.push({ch->lb, ch->id});
+                open.push({fv, ch->id});
+                pending.push({fv, ch->id});
+            }
+        }
+        return HL_INFEASIBLE;
+    }
 };
 
 py::tuple high_level(NativeDomain& dom, const std::vector<int>& starts, const std::vector<int>& goals,
@@ -1510,6 +1601,7 @@ py::tuple high_level(NativeDomain& dom, const std::vector<int>& starts, const st
     if (opts.contains("wdg_nodes")) s.wdg_nodes = opts["wdg_nodes"].cast<i64>();
     if (opts.contains("mdd_levels_cap")) s.mdd_levels_cap = std::max<i64>(1, opts["mdd_levels_cap"].cast<i64>());
     if (opts.contains("window")) s.window = opts["window"].cast<i64>();
+    if (opts.contains("ees")) s.ees = opts["ees"].cast<bool>();
     if (opts.contains("base")) {
         s.base = opts["base"].cast<std::vector<int>>();
         std::sort(s.base.begin(), s.base.end());

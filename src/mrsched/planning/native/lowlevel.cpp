@@ -45,7 +45,9 @@ struct Tables {
     FlatMap parent{256}, closed{256}, open_count{64};
     KeyHeap heap;  // empty between searches; its vector keeps its capacity
 };
-static Tables& tables() {
+// (not inlined, here and for the other per-thread scratch: inlined, the compiler re-derived the thread-local's
+// address inside the search loops, and in a shared library each derivation is a __tls_get_addr call)
+__attribute__((noinline)) static Tables& tables() {
     thread_local Tables t;
     t.parent.reset();
     t.closed.reset();
@@ -132,7 +134,7 @@ class DenseSlices {
     Slot* base_ = nullptr;
     std::vector<Slot*> ptrs_;
 };
-static DenseSlices& dense_slices() {
+__attribute__((noinline)) static DenseSlices& dense_slices() {
     thread_local DenseSlices d;
     return d;
 }
@@ -348,16 +350,28 @@ struct MddFlat {
     std::vector<char> alive;
 };
 
+// mark[v] == stamp: v is in the level being built (each level takes a stamp never used before, so nothing is
+// cleared); after[] is left all zero; flat: the buffers of mdd_levels and mdd_singletons
+struct MddScratch {
+    std::vector<uint64_t> mark;
+    std::vector<char> after;
+    uint64_t stamp = 0;
+    MddFlat levels, singles;
+};
+__attribute__((noinline)) static MddScratch& mdd_scratch() {
+    thread_local MddScratch s;
+    return s;
+}
+
 static bool mdd_flat(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                      const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
                      MddFlat& m) {
     Space sp(dom, start, goal, vertex, edge, block_from, 0, 0);
     const std::vector<i64>& hd = *sp.h;
-    // mark[v] == stamp: v is in the level being built (each level takes a stamp never used before, so nothing is
-    // cleared); after[] is left all zero
-    thread_local std::vector<uint64_t> mark;
-    thread_local std::vector<char> after;
-    thread_local uint64_t stamp = 0;
+    MddScratch& sc = mdd_scratch();
+    std::vector<uint64_t>& mark = sc.mark;
+    std::vector<char>& after = sc.after;
+    uint64_t stamp = sc.stamp;
     if (mark.size() < static_cast<size_t>(dom.n)) {
         mark.assign(static_cast<size_t>(dom.n), 0);
         after.assign(static_cast<size_t>(dom.n), 0);
@@ -378,6 +392,7 @@ static bool mdd_flat(NativeDomain& dom, int start, int goal, const std::vector<i
         }
         m.off.push_back(m.cells.size());
     }
+    sc.stamp = stamp;
     size_t last = m.off[cost];
     if (std::find(m.cells.begin() + static_cast<std::ptrdiff_t>(last), m.cells.end(), goal) == m.cells.end()) return false;
     m.cells.resize(last + 1);
@@ -402,7 +417,7 @@ static bool mdd_flat(NativeDomain& dom, int start, int goal, const std::vector<i
 bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                 const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
                 std::vector<std::vector<int>>& levels) {
-    thread_local MddFlat m;
+    MddFlat& m = mdd_scratch().levels;
     levels.clear();
     if (!mdd_flat(dom, start, goal, vertex, edge, block_from, cost, m)) return false;
     levels.resize(static_cast<size_t>(cost + 1));
@@ -417,7 +432,7 @@ bool mdd_levels(NativeDomain& dom, int start, int goal, const std::vector<i64>& 
 bool mdd_singletons(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                     const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from, i64 cost,
                     std::vector<int>& single) {
-    thread_local MddFlat m;
+    MddFlat& m = mdd_scratch().singles;
     single.clear();
     if (!mdd_flat(dom, start, goal, vertex, edge, block_from, cost, m)) return false;
     single.assign(static_cast<size_t>(cost + 1), -1);

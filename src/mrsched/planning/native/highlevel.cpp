@@ -1422,6 +1422,20 @@ class Search {
         return children;
     }
 
+    // ECBS and EES take a node: conflict-free, it is the solution (true); else the limits are checked and it counts
+    // as expanded (ECBS._search, ECBS._search_ees)
+    bool taken(const NodeP& node, i64 lb_min, NodeP& found, double& lb_out) {
+        if (node->conflicts.empty()) {
+            ++expanded_;
+            found = node;
+            lb_out = static_cast<double>(lb_min);
+            return true;
+        }
+        check_limits();  // before the count: it reads the memory every 64 expansions
+        ++expanded_;
+        return false;
+    }
+
     int search_ecbs(NodeP root, NodeP& found, double& lb_out) {
         const double w = s_.w;
         using LE = std::pair<i64, i64>;                // (lb, id)
@@ -1457,14 +1471,7 @@ class Search {
             focal.pop();
             NodeP node = nodes[nid];
             nodes.erase(nid);
-            if (node->conflicts.empty()) {
-                ++expanded_;
-                found = node;
-                lb_out = static_cast<double>(lb_min);
-                return HL_SOLVED;
-            }
-            check_limits();
-            ++expanded_;
+            if (taken(node, lb_min, found, lb_out)) return HL_SOLVED;
             bool bypassed = false;
             double bound = w * static_cast<double>(lb_min);
             std::vector<NodeP> children = expand_ecbs(node, bound, bypassed);
@@ -1538,14 +1545,7 @@ class Search {
             else
                 node = alive[cleanup.top().second];
             alive.erase(node->id);
-            if (node->conflicts.empty()) {
-                ++expanded_;
-                found = node;
-                lb_out = static_cast<double>(lb_min);
-                return HL_SOLVED;
-            }
-            check_limits();
-            ++expanded_;
+            if (taken(node, lb_min, found, lb_out)) return HL_SOLVED;
             i64 parent_cost = node->cost, parent_d = static_cast<i64>(node->conflicts.size());
             bool bypassed = false;
             std::vector<NodeP> children = expand_ecbs(node, bound, bypassed);

@@ -196,6 +196,22 @@ struct FlatStore {
 // A search that ran out of dense slices (the caller runs it again on FlatStore).
 static constexpr int OUT_OF_SLICES = -1;
 
+static bool out_of_slices(const LLResult& r) { return r.status == OUT_OF_SLICES; }
+static bool out_of_slices(i64 r) { return r == OUT_OF_SLICES; }
+
+// run(store, tables) on the dense slices, and again on the hash maps if the slices ran out (the same result).
+template <class Run>
+static auto on_a_store(int n, Run run) {
+    {
+        DenseStore st(dense_slices(), n);
+        auto r = run(st, tables());
+        if (!out_of_slices(r)) return r;
+    }
+    Tables& tab = tables();
+    FlatStore st{tab.parent, tab.closed, n};
+    return run(st, tab);
+}
+
 template <class Store>
 static LLResult astar_run(Store& st, Tables& tab, const Space& sp, const NativeCAT* cat, i64 max_expansions,
                           const Deadline& deadline) {
@@ -239,14 +255,7 @@ LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i6
     Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
     if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
     Deadline deadline(deadline_s);
-    {
-        DenseStore st(dense_slices(), dom.n);
-        LLResult r = astar_run(st, tables(), sp, cat, max_expansions, deadline);
-        if (r.status != OUT_OF_SLICES) return r;
-    }
-    Tables& tab = tables();
-    FlatStore st{tab.parent, tab.closed, dom.n};
-    return astar_run(st, tab, sp, cat, max_expansions, deadline);
+    return on_a_store(dom.n, [&](auto& st, Tables& tab) { return astar_run(st, tab, sp, cat, max_expansions, deadline); });
 }
 
 template <class Store>
@@ -331,14 +340,8 @@ LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i6
     Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
     if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
     Deadline deadline(deadline_s);
-    {
-        DenseStore st(dense_slices(), dom.n);
-        LLResult r = focal_run(st, tables(), sp, w, cat, max_expansions, deadline);
-        if (r.status != OUT_OF_SLICES) return r;
-    }
-    Tables& tab = tables();
-    FlatStore st{tab.parent, tab.closed, dom.n};
-    return focal_run(st, tab, sp, w, cat, max_expansions, deadline);
+    return on_a_store(dom.n,
+                      [&](auto& st, Tables& tab) { return focal_run(st, tab, sp, w, cat, max_expansions, deadline); });
 }
 
 // AgentSpace.mdd in one flat buffer: level t's cells are cells[off[t] .. off[t+1]), in the order they were found,
@@ -645,14 +648,7 @@ i64 first_arrival_core(NativeDomain& dom, int start, int target, const std::vect
     std::vector<char> bad(dom.n, 0), inside(dom.n, 0);
     for (int c : avoid) bad[c] = 1;
     for (int c : no_entry_from) inside[c] = 1;
-    {
-        DenseStore st(dense_slices(), dom.n);
-        i64 r = first_arrival_run(st, tables(), sp, h, bad, inside);
-        if (r != OUT_OF_SLICES) return r;
-    }
-    Tables& tab = tables();
-    FlatStore st{tab.parent, tab.closed, dom.n};
-    return first_arrival_run(st, tab, sp, h, bad, inside);
+    return on_a_store(dom.n, [&](auto& st, Tables& tab) { return first_arrival_run(st, tab, sp, h, bad, inside); });
 }
 
 static i64 first_arrival(NativeDomain& dom, int start, int target, const std::vector<i64>& vertex,

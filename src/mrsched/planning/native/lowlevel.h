@@ -414,21 +414,9 @@ static inline std::vector<int> rebuild_path(const FlatMap& parent, i64 key, i64 
     return out;
 }
 
-struct Entry {  // a heap entry; compared lexicographically on (a, b, c, d)
-    i64 a, b, c;
-    int d;
-    bool operator>(const Entry& o) const {
-        if (a != o.a) return a > o.a;
-        if (b != o.b) return b > o.b;
-        if (c != o.c) return c > o.c;
-        return d > o.d;
-    }
-};
-using MinHeap = std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>>;
-
 // The open lists of A* and focal A*: a heap entry (a, b, -t, cell) packed into one 128-bit unsigned integer, a
 // and b in the high word, -t (as 2^32-1-t) and the cell in the low one, so that comparing two keys as integers is
-// comparing the tuples lexicographically. Half the bytes of Entry and one comparison instead of four: the heap was
+// comparing the tuples lexicographically. Half the bytes of a four-field entry and one comparison instead of four: the heap was
 // a quarter of CBS's time on warehouse-10-20-10-2-1. Every field fits in 32 bits (a search stops long before 2^31
 // steps or conflicts); pack() checks it.
 using Key = unsigned __int128;

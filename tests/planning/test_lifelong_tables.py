@@ -1,18 +1,21 @@
 """Distance tables carried from one lifelong call's domain to the next (planners._DomainCache, native/lifelong.cpp)
-are the tables the new domain's own search makes, value for value; and the lean lifelong bookkeeping (the kept
-paths' reservation table, prioritized planning's derived times) agrees with the path-by-path definitions."""
+are the tables the new domain's own search makes, value for value; the lean lifelong bookkeeping (the kept
+paths' reservation table, prioritized planning's derived times) agrees with the path-by-path definitions; and the
+native twins of prioritized planning's passes and of the kept-path loop (lifelong.cpp) return what the Python
+loops return."""
 
 from __future__ import annotations
 
 import os
 import random
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from mrsched.planning import engine
 from mrsched.planning.conflicts import pair_conflicts
-from mrsched.planning.planners import _DomainCache, _Kept, prioritized_fallback
+from mrsched.planning.planners import ConflictBasedPlanner, _DomainCache, _Kept, prioritized_fallback
 from mrsched.planning.space import AgentSpace, Constraints, Domain
 from mrsched.world.grid import Grid
 
@@ -109,7 +112,7 @@ def test_prioritized_fallback_times_equal_the_agent_space_derivation() -> None:
     Constraints.assume_times = check  # type: ignore[method-assign]
     try:
         for _ in range(40):
-            dom = Domain(grid)
+            dom = Domain(grid, backend="python")  # the Python loop derives the times (the native one: C++)
             cells = rng.sample(range(grid.size), 16)
             starts = {r: cells[r] for r in range(8)}
             goals = {r: cells[8 + r] for r in range(8)}
@@ -117,3 +120,79 @@ def test_prioritized_fallback_times_equal_the_agent_space_derivation() -> None:
     finally:
         Constraints.assume_times = orig  # type: ignore[method-assign]
     assert checked > 100
+
+
+def _walk(rng: random.Random, grid: Grid, start: int, steps: int) -> list[int]:
+    """A random path of ``steps`` moves (waits included) over the grid's free cells."""
+    p = [start]
+    for _ in range(steps):
+        c = p[-1]
+        x, y = c % grid.width, c // grid.width
+        nbrs = [c] + [yy * grid.width + xx for xx, yy in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1))
+                      if 0 <= xx < grid.width and 0 <= yy < grid.height and grid.free[yy * grid.width + xx]]
+        p.append(rng.choice(nbrs))
+    return p
+
+
+def _both_engines() -> None:
+    if not engine.available():
+        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+
+
+def test_native_prioritized_passes_equal_the_python_loop() -> None:
+    """Same paths, same robots left waiting, same expansion and search counts, with and without kept paths and
+    protection of the waiting robots, on random grids crowded enough that robots are left waiting."""
+    _both_engines()
+    rng = random.Random(11)
+    waited = kept_runs = 0
+    for trial in range(150):
+        grid = random_grid(rng, rng.randint(3, 9), rng.randint(3, 9), rng.choice([0.0, 0.2, 0.35]))
+        free = [c for c in range(grid.size) if grid.free[c]]
+        if len(free) < 4:
+            continue
+        k = rng.randint(2, min(len(free) // 2, 14))
+        cells = rng.sample(free, 2 * k)
+        starts = {r: cells[r] for r in range(k)}
+        goals = {r: cells[k + r] for r in range(k)}
+        keep: dict[int, list[int]] = {}
+        if rng.random() < 0.5:  # kept paths: a conflict-free plan of some robots, from a first pure-Python pass
+            some = rng.sample(range(k), rng.randint(1, k - 1))
+            first, left = prioritized_fallback(Domain(grid, backend="python"), {r: starts[r] for r in some},
+                                               {r: goals[r] for r in some}, {}, protect_waiting=False)
+            keep = {r: first[r] for r in some if r not in left and not any(
+                c == starts[o] for o in starts if o not in some for c in first[r])}
+            kept_runs += bool(keep)
+        protect = rng.random() < 0.7
+        budget = rng.choice([5, 50]) if trial % 5 == 0 else 100_000  # small budgets: searches that stop early
+        out = []
+        for backend in ("python", "native"):
+            counts: dict[str, int] = {}
+            paths, waiting = prioritized_fallback(Domain(grid, backend=backend), starts, goals, dict(keep),
+                                                  max_expansions=budget, protect_waiting=protect, counts=counts)
+            out.append((list(paths.items()), waiting, counts))
+        assert out[0] == out[1], (trial, out)
+        waited += bool(out[0][1])
+    assert waited > 20 and kept_runs > 20
+
+
+def test_native_kept_path_loop_equals_the_python_loop() -> None:
+    """_valid_current keeps the same paths on both engines: random walks that run into each other, into robots
+    that have no current path, and into the starts of dropped robots."""
+    _both_engines()
+    rng = random.Random(12)
+    dropped = kept = 0
+    for trial in range(300):
+        grid = random_grid(rng, rng.randint(3, 10), rng.randint(3, 10), rng.choice([0.0, 0.2]))
+        free = [c for c in range(grid.size) if grid.free[c]]
+        if len(free) < 4:
+            continue
+        k = rng.randint(2, min(len(free), 12))
+        starts = dict(enumerate(rng.sample(free, k)))
+        current = {r: _walk(rng, grid, s, rng.randint(0, 10)) for r, s in starts.items() if rng.random() < 0.8}
+        goals = {r: current[r][-1] if r in current else starts[r] for r in starts}
+        req = SimpleNamespace(starts=starts, goals=goals, current=current, changed=set())
+        got = [ConflictBasedPlanner._valid_current(req, Domain(grid, backend=b)) for b in ("python", "native")]
+        assert list(got[0].items()) == list(got[1].items()), (trial, got)
+        kept += len(got[0])
+        dropped += len(current) - len(got[0])
+    assert kept > 300 and dropped > 300

@@ -107,6 +107,18 @@ class NativeBackend(Backend):
         table.frombytes(self.module.dist_avoiding_bytes(self.twin(dom), target, avoid))
         return table
 
+    # --- the lifelong planners' loops (lifelong.cpp) -------------------------------------------------------
+    def prioritized(self, dom: Domain, keep: list[list[int]], starts: list[int], goals: list[int],
+                    protect_waiting: bool, max_expansions: int, deadline: Deadline | None) -> tuple:
+        """``planners.prioritized_fallback``'s passes: ``(paths, [] for a robot left waiting; the routed robots'
+        indices in routing order; expansions; searches)``."""
+        return self.module.prioritized(self.twin(dom), keep, starts, goals, protect_waiting, max_expansions,
+                                       _seconds(deadline))
+
+    def keep_valid(self, n: int, cand: list[list[int]], stand: list[int]) -> list[int]:
+        """``ConflictBasedPlanner._valid_current``'s loop: the indices of the candidate paths to keep."""
+        return self.module.keep_valid(n, cand, stand)
+
     # --- searches over one agent's space -------------------------------------------------------------------
     def conflict_table(self, n: int) -> Any:
         return self.module.NativeCAT(n)

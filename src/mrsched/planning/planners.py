@@ -174,18 +174,30 @@ def prioritized_fallback(
     given, accumulates ``low_level_expanded`` and ``searches`` (the single-agent A* calls).
     """
     n = dom.n
+    paths: dict[int, list[Cell]] = dict(keep)
+    todo = [r for r in starts if r not in paths]
+    if protect_waiting:
+        todo.sort(key=lambda r: dom.distance(starts[r], goals[r]))
+    nat = dom.backend.native
+    if nat is not None:  # the same passes natively (lifelong.cpp), over a table it keeps, never copied per search
+        found, routed, expanded, searches = nat.prioritized(dom, list(keep.values()), [starts[r] for r in todo],
+                                                            [goals[r] for r in todo], protect_waiting,
+                                                            max_expansions, deadline)
+        if counts is not None and searches:
+            counts["low_level_expanded"] = counts.get("low_level_expanded", 0) + expanded
+            counts["searches"] = counts.get("searches", 0) + searches
+        for i in routed:
+            paths[todo[i]] = found[i]
+        waiting = [r for i, r in enumerate(todo) if not found[i]]
+        for r in waiting:
+            paths[r] = [starts[r]]
+        return paths, waiting
     # The reservation table keeps the times an AgentSpace derives from it (its goal_min_t and t_static) up to date
     # instead of their being recomputed from the whole sets for every search.
     table = Reservations(n)
     vertex, edge, hold, cell_latest = table.vertex, table.edge, table.hold, table.cell_latest
-
-    paths: dict[int, list[Cell]] = {}
-    for r, p in keep.items():
-        paths[r] = p
+    for p in keep.values():
         table.add(p)
-    todo = [r for r in starts if r not in paths]
-    if protect_waiting:
-        todo.sort(key=lambda r: dom.distance(starts[r], goals[r]))
     progress = True
     while todo and progress:
         progress = False
@@ -397,6 +409,11 @@ class ConflictBasedPlanner(LifelongPlanner):
         cell where one of the two rests at the end of its path: :func:`pair_conflicts`' conflicts), looked up in
         a reservation table of the kept paths (:class:`_Kept`) instead of path against path."""
         cand = cls._intact(req, dom)
+        nat = dom.backend.native
+        if nat is not None:  # the same loop natively (lifelong.cpp)
+            order = list(cand)
+            stand = [c for r, c in req.starts.items() if r not in cand]
+            return {order[i]: cand[order[i]] for i in nat.keep_valid(dom.n, [cand[r] for r in order], stand)}
         keep: dict[int, list[Cell]] = {}
         while True:
             others = {c for r, c in req.starts.items() if r not in cand}

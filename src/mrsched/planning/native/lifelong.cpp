@@ -112,9 +112,162 @@ i64 dist_at(NativeDomain& dom, int goal, int cell) {
     return dom.h(goal)[cell];
 }
 
+// ---- prioritized planning against a growing reservation table (planners.prioritized_fallback) ----------------
+// The table of repair.Reservations: vertex keys t*n+c of every step but a path's last, the reverse of every move
+// (no swap), per cell the time from which a path rests there, per cell the latest non-resting time, and the
+// latest time of any vertex or edge reservation. Kept across the searches of one call, never copied per search.
+struct Reserved {
+    i64 n;
+    FlatMap vertex, edge, hold;
+    std::vector<i64> cell_latest;
+    i64 latest = 0;
+    explicit Reserved(i64 cells) : n(cells), cell_latest(static_cast<size_t>(cells), -1) {}
+
+    void add(const std::vector<int>& p) {  // Reservations.add
+        i64 last = static_cast<i64>(p.size()) - 1;
+        i64& h = hold.get_or_insert(p[last], INF);
+        if (last < h) h = last;
+        if (last == 0) return;
+        for (i64 t = 0; t < last; ++t) {
+            vertex.set(t * n + p[t], 1);
+            if (t > cell_latest[p[t]]) cell_latest[p[t]] = t;
+        }
+        for (i64 t = 1; t <= last; ++t)
+            if (p[t] != p[t - 1]) edge.set((t * n + p[t]) * n + p[t - 1], 1);
+        i64 top = p[last] != p[last - 1] ? last : last - 1;
+        if (top > latest) latest = top;
+    }
+};
+
+static void check_cells(const std::vector<int>& cells, i64 n, const char* what) {
+    for (int c : cells)
+        if (c < 0 || c >= n) throw py::value_error(std::string("a cell outside the grid in ") + what);
+}
+static void check_path(const std::vector<int>& p, i64 n, const char* what) {
+    if (p.empty()) throw py::value_error(std::string("an empty ") + what);
+    check_cells(p, n, what);
+}
+
+// prioritized_fallback's passes: the kept paths reserved first, then the todo robots (in the order given) planned
+// one at a time by space-time A* against the reservations, each avoiding for all time the starts of the todo
+// robots other than itself (with protect_waiting; then passes repeat while some robot gets routed). The same
+// sets, times and A* as the Python loop, so the same paths. Returns (the todo robots' paths, empty for one left
+// waiting; the indices of the routed ones in the order they were routed; low-level expansions; searches).
+py::tuple prioritized(NativeDomain& dom, const std::vector<std::vector<int>>& keep, const std::vector<int>& starts,
+                      const std::vector<int>& goals, bool protect_waiting, i64 max_expansions, double deadline_s) {
+    const i64 n = dom.n;
+    if (starts.size() != goals.size()) throw py::value_error("prioritized: starts and goals differ in length");
+    for (auto& p : keep) check_path(p, n, "kept path");
+    check_cells(starts, n, "the starts");
+    check_cells(goals, n, "the goals");
+    Deadline deadline(deadline_s);
+    Reserved table(n);
+    for (auto& p : keep) table.add(p);
+    const size_t k = starts.size();
+    std::vector<std::vector<int>> out(k);
+    std::vector<char> todo(k, 1);
+    size_t left = k;
+    i64 expanded = 0, searches = 0;
+    std::vector<int> routed;  // the order the robots got their paths in
+    FlatMap blocked;
+    bool progress = true;
+    while (left && progress) {
+        progress = false;
+        for (size_t r = 0; r < k; ++r) {
+            if (!todo[r]) continue;
+            blocked.reset();
+            i64 top = 0;
+            table.hold.for_each([&](i64 c, i64 t) {
+                blocked.set(c, t);
+                if (t > top) top = t;
+            });
+            if (protect_waiting)
+                for (size_t o = 0; o < k; ++o)
+                    if (todo[o] && o != r) blocked.set(starts[o], 0);
+            int g = goals[r];
+            i64 gmin = blocked.contains(g) ? INF : table.cell_latest[g] + 1;
+            i64 ts = std::max(table.latest, top) + 1;
+            if (deadline.expired()) continue;  // as the Python loop: no search once the deadline has passed
+            double remaining = -1.0;
+            if (deadline.on)
+                remaining = std::max(0.0, std::chrono::duration<double>(deadline.end -
+                                                                         std::chrono::steady_clock::now()).count());
+            Space sp(dom, starts[r], g, table.vertex, table.edge, blocked, gmin, ts);
+            LLResult res = astar_space(sp, nullptr, max_expansions, remaining);
+            expanded += res.expanded;
+            ++searches;
+            if (res.status == SOLVED) {
+                table.add(res.path);
+                out[r] = std::move(res.path);
+                routed.push_back(static_cast<int>(r));
+                todo[r] = 0;
+                --left;
+                progress = protect_waiting;
+            }
+        }
+    }
+    py::list paths;
+    for (auto& p : out) paths.append(py::cast(p));
+    return py::make_tuple(paths, routed, expanded, searches);
+}
+
+// ConflictBasedPlanner._valid_current's loop: which candidate paths (in robot order; each starts at its robot's
+// cell) to keep. A path is kept unless it enters a cell where a robot outside the kept set stands (`others`: the
+// starts of the robots that were never candidates, and of the candidates dropped so far) or conflicts with a path
+// kept before it (_Kept.conflicts); repeated until nothing more is dropped. Returns the kept indices.
+std::vector<int> keep_valid(i64 n, const std::vector<std::vector<int>>& cand, const std::vector<int>& stand) {
+    for (auto& p : cand) check_path(p, n, "candidate path");
+    check_cells(stand, n, "the standing robots' cells");
+    std::vector<int> alive(cand.size());
+    for (size_t i = 0; i < cand.size(); ++i) alive[i] = static_cast<int>(i);
+    std::vector<char> other(static_cast<size_t>(n), 0), in(cand.size(), 1);
+    std::vector<i64> rest, latest;
+    FlatMap vertex, edge;
+    std::vector<int> kept;
+    for (;;) {
+        std::fill(other.begin(), other.end(), 0);
+        for (int c : stand) other[c] = 1;
+        for (size_t i = 0; i < cand.size(); ++i)
+            if (!in[i]) other[cand[i][0]] = 1;
+        rest.assign(static_cast<size_t>(n), INF);
+        latest.assign(static_cast<size_t>(n), -1);
+        vertex.reset();
+        edge.reset();
+        kept.clear();
+        for (int i : alive) {
+            const std::vector<int>& p = cand[i];
+            const i64 len = static_cast<i64>(p.size());
+            bool bad = false;
+            for (i64 t = 1; t < len && !bad; ++t) bad = other[p[t]] != 0;
+            for (i64 t = 0; t < len && !bad; ++t) bad = vertex.contains(t * n + p[t]) || rest[p[t]] <= t;
+            for (i64 t = 1; t < len && !bad; ++t)
+                bad = p[t] != p[t - 1] && edge.contains((t * n + p[t]) * n + p[t - 1]);
+            if (bad || latest[p[len - 1]] >= len - 1) continue;
+            kept.push_back(i);
+            for (i64 t = 0; t < len; ++t) {  // _Kept.add
+                vertex.set(t * n + p[t], 1);
+                if (t > latest[p[t]]) latest[p[t]] = t;
+                if (t && p[t] != p[t - 1]) edge.set((t * n + p[t - 1]) * n + p[t], 1);
+            }
+            if (len - 1 < rest[p[len - 1]]) rest[p[len - 1]] = len - 1;
+        }
+        if (kept.size() == alive.size()) break;
+        std::fill(in.begin(), in.end(), 0);
+        for (int i : kept) in[i] = 1;
+        alive = kept;
+    }
+    return kept;
+}
+
 }  // namespace
 
 void register_lifelong(py::module_& m) {
+    m.def("prioritized", &prioritized, py::arg("dom"), py::arg("keep"), py::arg("starts"), py::arg("goals"),
+          py::arg("protect_waiting"), py::arg("max_expansions"), py::arg("deadline_s"),
+          "prioritized_fallback's passes: (paths of the robots to plan, [] for one left waiting; the routed "
+          "ones' indices in routing order; expansions; searches)");
+    m.def("keep_valid", &keep_valid, py::arg("n"), py::arg("cand"), py::arg("stand"),
+          "ConflictBasedPlanner._valid_current's loop: the indices of the candidate paths to keep");
     m.def("adopt_tables", &adopt_tables, py::arg("dst"), py::arg("src"), py::arg("goals"), py::arg("added"),
           py::arg("removed"),
           "Repair src's distance tables of goals for dst's obstacles (src's + added - removed) where the change "

@@ -253,9 +253,14 @@ LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i6
                     const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
                     i64 goal_min_t, i64 t_static, const NativeCAT* cat, i64 max_expansions, double deadline_s) {
     Space sp(dom, start, goal, vertex, edge, block_from, goal_min_t, t_static);
+    return astar_space(sp, cat, max_expansions, deadline_s);
+}
+
+LLResult astar_space(const Space& sp, const NativeCAT* cat, i64 max_expansions, double deadline_s) {
     if (sp.trivial_infeasible()) return result(INFEASIBLE, {}, -1, INF, 0, 0);
     Deadline deadline(deadline_s);
-    return on_a_store(dom.n, [&](auto& st, Tables& tab) { return astar_run(st, tab, sp, cat, max_expansions, deadline); });
+    return on_a_store(sp.dom.n,
+                      [&](auto& st, Tables& tab) { return astar_run(st, tab, sp, cat, max_expansions, deadline); });
 }
 
 template <class Store>

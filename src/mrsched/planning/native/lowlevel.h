@@ -356,20 +356,33 @@ struct Space {
     NativeDomain& dom;
     int start, goal;
     i64 gmin, ts;
-    FlatMap vc, ec, bf;
+
+  private:
+    FlatMap own_v_, own_e_, own_b_;  // the constraint sets of a space made from vectors
+
+  public:
+    const FlatMap *vc, *ec, *bf;  // the sets the searches test: its own, or tables the caller keeps
     const std::vector<i64>* h;
 
     Space(NativeDomain& d, int s, int g, const std::vector<i64>& vertex, const std::vector<i64>& edge,
           const std::vector<std::pair<int, i64>>& block_from, i64 goal_min_t, i64 t_static)
-        : dom(d), start(s), goal(g), gmin(goal_min_t), ts(t_static), vc(vertex.size()), ec(edge.size()),
-          bf(block_from.size()), h(&d.h(g)) {
-        for (i64 k : vertex) vc.set(k, 1);
-        for (i64 k : edge) ec.set(k, 1);
-        for (auto& cb : block_from) bf.set(cb.first, cb.second);
+        : dom(d), start(s), goal(g), gmin(goal_min_t), ts(t_static), own_v_(vertex.size()), own_e_(edge.size()),
+          own_b_(block_from.size()), vc(&own_v_), ec(&own_e_), bf(&own_b_), h(&d.h(g)) {
+        for (i64 k : vertex) own_v_.set(k, 1);
+        for (i64 k : edge) own_e_.set(k, 1);
+        for (auto& cb : block_from) own_b_.set(cb.first, cb.second);
     }
+    // A space over tables the caller keeps and fills (prioritized planning's growing reservations: no copy of
+    // their keys per search); they must outlive the space.
+    Space(NativeDomain& d, int s, int g, const FlatMap& vertex, const FlatMap& edge, const FlatMap& block_from,
+          i64 goal_min_t, i64 t_static)
+        : dom(d), start(s), goal(g), gmin(goal_min_t), ts(t_static), own_v_(1), own_e_(1), own_b_(1), vc(&vertex),
+          ec(&edge), bf(&block_from), h(&d.h(g)) {}
+    Space(const Space&) = delete;
+    Space& operator=(const Space&) = delete;
 
     i64 block(int v) const {
-        const i64* p = bf.find(v);
+        const i64* p = bf->find(v);
         return p ? *p : INF;
     }
 
@@ -378,18 +391,20 @@ struct Space {
         i64 nn = dom.n;
         i64 base = t1 * nn;
         i64 ebase = (base + c) * nn;
-        bool any_v = vc.size() > 0, any_e = ec.size() > 0, any_b = bf.size() > 0;
+        const FlatMap& v_ = *vc;
+        const FlatMap& e_ = *ec;
+        bool any_v = v_.size() > 0, any_e = e_.size() > 0, any_b = bf->size() > 0;
         for (int k = dom.off[c]; k < dom.off[c + 1]; ++k) {
             int v = dom.mv[k];
-            if (any_v && vc.contains(base + v)) continue;
+            if (any_v && v_.contains(base + v)) continue;
             if (any_b && block(v) <= t1) continue;
-            if (any_e && ec.contains(ebase + v)) continue;
+            if (any_e && e_.contains(ebase + v)) continue;
             f(v);
         }
     }
 
     bool trivial_infeasible() const {
-        const i64* p = bf.find(start);
+        const i64* p = bf->find(start);
         return (*h)[start] >= INF || gmin >= INF || (p ? *p : 1) <= 0;
     }
 };
@@ -445,6 +460,8 @@ struct LLResult {
 LLResult astar_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                     const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
                     i64 goal_min_t, i64 t_static, const NativeCAT* cat, i64 max_expansions, double deadline_s);
+// astar_core over a space the caller made (Space's second constructor)
+LLResult astar_space(const Space& sp, const NativeCAT* cat, i64 max_expansions, double deadline_s);
 LLResult focal_core(NativeDomain& dom, int start, int goal, const std::vector<i64>& vertex,
                     const std::vector<i64>& edge, const std::vector<std::pair<int, i64>>& block_from,
                     i64 goal_min_t, i64 t_static, double w, const NativeCAT* cat, i64 max_expansions,

@@ -177,10 +177,11 @@ def test_native_prioritized_passes_equal_the_python_loop() -> None:
 
 def test_native_kept_path_loop_equals_the_python_loop() -> None:
     """_valid_current keeps the same paths on both engines: random walks that run into each other, into robots
-    that have no current path, and into the starts of dropped robots."""
+    that have no current path, into the starts of dropped robots, through cells that became obstacles, off the
+    grid or by a jump (not intact), with new goals and with goals that moved."""
     _both_engines()
     rng = random.Random(12)
-    dropped = kept = 0
+    dropped = kept = broken = 0
     for trial in range(300):
         grid = random_grid(rng, rng.randint(3, 10), rng.randint(3, 10), rng.choice([0.0, 0.2]))
         free = [c for c in range(grid.size) if grid.free[c]]
@@ -189,10 +190,19 @@ def test_native_kept_path_loop_equals_the_python_loop() -> None:
         k = rng.randint(2, min(len(free), 12))
         starts = dict(enumerate(rng.sample(free, k)))
         current = {r: _walk(rng, grid, s, rng.randint(0, 10)) for r, s in starts.items() if rng.random() < 0.8}
+        for p in current.values():
+            if len(p) > 2 and rng.random() < 0.1:
+                p[rng.randrange(1, len(p) - 1)] = rng.choice([rng.randrange(grid.size), -1, grid.size])
         goals = {r: current[r][-1] if r in current else starts[r] for r in starts}
-        req = SimpleNamespace(starts=starts, goals=goals, current=current, changed=set())
-        got = [ConflictBasedPlanner._valid_current(req, Domain(grid, backend=b)) for b in ("python", "native")]
+        if rng.random() < 0.2:
+            goals[rng.choice(list(starts))] = rng.choice(free)
+        changed = {r for r in starts if rng.random() < 0.05}
+        obstacles = rng.sample([c for c in free if c not in starts.values()], rng.choice([0, 0, 1, 3]))
+        req = SimpleNamespace(starts=starts, goals=goals, current=current, changed=changed)
+        doms = [Domain(grid, obstacles, backend=b) for b in ("python", "native")]
+        got = [ConflictBasedPlanner._valid_current(req, d) for d in doms]
         assert list(got[0].items()) == list(got[1].items()), (trial, got)
         kept += len(got[0])
         dropped += len(current) - len(got[0])
-    assert kept > 300 and dropped > 300
+        broken += len(ConflictBasedPlanner._candidates(req)) - len(ConflictBasedPlanner._intact(req, doms[0]))
+    assert kept > 300 and dropped > 300 and broken > 30

@@ -115,9 +115,10 @@ class NativeBackend(Backend):
         return self.module.prioritized(self.twin(dom), keep, starts, goals, protect_waiting, max_expansions,
                                        _seconds(deadline))
 
-    def keep_valid(self, n: int, cand: list[list[int]], stand: list[int]) -> list[int]:
-        """``ConflictBasedPlanner._valid_current``'s loop: the indices of the candidate paths to keep."""
-        return self.module.keep_valid(n, cand, stand)
+    def keep_valid(self, dom: Domain, cand: list[list[int]], stand: list[int]) -> list[int]:
+        """``ConflictBasedPlanner._valid_current``'s loop, ``_intact``'s path test included: the indices of the
+        candidate paths to keep."""
+        return self.module.keep_valid(dom.n, dom.width, bytes(dom.free_mask()), cand, stand)
 
     # --- searches over one agent's space -------------------------------------------------------------------
     def conflict_table(self, n: int) -> Any:

@@ -381,15 +381,24 @@ class ConflictBasedPlanner(LifelongPlanner):
         return len(req.starts) - len(cls._intact(req, dom))
 
     @staticmethod
+    def _candidates(req: PlanRequest) -> dict[int, list[Cell]]:
+        """The ``current`` paths of robots without a new goal that run from the robot's cell to its goal, in robot
+        order (whether they still hold on the grid is :meth:`_intact`'s test)."""
+        out: dict[int, list[Cell]] = {}
+        for r in sorted(req.current):
+            p = req.current[r]
+            if r in req.changed or r not in req.starts or not p or p[0] != req.starts[r] or p[-1] != req.goals[r]:
+                continue
+            out[r] = p
+        return out
+
+    @staticmethod
     def _intact(req: PlanRequest, dom: Domain) -> dict[int, list[Cell]]:
         """The ``current`` paths of robots without a new goal that still hold on their own: from the robot's
         cell to its goal, through free cells, one step at a time."""
         cand: dict[int, list[Cell]] = {}
         free, n, w = np.frombuffer(dom.free_mask(), dtype=np.uint8), dom.n, dom.width
-        for r in sorted(req.current):
-            p = req.current[r]
-            if r in req.changed or r not in req.starts or not p or p[0] != req.starts[r] or p[-1] != req.goals[r]:
-                continue
+        for r, p in ConflictBasedPlanner._candidates(req).items():
             cells = np.asarray(p, dtype=np.int64)
             if cells.min() < 0 or cells.max() >= n or not free[cells].all():
                 continue
@@ -408,12 +417,13 @@ class ConflictBasedPlanner(LifelongPlanner):
         In robot order, a path is kept unless it conflicts with a path kept before it (a vertex, a swap, or a
         cell where one of the two rests at the end of its path: :func:`pair_conflicts`' conflicts), looked up in
         a reservation table of the kept paths (:class:`_Kept`) instead of path against path."""
-        cand = cls._intact(req, dom)
         nat = dom.backend.native
-        if nat is not None:  # the same loop natively (lifelong.cpp)
+        if nat is not None:  # the same loop natively, _intact's test included (lifelong.cpp)
+            cand = cls._candidates(req)
             order = list(cand)
             stand = [c for r, c in req.starts.items() if r not in cand]
-            return {order[i]: cand[order[i]] for i in nat.keep_valid(dom.n, [cand[r] for r in order], stand)}
+            return {order[i]: cand[order[i]] for i in nat.keep_valid(dom, [cand[r] for r in order], stand)}
+        cand = cls._intact(req, dom)
         keep: dict[int, list[Cell]] = {}
         while True:
             others = {c for r, c in req.starts.items() if r not in cand}

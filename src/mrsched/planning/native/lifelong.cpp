@@ -211,16 +211,38 @@ py::tuple prioritized(NativeDomain& dom, const std::vector<std::vector<int>>& ke
     return py::make_tuple(paths, routed, expanded, searches);
 }
 
+// ConflictBasedPlanner._intact's test of one path: inside the grid, through free cells, one 4-neighbour step (or
+// a wait) at a time.
+static bool intact(const std::vector<int>& p, i64 n, i64 width, const std::string& free) {
+    for (int c : p)
+        if (c < 0 || c >= n || !free[static_cast<size_t>(c)]) return false;
+    for (size_t t = 1; t < p.size(); ++t) {
+        i64 d = p[t] - p[t - 1];
+        bool side = (d == 1 || d == -1) && p[t] / width == p[t - 1] / width;
+        if (!(d == 0 || side || d == width || d == -width)) return false;
+    }
+    return true;
+}
+
 // ConflictBasedPlanner._valid_current's loop: which candidate paths (in robot order; each starts at its robot's
-// cell) to keep. A path is kept unless it enters a cell where a robot outside the kept set stands (`others`: the
-// starts of the robots that were never candidates, and of the candidates dropped so far) or conflicts with a path
-// kept before it (_Kept.conflicts); repeated until nothing more is dropped. Returns the kept indices.
-std::vector<int> keep_valid(i64 n, const std::vector<std::vector<int>>& cand, const std::vector<int>& stand) {
-    for (auto& p : cand) check_path(p, n, "candidate path");
+// cell and ends at its goal) to keep. A path that is not intact (_intact: free cells of `free`, one step at a time)
+// is dropped first. A path is kept unless it enters a cell where a robot outside the kept set stands (`others`:
+// the starts of the robots that were never candidates, and of the candidates dropped so far) or conflicts with a
+// path kept before it (_Kept.conflicts); repeated until nothing more is dropped. Returns the kept indices.
+std::vector<int> keep_valid(i64 n, i64 width, const std::string& free, const std::vector<std::vector<int>>& cand,
+                            const std::vector<int>& stand) {
+    if (static_cast<i64>(free.size()) != n || width <= 0) throw py::value_error("keep_valid: a free mask of another grid");
+    for (auto& p : cand)
+        if (p.empty() || p[0] < 0 || p[0] >= n) throw py::value_error("keep_valid: a candidate path without a start");
     check_cells(stand, n, "the standing robots' cells");
-    std::vector<int> alive(cand.size());
-    for (size_t i = 0; i < cand.size(); ++i) alive[i] = static_cast<int>(i);
-    std::vector<char> other(static_cast<size_t>(n), 0), in(cand.size(), 1);
+    std::vector<int> alive;
+    std::vector<char> in(cand.size(), 0);
+    for (size_t i = 0; i < cand.size(); ++i)
+        if (intact(cand[i], n, width, free)) {
+            alive.push_back(static_cast<int>(i));
+            in[i] = 1;
+        }
+    std::vector<char> other(static_cast<size_t>(n), 0);
     std::vector<i64> rest, latest;
     FlatMap vertex, edge;
     std::vector<int> kept;
@@ -266,7 +288,7 @@ void register_lifelong(py::module_& m) {
           py::arg("protect_waiting"), py::arg("max_expansions"), py::arg("deadline_s"),
           "prioritized_fallback's passes: (paths of the robots to plan, [] for one left waiting; the routed "
           "ones' indices in routing order; expansions; searches)");
-    m.def("keep_valid", &keep_valid, py::arg("n"), py::arg("cand"), py::arg("stand"),
+    m.def("keep_valid", &keep_valid, py::arg("n"), py::arg("width"), py::arg("free"), py::arg("cand"), py::arg("stand"),
           "ConflictBasedPlanner._valid_current's loop: the indices of the candidate paths to keep");
     m.def("adopt_tables", &adopt_tables, py::arg("dst"), py::arg("src"), py::arg("goals"), py::arg("added"),
           py::arg("removed"),

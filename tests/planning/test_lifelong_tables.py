@@ -28,9 +28,19 @@ def random_grid(rng: random.Random, h: int, w: int, walls: float) -> Grid:
     return Grid(np.array([[rng.random() >= walls for _ in range(w)] for _ in range(h)]))
 
 
-def test_adopted_tables_equal_a_fresh_search_on_random_obstacle_changes() -> None:
+def random_free_grid(rng: random.Random, lo: int, hi: int, walls: list[float]) -> tuple[Grid, list[int]]:
+    """A random grid of ``lo``-``hi`` rows and columns and its free cells."""
+    grid = random_grid(rng, rng.randint(lo, hi), rng.randint(lo, hi), rng.choice(walls))
+    return grid, [c for c in range(grid.size) if grid.free[c]]
+
+
+def _native_needed() -> None:
     if not engine.available():
         pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
+
+
+def test_adopted_tables_equal_a_fresh_search_on_random_obstacle_changes() -> None:
+    _native_needed()
     engine.use("native")
     try:
         adopted, left = _adoptions(random.Random(3))
@@ -42,8 +52,7 @@ def test_adopted_tables_equal_a_fresh_search_on_random_obstacle_changes() -> Non
 def _adoptions(rng: random.Random) -> tuple[int, int]:
     adopted = left = 0
     for trial in range(60):
-        grid = random_grid(rng, rng.randint(4, 14), rng.randint(4, 14), rng.choice([0.0, 0.15, 0.3]))
-        free = [c for c in range(grid.size) if grid.free[c]]
+        grid, free = random_free_grid(rng, 4, 14, [0.0, 0.15, 0.3])
         if len(free) < 6:
             continue
         cache = _DomainCache()
@@ -122,32 +131,22 @@ def test_prioritized_fallback_times_equal_the_agent_space_derivation() -> None:
     assert checked > 100
 
 
-def _walk(rng: random.Random, grid: Grid, start: int, steps: int) -> list[int]:
-    """A random path of ``steps`` moves (waits included) over the grid's free cells."""
+def _walk(rng: random.Random, dom: Domain, start: int, steps: int) -> list[int]:
+    """A random path of ``steps`` moves (waits included) over the domain's free cells."""
     p = [start]
     for _ in range(steps):
-        c = p[-1]
-        x, y = c % grid.width, c // grid.width
-        nbrs = [c] + [yy * grid.width + xx for xx, yy in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1))
-                      if 0 <= xx < grid.width and 0 <= yy < grid.height and grid.free[yy * grid.width + xx]]
-        p.append(rng.choice(nbrs))
+        p.append(rng.choice(dom.moves[p[-1]]))
     return p
-
-
-def _both_engines() -> None:
-    if not engine.available():
-        pytest.fail(f"the native planning engine is not usable ({engine.why_not()})")
 
 
 def test_native_prioritized_passes_equal_the_python_loop() -> None:
     """Same paths, same robots left waiting, same expansion and search counts, with and without kept paths and
     protection of the waiting robots, on random grids crowded enough that robots are left waiting."""
-    _both_engines()
+    _native_needed()
     rng = random.Random(11)
     waited = kept_runs = 0
     for trial in range(150):
-        grid = random_grid(rng, rng.randint(3, 9), rng.randint(3, 9), rng.choice([0.0, 0.2, 0.35]))
-        free = [c for c in range(grid.size) if grid.free[c]]
+        grid, free = random_free_grid(rng, 3, 9, [0.0, 0.2, 0.35])
         if len(free) < 4:
             continue
         k = rng.randint(2, min(len(free) // 2, 14))
@@ -179,17 +178,17 @@ def test_native_kept_path_loop_equals_the_python_loop() -> None:
     """_valid_current keeps the same paths on both engines: random walks that run into each other, into robots
     that have no current path, into the starts of dropped robots, through cells that became obstacles, off the
     grid or by a jump (not intact), with new goals and with goals that moved."""
-    _both_engines()
+    _native_needed()
     rng = random.Random(12)
     dropped = kept = broken = 0
     for trial in range(300):
-        grid = random_grid(rng, rng.randint(3, 10), rng.randint(3, 10), rng.choice([0.0, 0.2]))
-        free = [c for c in range(grid.size) if grid.free[c]]
+        grid, free = random_free_grid(rng, 3, 10, [0.0, 0.2])
         if len(free) < 4:
             continue
         k = rng.randint(2, min(len(free), 12))
         starts = dict(enumerate(rng.sample(free, k)))
-        current = {r: _walk(rng, grid, s, rng.randint(0, 10)) for r, s in starts.items() if rng.random() < 0.8}
+        plain = Domain(grid, backend="python")
+        current = {r: _walk(rng, plain, s, rng.randint(0, 10)) for r, s in starts.items() if rng.random() < 0.8}
         for p in current.values():
             if len(p) > 2 and rng.random() < 0.1:
                 p[rng.randrange(1, len(p) - 1)] = rng.choice([rng.randrange(grid.size), -1, grid.size])
@@ -197,7 +196,8 @@ def test_native_kept_path_loop_equals_the_python_loop() -> None:
         if rng.random() < 0.2:
             goals[rng.choice(list(starts))] = rng.choice(free)
         changed = {r for r in starts if rng.random() < 0.05}
-        obstacles = rng.sample([c for c in free if c not in starts.values()], rng.choice([0, 0, 1, 3]))
+        pool = [c for c in free if c not in starts.values()]
+        obstacles = rng.sample(pool, min(len(pool), rng.choice([0, 0, 1, 3])))
         req = SimpleNamespace(starts=starts, goals=goals, current=current, changed=changed)
         doms = [Domain(grid, obstacles, backend=b) for b in ("python", "native")]
         got = [ConflictBasedPlanner._valid_current(req, d) for d in doms]

@@ -142,10 +142,7 @@ class Search {
     Search(NativeDomain& dom, std::vector<int> starts, std::vector<int> goals, const Settings& s,
            std::vector<ConsP> roots = {})
         : dom_(dom), starts_(std::move(starts)), goals_(std::move(goals)), k_(static_cast<int>(starts_.size())),
-          s_(s), deadline_(s.deadline_s), cat_(dom.n), roots_(std::move(roots)) {
-        if (s.deadline_s >= 0) end_ = std::chrono::steady_clock::now() + std::chrono::duration_cast<
-                                          std::chrono::steady_clock::duration>(std::chrono::duration<double>(s.deadline_s));
-    }
+          s_(s), deadline_(s.deadline_s), cat_(dom.n), roots_(std::move(roots)) {}
 
     py::tuple run() {
         NodeP found;
@@ -192,7 +189,6 @@ class Search {
     int k_;
     Settings s_;
     Deadline deadline_;
-    std::chrono::steady_clock::time_point end_;
     NativeCAT cat_;                 // the one conflict table, moved from node to node by diffs (HighLevel._cat)
     std::vector<PathP> cat_paths_;  // the paths it holds now
     bool cat_made_ = false;
@@ -211,11 +207,7 @@ class Search {
     }
     std::unordered_map<int, std::pair<std::vector<i64>, std::vector<int>>> by_dist_;  // disjoint: cells by distance
 
-    double remaining() const {
-        if (!deadline_.on) return -1.0;
-        double left = std::chrono::duration<double>(end_ - std::chrono::steady_clock::now()).count();
-        return left > 0 ? left : 0.0;
-    }
+    double remaining() const { return deadline_.remaining(); }
 
     py::tuple out(int status, const NodeP& node, double lb, const std::string& reason) {
         py::object paths = py::none();
@@ -307,7 +299,7 @@ class Search {
     }
 
     void check_limits() {
-        if (deadline_.on && std::chrono::steady_clock::now() >= end_) throw Stop{HL_TIMEOUT};
+        if (deadline_.expired()) throw Stop{HL_TIMEOUT};
         if (generated_ >= s_.max_nodes) throw Stop{HL_NODES};
         if (ll_expanded_ >= s_.max_expansions) throw Stop{HL_EXPANSION};
         if (!(expanded_ & 63) && rss_mb() > s_.max_memory_mb) throw Stop{HL_MEMORY};

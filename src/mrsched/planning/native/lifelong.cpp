@@ -175,6 +175,7 @@ py::tuple prioritized(NativeDomain& dom, const std::vector<std::vector<int>>& ke
         progress = false;
         for (size_t r = 0; r < k; ++r) {
             if (!todo[r]) continue;
+            if (deadline.expired()) continue;  // as the Python loop: no search once the deadline has passed
             blocked.reset();
             i64 top = 0;
             table.hold.for_each([&](i64 c, i64 t) {
@@ -187,13 +188,8 @@ py::tuple prioritized(NativeDomain& dom, const std::vector<std::vector<int>>& ke
             int g = goals[r];
             i64 gmin = blocked.contains(g) ? INF : table.cell_latest[g] + 1;
             i64 ts = std::max(table.latest, top) + 1;
-            if (deadline.expired()) continue;  // as the Python loop: no search once the deadline has passed
-            double remaining = -1.0;
-            if (deadline.on)
-                remaining = std::max(0.0, std::chrono::duration<double>(deadline.end -
-                                                                         std::chrono::steady_clock::now()).count());
             Space sp(dom, starts[r], g, table.vertex, table.edge, blocked, gmin, ts);
-            LLResult res = astar_space(sp, nullptr, max_expansions, remaining);
+            LLResult res = astar_space(sp, nullptr, max_expansions, deadline.remaining());
             expanded += res.expanded;
             ++searches;
             if (res.status == SOLVED) {

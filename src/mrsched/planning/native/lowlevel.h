@@ -417,6 +417,12 @@ struct Deadline {
                                                               std::chrono::duration<double>(seconds));
     }
     bool expired() const { return on && std::chrono::steady_clock::now() >= end; }
+    // the seconds left (0 once passed), or -1 for no deadline: how a search called from here takes it
+    double remaining() const {
+        if (!on) return -1.0;
+        double left = std::chrono::duration<double>(end - std::chrono::steady_clock::now()).count();
+        return left > 0 ? left : 0.0;
+    }
 };
 
 static inline std::vector<int> rebuild_path(const FlatMap& parent, i64 key, i64 n) {
